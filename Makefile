@@ -1,0 +1,157 @@
+# rad - GNU make build. `make demo` and `make test` are all a user types.
+#
+#   make            build build/librad.a, build/rad and the tests
+#   make demo       install missing Debian packages, build, bake + relight the Cornell box
+#   make test       install missing Debian packages, build, run every test
+#   make test SAN=1 the same with AddressSanitizer + UndefinedBehaviorSanitizer
+#
+# Optional dependencies are detected with pkg-config (or a header check) and can be forced:
+#   HAVE_EMBREE=0|1  HAVE_BLAS=0|1  HAVE_STB=0|1  BACKENDS="cpu"
+
+CC ?= cc
+SAN ?= 0
+OPT ?= -O2
+ifeq ($(SAN),1)
+BUILD ?= build/san
+SANFLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+else
+BUILD ?= build
+SANFLAGS :=
+endif
+
+# ---------------------------------------------------------------- detection
+HAVE_EMBREE ?= $(shell (pkg-config --exists embree3 2>/dev/null || test -f /usr/include/embree3/rtcore.h) && echo 1 || echo 0)
+HAVE_BLAS ?= $(shell pkg-config --exists openblas lapacke 2>/dev/null && echo 1 || echo 0)
+HAVE_STB ?= $(shell test -f /usr/include/stb/stb_image_write.h && echo 1 || echo 0)
+BACKENDS ?= cpu
+
+EMBREE_LIBS := $(shell pkg-config --libs embree3 2>/dev/null || echo -lembree3)
+BLAS_CFLAGS := $(shell pkg-config --cflags openblas lapacke 2>/dev/null)
+BLAS_LIBS := $(shell pkg-config --libs lapacke openblas 2>/dev/null)
+
+WARN := -Wall -Wextra -Werror
+CORE_CFLAGS := -std=c99 $(WARN) -pedantic $(OPT) -g $(SANFLAGS) -Irad
+TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools
+LDFLAGS += $(SANFLAGS)
+LDLIBS := -lm -lpthread
+
+DEFS :=
+ifeq ($(HAVE_BLAS),1)
+DEFS += -DRAD_HAVE_BLAS=1
+CORE_CFLAGS += $(BLAS_CFLAGS)
+LDLIBS += $(BLAS_LIBS)
+endif
+ifeq ($(HAVE_EMBREE),1)
+DEFS += -DRAD_HAVE_EMBREE=1
+LDLIBS += $(EMBREE_LIBS)
+endif
+ifeq ($(HAVE_STB),1)
+DEFS += -DRAD_HAVE_STB=1
+endif
+DEFS += $(foreach b,$(BACKENDS),-DRAD_WITH_$(shell echo $(b) | tr a-z A-Z)=1)
+
+# ---------------------------------------------------------------- sources
+CORE_SRC := $(wildcard rad/*.c)
+BACKEND_SRC := backends/backends.c $(foreach b,$(BACKENDS),$(wildcard backends/$(b)/*.c))
+EXT_SRC :=
+ifeq ($(HAVE_EMBREE),1)
+EXT_SRC += $(wildcard ext/embree/*.c)
+endif
+TOOL_SRC := $(filter-out tools/main.c tools/embed.c,$(wildcard tools/*.c))
+TEST_SRC := $(wildcard tests/test_*.c)
+TEST_SH := $(wildcard tests/*.sh)
+
+CORE_OBJ := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
+BACKEND_OBJ := $(BACKEND_SRC:%.c=$(BUILD)/obj/%.o)
+EXT_OBJ := $(EXT_SRC:%.c=$(BUILD)/obj/%.o)
+TOOL_OBJ := $(TOOL_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/cornell_data.o
+TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(TEST_SH:tests/%=$(BUILD)/tests/%)
+
+LIB := $(BUILD)/librad.a
+TOOLLIB := $(BUILD)/libradtools.a
+CLI := $(BUILD)/rad
+
+.PHONY: all build-all deps demo test test-run bench clean config
+all: build-all
+
+build-all: config $(LIB) $(CLI) $(TEST_BIN)
+
+config:
+	@echo "rad build: CC=$(CC) SAN=$(SAN) BACKENDS=\"$(BACKENDS)\" HAVE_EMBREE=$(HAVE_EMBREE) HAVE_BLAS=$(HAVE_BLAS) HAVE_STB=$(HAVE_STB)"
+
+deps:
+	@bash scripts/install-deps.sh
+
+# The user-facing entry points install what is missing first, then build in a fresh make
+# so that detection sees the newly installed packages.
+demo: deps
+	@$(MAKE) --no-print-directory build-all
+	@mkdir -p $(BUILD)/demo
+	$(CLI) demo --out $(BUILD)/demo
+
+test: deps
+	@$(MAKE) --no-print-directory build-all
+	@$(MAKE) --no-print-directory test-run
+
+test-run:
+	@RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) bash scripts/run-tests.sh $(BUILD)/tests
+
+clean:
+	rm -rf build
+
+# ---------------------------------------------------------------- rules
+$(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CORE_CFLAGS) $(DEFS) -c $< -o $@
+
+$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CORE_CFLAGS) -Ibackends $(DEFS) -c $< -o $@
+
+# Embree's headers are not -pedantic clean; the extension is C99 otherwise.
+$(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -Irad $(DEFS) -c $< -o $@
+
+# stb_image_write is third-party: compiled on its own, warnings off.
+$(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEFS) -w -c $< -o $@
+
+$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -c $< -o $@
+
+# The built-in Cornell box: OBJ + MTL text embedded as C strings.
+$(BUILD)/embed: tools/embed.c
+	@mkdir -p $(dir $@)
+	$(CC) -std=c99 $(WARN) -O1 $< -o $@
+
+$(BUILD)/gen/cornell_data.c: $(BUILD)/embed scenes/cornell_box/cornell_box_holed_ceiling.obj scenes/cornell_box/cornell_box.mtl
+	@mkdir -p $(dir $@)
+	$(BUILD)/embed rad_cornell_obj scenes/cornell_box/cornell_box_holed_ceiling.obj rad_cornell_mtl scenes/cornell_box/cornell_box.mtl > $@
+
+$(BUILD)/obj/cornell_data.o: $(BUILD)/gen/cornell_data.c
+	$(CC) -std=c99 $(WARN) $(OPT) -c $< -o $@
+
+$(LIB): $(CORE_OBJ) $(BACKEND_OBJ) $(EXT_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(TOOLLIB): $(TOOL_OBJ)
+	@mkdir -p $(dir $@)
+	rm -f $@
+	ar rcs $@ $^
+
+$(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
+	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+$(BUILD)/tests/%: tests/%.c tests/test.h $(TOOLLIB) $(LIB)
+	@mkdir -p $(dir $@)
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
+
+$(BUILD)/tests/%.sh: tests/%.sh
+	@mkdir -p $(dir $@)
+	cp $< $@
+	chmod +x $@

@@ -1,0 +1,590 @@
+/* bvh.c - binned-SAH bounding volume hierarchy over triangles, closest-hit and any-hit
+ * queries, and the exact segment visibility oracle used for form factors and shadows.
+ *
+ * Layout: 32-byte nodes; an inner node's children are adjacent (first, first + 1); a leaf
+ * holds count > 0 triangles [first, first + count) of the BVH's own reordered copy.
+ * Ray/triangle: the watertight test of Woop, Benthin and Wald (JCGT 2013), with a double
+ * fallback on exact zero edge functions, so rays through shared edges/vertices of a closed
+ * mesh do not slip through. Box test: slabs with the far distance scaled up by 1 + 2 gamma(3)
+ * (Ize 2013) so float rounding never culls a box the ray actually touches. */
+#include "internal.h"
+
+#include <float.h>
+#include <math.h>
+#include <string.h>
+
+#define RAD__BVH_BINS 16
+#define RAD__BVH_MAX_LEAF 8
+/* Past this depth nodes are split at the middle of their range (no SAH): the depth then
+ * grows by at most log2(n) <= 32 more, so traversal fits a fixed stack. */
+#define RAD__BVH_SAH_DEPTH 48
+#define RAD__BVH_STACK 128
+
+/* Segment semantics (see rad__bvh_segments_occluded). ext/embree uses the same values. */
+#define RAD__SEG_REL_EPS 1e-4f
+#define RAD__SEG_ABS_SCALE 1e-5f
+
+typedef struct rad__bvh_node {
+    float lo[3];
+    uint32_t first; /* inner: left child (right = first + 1); leaf: first triangle */
+    float hi[3];
+    uint32_t count; /* 0 = inner node */
+} rad__bvh_node;
+
+struct rad__bvh {
+    rad__bvh_node *nodes;
+    uint32_t node_count;
+    uint32_t tri_count;
+    float *tris;      /* 9 per triangle, in leaf order */
+    uint32_t *ids;    /* original triangle index per leaf slot */
+    float seg_abs;    /* absolute endpoint tolerance for segments, scene-scaled */
+};
+
+/* ------------------------------------------------------------------ build */
+typedef struct rad__bvh_task {
+    uint32_t node, begin, end, depth;
+} rad__bvh_task;
+
+typedef struct rad__bvh_bin {
+    float lo[3], hi[3];
+    uint32_t count;
+} rad__bvh_bin;
+
+static void rad__box_empty(float lo[3], float hi[3])
+{
+    int k;
+    for (k = 0; k < 3; ++k) {
+        lo[k] = FLT_MAX;
+        hi[k] = -FLT_MAX;
+    }
+}
+
+static float rad__box_half_area(const float lo[3], const float hi[3])
+{
+    float dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+    if (!(dx >= 0.0f) || !(dy >= 0.0f) || !(dz >= 0.0f)) return 0.0f;
+    return dx * dy + dy * dz + dz * dx;
+}
+
+/* Bin of a centroid coordinate; NaN-safe and clamped so every caller agrees. */
+static int rad__bin_of(float c, float cmin, float scale)
+{
+    float f = (c - cmin) * scale;
+    if (f >= (float)RAD__BVH_BINS) return RAD__BVH_BINS - 1;
+    if (f > 0.0f) return (int)f;
+    return 0;
+}
+
+rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32_t tri_count,
+                          rad__bvh **out)
+{
+    rad__bvh *b;
+    float *plo = NULL, *phi = NULL, *pc = NULL;
+    uint32_t *idx = NULL;
+    rad__bvh_task stack[RAD__BVH_STACK];
+    int sp = 0;
+    size_t nodes_cap, i;
+    float slo[3], shi[3], scale;
+    int k;
+
+    if (!out || (tri_count && !tri_verts)) return RAD_ERROR_INVALID_ARGUMENT;
+    *out = NULL;
+    b = (rad__bvh *)rad__calloc(hooks, 1, sizeof *b);
+    if (!b) return RAD_ERROR_OUT_OF_MEMORY;
+    b->tri_count = tri_count;
+    /* a binary tree with leaves of >= 1 triangle has at most 2n - 1 nodes */
+    nodes_cap = tri_count ? 2 * (size_t)tri_count : 1;
+    b->nodes = (rad__bvh_node *)rad__calloc(hooks, nodes_cap, sizeof(rad__bvh_node));
+    b->tris = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 9 * sizeof(float));
+    b->ids = (uint32_t *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(uint32_t));
+    plo = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
+    phi = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
+    pc = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
+    idx = (uint32_t *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(uint32_t));
+    if (!b->nodes || !b->tris || !b->ids || !plo || !phi || !pc || !idx) {
+        rad__free(hooks, plo);
+        rad__free(hooks, phi);
+        rad__free(hooks, pc);
+        rad__free(hooks, idx);
+        rad__bvh_destroy(hooks, b);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+
+    rad__box_empty(slo, shi);
+    for (i = 0; i < tri_count; ++i) {
+        const float *v = tri_verts + 9 * i;
+        for (k = 0; k < 3; ++k) {
+            float a = v[k], c = v[3 + k], d = v[6 + k];
+            float lo = a < c ? a : c, hi = a > c ? a : c;
+            lo = d < lo ? d : lo;
+            hi = d > hi ? d : hi;
+            plo[3 * i + k] = lo;
+            phi[3 * i + k] = hi;
+            pc[3 * i + k] = 0.5f * (lo + hi);
+            if (lo < slo[k]) slo[k] = lo;
+            if (hi > shi[k]) shi[k] = hi;
+        }
+        idx[i] = (uint32_t)i;
+    }
+
+    /* Scene scale for the segment tolerance: covers both the size of the scene and the
+     * magnitude of its coordinates (float rounding of points far from the origin). */
+    scale = 0.0f;
+    if (tri_count) {
+        float d2 = 0.0f;
+        for (k = 0; k < 3; ++k) {
+            float e = shi[k] - slo[k];
+            float m = fabsf(slo[k]) > fabsf(shi[k]) ? fabsf(slo[k]) : fabsf(shi[k]);
+            d2 += e * e;
+            if (m > scale) scale = m;
+        }
+        if (sqrtf(d2) > scale) scale = sqrtf(d2);
+    }
+    b->seg_abs = RAD__SEG_ABS_SCALE * scale;
+
+    b->node_count = 1;
+    if (tri_count == 0) {
+        rad__box_empty(b->nodes[0].lo, b->nodes[0].hi);
+        rad__free(hooks, plo);
+        rad__free(hooks, phi);
+        rad__free(hooks, pc);
+        rad__free(hooks, idx);
+        *out = b;
+        return RAD_OK;
+    }
+
+    stack[sp].node = 0;
+    stack[sp].begin = 0;
+    stack[sp].end = tri_count;
+    stack[sp].depth = 0;
+    sp++;
+    while (sp > 0) {
+        rad__bvh_task task = stack[--sp];
+        rad__bvh_node *node = &b->nodes[task.node];
+        uint32_t n = task.end - task.begin, j, mid;
+        float clo[3], chi[3], area;
+        int best_axis = -1, best_split = 0;
+        float best_cost = FLT_MAX;
+
+        rad__box_empty(node->lo, node->hi);
+        rad__box_empty(clo, chi);
+        for (j = task.begin; j < task.end; ++j) {
+            uint32_t p = idx[j];
+            for (k = 0; k < 3; ++k) {
+                if (plo[3 * p + k] < node->lo[k]) node->lo[k] = plo[3 * p + k];
+                if (phi[3 * p + k] > node->hi[k]) node->hi[k] = phi[3 * p + k];
+                if (pc[3 * p + k] < clo[k]) clo[k] = pc[3 * p + k];
+                if (pc[3 * p + k] > chi[k]) chi[k] = pc[3 * p + k];
+            }
+        }
+        if (n == 1) {
+            node->first = task.begin;
+            node->count = 1;
+            continue;
+        }
+        area = rad__box_half_area(node->lo, node->hi);
+
+        if (task.depth < RAD__BVH_SAH_DEPTH) {
+            rad__bvh_bin bins[3][RAD__BVH_BINS];
+            float bscale[3];
+            int a, s;
+            for (a = 0; a < 3; ++a) {
+                float ext = chi[a] - clo[a];
+                bscale[a] = ext > 0.0f ? (float)RAD__BVH_BINS / ext : 0.0f;
+                for (s = 0; s < RAD__BVH_BINS; ++s) {
+                    rad__box_empty(bins[a][s].lo, bins[a][s].hi);
+                    bins[a][s].count = 0;
+                }
+            }
+            for (j = task.begin; j < task.end; ++j) {
+                uint32_t p = idx[j];
+                for (a = 0; a < 3; ++a) {
+                    rad__bvh_bin *bn;
+                    if (bscale[a] == 0.0f) continue;
+                    bn = &bins[a][rad__bin_of(pc[3 * p + a], clo[a], bscale[a])];
+                    bn->count++;
+                    for (k = 0; k < 3; ++k) {
+                        if (plo[3 * p + k] < bn->lo[k]) bn->lo[k] = plo[3 * p + k];
+                        if (phi[3 * p + k] > bn->hi[k]) bn->hi[k] = phi[3 * p + k];
+                    }
+                }
+            }
+            for (a = 0; a < 3; ++a) {
+                float racc[RAD__BVH_BINS];
+                uint32_t rcnt[RAD__BVH_BINS];
+                float lo[3], hi[3];
+                uint32_t cnt = 0;
+                if (bscale[a] == 0.0f) continue;
+                /* right sweep: racc[s] = cost of bins [s, BINS) */
+                rad__box_empty(lo, hi);
+                for (s = RAD__BVH_BINS - 1; s > 0; --s) {
+                    for (k = 0; k < 3; ++k) {
+                        if (bins[a][s].lo[k] < lo[k]) lo[k] = bins[a][s].lo[k];
+                        if (bins[a][s].hi[k] > hi[k]) hi[k] = bins[a][s].hi[k];
+                    }
+                    cnt += bins[a][s].count;
+                    rcnt[s] = cnt;
+                    racc[s] = cnt ? rad__box_half_area(lo, hi) * (float)cnt : 0.0f;
+                }
+                rad__box_empty(lo, hi);
+                cnt = 0;
+                for (s = 1; s < RAD__BVH_BINS; ++s) {
+                    float cost;
+                    for (k = 0; k < 3; ++k) {
+                        if (bins[a][s - 1].lo[k] < lo[k]) lo[k] = bins[a][s - 1].lo[k];
+                        if (bins[a][s - 1].hi[k] > hi[k]) hi[k] = bins[a][s - 1].hi[k];
+                    }
+                    cnt += bins[a][s - 1].count;
+                    if (cnt == 0 || rcnt[s] == 0) continue;
+                    cost = rad__box_half_area(lo, hi) * (float)cnt + racc[s];
+                    if (cost < best_cost) {
+                        best_cost = cost;
+                        best_axis = a;
+                        best_split = s;
+                    }
+                }
+            }
+            if (best_axis >= 0) {
+                /* SAH with traversal cost 1 and intersection cost 1 per triangle */
+                float split_cost = area > 0.0f ? 1.0f + best_cost / area : (float)n;
+                if (n <= RAD__BVH_MAX_LEAF && split_cost >= (float)n) best_axis = -1;
+            } else if (n <= RAD__BVH_MAX_LEAF) {
+                best_axis = -1; /* identical centroids, small enough for one leaf */
+            } else {
+                best_axis = -2; /* identical centroids: split the range in half */
+            }
+            if (best_axis == -1) {
+                node->first = task.begin;
+                node->count = n;
+                continue;
+            }
+        } else if (n <= RAD__BVH_MAX_LEAF) {
+            node->first = task.begin;
+            node->count = n;
+            continue;
+        } else {
+            best_axis = -2;
+        }
+
+        mid = task.begin + n / 2;
+        if (best_axis >= 0) {
+            float ext = chi[best_axis] - clo[best_axis];
+            float bs = (float)RAD__BVH_BINS / ext;
+            uint32_t lo_i = task.begin, hi_i = task.end;
+            while (lo_i < hi_i) {
+                uint32_t p = idx[lo_i];
+                if (rad__bin_of(pc[3 * p + best_axis], clo[best_axis], bs) < best_split) {
+                    lo_i++;
+                } else {
+                    idx[lo_i] = idx[--hi_i];
+                    idx[hi_i] = p;
+                }
+            }
+            if (lo_i > task.begin && lo_i < task.end) mid = lo_i;
+        }
+        node->first = b->node_count;
+        node->count = 0;
+        /* pushed right first so the left subtree is laid out (and popped) first */
+        stack[sp].node = b->node_count + 1;
+        stack[sp].begin = mid;
+        stack[sp].end = task.end;
+        stack[sp].depth = task.depth + 1;
+        sp++;
+        stack[sp].node = b->node_count;
+        stack[sp].begin = task.begin;
+        stack[sp].end = mid;
+        stack[sp].depth = task.depth + 1;
+        sp++;
+        b->node_count += 2;
+    }
+
+    for (i = 0; i < tri_count; ++i) {
+        b->ids[i] = idx[i];
+        memcpy(b->tris + 9 * i, tri_verts + 9 * (size_t)idx[i], 9 * sizeof(float));
+    }
+    rad__free(hooks, plo);
+    rad__free(hooks, phi);
+    rad__free(hooks, pc);
+    rad__free(hooks, idx);
+    *out = b;
+    return RAD_OK;
+}
+
+void rad__bvh_destroy(const rad_hooks *hooks, rad__bvh *bvh)
+{
+    if (!bvh) return;
+    rad__free(hooks, bvh->nodes);
+    rad__free(hooks, bvh->tris);
+    rad__free(hooks, bvh->ids);
+    rad__free(hooks, bvh);
+}
+
+/* ------------------------------------------------------------------ queries */
+typedef struct rad__ray {
+    float o[3], d[3], inv[3];
+    int kx, ky, kz;
+    float sx, sy, sz;
+} rad__ray;
+
+/* Returns 0 for a zero or non-finite direction (nothing can be hit). */
+static int rad__ray_setup(rad__ray *r, const float o[3], const float d[3])
+{
+    int k;
+    float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
+    for (k = 0; k < 3; ++k) {
+        float dk = d[k];
+        r->o[k] = o[k];
+        r->d[k] = dk;
+        /* a tiny stand-in for 0 keeps 0 * inf = NaN out of the slab test */
+        if (fabsf(dk) < 1e-30f) dk = dk < 0.0f ? -1e-30f : 1e-30f;
+        r->inv[k] = 1.0f / dk;
+    }
+    if (ax >= ay && ax >= az) r->kz = 0;
+    else if (ay >= az) r->kz = 1;
+    else r->kz = 2;
+    if (!(fabsf(d[r->kz]) > 0.0f) || !(fabsf(d[r->kz]) <= FLT_MAX)) return 0;
+    r->kx = (r->kz + 1) % 3;
+    r->ky = (r->kx + 1) % 3;
+    r->sx = d[r->kx] / d[r->kz];
+    r->sy = d[r->ky] / d[r->kz];
+    r->sz = 1.0f / d[r->kz];
+    return 1;
+}
+
+/* 1 + 2 gamma(3), gamma(n) = n u / (1 - n u), u = 2^-24 */
+#define RAD__BOX_PAD 1.00000036f
+
+static int rad__ray_box(const rad__ray *r, const rad__bvh_node *n, float tmin, float tmax,
+                        float *tnear)
+{
+    float t0, t1, tn = tmin, tf, f = FLT_MAX, a, c;
+    int k;
+    for (k = 0; k < 3; ++k) {
+        a = (n->lo[k] - r->o[k]) * r->inv[k];
+        c = (n->hi[k] - r->o[k]) * r->inv[k];
+        t0 = a < c ? a : c;
+        t1 = a < c ? c : a;
+        if (t0 > tn) tn = t0;
+        if (t1 < f) f = t1;
+    }
+    tf = f * RAD__BOX_PAD;
+    if (tmax < tf) tf = tmax;
+    *tnear = tn;
+    return tn <= tf;
+}
+
+/* Watertight ray/triangle (both sides). t in (tmin, tmax). */
+static int rad__ray_tri(const rad__ray *r, const float *v, float tmin, float tmax, float *t,
+                        float *bu, float *bv)
+{
+    const int kx = r->kx, ky = r->ky, kz = r->kz;
+    float A[3], B[3], C[3];
+    float ax, ay, bx, by, cx, cy, U, V, W, det, T, tt;
+    int k;
+    for (k = 0; k < 3; ++k) {
+        A[k] = v[k] - r->o[k];
+        B[k] = v[3 + k] - r->o[k];
+        C[k] = v[6 + k] - r->o[k];
+    }
+    ax = A[kx] - r->sx * A[kz];
+    ay = A[ky] - r->sy * A[kz];
+    bx = B[kx] - r->sx * B[kz];
+    by = B[ky] - r->sy * B[kz];
+    cx = C[kx] - r->sx * C[kz];
+    cy = C[ky] - r->sy * C[kz];
+    U = cx * by - cy * bx;
+    V = ax * cy - ay * cx;
+    W = bx * ay - by * ax;
+    if (U == 0.0f || V == 0.0f || W == 0.0f) {
+        /* exact zero edge function: decide the edge case in double (watertightness) */
+        U = (float)((double)cx * by - (double)cy * bx);
+        V = (float)((double)ax * cy - (double)ay * cx);
+        W = (float)((double)bx * ay - (double)by * ax);
+    }
+    if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return 0;
+    det = U + V + W;
+    if (det == 0.0f) return 0;
+    T = U * (r->sz * A[kz]) + V * (r->sz * B[kz]) + W * (r->sz * C[kz]);
+    tt = T / det;
+    if (!(tt > tmin && tt < tmax)) return 0;
+    *t = tt;
+    *bu = V / det;
+    *bv = W / det;
+    return 1;
+}
+
+int rad__bvh_intersect(const rad__bvh *bvh, const float orig[3], const float dir[3], float tmin,
+                       float tmax, float *t, uint32_t *tri, float *u, float *v)
+{
+    rad__ray r;
+    uint32_t stack[RAD__BVH_STACK];
+    float stack_t[RAD__BVH_STACK];
+    int sp = 0, found = 0;
+    uint32_t node = 0, best_slot = 0;
+    float best = tmax, bu = 0.0f, bv = 0.0f, tn;
+
+    if (!bvh || bvh->tri_count == 0 || !rad__ray_setup(&r, orig, dir)) return 0;
+    if (!(tmin < tmax)) return 0;
+    if (!rad__ray_box(&r, &bvh->nodes[0], tmin, best, &tn)) return 0;
+    for (;;) {
+        const rad__bvh_node *n = &bvh->nodes[node];
+        if (n->count) {
+            uint32_t j, e = n->first + n->count;
+            for (j = n->first; j < e; ++j) {
+                float tt, uu, vv;
+                if (rad__ray_tri(&r, bvh->tris + 9 * (size_t)j, tmin, best, &tt, &uu, &vv)) {
+                    best = tt;
+                    bu = uu;
+                    bv = vv;
+                    best_slot = j;
+                    found = 1;
+                }
+            }
+        } else {
+            float tl, tr;
+            int hl = rad__ray_box(&r, &bvh->nodes[n->first], tmin, best, &tl);
+            int hr = rad__ray_box(&r, &bvh->nodes[n->first + 1], tmin, best, &tr);
+            if (hl && hr) {
+                if (tr < tl) {
+                    stack[sp] = n->first;
+                    stack_t[sp++] = tl;
+                    node = n->first + 1;
+                } else {
+                    stack[sp] = n->first + 1;
+                    stack_t[sp++] = tr;
+                    node = n->first;
+                }
+                continue;
+            }
+            if (hl) {
+                node = n->first;
+                continue;
+            }
+            if (hr) {
+                node = n->first + 1;
+                continue;
+            }
+        }
+        /* pop, skipping subtrees entered beyond the closest hit so far */
+        for (;;) {
+            if (sp == 0) goto done;
+            --sp;
+            if (stack_t[sp] <= best) break;
+        }
+        node = stack[sp];
+    }
+done:
+    if (!found) return 0;
+    if (t) *t = best;
+    if (tri) *tri = bvh->ids[best_slot];
+    if (u) *u = bu;
+    if (v) *v = bv;
+    return 1;
+}
+
+/* Any hit. With seg != NULL (segment mode) hits on triangles whose plane holds both segment
+ * ends (within seg_abs) are ignored: such a segment runs along the surface, and float
+ * rounding would otherwise make it hit its own plane at a random t. */
+static int rad__bvh_any(const rad__bvh *bvh, const rad__ray *r, float tmin, float tmax,
+                        const float *seg_from, const float *seg_to)
+{
+    uint32_t stack[RAD__BVH_STACK];
+    int sp = 0;
+    uint32_t node = 0;
+    float tn;
+    if (!rad__ray_box(r, &bvh->nodes[0], tmin, tmax, &tn)) return 0;
+    for (;;) {
+        const rad__bvh_node *n = &bvh->nodes[node];
+        if (n->count) {
+            uint32_t j, e = n->first + n->count;
+            for (j = n->first; j < e; ++j) {
+                const float *v = bvh->tris + 9 * (size_t)j;
+                float tt, uu, vv;
+                if (rad__ray_tri(r, v, tmin, tmax, &tt, &uu, &vv)) {
+                    if (seg_from) {
+                        double e1[3], e2[3], nn[3], df = 0.0, dt = 0.0, len;
+                        int k;
+                        for (k = 0; k < 3; ++k) {
+                            e1[k] = (double)v[3 + k] - v[k];
+                            e2[k] = (double)v[6 + k] - v[k];
+                        }
+                        nn[0] = e1[1] * e2[2] - e1[2] * e2[1];
+                        nn[1] = e1[2] * e2[0] - e1[0] * e2[2];
+                        nn[2] = e1[0] * e2[1] - e1[1] * e2[0];
+                        len = sqrt(RAD__DOT(nn, nn)) * bvh->seg_abs;
+                        for (k = 0; k < 3; ++k) {
+                            df += nn[k] * ((double)seg_from[k] - v[k]);
+                            dt += nn[k] * ((double)seg_to[k] - v[k]);
+                        }
+                        if (fabs(df) <= len && fabs(dt) <= len) continue;
+                    }
+                    return 1;
+                }
+            }
+        } else {
+            float tl, tr;
+            int hl = rad__ray_box(r, &bvh->nodes[n->first], tmin, tmax, &tl);
+            int hr = rad__ray_box(r, &bvh->nodes[n->first + 1], tmin, tmax, &tr);
+            if (hl && hr) {
+                if (tr < tl) {
+                    stack[sp++] = n->first;
+                    node = n->first + 1;
+                } else {
+                    stack[sp++] = n->first + 1;
+                    node = n->first;
+                }
+                continue;
+            }
+            if (hl) {
+                node = n->first;
+                continue;
+            }
+            if (hr) {
+                node = n->first + 1;
+                continue;
+            }
+        }
+        if (sp == 0) return 0;
+        node = stack[--sp];
+    }
+}
+
+int rad__bvh_occluded(const rad__bvh *bvh, const float orig[3], const float dir[3], float tmin,
+                      float tmax)
+{
+    rad__ray r;
+    if (!bvh || bvh->tri_count == 0 || !rad__ray_setup(&r, orig, dir)) return 0;
+    if (!(tmin < tmax)) return 0;
+    return rad__bvh_any(bvh, &r, tmin, tmax, NULL, NULL);
+}
+
+/* Segment from -> to, dir = to - from, t in (tmin, tmax) with
+ *   tmin = max(1e-4, a / L), tmax = min(1 - 1e-4, 1 - a / L),
+ * L = |to - from|, a = 1e-5 * max(scene bounds diagonal, largest |coordinate|).
+ * So surfaces at either endpoint (the sample points lie on them) never block, neither do
+ * surfaces within a of an endpoint, and segments shorter than 2a are never blocked.
+ * Hits on a triangle whose plane passes within a of both ends are ignored (the segment
+ * lies along that surface). */
+void rad__bvh_segments_occluded(void *user, size_t count, const float *from, const float *to,
+                                uint8_t *blocked)
+{
+    const rad__bvh *bvh = (const rad__bvh *)user;
+    size_t i;
+    for (i = 0; i < count; ++i) {
+        const float *f = from + 3 * i, *g = to + 3 * i;
+        float d[3], tmin, tmax, L, ra;
+        rad__ray r;
+        blocked[i] = 0;
+        if (!bvh || bvh->tri_count == 0) continue;
+        d[0] = g[0] - f[0];
+        d[1] = g[1] - f[1];
+        d[2] = g[2] - f[2];
+        L = sqrtf(RAD__DOT(d, d));
+        if (!(L > 2.0f * bvh->seg_abs) || !(L <= FLT_MAX)) continue;
+        ra = bvh->seg_abs / L;
+        tmin = ra > RAD__SEG_REL_EPS ? ra : RAD__SEG_REL_EPS;
+        tmax = 1.0f - tmin;
+        if (!(tmin < tmax) || !rad__ray_setup(&r, f, d)) continue;
+        blocked[i] = (uint8_t)rad__bvh_any(bvh, &r, tmin, tmax, f, g);
+    }
+}

@@ -1,0 +1,261 @@
+/* direct.c - direct irradiance (the paper's incident(1)) from point/spot lights and emissive
+ * triangles, with shadows, at surface points and averaged over patches. */
+#include "internal.h"
+
+#include <math.h>
+#include <string.h>
+
+#define RAD__PI 3.14159265358979323846
+#define RAD__SEG_BATCH 256
+
+typedef struct rad__direct_ctx {
+    const rad_scene *scene;
+    const rad_direct_desc *desc;
+    rad_visibility_callback vis;
+    const float *pos, *nrm;
+    uint32_t seed;
+    uint32_t samples;
+    float *out;
+} rad__direct_ctx;
+
+typedef struct rad__seg_batch {
+    float from[3 * RAD__SEG_BATCH];
+    float to[3 * RAD__SEG_BATCH];
+    float contrib[3 * RAD__SEG_BATCH];
+    uint8_t blocked[RAD__SEG_BATCH];
+    size_t count;
+} rad__seg_batch;
+
+static uint32_t rad__hash(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return x;
+}
+
+static void rad__flush(const rad_visibility_callback *vis, rad__seg_batch *b, double acc[3])
+{
+    size_t i;
+    if (b->count == 0) return;
+    if (vis->occluded) vis->occluded(vis->user, b->count, b->from, b->to, b->blocked);
+    else memset(b->blocked, 0, b->count);
+    for (i = 0; i < b->count; ++i)
+        if (!b->blocked[i]) {
+            acc[0] += b->contrib[3 * i];
+            acc[1] += b->contrib[3 * i + 1];
+            acc[2] += b->contrib[3 * i + 2];
+        }
+    b->count = 0;
+}
+
+static void rad__push(const rad_visibility_callback *vis, rad__seg_batch *b, const float *from,
+                      const float *to, const double c[3], double acc[3])
+{
+    size_t k = b->count;
+    memcpy(b->from + 3 * k, from, 3 * sizeof(float));
+    memcpy(b->to + 3 * k, to, 3 * sizeof(float));
+    b->contrib[3 * k] = (float)c[0];
+    b->contrib[3 * k + 1] = (float)c[1];
+    b->contrib[3 * k + 2] = (float)c[2];
+    b->count = k + 1;
+    if (b->count == RAD__SEG_BATCH) rad__flush(vis, b, acc);
+}
+
+/* Spot falloff: 1 inside the inner cone, 0 outside the outer, smoothstep between. */
+static double rad__spot(const rad_light *l, const double dir_from_light[3])
+{
+    double ax[3], len, cosa, ci, co, t;
+    ax[0] = l->direction[0];
+    ax[1] = l->direction[1];
+    ax[2] = l->direction[2];
+    len = sqrt(RAD__DOT(ax, ax));
+    cosa = RAD__DOT(ax, dir_from_light) / len;
+    ci = cos(l->inner_angle_deg * RAD__PI / 180.0);
+    co = cos(l->outer_angle_deg * RAD__PI / 180.0);
+    if (cosa >= ci) return 1.0;
+    if (cosa <= co) return 0.0;
+    t = (cosa - co) / (ci - co);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+static void rad__direct_task(void *vctx, size_t begin, size_t end)
+{
+    const rad__direct_ctx *ctx = (const rad__direct_ctx *)vctx;
+    const rad_scene *s = ctx->scene;
+    const rad_direct_desc *d = ctx->desc;
+    rad__seg_batch batch;
+    size_t i;
+    batch.count = 0;
+    for (i = begin; i < end; ++i) {
+        const float *xf = ctx->pos + 3 * i;
+        const float *nf = ctx->nrm + 3 * i;
+        double x[3], nx[3], acc[3] = {0.0, 0.0, 0.0};
+        size_t l;
+        uint32_t e, n_emit = d->skip_emitters ? 0u : s->emissive_count;
+        int k;
+        for (k = 0; k < 3; ++k) {
+            x[k] = xf[k];
+            nx[k] = nf[k];
+        }
+        for (l = 0; l < d->light_count; ++l) {
+            const rad_light *L = &d->lights[l];
+            double v[3], r2, r, cosx, w, c[3];
+            for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - x[k];
+            r2 = RAD__DOT(v, v);
+            if (!(r2 > 0.0)) continue;
+            r = sqrt(r2);
+            cosx = RAD__DOT(nx, v) / r;
+            if (cosx <= 0.0) continue;
+            w = cosx / r2;
+            if (L->type == RAD_LIGHT_SPOT) {
+                double back[3];
+                for (k = 0; k < 3; ++k) back[k] = -v[k] / r;
+                w *= rad__spot(L, back);
+            }
+            if (w <= 0.0) continue;
+            for (k = 0; k < 3; ++k) c[k] = w * L->intensity[k];
+            rad__push(&ctx->vis, &batch, xf, L->position, c, acc);
+        }
+        for (e = 0; e < n_emit; ++e) {
+            uint32_t t = s->emissive[e];
+            const float *tv = s->tri_verts + 9 * (size_t)t;
+            const float *tn = s->tri_normals + 3 * (size_t)t;
+            const float *Le = s->materials[s->tri_material[t]].emission;
+            double verts[9], F, side, c[3];
+            uint32_t m, rot;
+            double ru, rv;
+            for (k = 0; k < 9; ++k) verts[k] = tv[k];
+            /* One-sided emitters: light leaves the front (normal) side only. */
+            side = (x[0] - verts[0]) * tn[0] + (x[1] - verts[1]) * tn[1] + (x[2] - verts[2]) * tn[2];
+            if (side <= 0.0) continue;
+            /* Exact unoccluded irradiance, E = pi L F(point -> triangle), times the visible
+             * fraction from stratified shadow rays: no noise when nothing occludes. */
+            F = fabs(rad__ff_point_polygon(x, nx, verts, 3));
+            if (!(F > 0.0)) continue;
+            rot = rad__hash(ctx->seed * 0x9e3779b9U ^ rad__hash((uint32_t)i * 2654435761U + t));
+            ru = (rot & 0xffffu) / 65536.0;
+            rv = (rot >> 16) / 65536.0;
+            for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F / ctx->samples;
+            for (m = 0; m < ctx->samples; ++m) {
+                /* Hammersley point, Cranley-Patterson rotated, warped onto the triangle. */
+                double u1 = (m + 0.5) / ctx->samples + ru, u2, b0, b1, su;
+                uint32_t bits = m;
+                float y[3];
+                bits = (bits << 16) | (bits >> 16);
+                bits = ((bits & 0x55555555u) << 1) | ((bits & 0xAAAAAAAAu) >> 1);
+                bits = ((bits & 0x33333333u) << 2) | ((bits & 0xCCCCCCCCu) >> 2);
+                bits = ((bits & 0x0F0F0F0Fu) << 4) | ((bits & 0xF0F0F0F0u) >> 4);
+                bits = ((bits & 0x00FF00FFu) << 8) | ((bits & 0xFF00FF00u) >> 8);
+                u2 = bits * 2.3283064365386963e-10 + rv;
+                if (u1 >= 1.0) u1 -= 1.0;
+                if (u2 >= 1.0) u2 -= 1.0;
+                su = sqrt(u1);
+                b0 = 1.0 - su;
+                b1 = u2 * su;
+                for (k = 0; k < 3; ++k)
+                    y[k] = (float)(b0 * verts[k] + b1 * verts[3 + k] + (1.0 - b0 - b1) * verts[6 + k]);
+                rad__push(&ctx->vis, &batch, xf, y, c, acc);
+            }
+        }
+        rad__flush(&ctx->vis, &batch, acc);
+        for (k = 0; k < 3; ++k) ctx->out[3 * i + k] = (float)acc[k];
+    }
+}
+
+static rad_result rad__check_lights(const rad_direct_desc *d)
+{
+    size_t l;
+    int k;
+    if (d->light_count && !d->lights) return RAD_ERROR_INVALID_ARGUMENT;
+    for (l = 0; l < d->light_count; ++l) {
+        const rad_light *L = &d->lights[l];
+        if (L->type != RAD_LIGHT_POINT && L->type != RAD_LIGHT_SPOT) return RAD_ERROR_BAD_LIGHT;
+        for (k = 0; k < 3; ++k) {
+            if (!rad__isfinite(L->position[k]) || !rad__isfinite(L->intensity[k]) ||
+                !rad__isfinite(L->direction[k]))
+                return RAD_ERROR_BAD_LIGHT;
+            if (L->intensity[k] < 0.0f) return RAD_ERROR_BAD_LIGHT;
+        }
+        if (L->type == RAD_LIGHT_SPOT) {
+            double len = (double)L->direction[0] * L->direction[0] +
+                         (double)L->direction[1] * L->direction[1] +
+                         (double)L->direction[2] * L->direction[2];
+            if (!(len > 0.0)) return RAD_ERROR_BAD_LIGHT;
+            if (!rad__isfinite(L->inner_angle_deg) || !rad__isfinite(L->outer_angle_deg) ||
+                L->inner_angle_deg < 0.0f || L->outer_angle_deg <= L->inner_angle_deg ||
+                L->outer_angle_deg > 180.0f)
+                return RAD_ERROR_BAD_LIGHT;
+        }
+    }
+    return RAD_OK;
+}
+
+rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size_t count,
+                              const float *positions, const float *normals, uint32_t seed,
+                              float *irradiance)
+{
+    rad__direct_ctx ctx;
+    rad_result r;
+    if (!s || !d || (count && (!positions || !normals || !irradiance))) return RAD_ERROR_INVALID_ARGUMENT;
+    r = rad__check_lights(d);
+    if (r) return r;
+    if (d->visibility < RAD_VISIBILITY_DEFAULT || d->visibility > RAD_VISIBILITY_CUSTOM)
+        return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->emitter_samples > 65536) return RAD_ERROR_INVALID_ARGUMENT;
+    memset(&ctx, 0, sizeof ctx);
+    ctx.scene = s;
+    ctx.desc = d;
+    if (d->visibility == RAD_VISIBILITY_CUSTOM) {
+        if (!d->custom_visibility.occluded) return RAD_ERROR_INVALID_ARGUMENT;
+        ctx.vis = d->custom_visibility;
+    } else if (d->visibility != RAD_VISIBILITY_NONE) {
+        /* Shadows always use exact triangles: the voxel grid is too coarse for them. */
+        ctx.vis.occluded = rad__bvh_segments_occluded;
+        ctx.vis.user = (void *)s->bvh;
+    }
+    ctx.pos = positions;
+    ctx.nrm = normals;
+    ctx.seed = seed;
+    ctx.samples = d->emitter_samples ? d->emitter_samples : 16;
+    ctx.out = irradiance;
+    rad__parallel_for(&s->hooks, rad__direct_task, &ctx, count);
+    return RAD_OK;
+}
+
+rad_result rad_scene_direct_at(const rad_scene *s, const rad_direct_desc *d, size_t count,
+                               const float *positions, const float *normals, uint32_t seed,
+                               float *irradiance)
+{
+    return rad__direct_points(s, d, count, positions, normals, seed, irradiance);
+}
+
+rad_result rad_bake_direct(const rad_bake *b, const rad_direct_desc *d, float *direct)
+{
+    const rad__patches *p;
+    float *e;
+    uint32_t i, k;
+    rad_result r;
+    if (!b || !d || !direct) return RAD_ERROR_INVALID_ARGUMENT;
+    p = &b->patches;
+    e = (float *)rad__calloc(&b->hooks, p->sample_count ? p->sample_count : 1, 3 * sizeof(float));
+    if (!e) return RAD_ERROR_OUT_OF_MEMORY;
+    r = rad__direct_points(b->scene, d, p->sample_count, p->sample_pos, p->sample_nrm, 1u, e);
+    if (!r) {
+        /* Patch irradiance = area-weighted mean over its sample points. */
+        for (i = 0; i < p->n; ++i) {
+            double acc[3] = {0.0, 0.0, 0.0}, a = 0.0;
+            int c;
+            for (k = p->sample_begin[i]; k < p->sample_begin[i + 1]; ++k) {
+                double w = p->sample_area[k];
+                a += w;
+                for (c = 0; c < 3; ++c) acc[c] += w * e[3 * (size_t)k + c];
+            }
+            for (c = 0; c < 3; ++c) direct[3 * (size_t)i + c] = a > 0.0 ? (float)(acc[c] / a) : 0.0f;
+        }
+    }
+    rad__free(&b->hooks, e);
+    return r;
+}

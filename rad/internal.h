@@ -1,0 +1,187 @@
+/* internal.h - private structures and module interfaces of the rad core.
+ * Not installed; backends and tests inside this repo may include it. */
+#ifndef RAD_INTERNAL_H
+#define RAD_INTERNAL_H
+
+#include "rad.h"
+
+#include <stdarg.h>
+
+/* ------------------------------------------------------------ memory, logging */
+void *rad__alloc(const rad_hooks *hooks, size_t size);
+void *rad__calloc(const rad_hooks *hooks, size_t count, size_t size); /* zeroed, overflow-checked */
+void rad__free(const rad_hooks *hooks, void *ptr);
+/* a*b without overflow: returns 1 and writes *out, or 0 on overflow. */
+int rad__mul_size(size_t a, size_t b, size_t *out);
+int rad__add_size(size_t a, size_t b, size_t *out);
+void rad__log(const rad_hooks *hooks, int level, const char *fmt, ...);
+/* Runs fn over [0,count) through hooks->parallel_for, or serially. */
+void rad__parallel_for(const rad_hooks *hooks, rad_task_fn fn, void *ctx, size_t count);
+int rad__isfinite(double x);
+
+/* ------------------------------------------------------------ small vector math */
+#define RAD__DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
+
+/* ------------------------------------------------------------ BVH (rad/bvh.c) */
+typedef struct rad__bvh rad__bvh;
+/* tri_verts: 9 floats per triangle. The BVH keeps its own copy. */
+rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32_t tri_count,
+                          rad__bvh **out);
+void rad__bvh_destroy(const rad_hooks *hooks, rad__bvh *bvh);
+/* Closest hit with t in (tmin, tmax); dir need not be unit. Returns 1 on hit. */
+int rad__bvh_intersect(const rad__bvh *bvh, const float orig[3], const float dir[3], float tmin,
+                       float tmax, float *t, uint32_t *tri, float *u, float *v);
+/* Any hit with t in (tmin, tmax). Returns 1 when blocked. */
+int rad__bvh_occluded(const rad__bvh *bvh, const float orig[3], const float dir[3], float tmin,
+                      float tmax);
+/* rad_visibility_callback-compatible segment test: user = const rad__bvh*. The segment
+ * ends are shrunk by a small relative epsilon so surfaces at the endpoints do not count. */
+void rad__bvh_segments_occluded(void *user, size_t count, const float *from, const float *to,
+                                uint8_t *blocked);
+
+/* ------------------------------------------------------------ scene (rad/scene.c) */
+struct rad_scene {
+    rad_hooks hooks;
+    uint32_t tri_count;       /* kept (non-degenerate) triangles */
+    float *tri_verts;         /* 9 per triangle */
+    float *tri_normals;       /* 3 per triangle, unit geometric normal (right-hand rule) */
+    float *tri_areas;         /* 1 per triangle */
+    uint32_t *tri_material;   /* 1 per triangle */
+    uint32_t material_count;
+    rad_material *materials;
+    uint32_t *emissive;       /* indices of emissive triangles */
+    uint32_t emissive_count;
+    size_t degenerate_count;
+    uint32_t *tri_source;     /* 1 per kept triangle: its index in the caller's input */
+    size_t input_triangle_count;
+    float bmin[3], bmax[3];
+    double total_area;
+    rad__bvh *bvh;
+};
+
+/* ------------------------------------------------------------ patches (rad/voxel.c) */
+/* The simplified scene: one patch per (voxel, axis direction) holding surface.
+ * Axis classes: 0 = +x, 1 = -x, 2 = +y, 3 = -y, 4 = +z, 5 = -z; a triangle piece goes to
+ * the class of its normal's dominant component. */
+typedef struct rad__patches {
+    uint32_t n;
+    float h;                  /* voxel size */
+    float origin[3];          /* grid corner */
+    uint32_t dims[3];         /* cells per axis */
+    /* per patch */
+    float *pos;               /* 3n, area-weighted centroid */
+    float *nrm;               /* 3n, area-weighted unit normal */
+    float *area;              /* n */
+    float *albedo;            /* 3n, area-weighted */
+    float *emission;          /* 3n, area-weighted radiance */
+    uint32_t *cell;           /* n, linear voxel index x + dims[0]*(y + dims[1]*z) */
+    uint8_t *axis;            /* n */
+    /* clipped polygon pieces (convex, <= 9 vertices each), grouped by patch */
+    uint32_t *piece_begin;    /* n+1: pieces of patch i are [piece_begin[i], piece_begin[i+1]) */
+    uint32_t *piece_vbegin;   /* piece_count+1: vertex ranges into piece_verts */
+    float *piece_verts;       /* 3 per vertex */
+    float *piece_nrm;         /* 3 per piece, unit normal of the source triangle */
+    uint32_t *piece_tri;      /* source triangle per piece */
+    uint32_t piece_count;
+    /* form-factor / direct-light sample points, grouped by patch; areas sum to patch area */
+    uint32_t *sample_begin;   /* n+1 */
+    float *sample_pos;        /* 3 per sample */
+    float *sample_nrm;        /* 3 per sample */
+    float *sample_area;       /* 1 per sample */
+    uint32_t sample_count;
+    /* lookup (cell, axis) -> patch: keys cell*6+axis sorted ascending, with patch ids */
+    uint64_t *key_sorted;
+    uint32_t *key_patch;
+    /* occupancy bitset over cells (any patch), for the DDA */
+    uint8_t *occupied;        /* (dims[0]*dims[1]*dims[2] + 7) / 8 bytes */
+} rad__patches;
+
+typedef struct rad__voxelize_desc {
+    float voxel_size;          /* > 0, or 0 to choose from target_patches */
+    uint32_t target_patches;
+    uint32_t samples_per_patch;/* target sample points per patch (>= 1) */
+    rad_progress_fn progress;  /* optional, stage "voxelize" */
+    void *progress_user;
+} rad__voxelize_desc;
+
+rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
+                         rad__patches *out);
+void rad__patches_free(const rad_hooks *hooks, rad__patches *p);
+/* Patch id for (cell coords, axis) or UINT32_MAX. */
+uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32_t z,
+                           uint32_t axis);
+/* Transfer back (rad_bake_gather's engine). */
+void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
+                         const float *normals, const float *patch_values, float *out);
+/* Rebuilds lookup and occupancy from cell/axis arrays (used after loading a file). */
+rad_result rad__patches_index(const rad_hooks *hooks, rad__patches *p);
+
+/* ------------------------------------------------------------ voxel DDA (rad/dda.c) */
+/* rad_visibility_callback-compatible: user = const rad__patches*. Walks the occupancy grid
+ * from 'from' to 'to'; cells containing either endpoint (and their face neighbours along
+ * the endpoint normal are NOT skipped) - see dda.c for the exact rule. */
+void rad__dda_segments_occluded(void *user, size_t count, const float *from, const float *to,
+                                uint8_t *blocked);
+
+/* ------------------------------------------------------------ form factors (rad/formfactor.c) */
+typedef struct rad__ff_desc {
+    rad_visibility_callback visibility; /* occluded == NULL: no occlusion */
+    rad_progress_fn progress;           /* optional, stage "form_factors" */
+    void *progress_user;
+    uint64_t *rays_traced;              /* optional out: visibility segments tested */
+} rad__ff_desc;
+/* F: n*n floats, row-major, F[i*n+j] = form factor from patch i to patch j.
+ * Reciprocity A_i F_ij = A_j F_ji holds exactly; F_ii = 0. */
+rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
+                             const rad__ff_desc *desc, float *F);
+/* Unoccluded form factor from a differential area at point x (unit normal nx) to a planar
+ * polygon (verts, count, CCW seen from its front), clipped to the receiver's upper
+ * half-space. Exact (Lambert's contour integral). */
+double rad__ff_point_polygon(const double x[3], const double nx[3], const double *verts,
+                             int count);
+
+/* ------------------------------------------------------------ dense linear algebra (rad/linalg.c) */
+/* C = A * B, all n x n row-major double. Uses BLAS when built with RAD_HAVE_BLAS. */
+void rad__gemm_d(const rad_hooks *hooks, uint32_t n, const double *A, const double *B, double *C);
+/* Solves A X = B in place for X (B n x m row-major, overwritten), A n x n overwritten by
+ * its LU factors. Returns RAD_ERROR_NOT_CONVERGENT when a pivot is (numerically) zero. */
+rad_result rad__solve_d(const rad_hooks *hooks, uint32_t n, double *A, uint32_t m, double *B);
+
+/* ------------------------------------------------------------ transfer (rad/transfer.c) */
+/* Bounds on the spectral radius of F diag(rho_c) for channel c by Collatz-Wielandt
+ * iteration on the non-negative matrix. */
+rad_result rad__spectral_radius(const rad_hooks *hooks, uint32_t n, const float *F,
+                                const float *rho /* 3n */, int channel, double *lower,
+                                double *upper);
+/* S_c = sum_{i=1..k} (F diag(rho_c))^i for each channel (k = RAD_BOUNCES_INFINITE: exact
+ * (I - F^c)^-1 - I by LU in double). S: three planes of n*n floats. */
+rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float *F,
+                                const float *rho, uint32_t bounces, float *S[3],
+                                rad_progress_fn progress, void *progress_user);
+/* Naive radiosity: y = sum_{i=1..k} (F diag(rho))^i x, by k products (float F, double acc). */
+void rad__naive_bounces(uint32_t n, const float *F, const float *rho, uint32_t bounces,
+                        const float *x, double *y);
+
+/* ------------------------------------------------------------ bake (rad/bake.c) */
+struct rad_bake {
+    rad_hooks hooks;
+    rad_scene *scene;         /* owned copy */
+    rad__patches patches;
+    float *F;                 /* n*n or NULL */
+    float *S[3];              /* n*n each */
+    float *rho;               /* 3n (patch albedo) */
+    rad_bake_info info;
+};
+
+rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_scene **out);
+
+/* ------------------------------------------------------------ direct light (rad/direct.c) */
+/* Irradiance at surface points from lights and emissive triangles (with shadows). */
+rad_result rad__direct_points(const rad_scene *scene, const rad_direct_desc *desc, size_t count,
+                              const float *positions, const float *normals, uint32_t seed,
+                              float *irradiance);
+
+/* ------------------------------------------------------------ CRC (rad/radb.c) */
+uint32_t rad__crc32(uint32_t crc, const void *data, size_t size);
+
+#endif /* RAD_INTERNAL_H */

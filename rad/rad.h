@@ -1,0 +1,345 @@
+/* rad.h - real-time radiosity with a precomputed multi-bounce transfer matrix.
+ *
+ * Portable C99 core. This header includes only <stddef.h> and <stdint.h>.
+ *
+ * Data flow:  rad_scene (triangles + materials)
+ *          -> rad_bake   (voxel patches, form factors F, transfer matrix S)
+ *          -> rad_matrix (a read-only view of S or F handed to a backend)
+ *          -> rad_device (a backend: y = S x per frame)
+ *
+ * Conventions (see docs/design.md):
+ *  - Emission is emitted RADIANCE (W sr^-1 m^-2 in scene units); a point light's
+ *    intensity is radiant intensity (W/sr), falling off as 1/r^2.
+ *  - Per-patch light vectors are IRRADIANCE (incident flux per area), RGB,
+ *    stored interleaved: v[3*i + c].
+ *  - direct   = incident(1): irradiance from lights and emitters, unoccluded paths only.
+ *  - indirect = S * direct with S = sum_{i=1..k} (F diag(rho))^i. S does NOT include
+ *    the direct term (no identity). k = RAD_BOUNCES_INFINITE gives (I - F diag(rho))^-1 - I.
+ *  - F[i][j] is the form factor from patch i to patch j (row i gathers), rows sum to <= 1,
+ *    A_i F_ij = A_j F_ji.
+ *
+ * Errors: every fallible call returns rad_result (0 = ok, < 0 = error).
+ * The library never prints, exits or asserts on caller input.
+ *
+ * Thread safety: rad_scene and rad_bake are immutable after creation and may be
+ * read from any number of threads at once. A rad_device is used by one thread at a
+ * time; independent devices may run concurrently.
+ */
+#ifndef RAD_H
+#define RAD_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RAD_VERSION_MAJOR 0
+#define RAD_VERSION_MINOR 1
+#define RAD_VERSION_PATCH 0
+
+/* ---------------------------------------------------------------- results */
+typedef int32_t rad_result;
+enum {
+    RAD_OK = 0,
+    RAD_ERROR_INVALID_ARGUMENT = -1, /* NULL pointer, bad enum, out-of-range parameter */
+    RAD_ERROR_OUT_OF_MEMORY = -2,
+    RAD_ERROR_NONFINITE = -3,        /* NaN or Inf in positions, materials or lights */
+    RAD_ERROR_EMPTY_SCENE = -4,      /* no usable (non-degenerate) triangle */
+    RAD_ERROR_BAD_MATERIAL = -5,     /* albedo outside [0,1) or negative emission */
+    RAD_ERROR_BAD_INDEX = -6,        /* vertex or material index out of range */
+    RAD_ERROR_NOT_CONVERGENT = -7,   /* spectral radius of F diag(rho) >= 1 */
+    RAD_ERROR_IO = -8,               /* open/read/write/rename failed */
+    RAD_ERROR_FORMAT = -9,           /* not a .radb file, or a corrupted field */
+    RAD_ERROR_TRUNCATED = -10,       /* file or buffer shorter than its header says */
+    RAD_ERROR_VERSION = -11,         /* file from a newer, unsupported version */
+    RAD_ERROR_CRC = -12,             /* section checksum mismatch */
+    RAD_ERROR_UNAVAILABLE = -13,     /* backend or feature not compiled in / no driver */
+    RAD_ERROR_CANCELLED = -14,       /* progress callback asked to stop */
+    RAD_ERROR_LIMIT = -15,           /* a size or memory limit would be exceeded */
+    RAD_ERROR_BACKEND = -16,         /* the backend's driver reported a failure */
+    RAD_ERROR_BAD_LIGHT = -17,       /* light with negative/NaN intensity or bad direction */
+    RAD_ERROR_SIZE_MISMATCH = -18,   /* matrix/vector sizes do not agree */
+    RAD_ERROR_NO_MATRIX = -19        /* the requested matrix was not kept in this bake */
+};
+/* A static, human-readable string for a result code (never NULL). */
+const char *rad_result_string(rad_result result);
+
+/* ------------------------------------------------------------ hooks */
+/* Allocator: both NULL means malloc/free. alloc must return memory aligned for any type. */
+typedef struct rad_allocator {
+    void *(*alloc)(size_t size, void *user);
+    void (*free)(void *ptr, void *user);
+    void *user;
+} rad_allocator;
+
+enum { RAD_LOG_ERROR = 0, RAD_LOG_WARN = 1, RAD_LOG_INFO = 2, RAD_LOG_DEBUG = 3 };
+typedef void (*rad_log_fn)(int level, const char *message, void *user);
+
+/* Parallel loop hook. The library calls fn(ctx, begin, end) over [0, count) split
+ * into chunks; the caller's job system may run chunks on any threads. NULL = serial. */
+typedef void (*rad_task_fn)(void *ctx, size_t begin, size_t end);
+typedef void (*rad_parallel_for_fn)(rad_task_fn fn, void *ctx, size_t count, void *user);
+
+typedef struct rad_hooks {
+    rad_allocator allocator;
+    rad_log_fn log;              /* optional */
+    void *log_user;
+    rad_parallel_for_fn parallel_for; /* optional */
+    void *parallel_user;
+} rad_hooks;
+
+/* Progress: stage is a static string ("voxelize", "form_factors", "transfer", ...),
+ * fraction in [0,1]. Return non-zero to cancel (the call then returns RAD_ERROR_CANCELLED). */
+typedef int (*rad_progress_fn)(const char *stage, double fraction, void *user);
+
+/* ------------------------------------------------------------ scene */
+typedef struct rad_material {
+    float albedo[3];   /* diffuse reflectance, each in [0,1) */
+    float emission[3]; /* emitted radiance, >= 0 */
+} rad_material;
+
+typedef struct rad_scene_desc {
+    const float *positions;              /* 3 floats per vertex */
+    size_t vertex_count;
+    const uint32_t *indices;             /* 3 per triangle */
+    size_t triangle_count;
+    const uint32_t *triangle_materials;  /* one per triangle; NULL = all material 0 */
+    const rad_material *materials;
+    size_t material_count;
+    rad_hooks hooks;
+} rad_scene_desc;
+
+typedef struct rad_scene rad_scene;
+
+typedef struct rad_scene_info {
+    size_t triangle_count;        /* usable triangles kept */
+    size_t degenerate_triangles;  /* zero-area triangles skipped */
+    size_t emissive_triangles;
+    size_t material_count;
+    float bounds_min[3], bounds_max[3];
+    double total_area;
+} rad_scene_info;
+
+/* Copies the input. Zero-area triangles are skipped and counted. */
+rad_result rad_scene_create(const rad_scene_desc *desc, rad_scene **out_scene);
+void rad_scene_destroy(rad_scene *scene);
+rad_result rad_scene_get_info(const rad_scene *scene, rad_scene_info *info);
+
+/* Ray queries against the scene's triangles (exact, with an internal BVH). */
+typedef struct rad_hit {
+    float t;            /* distance along dir (dir need not be unit: t in dir units) */
+    uint32_t triangle;  /* index among the kept triangles; UINT32_MAX = miss */
+    float u, v;         /* barycentrics of vertex 1 and 2 */
+} rad_hit;
+/* count rays: origins/dirs 3 floats each; tmax may be NULL (infinite). */
+rad_result rad_scene_intersect(const rad_scene *scene, size_t count, const float *origins,
+                               const float *dirs, const float *tmax, rad_hit *hits);
+/* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
+rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
+                                  float normal[3], rad_material *material);
+
+/* ------------------------------------------------------------ visibility */
+/* A visibility oracle for segments. For i in [0,count): blocked[i] = 1 when the open
+ * segment from[i] -> to[i] (3 floats each) hits geometry, else 0. Must be thread-safe. */
+typedef struct rad_visibility_callback {
+    void (*occluded)(void *user, size_t count, const float *from, const float *to,
+                     uint8_t *blocked);
+    void *user;
+} rad_visibility_callback;
+
+enum {
+    RAD_VISIBILITY_DEFAULT = 0, /* = RAD_VISIBILITY_BVH */
+    RAD_VISIBILITY_VOXEL = 1,   /* 3D-DDA through the patch occupancy grid (approximate) */
+    RAD_VISIBILITY_BVH = 2,     /* exact triangles, internal BVH */
+    RAD_VISIBILITY_NONE = 3,    /* everything visible (only for convex scenes and tests) */
+    RAD_VISIBILITY_CUSTOM = 4   /* the caller's callback (e.g. ext/embree) */
+};
+
+/* ------------------------------------------------------------ view factors */
+/* Area-weighted form factor between two sets of the scene's triangles (with occlusion by
+ * the whole scene): F = (1/A_from) integral over 'from' of the point-to-'to' form factor.
+ * Each point-to-triangle term is Lambert's exact contour integral; occlusion is the visible
+ * fraction of rays to the 'to' set, finely subdivided. Masks are indexed by the triangle
+ * indices given to rad_scene_create (degenerate ones included). */
+typedef struct rad_view_factor_desc {
+    const uint8_t *from_mask;
+    const uint8_t *to_mask;
+    uint32_t samples;      /* sample points on 'from'; 0 = 4096 */
+    uint32_t to_pieces;    /* sub-triangles on 'to' for visibility; 0 = 1024 */
+    int visibility;        /* RAD_VISIBILITY_DEFAULT/BVH, NONE or CUSTOM */
+    rad_visibility_callback custom_visibility;
+} rad_view_factor_desc;
+rad_result rad_scene_view_factor(const rad_scene *scene, const rad_view_factor_desc *desc,
+                                 double *F);
+
+/* ------------------------------------------------------------ bake */
+#define RAD_BOUNCES_INFINITE 0xFFFFFFFFu
+
+typedef struct rad_bake_desc {
+    const rad_scene *scene;
+    float voxel_size;          /* > 0: cell size in scene units; 0: chosen from target_patches */
+    uint32_t target_patches;   /* used when voxel_size == 0; 0 = 1024 */
+    uint32_t bounces;          /* k >= 1, or RAD_BOUNCES_INFINITE; 0 = infinite */
+    int visibility;            /* RAD_VISIBILITY_* */
+    rad_visibility_callback custom_visibility; /* used with RAD_VISIBILITY_CUSTOM */
+    uint32_t samples_per_patch;/* form-factor sample points per patch; 0 = 16 */
+    int keep_form_factors;     /* keep F (needed for the naive k-bounce variant) */
+    uint64_t max_memory;       /* refuse when the estimate exceeds this many bytes; 0 = no limit */
+    float camera[7];           /* optional metadata saved with the bake: eye xyz, target xyz, fov deg */
+    rad_progress_fn progress;
+    void *progress_user;
+    rad_hooks hooks;
+} rad_bake_desc;
+
+typedef struct rad_bake rad_bake;
+
+typedef struct rad_bake_info {
+    uint32_t patch_count;
+    float voxel_size;
+    uint32_t grid[3];
+    float grid_origin[3];
+    uint32_t bounces;            /* RAD_BOUNCES_INFINITE for the exact sum */
+    uint32_t samples_total;      /* form-factor sample points over all patches */
+    uint64_t bytes_s;            /* bytes of float RGB S */
+    uint64_t bytes_f;            /* bytes of float F, 0 when not kept */
+    double max_row_sum;          /* max_i sum_j F_ij */
+    double spectral_radius;      /* estimate of rho(F diag(rho)), max over channels */
+    uint64_t rays_traced;        /* visibility segments tested during the bake */
+    float camera[7];
+    int has_camera;
+} rad_bake_info;
+
+/* The whole preprocess: voxelize, form factors, transfer matrix. */
+rad_result rad_bake_create(const rad_bake_desc *desc, rad_bake **out_bake);
+void rad_bake_destroy(rad_bake *bake);
+rad_result rad_bake_get_info(const rad_bake *bake, rad_bake_info *info);
+/* The scene baked (owned by the bake; valid until rad_bake_destroy). */
+const rad_scene *rad_bake_scene(const rad_bake *bake);
+
+typedef struct rad_patch {
+    float position[3]; /* area-weighted centroid of the surface inside the voxel */
+    float normal[3];   /* area-weighted unit normal */
+    float area;
+    float albedo[3];   /* area-weighted */
+    float emission[3]; /* area-weighted radiance */
+    uint32_t voxel[3];
+    uint32_t axis;     /* 0..5 = +x, -x, +y, -y, +z, -z */
+} rad_patch;
+/* Size query: patches == NULL returns the count in *count. */
+rad_result rad_bake_get_patches(const rad_bake *bake, rad_patch *patches, size_t capacity,
+                                size_t *count);
+
+/* ------------------------------------------------------------ matrix view */
+enum {
+    RAD_MATRIX_RGB_F32 = 1,           /* S, three row-major planes n*n */
+    RAD_MATRIX_FORM_FACTORS_F32 = 2,  /* F (one plane) + rho: naive k-bounce per multiply */
+    RAD_MATRIX_BC1 = 3                /* compressed S (reserved for the compression module) */
+};
+
+typedef struct rad_matrix {
+    uint32_t kind;
+    uint32_t n;
+    /* RAD_MATRIX_RGB_F32 */
+    const float *rgb[3];
+    /* RAD_MATRIX_FORM_FACTORS_F32: y = sum_{i=1..bounces} (F diag(rho))^i x */
+    const float *f;
+    const float *rho;        /* 3 per patch, interleaved */
+    uint32_t bounces;
+    /* RAD_MATRIX_BC1 (compression module) */
+    const void *blocks;
+    size_t block_bytes;
+    const void *outliers;
+    size_t outlier_count;
+} rad_matrix;
+
+/* A view into the bake's own storage (valid until rad_bake_destroy). */
+rad_result rad_bake_get_matrix(const rad_bake *bake, uint32_t kind, rad_matrix *matrix);
+
+/* Reference multiply on the CPU in double accumulation (for tests and error measures). */
+rad_result rad_matrix_multiply_reference(const rad_matrix *matrix, const float *x, double *y);
+
+/* Exact infinite-bounce indirect light in double precision: solves
+ * (I - F diag(rho)) (d + y) = d for y, given direct d. Needs keep_form_factors. */
+rad_result rad_bake_solve_exact(const rad_bake *bake, const float *direct, double *indirect);
+
+/* ------------------------------------------------------------ lights, direct light */
+enum { RAD_LIGHT_POINT = 1, RAD_LIGHT_SPOT = 2 };
+typedef struct rad_light {
+    uint32_t type;
+    float position[3];
+    float direction[3];   /* spot: axis (need not be unit) */
+    float intensity[3];   /* radiant intensity W/sr, RGB, >= 0 */
+    float inner_angle_deg;/* spot: full intensity inside (half-angle) */
+    float outer_angle_deg;/* spot: zero outside (half-angle); smooth in between */
+} rad_light;
+
+typedef struct rad_direct_desc {
+    const rad_light *lights;
+    size_t light_count;
+    int skip_emitters;         /* non-zero: ignore the scene's emissive triangles */
+    uint32_t emitter_samples;  /* stratified samples per emissive triangle; 0 = 16 */
+    int visibility;            /* RAD_VISIBILITY_* for shadows (VOXEL means BVH here) */
+    rad_visibility_callback custom_visibility;
+} rad_direct_desc;
+
+/* Direct irradiance on every patch (3*n floats), averaged over the patch's sample points. */
+rad_result rad_bake_direct(const rad_bake *bake, const rad_direct_desc *desc, float *direct);
+
+/* Direct irradiance at arbitrary surface points (position, unit normal), count*3 out.
+ * Used per shading point in renders. seed decorrelates the stratification. */
+rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *desc, size_t count,
+                               const float *positions, const float *normals, uint32_t seed,
+                               float *irradiance);
+
+/* Transfer back to the original mesh: irradiance at any surface point, interpolated from
+ * patches of matching orientation on the same side of the surface (no leaks through walls).
+ * patch_values: 3*n, out: 3*count. Works per vertex or per shading point. */
+rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
+                           const float *normals, const float *patch_values, float *out);
+
+/* ------------------------------------------------------------ files (.radb) */
+/* Writes to a temporary file then renames: no partial file, the old file stays on failure. */
+rad_result rad_bake_save(const rad_bake *bake, const char *path);
+/* Size query: buffer == NULL returns the size in *size. */
+rad_result rad_bake_save_memory(const rad_bake *bake, void *buffer, size_t capacity, size_t *size);
+rad_result rad_bake_load(const char *path, const rad_hooks *hooks, rad_bake **out_bake);
+rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *hooks,
+                                rad_bake **out_bake);
+
+/* ------------------------------------------------------------ devices (backends) */
+enum {
+    RAD_BACKEND_AUTO = 0,
+    RAD_BACKEND_CPU = 1,
+    RAD_BACKEND_GL = 2,
+    RAD_BACKEND_VK = 3,
+    RAD_BACKEND_CL = 4
+};
+/* Non-zero when the backend was compiled into this build. */
+int rad_backend_compiled(int backend);
+const char *rad_backend_name(int backend);   /* "cpu", "gl", ... or "unknown" */
+int rad_backend_from_name(const char *name); /* -1 when unknown */
+
+typedef struct rad_device_desc {
+    int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts, else CPU */
+    rad_hooks hooks;
+} rad_device_desc;
+
+typedef struct rad_device rad_device;
+
+rad_result rad_device_create(const rad_device_desc *desc, rad_device **out_device);
+void rad_device_destroy(rad_device *device);
+int rad_device_backend(const rad_device *device);
+/* Copies the matrix to the device (once). */
+rad_result rad_device_upload_matrix(rad_device *device, const rad_matrix *matrix);
+rad_result rad_device_upload_vector(rad_device *device, const float *x);  /* 3*n */
+rad_result rad_device_multiply(rad_device *device);
+rad_result rad_device_read_back(rad_device *device, float *y);             /* 3*n */
+/* upload_vector + multiply + read_back. */
+rad_result rad_device_relight(rad_device *device, const float *direct, float *indirect);
+
+#ifdef __cplusplus
+}
+#endif
+#endif /* RAD_H */

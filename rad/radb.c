@@ -1,0 +1,706 @@
+/* radb.c - the .radb bake file: magic, version, a section table with sizes and CRC-32s.
+ *
+ * Layout (all integers and floats little-endian, IEEE-754 binary32):
+ *   header  64 bytes: magic "RADB\r\n\x1a\n", u32 version, u32 header_size (64),
+ *           u32 section_count, u32 flags (0), u64 file_size, u32 header_crc (CRC-32 of the
+ *           64 header bytes with this field zeroed), 28 bytes zero.
+ *   table   section_count entries of 32 bytes: u32 type, u32 flags, u64 offset, u64 size,
+ *           u32 crc32 (of the section bytes), u32 reserved (0).
+ *   data    sections, each 8-byte aligned, in table order, non-overlapping.
+ * Readers validate every size with overflow-checked arithmetic before use; unknown section
+ * types are skipped (forward-compatible additions), a newer major version is refused. */
+#include "internal.h"
+
+#include <stdio.h>
+#include <string.h>
+
+#define RAD__RADB_VERSION 1u
+#define RAD__RADB_HEADER 64u
+#define RAD__RADB_ENTRY 32u
+#define RAD__RADB_MAX_SECTIONS 64u
+
+enum {
+    RAD__SEC_INFO = 1,     /* bake info: fixed fields */
+    RAD__SEC_SCENE = 2,    /* triangles, materials */
+    RAD__SEC_PATCHES = 3,  /* per-patch arrays */
+    RAD__SEC_SAMPLES = 4,  /* per-patch sample points */
+    RAD__SEC_S_F32 = 5,    /* three n*n float planes */
+    RAD__SEC_F_F32 = 6     /* n*n float form factors (optional) */
+};
+
+static const unsigned char rad__magic[8] = {'R', 'A', 'D', 'B', '\r', '\n', 0x1a, '\n'};
+
+/* ------------------------------------------------------------ CRC-32 (IEEE, reflected) */
+uint32_t rad__crc32(uint32_t crc, const void *data, size_t size)
+{
+    const unsigned char *p = (const unsigned char *)data;
+    crc = ~crc;
+    while (size--) {
+        int k;
+        crc ^= *p++;
+        for (k = 0; k < 8; ++k) crc = (crc >> 1) ^ (0xEDB88320u & (0u - (crc & 1u)));
+    }
+    return ~crc;
+}
+
+/* ------------------------------------------------------------ byte sinks */
+typedef struct rad__sink {
+    int (*write)(struct rad__sink *s, const void *p, size_t n); /* 0 = ok */
+    FILE *file;
+    unsigned char *buf;
+    size_t cap, pos;
+    uint32_t crc;
+    int crc_only;
+} rad__sink;
+
+static int rad__sink_mem(rad__sink *s, const void *p, size_t n)
+{
+    if (s->crc_only) {
+        s->crc = rad__crc32(s->crc, p, n);
+        s->pos += n;
+        return 0;
+    }
+    if (n > s->cap - s->pos) return 1;
+    memcpy(s->buf + s->pos, p, n);
+    s->pos += n;
+    return 0;
+}
+
+static int rad__sink_file(rad__sink *s, const void *p, size_t n)
+{
+    if (fwrite(p, 1, n, s->file) != n) return 1;
+    s->pos += n;
+    return 0;
+}
+
+static void rad__le32(unsigned char *b, uint32_t v)
+{
+    b[0] = (unsigned char)v;
+    b[1] = (unsigned char)(v >> 8);
+    b[2] = (unsigned char)(v >> 16);
+    b[3] = (unsigned char)(v >> 24);
+}
+
+static void rad__le64(unsigned char *b, uint64_t v)
+{
+    rad__le32(b, (uint32_t)v);
+    rad__le32(b + 4, (uint32_t)(v >> 32));
+}
+
+static uint32_t rad__rd32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
+}
+
+static uint64_t rad__rd64(const unsigned char *b)
+{
+    return (uint64_t)rad__rd32(b) | ((uint64_t)rad__rd32(b + 4) << 32);
+}
+
+static float rad__f32_from_bits(uint32_t u)
+{
+    float f;
+    memcpy(&f, &u, 4);
+    return f;
+}
+
+static uint32_t rad__bits_from_f32(float f)
+{
+    uint32_t u;
+    memcpy(&u, &f, 4);
+    return u;
+}
+
+/* Writes count 32-bit words (float or uint32 storage) as little-endian, through a buffer. */
+static int rad__put_words(rad__sink *s, const void *data, size_t count)
+{
+    unsigned char buf[4096];
+    const unsigned char *src = (const unsigned char *)data;
+    while (count) {
+        size_t m = count < sizeof buf / 4 ? count : sizeof buf / 4, i;
+        for (i = 0; i < m; ++i) {
+            uint32_t w;
+            memcpy(&w, src + 4 * i, 4);
+            rad__le32(buf + 4 * i, w);
+        }
+        if (s->write(s, buf, 4 * m)) return 1;
+        src += 4 * m;
+        count -= m;
+    }
+    return 0;
+}
+
+static int rad__put_u32(rad__sink *s, uint32_t v)
+{
+    unsigned char b[4];
+    rad__le32(b, v);
+    return s->write(s, b, 4);
+}
+
+static int rad__put_f32(rad__sink *s, float v)
+{
+    return rad__put_u32(s, rad__bits_from_f32(v));
+}
+
+static int rad__put_u64(rad__sink *s, uint64_t v)
+{
+    unsigned char b[8];
+    rad__le64(b, v);
+    return s->write(s, b, 8);
+}
+
+static int rad__put_zeros(rad__sink *s, size_t n)
+{
+    static const unsigned char z[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+    while (n) {
+        size_t m = n < 8 ? n : 8;
+        if (s->write(s, z, m)) return 1;
+        n -= m;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------ section writers */
+#define RAD__INFO_WORDS 32u
+
+static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
+{
+    const rad__patches *p = &b->patches;
+    size_t n = p->n, nn = n * n;
+    uint32_t i;
+    int k;
+    switch (type) {
+    case RAD__SEC_INFO: {
+        const rad_bake_info *in = &b->info;
+        int e = 0;
+        e |= rad__put_u32(s, in->patch_count);
+        e |= rad__put_f32(s, p->h);
+        for (k = 0; k < 3; ++k) e |= rad__put_u32(s, p->dims[k]);
+        for (k = 0; k < 3; ++k) e |= rad__put_f32(s, p->origin[k]);
+        e |= rad__put_u32(s, in->bounces);
+        e |= rad__put_u32(s, p->sample_count);
+        e |= rad__put_u64(s, in->rays_traced);
+        e |= rad__put_f32(s, (float)in->max_row_sum);
+        e |= rad__put_f32(s, (float)in->spectral_radius);
+        for (k = 0; k < 7; ++k) e |= rad__put_f32(s, in->camera[k]);
+        e |= rad__put_u32(s, (uint32_t)in->has_camera);
+        e |= rad__put_u32(s, b->F ? 1u : 0u);
+        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 24));
+        return e;
+    }
+    case RAD__SEC_SCENE: {
+        const rad_scene *sc = b->scene;
+        int e = 0;
+        e |= rad__put_u32(s, sc->tri_count);
+        e |= rad__put_u32(s, sc->material_count);
+        e |= rad__put_words(s, sc->tri_verts, (size_t)sc->tri_count * 9);
+        e |= rad__put_words(s, sc->tri_material, sc->tri_count);
+        for (i = 0; i < sc->material_count; ++i) {
+            e |= rad__put_words(s, sc->materials[i].albedo, 3);
+            e |= rad__put_words(s, sc->materials[i].emission, 3);
+        }
+        return e;
+    }
+    case RAD__SEC_PATCHES: {
+        int e = 0;
+        e |= rad__put_u32(s, p->n);
+        e |= rad__put_words(s, p->pos, 3 * n);
+        e |= rad__put_words(s, p->nrm, 3 * n);
+        e |= rad__put_words(s, p->area, n);
+        e |= rad__put_words(s, p->albedo, 3 * n);
+        e |= rad__put_words(s, p->emission, 3 * n);
+        e |= rad__put_words(s, p->cell, n);
+        for (i = 0; i < p->n; ++i) e |= rad__put_u32(s, p->axis[i]);
+        return e;
+    }
+    case RAD__SEC_SAMPLES: {
+        int e = 0;
+        e |= rad__put_u32(s, p->sample_count);
+        e |= rad__put_words(s, p->sample_begin, n + 1);
+        e |= rad__put_words(s, p->sample_pos, 3 * (size_t)p->sample_count);
+        e |= rad__put_words(s, p->sample_nrm, 3 * (size_t)p->sample_count);
+        e |= rad__put_words(s, p->sample_area, p->sample_count);
+        return e;
+    }
+    case RAD__SEC_S_F32:
+        for (k = 0; k < 3; ++k)
+            if (rad__put_words(s, b->S[k], nn)) return 1;
+        return 0;
+    case RAD__SEC_F_F32:
+        return rad__put_words(s, b->F, nn);
+    default:
+        return 1;
+    }
+}
+
+static uint64_t rad__section_size(const rad_bake *b, int type)
+{
+    const rad__patches *p = &b->patches;
+    uint64_t n = p->n, ns = p->sample_count;
+    switch (type) {
+    case RAD__SEC_INFO: return 4u * RAD__INFO_WORDS;
+    case RAD__SEC_SCENE: return 8u + (uint64_t)b->scene->tri_count * 40u + (uint64_t)b->scene->material_count * 24u;
+    case RAD__SEC_PATCHES: return 4u + n * 4u * (3 + 3 + 1 + 3 + 3 + 1 + 1);
+    case RAD__SEC_SAMPLES: return 4u + (n + 1) * 4u + ns * 28u;
+    case RAD__SEC_S_F32: return 12u * n * n;
+    case RAD__SEC_F_F32: return 4u * n * n;
+    default: return 0;
+    }
+}
+
+typedef struct rad__layout {
+    int count;
+    int type[8];
+    uint64_t offset[8], size[8];
+    uint32_t crc[8];
+    uint64_t total;
+} rad__layout;
+
+static rad_result rad__plan(const rad_bake *b, rad__layout *L)
+{
+    static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_PATCHES, RAD__SEC_SAMPLES,
+                                RAD__SEC_S_F32, RAD__SEC_F_F32};
+    uint64_t off;
+    int i;
+    memset(L, 0, sizeof *L);
+    for (i = 0; i < 6; ++i) {
+        if (order[i] == RAD__SEC_F_F32 && !b->F) continue;
+        L->type[L->count++] = order[i];
+    }
+    off = RAD__RADB_HEADER + (uint64_t)L->count * RAD__RADB_ENTRY;
+    for (i = 0; i < L->count; ++i) {
+        rad__sink crc;
+        memset(&crc, 0, sizeof crc);
+        crc.write = rad__sink_mem;
+        crc.crc_only = 1;
+        off = (off + 7u) & ~(uint64_t)7u;
+        L->offset[i] = off;
+        L->size[i] = rad__section_size(b, L->type[i]);
+        if (rad__write_section(&crc, b, L->type[i])) return RAD_ERROR_INVALID_ARGUMENT;
+        if (crc.pos != L->size[i]) return RAD_ERROR_FORMAT; /* writer and size table disagree */
+        L->crc[i] = crc.crc;
+        off += L->size[i];
+    }
+    L->total = off;
+    return RAD_OK;
+}
+
+static int rad__emit(rad__sink *s, const rad_bake *b, const rad__layout *L)
+{
+    unsigned char h[RAD__RADB_HEADER];
+    int i;
+    memset(h, 0, sizeof h);
+    memcpy(h, rad__magic, 8);
+    rad__le32(h + 8, RAD__RADB_VERSION);
+    rad__le32(h + 12, RAD__RADB_HEADER);
+    rad__le32(h + 16, (uint32_t)L->count);
+    rad__le32(h + 20, 0);
+    rad__le64(h + 24, L->total);
+    rad__le32(h + 32, rad__crc32(0, h, sizeof h));
+    if (s->write(s, h, sizeof h)) return 1;
+    for (i = 0; i < L->count; ++i) {
+        unsigned char e[RAD__RADB_ENTRY];
+        memset(e, 0, sizeof e);
+        rad__le32(e, (uint32_t)L->type[i]);
+        rad__le64(e + 8, L->offset[i]);
+        rad__le64(e + 16, L->size[i]);
+        rad__le32(e + 24, L->crc[i]);
+        if (s->write(s, e, sizeof e)) return 1;
+    }
+    for (i = 0; i < L->count; ++i) {
+        if (rad__put_zeros(s, (size_t)(L->offset[i] - s->pos))) return 1;
+        if (rad__write_section(s, b, L->type[i])) return 1;
+    }
+    return 0;
+}
+
+rad_result rad_bake_save_memory(const rad_bake *b, void *buffer, size_t capacity, size_t *size)
+{
+    rad__layout L;
+    rad__sink s;
+    rad_result r;
+    if (!b || !size) return RAD_ERROR_INVALID_ARGUMENT;
+    r = rad__plan(b, &L);
+    if (r) return r;
+    if (L.total > (uint64_t)(size_t)-1) return RAD_ERROR_LIMIT;
+    *size = (size_t)L.total;
+    if (!buffer) return RAD_OK;
+    if (capacity < L.total) return RAD_ERROR_SIZE_MISMATCH;
+    memset(&s, 0, sizeof s);
+    s.write = rad__sink_mem;
+    s.buf = (unsigned char *)buffer;
+    s.cap = capacity;
+    return rad__emit(&s, b, &L) ? RAD_ERROR_IO : RAD_OK;
+}
+
+rad_result rad_bake_save(const rad_bake *b, const char *path)
+{
+    rad__layout L;
+    rad__sink s;
+    rad_result r;
+    char tmp[4096];
+    size_t len;
+    FILE *f;
+    int bad;
+    if (!b || !path) return RAD_ERROR_INVALID_ARGUMENT;
+    len = strlen(path);
+    if (len == 0 || len + 8 >= sizeof tmp) return RAD_ERROR_INVALID_ARGUMENT;
+    r = rad__plan(b, &L);
+    if (r) return r;
+    memcpy(tmp, path, len);
+    memcpy(tmp + len, ".tmp", 5);
+    f = fopen(tmp, "wb");
+    if (!f) return RAD_ERROR_IO;
+    memset(&s, 0, sizeof s);
+    s.write = rad__sink_file;
+    s.file = f;
+    bad = rad__emit(&s, b, &L);
+    bad |= fflush(f) != 0;
+    bad |= ferror(f) != 0;
+    bad |= fclose(f) != 0;
+    if (bad) {
+        remove(tmp);
+        return RAD_ERROR_IO;
+    }
+#ifdef _WIN32
+    remove(path); /* rename does not replace on Windows */
+#endif
+    if (rename(tmp, path) != 0) {
+        remove(tmp);
+        return RAD_ERROR_IO;
+    }
+    return RAD_OK;
+}
+
+/* ------------------------------------------------------------ reading */
+typedef struct rad__cursor {
+    const unsigned char *p;
+    uint64_t left;
+} rad__cursor;
+
+static int rad__take(rad__cursor *c, uint64_t bytes, const unsigned char **out)
+{
+    if (bytes > c->left) return 0;
+    *out = c->p;
+    c->p += bytes;
+    c->left -= bytes;
+    return 1;
+}
+
+static int rad__get_u32(rad__cursor *c, uint32_t *v)
+{
+    const unsigned char *b;
+    if (!rad__take(c, 4, &b)) return 0;
+    *v = rad__rd32(b);
+    return 1;
+}
+
+static int rad__get_f32(rad__cursor *c, float *v)
+{
+    uint32_t u;
+    if (!rad__get_u32(c, &u)) return 0;
+    *v = rad__f32_from_bits(u);
+    return 1;
+}
+
+/* Allocates and reads count 32-bit words. */
+static rad_result rad__get_words(const rad_hooks *hooks, rad__cursor *c, uint64_t count, void **out)
+{
+    const unsigned char *b;
+    unsigned char *dst;
+    uint64_t i;
+    size_t bytes;
+    if (count > ((uint64_t)(size_t)-1) / 4u) return RAD_ERROR_LIMIT;
+    if (!rad__take(c, count * 4u, &b)) return RAD_ERROR_FORMAT;
+    if (!rad__mul_size((size_t)count, 4, &bytes)) return RAD_ERROR_LIMIT;
+    dst = (unsigned char *)rad__alloc(hooks, bytes);
+    if (!dst) return RAD_ERROR_OUT_OF_MEMORY;
+    for (i = 0; i < count; ++i) {
+        uint32_t w = rad__rd32(b + 4 * i);
+        memcpy(dst + 4 * i, &w, 4);
+    }
+    *out = dst;
+    return RAD_OK;
+}
+
+static int rad__all_finite(const float *v, uint64_t count)
+{
+    uint64_t i;
+    for (i = 0; i < count; ++i)
+        if (!rad__isfinite(v[i])) return 0;
+    return 1;
+}
+
+rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *hooks_in,
+                                rad_bake **out)
+{
+    const unsigned char *d = (const unsigned char *)data;
+    unsigned char h[RAD__RADB_HEADER];
+    rad_hooks hooks;
+    rad_bake *b = NULL;
+    uint32_t version, hsize, count, i, n = 0, has_f = 0;
+    uint64_t fsize, prev_end;
+    const unsigned char *sec[8] = {0};
+    uint64_t secsize[8] = {0};
+    uint64_t order_off[RAD__RADB_MAX_SECTIONS];
+    uint64_t order_end[RAD__RADB_MAX_SECTIONS];
+    rad_result r = RAD_ERROR_FORMAT;
+    rad__cursor c;
+    int k;
+
+    if (!out || (!data && size)) return RAD_ERROR_INVALID_ARGUMENT;
+    *out = NULL;
+    memset(&hooks, 0, sizeof hooks);
+    if (hooks_in) hooks = *hooks_in;
+    if (size < 8 || memcmp(d, rad__magic, 8) != 0) return size < 8 ? RAD_ERROR_TRUNCATED : RAD_ERROR_FORMAT;
+    if (size < RAD__RADB_HEADER) return RAD_ERROR_TRUNCATED;
+    memcpy(h, d, sizeof h);
+    version = rad__rd32(h + 8);
+    hsize = rad__rd32(h + 12);
+    count = rad__rd32(h + 16);
+    fsize = rad__rd64(h + 24);
+    rad__le32(h + 32, 0);
+    if (rad__crc32(0, h, sizeof h) != rad__rd32(d + 32)) return RAD_ERROR_CRC;
+    if (version > RAD__RADB_VERSION) return RAD_ERROR_VERSION;
+    if (version == 0 || hsize != RAD__RADB_HEADER || rad__rd32(h + 20) != 0) return RAD_ERROR_FORMAT;
+    if (count == 0 || count > RAD__RADB_MAX_SECTIONS) return RAD_ERROR_FORMAT;
+    if (fsize > size) return RAD_ERROR_TRUNCATED;
+    if (fsize < size) return RAD_ERROR_FORMAT; /* trailing bytes: not what we wrote */
+    if ((uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY > fsize) return RAD_ERROR_TRUNCATED;
+
+    /* Section table: bounds, alignment, no overlap, CRCs. */
+    for (i = 0; i < count; ++i) {
+        const unsigned char *e = d + RAD__RADB_HEADER + (size_t)i * RAD__RADB_ENTRY;
+        uint32_t type = rad__rd32(e);
+        uint64_t off = rad__rd64(e + 8), sz = rad__rd64(e + 16);
+        uint32_t j;
+        if (rad__rd32(e + 4) != 0 || rad__rd32(e + 28) != 0) return RAD_ERROR_FORMAT;
+        if (off < (uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY) return RAD_ERROR_FORMAT;
+        if (off > fsize || sz > fsize - off) return RAD_ERROR_TRUNCATED;
+        for (j = 0; j < i; ++j)
+            if (off < order_end[j] && order_off[j] < off + sz) return RAD_ERROR_FORMAT;
+        order_off[i] = off;
+        order_end[i] = off + sz;
+        if (rad__crc32(0, d + off, (size_t)sz) != rad__rd32(e + 24)) return RAD_ERROR_CRC;
+        if (type >= 1 && type <= 6) {
+            if (sec[type]) return RAD_ERROR_FORMAT; /* duplicate */
+            sec[type] = d + off;
+            secsize[type] = sz;
+        }
+    }
+    prev_end = 0;
+    (void)prev_end;
+    for (k = RAD__SEC_INFO; k <= RAD__SEC_S_F32; ++k)
+        if (!sec[k]) return RAD_ERROR_FORMAT;
+
+    b = (rad_bake *)rad__calloc(&hooks, 1, sizeof *b);
+    if (!b) return RAD_ERROR_OUT_OF_MEMORY;
+    b->hooks = hooks;
+
+    /* INFO */
+    {
+        rad__patches *p = &b->patches;
+        rad_bake_info *in = &b->info;
+        const unsigned char *q;
+        float mrs, sr;
+        uint32_t has_cam, rays_lo, rays_hi;
+        c.p = sec[RAD__SEC_INFO];
+        c.left = secsize[RAD__SEC_INFO];
+        if (c.left != 4u * RAD__INFO_WORDS) goto bad;
+        rad__get_u32(&c, &n);
+        rad__get_f32(&c, &p->h);
+        for (k = 0; k < 3; ++k) rad__get_u32(&c, &p->dims[k]);
+        for (k = 0; k < 3; ++k) rad__get_f32(&c, &p->origin[k]);
+        rad__get_u32(&c, &in->bounces);
+        rad__get_u32(&c, &p->sample_count);
+        rad__get_u32(&c, &rays_lo);
+        rad__get_u32(&c, &rays_hi);
+        rad__get_f32(&c, &mrs);
+        rad__get_f32(&c, &sr);
+        for (k = 0; k < 7; ++k) rad__get_f32(&c, &in->camera[k]);
+        rad__get_u32(&c, &has_cam);
+        rad__get_u32(&c, &has_f);
+        if (!rad__take(&c, c.left, &q)) goto bad;
+        in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
+        in->max_row_sum = mrs;
+        in->spectral_radius = sr;
+        in->has_camera = has_cam ? 1 : 0;
+        if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1) goto bad;
+        if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
+            !rad__all_finite(in->camera, 7))
+            goto bad;
+        if (p->dims[0] == 0 || p->dims[1] == 0 || p->dims[2] == 0 ||
+            (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)
+            goto bad;
+        if (in->bounces == 0) goto bad;
+        if ((uint64_t)n * n * 12u != secsize[RAD__SEC_S_F32]) goto bad;
+        if (has_f ? (!sec[RAD__SEC_F_F32] || (uint64_t)n * n * 4u != secsize[RAD__SEC_F_F32])
+                  : sec[RAD__SEC_F_F32] != NULL)
+            goto bad;
+        p->n = n;
+    }
+    /* SCENE */
+    {
+        rad_scene *s;
+        uint32_t tc, mc;
+        uint64_t need;
+        c.p = sec[RAD__SEC_SCENE];
+        c.left = secsize[RAD__SEC_SCENE];
+        if (!rad__get_u32(&c, &tc) || !rad__get_u32(&c, &mc)) goto bad;
+        if (tc == 0 || mc == 0 || tc > 0x7fffffffu || mc > 0x7fffffffu) goto bad;
+        need = (uint64_t)tc * 40u + (uint64_t)mc * 24u;
+        if (need != c.left) goto bad;
+        s = (rad_scene *)rad__calloc(&hooks, 1, sizeof *s);
+        if (!s) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
+        b->scene = s;
+        s->hooks = hooks;
+        s->tri_count = tc;
+        s->material_count = mc;
+        if ((r = rad__get_words(&hooks, &c, (uint64_t)tc * 9u, (void **)&s->tri_verts))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, tc, (void **)&s->tri_material))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, (uint64_t)mc * 6u, (void **)&s->materials))) goto fail;
+        r = RAD_ERROR_FORMAT;
+        if (!rad__all_finite(s->tri_verts, (uint64_t)tc * 9u)) goto bad;
+        if (!rad__all_finite((const float *)s->materials, (uint64_t)mc * 6u)) goto bad;
+        for (i = 0; i < tc; ++i)
+            if (s->tri_material[i] >= mc) goto bad;
+        /* Re-derive normals, areas, emitters and the BVH through the validating constructor. */
+        {
+            rad_scene *v = NULL;
+            r = rad__scene_clone(s, &hooks, &v);
+            if (r == RAD_ERROR_OUT_OF_MEMORY) goto fail;
+            if (r) { r = RAD_ERROR_FORMAT; goto fail; }
+            if (v->tri_count != tc) {
+                rad_scene_destroy(v);
+                goto bad;
+            }
+            rad_scene_destroy(s);
+            b->scene = v;
+        }
+    }
+    /* PATCHES */
+    {
+        rad__patches *p = &b->patches;
+        uint32_t n2, *ax = NULL;
+        uint64_t ncells = (uint64_t)p->dims[0] * p->dims[1] * p->dims[2];
+        c.p = sec[RAD__SEC_PATCHES];
+        c.left = secsize[RAD__SEC_PATCHES];
+        if (!rad__get_u32(&c, &n2) || n2 != n) goto bad;
+        if (c.left != (uint64_t)n * 4u * 15u) goto bad;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->pos))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->nrm))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, n, (void **)&p->area))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->albedo))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->emission))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, n, (void **)&p->cell))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, n, (void **)&ax))) goto fail;
+        p->axis = (uint8_t *)rad__calloc(&hooks, n, 1);
+        if (!p->axis) { rad__free(&hooks, ax); r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
+        r = RAD_ERROR_FORMAT;
+        for (i = 0; i < n; ++i) {
+            if (ax[i] > 5 || p->cell[i] >= ncells) { rad__free(&hooks, ax); goto bad; }
+            p->axis[i] = (uint8_t)ax[i];
+        }
+        rad__free(&hooks, ax);
+        if (!rad__all_finite(p->pos, 3u * (uint64_t)n) || !rad__all_finite(p->nrm, 3u * (uint64_t)n) ||
+            !rad__all_finite(p->area, n) || !rad__all_finite(p->albedo, 3u * (uint64_t)n) ||
+            !rad__all_finite(p->emission, 3u * (uint64_t)n))
+            goto bad;
+        for (i = 0; i < 3 * n; ++i)
+            if (p->albedo[i] < 0.0f || p->albedo[i] >= 1.0f || p->emission[i] < 0.0f) goto bad;
+        for (i = 0; i < n; ++i)
+            if (!(p->area[i] > 0.0f)) goto bad;
+        r = rad__patches_index(&hooks, p);
+        if (r == RAD_ERROR_OUT_OF_MEMORY) goto fail;
+        if (r) { r = RAD_ERROR_FORMAT; goto fail; }
+        b->rho = (float *)rad__calloc(&hooks, n, 3 * sizeof(float));
+        if (!b->rho) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
+        memcpy(b->rho, p->albedo, (size_t)n * 3 * sizeof(float));
+    }
+    /* SAMPLES */
+    {
+        rad__patches *p = &b->patches;
+        uint32_t ns;
+        c.p = sec[RAD__SEC_SAMPLES];
+        c.left = secsize[RAD__SEC_SAMPLES];
+        if (!rad__get_u32(&c, &ns) || ns != p->sample_count || ns == 0 || ns > 0x7fffffffu) goto bad;
+        if (c.left != ((uint64_t)n + 1u) * 4u + (uint64_t)ns * 28u) goto bad;
+        if ((r = rad__get_words(&hooks, &c, (uint64_t)n + 1u, (void **)&p->sample_begin))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_pos))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_nrm))) goto fail;
+        if ((r = rad__get_words(&hooks, &c, ns, (void **)&p->sample_area))) goto fail;
+        r = RAD_ERROR_FORMAT;
+        if (p->sample_begin[0] != 0 || p->sample_begin[n] != ns) goto bad;
+        for (i = 0; i < n; ++i)
+            if (p->sample_begin[i + 1] < p->sample_begin[i]) goto bad;
+        if (!rad__all_finite(p->sample_pos, 3u * (uint64_t)ns) ||
+            !rad__all_finite(p->sample_nrm, 3u * (uint64_t)ns) || !rad__all_finite(p->sample_area, ns))
+            goto bad;
+    }
+    /* MATRICES */
+    {
+        size_t nn = (size_t)n * n;
+        c.p = sec[RAD__SEC_S_F32];
+        c.left = secsize[RAD__SEC_S_F32];
+        for (k = 0; k < 3; ++k) {
+            if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->S[k]))) goto fail;
+            if (!rad__all_finite(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+        }
+        if (has_f) {
+            c.p = sec[RAD__SEC_F_F32];
+            c.left = secsize[RAD__SEC_F_F32];
+            if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->F))) goto fail;
+            if (!rad__all_finite(b->F, nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+        }
+        b->info.patch_count = n;
+        b->info.voxel_size = b->patches.h;
+        for (k = 0; k < 3; ++k) {
+            b->info.grid[k] = b->patches.dims[k];
+            b->info.grid_origin[k] = b->patches.origin[k];
+        }
+        b->info.samples_total = b->patches.sample_count;
+        b->info.bytes_s = (uint64_t)nn * 12u;
+        b->info.bytes_f = has_f ? (uint64_t)nn * 4u : 0u;
+    }
+    *out = b;
+    return RAD_OK;
+bad:
+    r = RAD_ERROR_FORMAT;
+fail:
+    rad_bake_destroy(b);
+    return r;
+}
+
+rad_result rad_bake_load(const char *path, const rad_hooks *hooks_in, rad_bake **out)
+{
+    rad_hooks hooks;
+    FILE *f;
+    long len;
+    unsigned char *buf;
+    rad_result r;
+    size_t got;
+    if (!path || !out) return RAD_ERROR_INVALID_ARGUMENT;
+    *out = NULL;
+    memset(&hooks, 0, sizeof hooks);
+    if (hooks_in) hooks = *hooks_in;
+    f = fopen(path, "rb");
+    if (!f) return RAD_ERROR_IO;
+    if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
+        fclose(f);
+        return RAD_ERROR_IO;
+    }
+    buf = (unsigned char *)rad__alloc(&hooks, (size_t)len + 1u);
+    if (!buf) {
+        fclose(f);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    got = fread(buf, 1, (size_t)len, f);
+    fclose(f);
+    if (got != (size_t)len) {
+        rad__free(&hooks, buf);
+        return RAD_ERROR_IO;
+    }
+    r = rad_bake_load_memory(buf, got, &hooks, out);
+    rad__free(&hooks, buf);
+    return r;
+}

@@ -1,0 +1,1222 @@
+/* main.c - the `rad` command-line tool.
+ * Exit status: 0 success, 1 error (one line on stderr), 2 bad usage. */
+#include "image.h"
+#include "obj.h"
+#include "rad.h"
+#include "render.h"
+#include "sceneio.h"
+#include "threads.h"
+#ifdef RAD_HAVE_EMBREE
+#include "rad_embree.h"
+#endif
+
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <time.h>
+#include <unistd.h>
+
+#define EXIT_USAGE 2
+#define MAX_LIGHTS 64
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static int fail(const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "rad: error: ");
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, "\n");
+    return 1;
+}
+
+static int usage_error(const char *cmd, const char *fmt, ...)
+{
+    va_list ap;
+    fprintf(stderr, "rad %s: ", cmd);
+    va_start(ap, fmt);
+    vfprintf(stderr, fmt, ap);
+    va_end(ap);
+    fprintf(stderr, " (see 'rad %s --help')\n", cmd);
+    return EXIT_USAGE;
+}
+
+/* ------------------------------------------------------------ argument helpers */
+static int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
+{
+    char *end;
+    unsigned long v;
+    if (!s || !*s || *s == '-') return 0;
+    errno = 0;
+    v = strtoul(s, &end, 10);
+    if (errno || *end || v < lo || v > hi) return 0;
+    *out = (uint32_t)v;
+    return 1;
+}
+
+static int parse_float(const char *s, float *out)
+{
+    char *end;
+    double v;
+    if (!s || !*s) return 0;
+    errno = 0;
+    v = strtod(s, &end);
+    if (errno || *end || !isfinite(v) || fabs(v) > 3.0e38) return 0;
+    *out = (float)v;
+    return 1;
+}
+
+/* Parses "a,b,c" into n floats. */
+static int parse_vec(const char *s, int n, float *out)
+{
+    char buf[256];
+    char *tok, *save = NULL;
+    int i = 0;
+    if (!s || strlen(s) >= sizeof buf) return 0;
+    strcpy(buf, s);
+    for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (i >= n || !parse_float(tok, &out[i])) return 0;
+        i++;
+    }
+    return i == n;
+}
+
+/* Splits s at ':' into at most max fields (in place). */
+static int split_colon(char *s, char **fields, int max)
+{
+    int n = 0;
+    char *p = s;
+    while (n < max) {
+        fields[n++] = p;
+        p = strchr(p, ':');
+        if (!p) break;
+        *p++ = '\0';
+    }
+    return p ? -1 : n;
+}
+
+/* point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B */
+static int parse_light(const char *arg, rad_light *l)
+{
+    char buf[512];
+    char *f[8];
+    int n;
+    if (strlen(arg) >= sizeof buf) return 0;
+    strcpy(buf, arg);
+    n = split_colon(buf, f, 8);
+    memset(l, 0, sizeof *l);
+    if (n == 3 && strcmp(f[0], "point") == 0) {
+        l->type = RAD_LIGHT_POINT;
+        return parse_vec(f[1], 3, l->position) && parse_vec(f[2], 3, l->intensity);
+    }
+    if (n == 6 && strcmp(f[0], "spot") == 0) {
+        l->type = RAD_LIGHT_SPOT;
+        return parse_vec(f[1], 3, l->position) && parse_vec(f[2], 3, l->direction) &&
+               parse_float(f[3], &l->inner_angle_deg) && parse_float(f[4], &l->outer_angle_deg) &&
+               parse_vec(f[5], 3, l->intensity);
+    }
+    return 0;
+}
+
+/* EX,EY,EZ:TX,TY,TZ:FOV */
+static int parse_camera(const char *arg, rad_camera *c)
+{
+    char buf[512];
+    char *f[4];
+    if (strlen(arg) >= sizeof buf) return 0;
+    strcpy(buf, arg);
+    if (split_colon(buf, f, 4) != 3) return 0;
+    c->up[0] = 0.0f;
+    c->up[1] = 1.0f;
+    c->up[2] = 0.0f;
+    return parse_vec(f[0], 3, c->eye) && parse_vec(f[1], 3, c->target) && parse_float(f[2], &c->fov_deg) &&
+           c->fov_deg > 0.0f && c->fov_deg < 180.0f;
+}
+
+static int ends_with(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcmp(s + a - b, suffix) == 0;
+}
+
+static int wants_help(int argc, char **argv)
+{
+    int i;
+    for (i = 0; i < argc; ++i)
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) return 1;
+    return 0;
+}
+
+/* ------------------------------------------------------------ progress and stage timing */
+typedef struct stage_clock {
+    const char *names[8];
+    double start[8], seconds[8];
+    int count;
+    int bar;            /* draw a progress bar on stderr */
+    double t0, last_draw;
+} stage_clock;
+
+static int stage_index(stage_clock *sc, const char *stage)
+{
+    int i;
+    for (i = 0; i < sc->count; ++i)
+        if (strcmp(sc->names[i], stage) == 0) return i;
+    return -1;
+}
+
+static int on_progress(const char *stage, double fraction, void *user)
+{
+    stage_clock *sc = (stage_clock *)user;
+    double t = now_s();
+    int i = stage_index(sc, stage);
+    if (i < 0 && sc->count < 8) {
+        /* A new stage ends the previous one. */
+        if (sc->count > 0) sc->seconds[sc->count - 1] = t - sc->start[sc->count - 1];
+        i = sc->count++;
+        sc->names[i] = stage;
+        sc->start[i] = t;
+    }
+    if (i >= 0) sc->seconds[i] = t - sc->start[i];
+    if (sc->bar && (t - sc->last_draw > 0.1 || fraction >= 1.0) && t - sc->t0 > 1.0) {
+        int w = 30, k, fill = (int)(fraction * w + 0.5);
+        double el = t - sc->start[i >= 0 ? i : 0];
+        double eta = fraction > 0.01 ? el * (1.0 - fraction) / fraction : 0.0;
+        fprintf(stderr, "\r%-13s [", stage);
+        for (k = 0; k < w; ++k) fputc(k < fill ? '#' : '.', stderr);
+        fprintf(stderr, "] %3.0f%%  ETA %5.1fs ", 100.0 * fraction, eta);
+        fflush(stderr);
+        sc->last_draw = t;
+    }
+    return 0;
+}
+
+static double stage_seconds(const stage_clock *sc, const char *stage)
+{
+    int i;
+    for (i = 0; i < sc->count; ++i)
+        if (strcmp(sc->names[i], stage) == 0) return sc->seconds[i];
+    return 0.0;
+}
+
+/* ------------------------------------------------------------ visibility choice */
+static int visibility_from_name(const char *s)
+{
+    if (strcmp(s, "voxel") == 0) return RAD_VISIBILITY_VOXEL;
+    if (strcmp(s, "bvh") == 0) return RAD_VISIBILITY_BVH;
+    if (strcmp(s, "none") == 0) return RAD_VISIBILITY_NONE;
+    if (strcmp(s, "embree") == 0) return RAD_VISIBILITY_CUSTOM;
+    return -1;
+}
+
+static const char *default_visibility(void)
+{
+#ifdef RAD_HAVE_EMBREE
+    return "embree";
+#else
+    return "bvh";
+#endif
+}
+
+typedef struct cli_rays {
+#ifdef RAD_HAVE_EMBREE
+    rad_embree *embree;
+#endif
+    int use_embree;
+} cli_rays;
+
+/* Sets up Embree for a scene when asked for. */
+static int rays_open(cli_rays *cr, const rad_scene *scene, int want_embree, rad_visibility_callback *vis)
+{
+    memset(cr, 0, sizeof *cr);
+    if (!want_embree) return 0;
+#ifdef RAD_HAVE_EMBREE
+    {
+        rad_result r = rad_embree_create(scene, &cr->embree);
+        if (r) return fail("embree: %s", rad_result_string(r));
+        cr->use_embree = 1;
+        if (vis) *vis = rad_embree_visibility(cr->embree);
+        return 0;
+    }
+#else
+    (void)scene;
+    (void)vis;
+    return fail("--visibility embree: this build has no Embree (install libembree-dev and rebuild, or use bvh|voxel)");
+#endif
+}
+
+static void rays_close(cli_rays *cr)
+{
+#ifdef RAD_HAVE_EMBREE
+    rad_embree_destroy(cr->embree);
+#endif
+    memset(cr, 0, sizeof *cr);
+}
+
+#ifdef RAD_HAVE_EMBREE
+static rad_result embree_intersect_cb(void *user, size_t count, const float *o, const float *d,
+                                      const float *tmax, rad_hit *hits)
+{
+    return rad_embree_intersect((rad_embree *)user, count, o, d, tmax, hits);
+}
+#endif
+
+/* ------------------------------------------------------------ shared relight pieces */
+typedef struct relight_result {
+    uint32_t n;
+    float *direct, *indirect;
+    double t_direct, t_upload, t_multiply_median, t_multiply_min, t_multiply_max, t_render;
+    int backend;
+} relight_result;
+
+static int cmp_double(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int backend, int repeat,
+                           const rad_hooks *hooks, relight_result *rr)
+{
+    rad_device_desc dev_desc;
+    rad_device *dev = NULL;
+    rad_matrix m;
+    rad_bake_info info;
+    rad_result r;
+    double t, times[1000];
+    int i;
+    rad_bake_get_info(bake, &info);
+    memset(rr, 0, sizeof *rr);
+    rr->n = info.patch_count;
+    rr->direct = calloc((size_t)rr->n * 3, sizeof(float));
+    rr->indirect = calloc((size_t)rr->n * 3, sizeof(float));
+    if (!rr->direct || !rr->indirect) return fail("out of memory");
+    t = now_s();
+    r = rad_bake_direct(bake, dd, rr->direct);
+    if (r) return fail("direct light: %s", rad_result_string(r));
+    rr->t_direct = now_s() - t;
+    memset(&dev_desc, 0, sizeof dev_desc);
+    dev_desc.backend = backend;
+    dev_desc.hooks = *hooks;
+    r = rad_device_create(&dev_desc, &dev);
+    if (r) return fail("backend '%s': %s", rad_backend_name(backend), rad_result_string(r));
+    rr->backend = rad_device_backend(dev);
+    rad_bake_get_matrix(bake, RAD_MATRIX_RGB_F32, &m);
+    t = now_s();
+    r = rad_device_upload_matrix(dev, &m);
+    rr->t_upload = now_s() - t;
+    if (r) {
+        rad_device_destroy(dev);
+        return fail("upload matrix: %s", rad_result_string(r));
+    }
+    if (repeat < 1) repeat = 1;
+    if (repeat > 1000) repeat = 1000;
+    for (i = 0; i < repeat; ++i) {
+        t = now_s();
+        r = rad_device_relight(dev, rr->direct, rr->indirect);
+        times[i] = now_s() - t;
+        if (r) {
+            rad_device_destroy(dev);
+            return fail("relight: %s", rad_result_string(r));
+        }
+    }
+    qsort(times, (size_t)repeat, sizeof(double), cmp_double);
+    rr->t_multiply_median = times[repeat / 2];
+    rr->t_multiply_min = times[0];
+    rr->t_multiply_max = times[repeat - 1];
+    rad_device_destroy(dev);
+    return 0;
+}
+
+static void relight_result_free(relight_result *rr)
+{
+    free(rr->direct);
+    free(rr->indirect);
+    memset(rr, 0, sizeof *rr);
+}
+
+static int write_image(const char *path, int w, int h, const float *rgb, float exposure)
+{
+    rad_result r;
+    if (ends_with(path, ".hdr")) r = rad_image_write_hdr(path, w, h, rgb);
+    else if (ends_with(path, ".png")) {
+        if (!(exposure > 0.0f)) exposure = rad_image_auto_exposure(w, h, rgb);
+        r = rad_image_write_png(path, w, h, rgb, exposure);
+    } else {
+        return fail("%s: image must end in .png or .hdr", path);
+    }
+    if (r) return fail("%s: %s (%s)", path, rad_result_string(r), rad_image_last_error());
+    return 0;
+}
+
+static int render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
+                        const rad_camera *cam, int w, int h, int spp, cli_rays *cr, float **out, double *secs)
+{
+    rad_render_desc rd;
+    rad_result r;
+    double t = now_s();
+    float *rgb = calloc((size_t)w * h * 3, sizeof(float));
+    if (!rgb) return fail("out of memory for a %dx%d image", w, h);
+    memset(&rd, 0, sizeof rd);
+    rd.bake = bake;
+    rd.direct = dd;
+    rd.patch_indirect = indirect;
+    rd.include_direct = 1;
+    rd.camera = *cam;
+    rd.width = w;
+    rd.height = h;
+    rd.spp = spp;
+#ifdef RAD_HAVE_EMBREE
+    if (cr && cr->use_embree) {
+        rd.intersect = embree_intersect_cb;
+        rd.intersect_user = cr->embree;
+    }
+#else
+    (void)cr;
+#endif
+    r = rad_render(&rd, rgb);
+    if (r) {
+        free(rgb);
+        return fail("render: %s", rad_result_string(r));
+    }
+    *secs = now_s() - t;
+    *out = rgb;
+    return 0;
+}
+
+static int write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect)
+{
+    size_t n, i;
+    rad_patch *p;
+    FILE *f;
+    char tmp[4096];
+    if (rad_bake_get_patches(bake, NULL, 0, &n)) return fail("patches");
+    p = calloc(n ? n : 1, sizeof *p);
+    if (!p) return fail("out of memory");
+    rad_bake_get_patches(bake, p, n, &n);
+    if (strlen(path) + 8 > sizeof tmp) {
+        free(p);
+        return fail("%s: path too long", path);
+    }
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    f = fopen(tmp, "w");
+    if (!f) {
+        free(p);
+        return fail("%s: cannot write: %s", path, strerror(errno));
+    }
+    fprintf(f, "patch,x,y,z,nx,ny,nz,area,direct_r,direct_g,direct_b,indirect_r,indirect_g,indirect_b\n");
+    for (i = 0; i < n; ++i)
+        fprintf(f, "%lu,%.9g,%.9g,%.9g,%.6g,%.6g,%.6g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", (unsigned long)i,
+                p[i].position[0], p[i].position[1], p[i].position[2], p[i].normal[0], p[i].normal[1],
+                p[i].normal[2], p[i].area, direct[3 * i], direct[3 * i + 1], direct[3 * i + 2],
+                indirect[3 * i], indirect[3 * i + 1], indirect[3 * i + 2]);
+    free(p);
+    if (fclose(f) != 0 || rename(tmp, path) != 0) {
+        remove(tmp);
+        return fail("%s: write failed", path);
+    }
+    return 0;
+}
+
+/* JSON value for a bounce count: a number, or "inf". */
+static void fmt_bounces(char buf[32], uint32_t b)
+{
+    if (b == RAD_BOUNCES_INFINITE) strcpy(buf, "\"inf\"");
+    else snprintf(buf, 32, "%u", b);
+}
+
+/* ------------------------------------------------------------ rad bake */
+static const char *bake_help =
+    "usage: rad bake SCENE|cornell -o OUT.radb [options]\n"
+    "  Voxelizes the scene into patches, computes form factors and the multi-bounce\n"
+    "  transfer matrix S = sum_{i=1..k} (F diag(rho))^i, and saves it.\n"
+    "  -o, --output FILE       the .radb file to write (required)\n"
+    "  --patches N             target patch count (default 1024)\n"
+    "  --voxel H               voxel size in scene units (instead of --patches)\n"
+    "  --bounces K|inf         bounces in S (default inf: exact (I - F diag(rho))^-1 - I)\n"
+    "  --visibility V          voxel|bvh|embree|none (default: embree when built, else bvh)\n"
+    "  --samples N             sample points per patch for form factors (default 16)\n"
+    "  --no-form-factors       do not store F in the file (no naive variant, no exact check)\n"
+    "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
+    "  --threads N             worker threads (default: all cores)\n"
+    "  --quiet                 no progress bar\n"
+    "  --json                  machine-readable summary on stdout\n";
+
+typedef struct bake_opts {
+    const char *scene, *out;
+    uint32_t patches, samples, bounces;
+    float voxel;
+    const char *visibility;
+    int keep_f, json, quiet, threads;
+    double max_memory_mb;
+} bake_opts;
+
+static uint64_t physical_memory(void)
+{
+    long pages = sysconf(_SC_PHYS_PAGES), size = sysconf(_SC_PAGE_SIZE);
+    return (pages > 0 && size > 0) ? (uint64_t)pages * (uint64_t)size : 0;
+}
+
+static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o, int need_out)
+{
+    int i;
+    memset(o, 0, sizeof *o);
+    o->keep_f = 1;
+    o->visibility = default_visibility();
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i];
+        const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "-o") == 0 || strcmp(a, "--output") == 0) {
+            if (!v) return usage_error(cmd, "%s needs a file", a);
+            o->out = v; i++;
+        } else if (strcmp(a, "--patches") == 0) {
+            if (!parse_u32(v, 1, 1000000, &o->patches)) return usage_error(cmd, "--patches needs an integer in 1..1000000");
+            i++;
+        } else if (strcmp(a, "--voxel") == 0) {
+            if (!parse_float(v, &o->voxel) || !(o->voxel > 0.0f)) return usage_error(cmd, "--voxel needs a positive size");
+            i++;
+        } else if (strcmp(a, "--bounces") == 0) {
+            if (v && strcmp(v, "inf") == 0) o->bounces = RAD_BOUNCES_INFINITE;
+            else if (!parse_u32(v, 1, 1000000, &o->bounces)) return usage_error(cmd, "--bounces needs K >= 1 or inf");
+            i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || visibility_from_name(v) < 0) return usage_error(cmd, "--visibility must be voxel, bvh, embree or none");
+            o->visibility = v; i++;
+        } else if (strcmp(a, "--samples") == 0) {
+            if (!parse_u32(v, 1, 4096, &o->samples)) return usage_error(cmd, "--samples needs an integer in 1..4096");
+            i++;
+        } else if (strcmp(a, "--max-memory") == 0) {
+            float mb;
+            if (!parse_float(v, &mb) || !(mb > 0.0f)) return usage_error(cmd, "--max-memory needs a positive number of MB");
+            o->max_memory_mb = mb; i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            uint32_t t;
+            if (!parse_u32(v, 1, 64, &t)) return usage_error(cmd, "--threads needs 1..64");
+            o->threads = (int)t; i++;
+        } else if (strcmp(a, "--no-form-factors") == 0) {
+            o->keep_f = 0;
+        } else if (strcmp(a, "--json") == 0) {
+            o->json = 1;
+        } else if (strcmp(a, "--quiet") == 0) {
+            o->quiet = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return usage_error(cmd, "unknown option '%s'", a);
+        } else if (!o->scene) {
+            o->scene = a;
+        } else {
+            return usage_error(cmd, "unexpected argument '%s'", a);
+        }
+    }
+    if (o->patches && o->voxel > 0.0f) return usage_error(cmd, "give --patches or --voxel, not both");
+    if (need_out && !o->scene) return usage_error(cmd, "missing SCENE (an .obj file or 'cornell')");
+    if (need_out && !o->out) return usage_error(cmd, "missing -o OUT.radb");
+    return 0;
+}
+
+static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_bake **out_bake,
+                   stage_clock *sc, cli_rays *cr, double *t_load)
+{
+    rad_bake_desc bd;
+    rad_result r;
+    char err[512];
+    double t = now_s();
+    r = rad_cli_scene_load(o->scene, hooks, cs, err, sizeof err);
+    if (r) return fail("%s", err);
+    *t_load = now_s() - t;
+    memset(&bd, 0, sizeof bd);
+    bd.scene = cs->scene;
+    bd.voxel_size = o->voxel;
+    bd.target_patches = o->patches;
+    bd.bounces = o->bounces;
+    bd.visibility = visibility_from_name(o->visibility);
+    bd.samples_per_patch = o->samples;
+    bd.keep_form_factors = o->keep_f;
+    bd.max_memory = o->max_memory_mb > 0 ? (uint64_t)(o->max_memory_mb * 1e6) : physical_memory();
+    bd.camera[0] = cs->camera.eye[0];
+    bd.camera[1] = cs->camera.eye[1];
+    bd.camera[2] = cs->camera.eye[2];
+    bd.camera[3] = cs->camera.target[0];
+    bd.camera[4] = cs->camera.target[1];
+    bd.camera[5] = cs->camera.target[2];
+    bd.camera[6] = cs->camera.fov_deg;
+    bd.progress = on_progress;
+    bd.progress_user = sc;
+    bd.hooks = *hooks;
+    if (bd.visibility == RAD_VISIBILITY_CUSTOM) {
+        if (rays_open(cr, cs->scene, 1, &bd.custom_visibility)) return 1;
+    }
+    memset(sc, 0, sizeof *sc);
+    sc->bar = !o->quiet && isatty(2);
+    sc->t0 = now_s();
+    r = rad_bake_create(&bd, out_bake);
+    if (sc->bar && sc->t0 + 1.0 < now_s()) fprintf(stderr, "\n");
+    if (r == RAD_ERROR_LIMIT)
+        return fail("bake: %s (the matrices would exceed --max-memory %.0f MB; use fewer --patches)",
+                    rad_result_string(r), (double)bd.max_memory / 1e6);
+    if (r) return fail("bake: %s", rad_result_string(r));
+    return 0;
+}
+
+static int cmd_bake(int argc, char **argv)
+{
+    bake_opts o;
+    rad_hooks hooks;
+    rad_cli_scene cs;
+    rad_bake *bake = NULL;
+    stage_clock sc;
+    cli_rays cr;
+    rad_bake_info info;
+    rad_scene_info si;
+    double t_load = 0, t_save, t;
+    int rc, threads;
+    rad_result r;
+    if (wants_help(argc, argv)) {
+        fputs(bake_help, stdout);
+        return 0;
+    }
+    if ((rc = parse_bake_opts("bake", argc, argv, &o, 1))) return rc;
+    memset(&hooks, 0, sizeof hooks);
+    threads = o.threads ? o.threads : rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    memset(&cr, 0, sizeof cr);
+    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load);
+    if (rc) {
+        rad_cli_scene_free(&cs);
+        rays_close(&cr);
+        return rc;
+    }
+    t = now_s();
+    r = rad_bake_save(bake, o.out);
+    t_save = now_s() - t;
+    if (r) {
+        rc = fail("%s: cannot save: %s", o.out, rad_result_string(r));
+    } else {
+        rad_bake_get_info(bake, &info);
+        rad_scene_get_info(cs.scene, &si);
+        if (o.json) {
+            char bounces[32];
+            fmt_bounces(bounces, info.bounces);
+            printf("{\"command\":\"bake\",\"scene\":\"%s\",\"output\":\"%s\",\"triangles\":%lu,"
+                   "\"degenerate_triangles\":%lu,\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],"
+                   "\"bounces\":%s,\"visibility\":\"%s\",\"samples\":%u,\"rays\":%llu,"
+                   "\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
+                   "\"timings\":{\"load\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,\"transfer\":%.6f,\"save\":%.6f}}\n",
+                   o.scene, o.out, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
+                   info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
+                   bounces, o.visibility, info.samples_total, (unsigned long long)info.rays_traced,
+                   (unsigned long long)info.bytes_s, (unsigned long long)info.bytes_f, info.max_row_sum,
+                   info.spectral_radius, t_load, stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"),
+                   stage_seconds(&sc, "transfer"), t_save);
+        } else {
+            printf("baked %s -> %s: %u patches (voxel %.4g, grid %ux%ux%u), %s bounces, S %.1f MB, "
+                   "voxelize %.2fs, form factors %.2fs, transfer %.2fs\n",
+                   o.scene, o.out, info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
+                   info.bounces == RAD_BOUNCES_INFINITE ? "inf" : "k", (double)info.bytes_s / 1e6,
+                   stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"));
+        }
+    }
+    rad_bake_destroy(bake);
+    rays_close(&cr);
+    rad_cli_scene_free(&cs);
+    return rc;
+}
+
+/* ------------------------------------------------------------ rad relight */
+static const char *relight_help =
+    "usage: rad relight BAKE.radb [options]\n"
+    "  Direct light on the patches, indirect = S * direct on a backend, and optionally a\n"
+    "  render of the original mesh. Without --light the scene's own emitters light it.\n"
+    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
+    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    "  --no-emitters           ignore the scene's emissive surfaces\n"
+    "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
+    "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
+    "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
+    "  --backend B             cpu|gl|vk|cl|auto (default cpu)\n"
+    "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
+    "  --width W --height H    image size (default 256x256)\n"
+    "  --spp N                 samples per pixel (default 4)\n"
+    "  --exposure E            PNG exposure (default automatic)\n"
+    "  --repeat N              time N multiplies (median reported)\n"
+    "  --visibility V          bvh|embree for shadows (default: embree when built)\n"
+    "  --threads N             worker threads\n"
+    "  --json                  machine-readable summary on stdout\n";
+
+static int cmd_relight(int argc, char **argv)
+{
+    const char *bake_path = NULL, *images[4], *csv = NULL, *vis = default_visibility();
+    int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
+    int width = 256, height = 256, has_cam = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u;
+    float exposure = 0.0f;
+    rad_light lights[MAX_LIGHTS];
+    rad_camera cam;
+    rad_hooks hooks;
+    rad_bake *bake = NULL;
+    rad_bake_info info;
+    rad_direct_desc dd;
+    relight_result rr;
+    cli_rays cr;
+    rad_result r;
+    double t_load, t;
+    float *rgb = NULL;
+    double t_render = 0.0;
+    if (wants_help(argc, argv)) {
+        fputs(relight_help, stdout);
+        return 0;
+    }
+    memset(&cam, 0, sizeof cam);
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--light") == 0) {
+            if (!v || nlights >= MAX_LIGHTS || !parse_light(v, &lights[nlights]))
+                return usage_error("relight", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+            nlights++; i++;
+        } else if (strcmp(a, "--image") == 0) {
+            if (!v || nimages >= 4) return usage_error("relight", "--image needs a .png or .hdr path");
+            if (!ends_with(v, ".png") && !ends_with(v, ".hdr")) return usage_error("relight", "--image must end in .png or .hdr");
+            images[nimages++] = v; i++;
+        } else if (strcmp(a, "--patch-csv") == 0) {
+            if (!v) return usage_error("relight", "--patch-csv needs a path");
+            csv = v; i++;
+        } else if (strcmp(a, "--backend") == 0) {
+            backend = v ? rad_backend_from_name(v) : -1;
+            if (backend < 0) return usage_error("relight", "--backend must be cpu, gl, vk, cl or auto");
+            i++;
+        } else if (strcmp(a, "--camera") == 0) {
+            if (!v || !parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            has_cam = 1; i++;
+        } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
+            if (!parse_u32(v, 1, 8192, &u)) return usage_error("relight", "%s needs 1..8192", a);
+            if (a[2] == 'w') width = (int)u; else height = (int)u;
+            i++;
+        } else if (strcmp(a, "--spp") == 0) {
+            if (!parse_u32(v, 1, 1024, &spp)) return usage_error("relight", "--spp needs 1..1024");
+            i++;
+        } else if (strcmp(a, "--emitter-samples") == 0) {
+            if (!parse_u32(v, 1, 4096, &esamples)) return usage_error("relight", "--emitter-samples needs 1..4096");
+            i++;
+        } else if (strcmp(a, "--repeat") == 0) {
+            if (!parse_u32(v, 1, 1000, &repeat)) return usage_error("relight", "--repeat needs 1..1000");
+            i++;
+        } else if (strcmp(a, "--exposure") == 0) {
+            if (!parse_float(v, &exposure) || !(exposure > 0.0f)) return usage_error("relight", "--exposure needs a positive number");
+            i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0 && strcmp(v, "none") != 0))
+                return usage_error("relight", "--visibility must be bvh, embree or none");
+            vis = v; i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (!parse_u32(v, 1, 64, &u)) return usage_error("relight", "--threads needs 1..64");
+            i++;
+        } else if (strcmp(a, "--no-emitters") == 0) {
+            no_emit = 1;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return usage_error("relight", "unknown option '%s'", a);
+        } else if (!bake_path) {
+            bake_path = a;
+        } else {
+            return usage_error("relight", "unexpected argument '%s'", a);
+        }
+    }
+    if (!bake_path) return usage_error("relight", "missing BAKE.radb");
+    memset(&hooks, 0, sizeof hooks);
+    threads = rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    t = now_s();
+    r = rad_bake_load(bake_path, &hooks, &bake);
+    if (r) return fail("%s: %s", bake_path, rad_result_string(r));
+    t_load = now_s() - t;
+    rad_bake_get_info(bake, &info);
+    if (!has_cam) {
+        if (info.has_camera) {
+            memcpy(cam.eye, info.camera, sizeof cam.eye);
+            memcpy(cam.target, info.camera + 3, sizeof cam.target);
+            cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
+            cam.fov_deg = info.camera[6];
+        } else {
+            rad_scene_info si;
+            rad_scene_get_info(rad_bake_scene(bake), &si);
+            cam = rad_camera_frame(si.bounds_min, si.bounds_max);
+        }
+    }
+    memset(&dd, 0, sizeof dd);
+    dd.lights = lights;
+    dd.light_count = (size_t)nlights;
+    dd.skip_emitters = no_emit;
+    dd.emitter_samples = esamples;
+    dd.visibility = strcmp(vis, "none") == 0 ? RAD_VISIBILITY_NONE : RAD_VISIBILITY_BVH;
+    if (rays_open(&cr, rad_bake_scene(bake), strcmp(vis, "embree") == 0, &dd.custom_visibility)) {
+        rad_bake_destroy(bake);
+        return 1;
+    }
+    if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
+    rc = compute_relight(bake, &dd, backend, (int)repeat, &hooks, &rr);
+    if (!rc && csv) rc = write_patch_csv(csv, bake, rr.direct, rr.indirect);
+    if (!rc && nimages) {
+        rc = render_image(bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, &rgb, &t_render);
+        for (i = 0; !rc && i < nimages; ++i) rc = write_image(images[i], width, height, rgb, exposure);
+    }
+    if (!rc) {
+        double sd[3] = {0, 0, 0}, si_[3] = {0, 0, 0};
+        uint32_t p;
+        int c;
+        for (p = 0; p < rr.n; ++p)
+            for (c = 0; c < 3; ++c) {
+                sd[c] += rr.direct[3 * p + c];
+                si_[c] += rr.indirect[3 * p + c];
+            }
+        if (json) {
+            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"lights\":%d,"
+                   "\"emitters\":%s,\"bytes_s\":%llu,\"direct_mean\":[%.9g,%.9g,%.9g],\"indirect_mean\":[%.9g,%.9g,%.9g],"
+                   "\"timings\":{\"load\":%.6f,\"direct\":%.6f,\"upload\":%.6f,\"multiply\":%.6f,"
+                   "\"multiply_min\":%.6f,\"multiply_max\":%.6f,\"render\":%.6f},\"repeat\":%u",
+                   bake_path, rr.n, rad_backend_name(rr.backend), nlights, no_emit ? "false" : "true",
+                   (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
+                   si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
+                   rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
+            printf(",\"images\":[");
+            for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
+            printf("]}\n");
+        } else {
+            printf("relit %s: %u patches on %s, direct %.3fs, multiply %.3f ms (median of %u), render %.2fs\n",
+                   bake_path, rr.n, rad_backend_name(rr.backend), rr.t_direct, rr.t_multiply_median * 1e3, repeat,
+                   t_render);
+        }
+    }
+    free(rgb);
+    relight_result_free(&rr);
+    rays_close(&cr);
+    rad_bake_destroy(bake);
+    return rc;
+}
+
+/* ------------------------------------------------------------ rad viewfactor */
+static const char *viewfactor_help =
+    "usage: rad viewfactor SCENE.obj|cornell --from GROUP --to GROUP [options]\n"
+    "  Area-weighted form factor from one o/g group to another, on the original triangles\n"
+    "  (exact point-to-triangle integrals, occlusion by the whole scene).\n"
+    "  --samples N      sample points on the 'from' group (default 4096)\n"
+    "  --visibility V   bvh|embree|none (default bvh)\n"
+    "  --json           {\"from\":...,\"to\":...,\"F\":..., \"F_reverse\":..., ...}\n";
+
+static int cmd_viewfactor(int argc, char **argv)
+{
+    const char *scene_arg = NULL, *from = NULL, *to = NULL, *vis = "bvh";
+    uint32_t samples = 4096;
+    int json = 0, i, gf, gt, rc = 0, threads;
+    rad_hooks hooks;
+    rad_cli_scene cs;
+    char err[512];
+    rad_result r;
+    uint8_t *mf, *mt;
+    rad_view_factor_desc vd;
+    double F = 0, Fr = 0, af = 0, at = 0, t;
+    cli_rays cr;
+    if (wants_help(argc, argv)) {
+        fputs(viewfactor_help, stdout);
+        return 0;
+    }
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--from") == 0) {
+            if (!v) return usage_error("viewfactor", "--from needs a group name");
+            from = v; i++;
+        } else if (strcmp(a, "--to") == 0) {
+            if (!v) return usage_error("viewfactor", "--to needs a group name");
+            to = v; i++;
+        } else if (strcmp(a, "--samples") == 0) {
+            if (!parse_u32(v, 1, 1u << 22, &samples)) return usage_error("viewfactor", "--samples needs 1..4194304");
+            i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || (strcmp(v, "bvh") && strcmp(v, "embree") && strcmp(v, "none")))
+                return usage_error("viewfactor", "--visibility must be bvh, embree or none");
+            vis = v; i++;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return usage_error("viewfactor", "unknown option '%s'", a);
+        } else if (!scene_arg) {
+            scene_arg = a;
+        } else {
+            return usage_error("viewfactor", "unexpected argument '%s'", a);
+        }
+    }
+    if (!scene_arg || !from || !to) return usage_error("viewfactor", "needs SCENE, --from GROUP and --to GROUP");
+    memset(&hooks, 0, sizeof hooks);
+    threads = rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    r = rad_cli_scene_load(scene_arg, &hooks, &cs, err, sizeof err);
+    if (r) return fail("%s", err);
+    gf = rad_obj_find_group(&cs.obj, from);
+    gt = rad_obj_find_group(&cs.obj, to);
+    if (gf < 0 || gt < 0) {
+        rc = fail("%s: no group named '%s'", scene_arg, gf < 0 ? from : to);
+        rad_cli_scene_free(&cs);
+        return rc;
+    }
+    mf = calloc(cs.obj.triangle_count, 1);
+    mt = calloc(cs.obj.triangle_count, 1);
+    if (!mf || !mt) {
+        free(mf); free(mt);
+        rad_cli_scene_free(&cs);
+        return fail("out of memory");
+    }
+    for (i = 0; i < (int)cs.obj.triangle_count; ++i) {
+        mf[i] = cs.obj.tri_group[i] == (uint32_t)gf;
+        mt[i] = cs.obj.tri_group[i] == (uint32_t)gt;
+    }
+    memset(&vd, 0, sizeof vd);
+    vd.samples = samples;
+    vd.visibility = strcmp(vis, "none") == 0 ? RAD_VISIBILITY_NONE : RAD_VISIBILITY_BVH;
+    if (rays_open(&cr, cs.scene, strcmp(vis, "embree") == 0, &vd.custom_visibility)) {
+        free(mf); free(mt);
+        rad_cli_scene_free(&cs);
+        return 1;
+    }
+    if (cr.use_embree) vd.visibility = RAD_VISIBILITY_CUSTOM;
+    t = now_s();
+    vd.from_mask = mf;
+    vd.to_mask = mt;
+    r = rad_scene_view_factor(cs.scene, &vd, &F);
+    if (!r) {
+        vd.from_mask = mt;
+        vd.to_mask = mf;
+        r = rad_scene_view_factor(cs.scene, &vd, &Fr);
+    }
+    t = now_s() - t;
+    if (r) {
+        rc = fail("viewfactor: %s", rad_result_string(r));
+    } else {
+        uint32_t k;
+        for (k = 0; k < cs.obj.triangle_count; ++k) {
+            const float *p = cs.obj.positions;
+            const uint32_t *ix = cs.obj.indices + 3 * k;
+            double e1[3], e2[3], c[3];
+            int q;
+            for (q = 0; q < 3; ++q) {
+                e1[q] = p[3 * ix[1] + q] - p[3 * ix[0] + q];
+                e2[q] = p[3 * ix[2] + q] - p[3 * ix[0] + q];
+            }
+            c[0] = e1[1] * e2[2] - e1[2] * e2[1];
+            c[1] = e1[2] * e2[0] - e1[0] * e2[2];
+            c[2] = e1[0] * e2[1] - e1[1] * e2[0];
+            if (mf[k]) af += 0.5 * sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+            if (mt[k]) at += 0.5 * sqrt(c[0] * c[0] + c[1] * c[1] + c[2] * c[2]);
+        }
+        if (json)
+            printf("{\"from\":\"%s\",\"to\":\"%s\",\"F\":%.9g,\"F_reverse\":%.9g,\"area_from\":%.9g,\"area_to\":%.9g,"
+                   "\"reciprocity_error\":%.3g,\"samples\":%u,\"visibility\":\"%s\",\"seconds\":%.4f}\n",
+                   from, to, F, Fr, af, at, (af * F - at * Fr) / (af * F > 0 ? af * F : 1.0), samples, vis, t);
+        else
+            printf("F(%s -> %s) = %.6f   F(%s -> %s) = %.6f   (A %.6g, %.6g; %.3fs)\n", from, to, F, to, from, Fr, af,
+                   at, t);
+    }
+    free(mf);
+    free(mt);
+    rays_close(&cr);
+    rad_cli_scene_free(&cs);
+    return rc;
+}
+
+/* ------------------------------------------------------------ rad info */
+static int cmd_info(int argc, char **argv)
+{
+    const char *path = NULL;
+    int json = 0, i;
+    rad_bake *bake;
+    rad_bake_info in;
+    rad_scene_info si;
+    rad_result r;
+    char bounces[32];
+    if (wants_help(argc, argv)) {
+        printf("usage: rad info BAKE.radb [--json]\n  Prints what a bake holds.\n");
+        return 0;
+    }
+    for (i = 0; i < argc; ++i) {
+        if (strcmp(argv[i], "--json") == 0) json = 1;
+        else if (argv[i][0] == '-' && argv[i][1]) return usage_error("info", "unknown option '%s'", argv[i]);
+        else if (!path) path = argv[i];
+        else return usage_error("info", "unexpected argument '%s'", argv[i]);
+    }
+    if (!path) return usage_error("info", "missing BAKE.radb");
+    r = rad_bake_load(path, NULL, &bake);
+    if (r) return fail("%s: %s", path, rad_result_string(r));
+    rad_bake_get_info(bake, &in);
+    rad_scene_get_info(rad_bake_scene(bake), &si);
+    fmt_bounces(bounces, in.bounces);
+    if (json)
+        printf("{\"file\":\"%s\",\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],\"bounces\":%s,"
+               "\"triangles\":%lu,\"samples\":%u,\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,"
+               "\"spectral_radius\":%.9g}\n",
+               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
+               bounces, (unsigned long)si.triangle_count,
+               in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
+               in.spectral_radius);
+    else
+        printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, S %.2f MB, F %.2f MB, "
+               "max row sum %.6f, spectral radius %.6f\n",
+               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
+               bounces, (unsigned long)si.triangle_count,
+               in.bytes_s / 1e6, in.bytes_f / 1e6, in.max_row_sum, in.spectral_radius);
+    rad_bake_destroy(bake);
+    return 0;
+}
+
+/* ------------------------------------------------------------ rad demo */
+static int mkdir_p(const char *dir)
+{
+    char buf[4096];
+    size_t i, n = strlen(dir);
+    if (n == 0 || n >= sizeof buf) return -1;
+    strcpy(buf, dir);
+    for (i = 1; i <= n; ++i)
+        if (buf[i] == '/' || buf[i] == '\0') {
+            char c = buf[i];
+            buf[i] = '\0';
+            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
+            buf[i] = c;
+        }
+    return 0;
+}
+
+static double rel_rms(const float *a, const double *ref, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        double d = a[i] - ref[i];
+        num += d * d;
+        den += ref[i] * ref[i];
+    }
+    return den > 0 ? sqrt(num / den) : sqrt(num);
+}
+
+static int cmd_demo(int argc, char **argv)
+{
+    const char *outdir = "build/demo";
+    bake_opts o;
+    int json = 0, i, rc, threads, backend = RAD_BACKEND_CPU, spp = 16;
+    char **rest = calloc((size_t)argc + 1, sizeof(char *));
+    int nrest = 0;
+    rad_hooks hooks;
+    rad_cli_scene cs;
+    rad_bake *bake = NULL, *loaded = NULL;
+    stage_clock sc;
+    cli_rays cr;
+    rad_bake_info info;
+    rad_direct_desc dd;
+    relight_result rr;
+    double t_load = 0, t_save, t_reload, t_exact, t_naive, err_s, err_naive, *exact, *naive;
+    char path_radb[4200], path_png[4200], path_hdr[4200], path_csv[4200];
+    float *rgb = NULL;
+    double t_render = 0;
+    rad_matrix fm;
+    rad_result r;
+    double t;
+    if (wants_help(argc, argv)) {
+        printf("usage: rad demo [--out DIR] [--patches N] [--backend B] [--spp N] [--json] [--quiet]\n"
+               "  Bakes and relights the built-in Cornell box; writes DIR/cornell.png, .hdr, .radb and\n"
+               "  patches.csv, and prints what each step did, how long it took, memory, and the error of\n"
+               "  the float S result against the exact solution in double precision.\n");
+        free(rest);
+        return 0;
+    }
+    if (!rest) return fail("out of memory");
+    for (i = 0; i < argc; ++i) {
+        if (strcmp(argv[i], "--out") == 0 && i + 1 < argc) outdir = argv[++i];
+        else if (strcmp(argv[i], "--json") == 0) json = 1;
+        else if (strcmp(argv[i], "--backend") == 0 && i + 1 < argc) {
+            backend = rad_backend_from_name(argv[++i]);
+            if (backend < 0) { free(rest); return usage_error("demo", "--backend must be cpu, gl, vk, cl or auto"); }
+        } else if (strcmp(argv[i], "--spp") == 0 && i + 1 < argc) {
+            uint32_t u;
+            if (!parse_u32(argv[++i], 1, 1024, &u)) { free(rest); return usage_error("demo", "--spp needs 1..1024"); }
+            spp = (int)u;
+        } else rest[nrest++] = argv[i];
+    }
+    rest[nrest++] = "cornell";
+    rc = parse_bake_opts("demo", nrest, rest, &o, 0);
+    free(rest);
+    if (rc) return rc;
+    if (!o.patches && !(o.voxel > 0.0f)) o.patches = 1500;
+    o.keep_f = 1;
+    if (mkdir_p(outdir) != 0) return fail("%s: cannot create directory: %s", outdir, strerror(errno));
+    snprintf(path_radb, sizeof path_radb, "%s/cornell.radb", outdir);
+    snprintf(path_png, sizeof path_png, "%s/cornell.png", outdir);
+    snprintf(path_hdr, sizeof path_hdr, "%s/cornell.hdr", outdir);
+    snprintf(path_csv, sizeof path_csv, "%s/patches.csv", outdir);
+    memset(&hooks, 0, sizeof hooks);
+    threads = o.threads ? o.threads : rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    memset(&cr, 0, sizeof cr);
+    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load);
+    if (rc) goto out;
+    t = now_s();
+    r = rad_bake_save(bake, path_radb);
+    t_save = now_s() - t;
+    if (r) { rc = fail("%s: %s", path_radb, rad_result_string(r)); goto out; }
+    /* Relight from the file, as an engine would. */
+    t = now_s();
+    r = rad_bake_load(path_radb, &hooks, &loaded);
+    t_reload = now_s() - t;
+    if (r) { rc = fail("%s: %s", path_radb, rad_result_string(r)); goto out; }
+    rad_bake_get_info(loaded, &info);
+    memset(&dd, 0, sizeof dd);
+    dd.emitter_samples = 16;
+    dd.visibility = RAD_VISIBILITY_BVH;
+    if (cr.use_embree) {
+        rays_close(&cr);
+    }
+    if (rays_open(&cr, rad_bake_scene(loaded), strcmp(o.visibility, "embree") == 0, &dd.custom_visibility)) {
+        rc = 1;
+        goto out;
+    }
+    if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
+    rc = compute_relight(loaded, &dd, backend, 21, &hooks, &rr);
+    if (rc) goto out;
+    exact = calloc((size_t)rr.n * 3, sizeof(double));
+    naive = calloc((size_t)rr.n * 3, sizeof(double));
+    if (!exact || !naive) { free(exact); free(naive); rc = fail("out of memory"); goto out_rr; }
+    t = now_s();
+    r = rad_bake_solve_exact(loaded, rr.direct, exact);
+    t_exact = now_s() - t;
+    if (r) { free(exact); free(naive); rc = fail("exact solve: %s", rad_result_string(r)); goto out_rr; }
+    rad_bake_get_matrix(loaded, RAD_MATRIX_FORM_FACTORS_F32, &fm);
+    fm.bounces = 8;
+    t = now_s();
+    rad_matrix_multiply_reference(&fm, rr.direct, naive);
+    t_naive = now_s() - t;
+    err_s = rel_rms(rr.indirect, exact, (size_t)rr.n * 3);
+    {
+        float *nf = malloc((size_t)rr.n * 3 * sizeof(float));
+        size_t k;
+        if (!nf) { free(exact); free(naive); rc = fail("out of memory"); goto out_rr; }
+        for (k = 0; k < (size_t)rr.n * 3; ++k) nf[k] = (float)naive[k];
+        err_naive = rel_rms(nf, exact, (size_t)rr.n * 3);
+        free(nf);
+    }
+    free(exact);
+    free(naive);
+    rc = write_patch_csv(path_csv, loaded, rr.direct, rr.indirect);
+    if (!rc) rc = render_image(loaded, &dd, rr.indirect, &cs.camera, 256, 256, spp, &cr, &rgb, &t_render);
+    if (!rc) rc = write_image(path_png, 256, 256, rgb, 0.0f);
+    if (!rc) rc = write_image(path_hdr, 256, 256, rgb, 0.0f);
+    if (!rc) {
+        double sd[3] = {0, 0, 0}, sI[3] = {0, 0, 0}, area = 0;
+        size_t np, k;
+        rad_patch *pp;
+        rad_bake_get_patches(loaded, NULL, 0, &np);
+        pp = calloc(np ? np : 1, sizeof *pp);
+        if (!pp) { rc = fail("out of memory"); goto out_rr; }
+        rad_bake_get_patches(loaded, pp, np, &np);
+        for (k = 0; k < np; ++k) {
+            int c;
+            area += pp[k].area;
+            for (c = 0; c < 3; ++c) {
+                sd[c] += pp[k].area * rr.direct[3 * k + c];
+                sI[c] += pp[k].area * rr.indirect[3 * k + c];
+            }
+        }
+        free(pp);
+        if (json) {
+            char bounces[32];
+            fmt_bounces(bounces, info.bounces);
+            printf("{\"command\":\"demo\",\"scene\":\"cornell\",\"patches\":%u,\"voxel_size\":%.9g,\"bounces\":%s,"
+                   "\"backend\":\"%s\",\"visibility\":\"%s\",\"bytes_s\":%llu,\"bytes_f\":%llu,\"rays\":%llu,"
+                   "\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
+                   "\"timings\":{\"load\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,\"transfer\":%.6f,\"save\":%.6f,"
+                   "\"reload\":%.6f,\"direct\":%.6f,\"upload\":%.6f,\"multiply\":%.6f,\"multiply_min\":%.6f,"
+                   "\"multiply_max\":%.6f,\"naive8\":%.6f,\"exact_solve\":%.6f,\"render\":%.6f},"
+                   "\"error_vs_exact\":{\"float_s\":%.6g,\"naive8\":%.6g},"
+                   "\"mean_direct\":[%.9g,%.9g,%.9g],\"mean_indirect\":[%.9g,%.9g,%.9g],"
+                   "\"images\":[\"%s\",\"%s\"],\"radb\":\"%s\",\"patch_csv\":\"%s\"}\n",
+                   info.patch_count, info.voxel_size, bounces, rad_backend_name(rr.backend), o.visibility,
+                   (unsigned long long)info.bytes_s, (unsigned long long)info.bytes_f,
+                   (unsigned long long)info.rays_traced, info.max_row_sum, info.spectral_radius, t_load,
+                   stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"),
+                   t_save, t_reload, rr.t_direct, rr.t_upload, rr.t_multiply_median, rr.t_multiply_min,
+                   rr.t_multiply_max, t_naive, t_exact, t_render, err_s, err_naive, sd[0] / area, sd[1] / area,
+                   sd[2] / area, sI[0] / area, sI[1] / area, sI[2] / area, path_png, path_hdr, path_radb, path_csv);
+        } else {
+            printf("rad demo: built-in Cornell box (measured data, holed ceiling), backend %s, visibility %s\n",
+                   rad_backend_name(rr.backend), o.visibility);
+            printf("  %-34s %10s  %s\n", "step", "time", "what");
+            printf("  %-34s %8.1f ms  %u patches, voxel %.1f mm, grid %ux%ux%u\n", "voxelize",
+                   stage_seconds(&sc, "voxelize") * 1e3, info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2]);
+            printf("  %-34s %8.1f ms  %llu visibility rays, max row sum %.4f\n", "form factors F",
+                   stage_seconds(&sc, "form_factors") * 1e3, (unsigned long long)info.rays_traced, info.max_row_sum);
+            printf("  %-34s %8.1f ms  S = (I - F diag(rho))^-1 - I, spectral radius %.4f\n", "transfer matrix S",
+                   stage_seconds(&sc, "transfer") * 1e3, info.spectral_radius);
+            printf("  %-34s %8.1f ms  %s (S %.1f MB + F %.1f MB)\n", "save + reload .radb", (t_save + t_reload) * 1e3,
+                   path_radb, info.bytes_s / 1e6, info.bytes_f / 1e6);
+            printf("  %-34s %8.1f ms  from the light, 16 shadow rays per emitter triangle\n", "direct light on patches",
+                   rr.t_direct * 1e3);
+            printf("  %-34s %8.3f ms  median of 21 (min %.3f, max %.3f)\n", "relight: indirect = S * direct",
+                   rr.t_multiply_median * 1e3, rr.t_multiply_min * 1e3, rr.t_multiply_max * 1e3);
+            printf("  %-34s %8.3f ms  8 products with F (float F, double sums)\n", "naive radiosity, 8 bounces", t_naive * 1e3);
+            printf("  %-34s %8.1f ms  LU in double, infinite bounces\n", "exact solve (reference)", t_exact * 1e3);
+            printf("  %-34s %8.1f ms  %s, %s (256x256, %d spp)\n", "render", t_render * 1e3, path_png, path_hdr, spp);
+            printf("  relative RMS error vs exact: float S %.2e, naive 8 bounces %.2e\n", err_s, err_naive);
+            printf("  area-mean irradiance: direct (%.4g %.4g %.4g), indirect (%.4g %.4g %.4g)\n", sd[0] / area,
+                   sd[1] / area, sd[2] / area, sI[0] / area, sI[1] / area, sI[2] / area);
+            printf("  memory: S %.1f MB float RGB, F %.1f MB\n", info.bytes_s / 1e6, info.bytes_f / 1e6);
+        }
+    }
+out_rr:
+    relight_result_free(&rr);
+out:
+    free(rgb);
+    rad_bake_destroy(bake);
+    rad_bake_destroy(loaded);
+    rays_close(&cr);
+    rad_cli_scene_free(&cs);
+    return rc;
+}
+
+/* ------------------------------------------------------------ main */
+static const char *main_help =
+    "rad - real-time radiosity with a precomputed multi-bounce transfer matrix\n"
+    "usage: rad COMMAND [options]   (rad COMMAND --help for each)\n"
+    "  demo        bake and relight the built-in Cornell box, print a table\n"
+    "  bake        scene -> .radb (voxel patches, form factors, transfer matrix)\n"
+    "  relight     .radb + lights -> per-patch light, images\n"
+    "  viewfactor  form factor between two groups of an OBJ\n"
+    "  info        what a .radb holds\n";
+
+int main(int argc, char **argv)
+{
+    const char *cmd;
+    if (argc < 2) {
+        fputs(main_help, stderr);
+        return EXIT_USAGE;
+    }
+    cmd = argv[1];
+    if (strcmp(cmd, "--help") == 0 || strcmp(cmd, "-h") == 0 || strcmp(cmd, "help") == 0) {
+        fputs(main_help, stdout);
+        return 0;
+    }
+    if (strcmp(cmd, "--version") == 0) {
+        printf("rad %d.%d.%d\n", RAD_VERSION_MAJOR, RAD_VERSION_MINOR, RAD_VERSION_PATCH);
+        return 0;
+    }
+    if (strcmp(cmd, "bake") == 0) return cmd_bake(argc - 2, argv + 2);
+    if (strcmp(cmd, "relight") == 0) return cmd_relight(argc - 2, argv + 2);
+    if (strcmp(cmd, "viewfactor") == 0) return cmd_viewfactor(argc - 2, argv + 2);
+    if (strcmp(cmd, "info") == 0) return cmd_info(argc - 2, argv + 2);
+    if (strcmp(cmd, "demo") == 0) return cmd_demo(argc - 2, argv + 2);
+    fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);
+    return EXIT_USAGE;
+}
