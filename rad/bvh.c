@@ -41,14 +41,27 @@ struct rad__bvh {
 };
 
 /* ------------------------------------------------------------------ build */
+/* Build records are partitioned in place (sequential memory at every level). */
+typedef struct rad__bvh_prim {
+    float lo[3];
+    uint32_t id;
+    float hi[3];
+    float pad;
+} rad__bvh_prim;
+
 typedef struct rad__bvh_task {
     uint32_t node, begin, end, depth;
+    float lo[3], hi[3];   /* bounds of the prims */
+    float clo[3], chi[3]; /* bounds of their centroids (stored as lo + hi, i.e. doubled) */
 } rad__bvh_task;
 
 typedef struct rad__bvh_bin {
     float lo[3], hi[3];
     uint32_t count;
 } rad__bvh_bin;
+
+#define RAD__MIN(a, b) ((a) < (b) ? (a) : (b))
+#define RAD__MAX(a, b) ((a) > (b) ? (a) : (b))
 
 static void rad__box_empty(float lo[3], float hi[3])
 {
@@ -67,24 +80,68 @@ static float rad__box_half_area(const float lo[3], const float hi[3])
 }
 
 /* Bin of a centroid coordinate; NaN-safe and clamped so every caller agrees. */
-static int rad__bin_of(float c, float cmin, float scale)
+static int rad__bin_of(float c, float cmin, float scale, int nb)
 {
     float f = (c - cmin) * scale;
-    if (f >= (float)RAD__BVH_BINS) return RAD__BVH_BINS - 1;
+    if (f >= (float)nb) return nb - 1;
     if (f > 0.0f) return (int)f;
     return 0;
+}
+
+/* Partitions [task->begin, task->end) at 'mid' (or by bin when axis >= 0) and fills the
+ * two child tasks' bounds in the same pass. */
+static uint32_t rad__bvh_partition(rad__bvh_prim *pr, const rad__bvh_task *task, int axis,
+                                   int split, float cmin, float bscale, int nb, rad__bvh_task *l,
+                                   rad__bvh_task *r)
+{
+    uint32_t i = task->begin, e = task->end, j, mid;
+    int k;
+    if (axis >= 0) {
+        while (i < e) {
+            if (rad__bin_of(pr[i].lo[axis] + pr[i].hi[axis], cmin, bscale, nb) < split) {
+                i++;
+            } else {
+                rad__bvh_prim t = pr[i];
+                pr[i] = pr[--e];
+                pr[e] = t;
+            }
+        }
+        mid = i;
+        if (mid == task->begin || mid == task->end) mid = task->begin + (task->end - task->begin) / 2;
+    } else {
+        mid = task->begin + (task->end - task->begin) / 2;
+    }
+    rad__box_empty(l->lo, l->hi);
+    rad__box_empty(l->clo, l->chi);
+    rad__box_empty(r->lo, r->hi);
+    rad__box_empty(r->clo, r->chi);
+    for (j = task->begin; j < task->end; ++j) {
+        rad__bvh_task *t = j < mid ? l : r;
+        for (k = 0; k < 3; ++k) {
+            float lo = pr[j].lo[k], hi = pr[j].hi[k], c = lo + hi;
+            t->lo[k] = RAD__MIN(t->lo[k], lo);
+            t->hi[k] = RAD__MAX(t->hi[k], hi);
+            t->clo[k] = RAD__MIN(t->clo[k], c);
+            t->chi[k] = RAD__MAX(t->chi[k], c);
+        }
+    }
+    l->begin = task->begin;
+    l->end = mid;
+    r->begin = mid;
+    r->end = task->end;
+    l->depth = r->depth = task->depth + 1;
+    return mid;
 }
 
 rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32_t tri_count,
                           rad__bvh **out)
 {
     rad__bvh *b;
-    float *plo = NULL, *phi = NULL, *pc = NULL;
-    uint32_t *idx = NULL;
+    rad__bvh_prim *pr = NULL;
     rad__bvh_task stack[RAD__BVH_STACK];
     int sp = 0;
     size_t nodes_cap, i;
-    float slo[3], shi[3], scale;
+    float scale;
     int k;
 
     if (!out || (tri_count && !tri_verts)) return RAD_ERROR_INVALID_ARGUMENT;
@@ -97,34 +154,33 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
     b->nodes = (rad__bvh_node *)rad__calloc(hooks, nodes_cap, sizeof(rad__bvh_node));
     b->tris = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 9 * sizeof(float));
     b->ids = (uint32_t *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(uint32_t));
-    plo = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
-    phi = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
-    pc = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 3 * sizeof(float));
-    idx = (uint32_t *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(uint32_t));
-    if (!b->nodes || !b->tris || !b->ids || !plo || !phi || !pc || !idx) {
-        rad__free(hooks, plo);
-        rad__free(hooks, phi);
-        rad__free(hooks, pc);
-        rad__free(hooks, idx);
+    pr = (rad__bvh_prim *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(rad__bvh_prim));
+    if (!b->nodes || !b->tris || !b->ids || !pr) {
+        rad__free(hooks, pr);
         rad__bvh_destroy(hooks, b);
         return RAD_ERROR_OUT_OF_MEMORY;
     }
 
-    rad__box_empty(slo, shi);
+    stack[0].node = 0;
+    stack[0].begin = 0;
+    stack[0].end = tri_count;
+    stack[0].depth = 0;
+    rad__box_empty(stack[0].lo, stack[0].hi);
+    rad__box_empty(stack[0].clo, stack[0].chi);
     for (i = 0; i < tri_count; ++i) {
         const float *v = tri_verts + 9 * i;
         for (k = 0; k < 3; ++k) {
-            float a = v[k], c = v[3 + k], d = v[6 + k];
-            float lo = a < c ? a : c, hi = a > c ? a : c;
-            lo = d < lo ? d : lo;
-            hi = d > hi ? d : hi;
-            plo[3 * i + k] = lo;
-            phi[3 * i + k] = hi;
-            pc[3 * i + k] = 0.5f * (lo + hi);
-            if (lo < slo[k]) slo[k] = lo;
-            if (hi > shi[k]) shi[k] = hi;
+            float lo = RAD__MIN(RAD__MIN(v[k], v[3 + k]), v[6 + k]);
+            float hi = RAD__MAX(RAD__MAX(v[k], v[3 + k]), v[6 + k]);
+            pr[i].lo[k] = lo;
+            pr[i].hi[k] = hi;
+            stack[0].lo[k] = RAD__MIN(stack[0].lo[k], lo);
+            stack[0].hi[k] = RAD__MAX(stack[0].hi[k], hi);
+            stack[0].clo[k] = RAD__MIN(stack[0].clo[k], lo + hi);
+            stack[0].chi[k] = RAD__MAX(stack[0].chi[k], lo + hi);
         }
-        idx[i] = (uint32_t)i;
+        pr[i].id = (uint32_t)i;
+        pr[i].pad = 0.0f;
     }
 
     /* Scene scale for the segment tolerance: covers both the size of the scene and the
@@ -133,79 +189,66 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
     if (tri_count) {
         float d2 = 0.0f;
         for (k = 0; k < 3; ++k) {
-            float e = shi[k] - slo[k];
-            float m = fabsf(slo[k]) > fabsf(shi[k]) ? fabsf(slo[k]) : fabsf(shi[k]);
+            float e = stack[0].hi[k] - stack[0].lo[k];
+            float m = RAD__MAX(fabsf(stack[0].lo[k]), fabsf(stack[0].hi[k]));
             d2 += e * e;
-            if (m > scale) scale = m;
+            scale = RAD__MAX(scale, m);
         }
-        if (sqrtf(d2) > scale) scale = sqrtf(d2);
+        scale = RAD__MAX(scale, sqrtf(d2));
     }
     b->seg_abs = RAD__SEG_ABS_SCALE * scale;
 
     b->node_count = 1;
     if (tri_count == 0) {
         rad__box_empty(b->nodes[0].lo, b->nodes[0].hi);
-        rad__free(hooks, plo);
-        rad__free(hooks, phi);
-        rad__free(hooks, pc);
-        rad__free(hooks, idx);
+        rad__free(hooks, pr);
         *out = b;
         return RAD_OK;
     }
 
-    stack[sp].node = 0;
-    stack[sp].begin = 0;
-    stack[sp].end = tri_count;
-    stack[sp].depth = 0;
-    sp++;
+    sp = 1;
     while (sp > 0) {
         rad__bvh_task task = stack[--sp];
         rad__bvh_node *node = &b->nodes[task.node];
-        uint32_t n = task.end - task.begin, j, mid;
-        float clo[3], chi[3], area;
+        uint32_t n = task.end - task.begin, j;
+        float area, bscale[3];
+        /* fewer bins for small nodes: the sweeps' fixed cost dominates down there */
+        int nb = n < RAD__BVH_BINS ? (n < 4 ? 4 : (int)n) : RAD__BVH_BINS;
         int best_axis = -1, best_split = 0;
         float best_cost = FLT_MAX;
 
-        rad__box_empty(node->lo, node->hi);
-        rad__box_empty(clo, chi);
-        for (j = task.begin; j < task.end; ++j) {
-            uint32_t p = idx[j];
-            for (k = 0; k < 3; ++k) {
-                if (plo[3 * p + k] < node->lo[k]) node->lo[k] = plo[3 * p + k];
-                if (phi[3 * p + k] > node->hi[k]) node->hi[k] = phi[3 * p + k];
-                if (pc[3 * p + k] < clo[k]) clo[k] = pc[3 * p + k];
-                if (pc[3 * p + k] > chi[k]) chi[k] = pc[3 * p + k];
-            }
+        for (k = 0; k < 3; ++k) {
+            node->lo[k] = task.lo[k];
+            node->hi[k] = task.hi[k];
         }
-        if (n == 1) {
+        if (n <= 2) {
+            /* a split could at best save one triangle test; not worth a node */
             node->first = task.begin;
-            node->count = 1;
+            node->count = n;
             continue;
         }
-        area = rad__box_half_area(node->lo, node->hi);
+        area = rad__box_half_area(task.lo, task.hi);
+        for (k = 0; k < 3; ++k) {
+            float ext = task.chi[k] - task.clo[k];
+            bscale[k] = ext > 0.0f ? (float)nb / ext : 0.0f;
+        }
 
         if (task.depth < RAD__BVH_SAH_DEPTH) {
             rad__bvh_bin bins[3][RAD__BVH_BINS];
-            float bscale[3];
             int a, s;
-            for (a = 0; a < 3; ++a) {
-                float ext = chi[a] - clo[a];
-                bscale[a] = ext > 0.0f ? (float)RAD__BVH_BINS / ext : 0.0f;
-                for (s = 0; s < RAD__BVH_BINS; ++s) {
+            for (a = 0; a < 3; ++a)
+                for (s = 0; s < nb; ++s) {
                     rad__box_empty(bins[a][s].lo, bins[a][s].hi);
                     bins[a][s].count = 0;
                 }
-            }
             for (j = task.begin; j < task.end; ++j) {
-                uint32_t p = idx[j];
+                const rad__bvh_prim *p = &pr[j];
                 for (a = 0; a < 3; ++a) {
-                    rad__bvh_bin *bn;
-                    if (bscale[a] == 0.0f) continue;
-                    bn = &bins[a][rad__bin_of(pc[3 * p + a], clo[a], bscale[a])];
+                    rad__bvh_bin *bn = &bins[a][rad__bin_of(p->lo[a] + p->hi[a], task.clo[a], bscale[a], nb)];
                     bn->count++;
                     for (k = 0; k < 3; ++k) {
-                        if (plo[3 * p + k] < bn->lo[k]) bn->lo[k] = plo[3 * p + k];
-                        if (phi[3 * p + k] > bn->hi[k]) bn->hi[k] = phi[3 * p + k];
+                        bn->lo[k] = RAD__MIN(bn->lo[k], p->lo[k]);
+                        bn->hi[k] = RAD__MAX(bn->hi[k], p->hi[k]);
                     }
                 }
             }
@@ -215,12 +258,12 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
                 float lo[3], hi[3];
                 uint32_t cnt = 0;
                 if (bscale[a] == 0.0f) continue;
-                /* right sweep: racc[s] = cost of bins [s, BINS) */
+                /* right sweep: racc[s] = count * half area of bins [s, nb) */
                 rad__box_empty(lo, hi);
-                for (s = RAD__BVH_BINS - 1; s > 0; --s) {
+                for (s = nb - 1; s > 0; --s) {
                     for (k = 0; k < 3; ++k) {
-                        if (bins[a][s].lo[k] < lo[k]) lo[k] = bins[a][s].lo[k];
-                        if (bins[a][s].hi[k] > hi[k]) hi[k] = bins[a][s].hi[k];
+                        lo[k] = RAD__MIN(lo[k], bins[a][s].lo[k]);
+                        hi[k] = RAD__MAX(hi[k], bins[a][s].hi[k]);
                     }
                     cnt += bins[a][s].count;
                     rcnt[s] = cnt;
@@ -228,11 +271,11 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
                 }
                 rad__box_empty(lo, hi);
                 cnt = 0;
-                for (s = 1; s < RAD__BVH_BINS; ++s) {
+                for (s = 1; s < nb; ++s) {
                     float cost;
                     for (k = 0; k < 3; ++k) {
-                        if (bins[a][s - 1].lo[k] < lo[k]) lo[k] = bins[a][s - 1].lo[k];
-                        if (bins[a][s - 1].hi[k] > hi[k]) hi[k] = bins[a][s - 1].hi[k];
+                        lo[k] = RAD__MIN(lo[k], bins[a][s - 1].lo[k]);
+                        hi[k] = RAD__MAX(hi[k], bins[a][s - 1].hi[k]);
                     }
                     cnt += bins[a][s - 1].count;
                     if (cnt == 0 || rcnt[s] == 0) continue;
@@ -253,59 +296,34 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
             } else {
                 best_axis = -2; /* identical centroids: split the range in half */
             }
-            if (best_axis == -1) {
-                node->first = task.begin;
-                node->count = n;
-                continue;
-            }
-        } else if (n <= RAD__BVH_MAX_LEAF) {
+        } else {
+            best_axis = n <= RAD__BVH_MAX_LEAF ? -1 : -2;
+        }
+        if (best_axis == -1) {
             node->first = task.begin;
             node->count = n;
             continue;
-        } else {
-            best_axis = -2;
         }
-
-        mid = task.begin + n / 2;
-        if (best_axis >= 0) {
-            float ext = chi[best_axis] - clo[best_axis];
-            float bs = (float)RAD__BVH_BINS / ext;
-            uint32_t lo_i = task.begin, hi_i = task.end;
-            while (lo_i < hi_i) {
-                uint32_t p = idx[lo_i];
-                if (rad__bin_of(pc[3 * p + best_axis], clo[best_axis], bs) < best_split) {
-                    lo_i++;
-                } else {
-                    idx[lo_i] = idx[--hi_i];
-                    idx[hi_i] = p;
-                }
-            }
-            if (lo_i > task.begin && lo_i < task.end) mid = lo_i;
+        {
+            rad__bvh_task *l = &stack[sp + 1], *r = &stack[sp];
+            int ax = best_axis >= 0 ? best_axis : -1;
+            rad__bvh_partition(pr, &task, ax, best_split, ax >= 0 ? task.clo[ax] : 0.0f,
+                               ax >= 0 ? bscale[ax] : 0.0f, nb, l, r);
+            node->first = b->node_count;
+            node->count = 0;
+            /* right below left on the stack: the left subtree is laid out (and popped) first */
+            l->node = b->node_count;
+            r->node = b->node_count + 1;
+            sp += 2;
+            b->node_count += 2;
         }
-        node->first = b->node_count;
-        node->count = 0;
-        /* pushed right first so the left subtree is laid out (and popped) first */
-        stack[sp].node = b->node_count + 1;
-        stack[sp].begin = mid;
-        stack[sp].end = task.end;
-        stack[sp].depth = task.depth + 1;
-        sp++;
-        stack[sp].node = b->node_count;
-        stack[sp].begin = task.begin;
-        stack[sp].end = mid;
-        stack[sp].depth = task.depth + 1;
-        sp++;
-        b->node_count += 2;
     }
 
     for (i = 0; i < tri_count; ++i) {
-        b->ids[i] = idx[i];
-        memcpy(b->tris + 9 * i, tri_verts + 9 * (size_t)idx[i], 9 * sizeof(float));
+        b->ids[i] = pr[i].id;
+        memcpy(b->tris + 9 * i, tri_verts + 9 * (size_t)pr[i].id, 9 * sizeof(float));
     }
-    rad__free(hooks, plo);
-    rad__free(hooks, phi);
-    rad__free(hooks, pc);
-    rad__free(hooks, idx);
+    rad__free(hooks, pr);
     *out = b;
     return RAD_OK;
 }
@@ -322,6 +340,7 @@ void rad__bvh_destroy(const rad_hooks *hooks, rad__bvh *bvh)
 /* ------------------------------------------------------------------ queries */
 typedef struct rad__ray {
     float o[3], d[3], inv[3];
+    int flat[3]; /* axis the ray (practically) does not move along: containment test */
     int kx, ky, kz;
     float sx, sy, sz;
 } rad__ray;
@@ -330,19 +349,22 @@ typedef struct rad__ray {
 static int rad__ray_setup(rad__ray *r, const float o[3], const float d[3])
 {
     int k;
-    float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]);
-    for (k = 0; k < 3; ++k) {
-        float dk = d[k];
-        r->o[k] = o[k];
-        r->d[k] = dk;
-        /* a tiny stand-in for 0 keeps 0 * inf = NaN out of the slab test */
-        if (fabsf(dk) < 1e-30f) dk = dk < 0.0f ? -1e-30f : 1e-30f;
-        r->inv[k] = 1.0f / dk;
-    }
+    float ax = fabsf(d[0]), ay = fabsf(d[1]), az = fabsf(d[2]), dmax;
     if (ax >= ay && ax >= az) r->kz = 0;
     else if (ay >= az) r->kz = 1;
     else r->kz = 2;
-    if (!(fabsf(d[r->kz]) > 0.0f) || !(fabsf(d[r->kz]) <= FLT_MAX)) return 0;
+    dmax = fabsf(d[r->kz]);
+    if (!(dmax > 0.0f) || !(dmax <= FLT_MAX)) return 0;
+    for (k = 0; k < 3; ++k) {
+        float a = fabsf(d[k]);
+        r->o[k] = o[k];
+        r->d[k] = d[k];
+        /* A slab the ray runs parallel to is tested by containment: 0 * inf would be NaN,
+         * and a large finite 1/d would drop rays lying exactly in a box face (segments
+         * between points of one axis-aligned floor). */
+        r->flat[k] = a < 1e-30f * dmax || a < 1e-35f;
+        r->inv[k] = r->flat[k] ? 0.0f : 1.0f / d[k];
+    }
     r->kx = (r->kz + 1) % 3;
     r->ky = (r->kx + 1) % 3;
     r->sx = d[r->kx] / d[r->kz];
@@ -360,6 +382,10 @@ static int rad__ray_box(const rad__ray *r, const rad__bvh_node *n, float tmin, f
     float t0, t1, tn = tmin, tf, f = FLT_MAX, a, c;
     int k;
     for (k = 0; k < 3; ++k) {
+        if (r->flat[k]) {
+            if (r->o[k] < n->lo[k] || r->o[k] > n->hi[k]) return 0;
+            continue;
+        }
         a = (n->lo[k] - r->o[k]) * r->inv[k];
         c = (n->hi[k] - r->o[k]) * r->inv[k];
         t0 = a < c ? a : c;
@@ -404,8 +430,26 @@ static int rad__ray_tri(const rad__ray *r, const float *v, float tmin, float tma
     if ((U < 0.0f || V < 0.0f || W < 0.0f) && (U > 0.0f || V > 0.0f || W > 0.0f)) return 0;
     det = U + V + W;
     if (det == 0.0f) return 0;
-    T = U * (r->sz * A[kz]) + V * (r->sz * B[kz]) + W * (r->sz * C[kz]);
-    tt = T / det;
+    {
+        /* The float T / det loses digits on grazing triangles; the hit is rare enough to
+         * afford the plane distance in double (exact t for the float inputs, ~1e-15). */
+        double e1[3], e2[3], n[3], nd;
+        for (k = 0; k < 3; ++k) {
+            e1[k] = (double)v[3 + k] - v[k];
+            e2[k] = (double)v[6 + k] - v[k];
+        }
+        n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+        n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+        n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        nd = n[0] * r->d[0] + n[1] * r->d[1] + n[2] * r->d[2];
+        if (nd != 0.0) {
+            tt = (float)((n[0] * ((double)v[0] - r->o[0]) + n[1] * ((double)v[1] - r->o[1]) +
+                          n[2] * ((double)v[2] - r->o[2])) / nd);
+        } else {
+            T = U * (r->sz * A[kz]) + V * (r->sz * B[kz]) + W * (r->sz * C[kz]);
+            tt = T / det;
+        }
+    }
     if (!(tt > tmin && tt < tmax)) return 0;
     *t = tt;
     *bu = V / det;

@@ -38,6 +38,8 @@
 #define FF_NEAR_RAYS 4u      /* rays per sample of the patch with more samples */
 #define FF_NEAR_SEG_CAP 512u /* most rays for one near pair */
 #define FF_SEG_CAP 2048u     /* segments per visibility call */
+/* Every pending pair holds >= 4 segments (far: 4, near: 4 per sample), so this suffices. */
+#define FF_PEND_CAP (FF_SEG_CAP / 4u)
 #define FF_BLOCK_ROWS 64u    /* rows per parallel block (progress granularity) */
 #define FF_MAX_CLUSTERS 4
 
@@ -448,7 +450,8 @@ static void ff_pair(const ff_ctx *c, ff_scratch *s, uint32_t i, uint32_t j)
         nb = B->ns;
         nseg = na * FF_NEAR_RAYS;
         if (nseg > FF_NEAR_SEG_CAP || nseg / FF_NEAR_RAYS != na) nseg = FF_NEAR_SEG_CAP;
-        if (occl && (s->nval + nval > c->val_cap || s->nseg + nseg > FF_SEG_CAP))
+        if (occl && (s->nval + nval > c->val_cap || s->nseg + nseg > FF_SEG_CAP ||
+                     s->npend >= FF_PEND_CAP))
             ff_flush(c, s, i);
         ki = ff_near_side(c, P, Q, s->val + s->nval);
         kj = ff_near_side(c, Q, P, s->val + s->nval + P->ns);
@@ -494,7 +497,7 @@ static void ff_pair(const ff_ctx *c, ff_scratch *s, uint32_t i, uint32_t j)
             ff_write(c, i, j, k0);
             return;
         }
-        if (s->nseg + FF_FAR_RAYS > FF_SEG_CAP) ff_flush(c, s, i);
+        if (s->nseg + FF_FAR_RAYS > FF_SEG_CAP || s->npend >= FF_PEND_CAP) ff_flush(c, s, i);
         h = ff_hash(i, j);
         pp = &s->pend[s->npend++];
         pp->j = j;
@@ -836,17 +839,21 @@ static rad_result ff_prepare(const rad_hooks *hooks, const rad__patches *p, ff_d
 static rad_result ff_alloc_slots(const rad_hooks *hooks, ff_data *D, uint32_t slots,
                                  uint32_t val_cap, uint32_t smax)
 {
-    size_t per = 0, bytes, off, t;
+    size_t per, bytes, off, t;
     size_t seg_f = (size_t)FF_SEG_CAP * 3 * sizeof(float);
-    size_t pend = (size_t)FF_SEG_CAP * sizeof(ff_pending);
-    size_t val = (size_t)val_cap * sizeof(double);
-    size_t cnt;
+    size_t pend = ((size_t)FF_PEND_CAP * sizeof(ff_pending) + 7) & ~(size_t)7;
+    size_t blk = ((size_t)FF_SEG_CAP + 7) & ~(size_t)7;
+    size_t val, cnt;
     unsigned char *mem;
-    if (!rad__mul_size((size_t)smax, 4 * sizeof(uint32_t), &cnt)) return RAD_ERROR_LIMIT;
     /* Each part is a multiple of 8 bytes so the next stays aligned for doubles. */
-    cnt = (cnt + 7) & ~(size_t)7;
-    per = 2 * seg_f + pend + val + cnt + (((size_t)FF_SEG_CAP + 7) & ~(size_t)7);
-    if (!rad__mul_size(per, slots, &bytes)) return RAD_ERROR_LIMIT;
+    if (!rad__mul_size((size_t)val_cap, sizeof(double), &val) ||
+        !rad__mul_size((size_t)smax, 4 * sizeof(uint32_t), &cnt) ||
+        !rad__add_size(cnt, 7, &cnt))
+        return RAD_ERROR_LIMIT;
+    cnt &= ~(size_t)7;
+    if (!rad__add_size(2 * seg_f + pend + blk, val, &per) || !rad__add_size(per, cnt, &per) ||
+        !rad__mul_size(per, slots, &bytes))
+        return RAD_ERROR_LIMIT;
     D->slots = (ff_scratch *)rad__calloc(hooks, slots, sizeof(ff_scratch));
     D->slot_mem = rad__alloc(hooks, bytes);
     if (!D->slots || !D->slot_mem) return RAD_ERROR_OUT_OF_MEMORY;

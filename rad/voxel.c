@@ -14,11 +14,13 @@
  *   out = sum_d w_d v_d / sum_d w_d, over the classes d = sign(n_a) of each axis a, with
  *   w_d = n_a^2 (so the weights of a unit normal sum to 1);
  *   v_d = trilinear interpolation of the class-d patch values over the 8 cells whose
- *   centres surround x, using only patches that exist and whose centroid is not more than
- *   RAD__GATHER_BEHIND * h behind the plane of x, weights renormalised;
+ *   centres surround x, using only patches that exist and are "usable" (x lies within
+ *   RAD__GATHER_SLAB * h of the patch's plane: |(x - pos_j) . nrm_j| <= 0.5 h), with the
+ *   weights renormalised;
  *   if none of the 8 is usable: the value of the nearest usable class-d patch in the 3x3x3,
  *   then 5x5x5 cells around x's cell; if there is none, class d is dropped from the sum.
- *   No usable class at all gives 0. */
+ *   No usable class at all: the nearest patch in the 3x3x3 cells facing the way of x
+ *   (nrm_j . n > 0), else 0. */
 #include "internal.h"
 
 #include <math.h>
@@ -29,11 +31,10 @@
 #define RAD__PIECE_MAXV 9                /* a triangle clipped to a box: 3 + 6 vertices */
 #define RAD__POLY_CAP 32                 /* working polygons; > 9 only through rounding */
 #define RAD__TINY_PIECE 1e-12            /* pieces below this * h^2 are slivers from rounding */
-/* A receiver ignores patches whose centroid lies more than this many h behind its tangent
- * plane: that is surface on the other side of a wall. Not smaller, because on a small
- * curved object (radius ~ h) a patch's centroid sits up to ~0.3 h below the tangent plane of
- * points of its own surface. */
-#define RAD__GATHER_BEHIND 0.5
+/* A point takes a patch only when it lies within this many h of the patch's plane (see
+ * rad__usable). Not much smaller: on a curved object of radius ~h the points of a patch's own
+ * surface lie up to ~0.3 h off the plane through its centroid. */
+#define RAD__GATHER_SLAB 0.5
 #define RAD__SEARCH_PASSES 12            /* counting passes when h is chosen from a target */
 #define RAD__SEARCH_TOL 0.05             /* stop when the count is this close to the target */
 
@@ -590,7 +591,7 @@ static uint32_t rad__piece_samples(const float *pv, uint32_t nv, double area, do
                                    float *sarea)
 {
     double kd = patch_area > 0.0 ? (double)spp * area / patch_area : 1.0;
-    double v[RAD__PIECE_MAXV][3], fa[RAD__PIECE_MAXV], G = 0.0;
+    double v[RAD__PIECE_MAXV][3], fa[RAD__PIECE_MAXV], G = 0.0, kept;
     uint32_t k = kd < 1.5 ? 1u : (uint32_t)(kd + 0.5), f, count = 0, i;
     for (i = 0; i < nv && i < RAD__PIECE_MAXV; ++i) {
         v[i][0] = pv[3 * i];
@@ -610,6 +611,12 @@ static uint32_t rad__piece_samples(const float *pv, uint32_t nv, double area, do
         fa[f] = 0.5 * sqrt(RAD__DOT(c, c));
         G += fa[f];
     }
+    /* fans from collinear vertices (a vertex on a cutting plane) get no sample */
+    for (f = 1, kept = 0.0; f + 1 < nv; ++f) {
+        if (!(fa[f] > 1e-9 * G)) fa[f] = 0.0;
+        kept += fa[f];
+    }
+    G = kept;
     if (k == 1 || !(G > 0.0)) {
         if (pos) {
             double cen[3];
@@ -625,6 +632,7 @@ static uint32_t rad__piece_samples(const float *pv, uint32_t nv, double area, do
     for (f = 1; f + 1 < nv; ++f) {
         double share = fa[f] / G, mm = floor(sqrt((double)k * share) + 0.5), e1[3], e2[3], sa;
         uint32_t m = mm < 1.0 ? 1u : (uint32_t)mm, a, b;
+        if (fa[f] == 0.0) continue;
         if (!pos) {
             count += m * m;
             continue;
@@ -978,22 +986,26 @@ fail:
 }
 
 /* ------------------------------------------------------------ gather */
-/* For each (y, z) row of cells [x0, x1] around a point, calls back every patch found. */
 typedef struct rad__gpt {
     double x[3], n[3], tau;
 } rad__gpt;
 
+/* Patch j may inform point x when x lies within tau of j's plane (through its centroid,
+ * along its normal). In front by more: j is a parallel surface behind x's surface (a floor
+ * under a floor); behind by more: j faces away from x (the far side of a thin wall). Using
+ * j's normal, not x's, keeps tilted shading normals from rejecting x's own surface. */
 static int rad__usable(const rad__patches *p, uint32_t j, const rad__gpt *g)
 {
-    const float *q = p->pos + 3 * (size_t)j;
-    double d = ((double)q[0] - g->x[0]) * g->n[0] + ((double)q[1] - g->x[1]) * g->n[1] +
-               ((double)q[2] - g->x[2]) * g->n[2];
-    return d >= -g->tau;
+    const float *q = p->pos + 3 * (size_t)j, *m = p->nrm + 3 * (size_t)j;
+    double d = (g->x[0] - (double)q[0]) * m[0] + (g->x[1] - (double)q[1]) * m[1] +
+               (g->x[2] - (double)q[2]) * m[2];
+    return d >= -g->tau && d <= g->tau;
 }
 
-/* Nearest usable patch of class d among the cells within radius rad of cell c. */
+/* Nearest patch of class d (any class when d > 5) among the cells within radius rad of
+ * cell c; strict: only usable patches, else only patches facing the same way as x. */
 static uint32_t rad__nearest(const rad__patches *p, const int64_t c[3], int rad, uint32_t d,
-                             const rad__gpt *g)
+                             int strict, const rad__gpt *g)
 {
     uint32_t best = UINT32_MAX;
     double bestd = HUGE_VAL;
@@ -1012,10 +1024,10 @@ static uint32_t rad__nearest(const rad__patches *p, const int64_t c[3], int rad,
             hi = (row + (uint64_t)x1) * 6u + 6u;
             for (i = rad__lower_bound(p->key_sorted, p->n, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
                 uint32_t j = p->key_patch[i];
-                const float *q;
+                const float *q = p->pos + 3 * (size_t)j;
                 double dd, e[3];
-                if (p->key_sorted[i] % 6u != d || !rad__usable(p, j, g)) continue;
-                q = p->pos + 3 * (size_t)j;
+                if (d <= 5 && p->key_sorted[i] % 6u != d) continue;
+                if (strict ? !rad__usable(p, j, g) : !(RAD__DOT(p->nrm + 3 * (size_t)j, g->n) > 0.0)) continue;
                 e[0] = q[0] - g->x[0];
                 e[1] = q[1] - g->x[1];
                 e[2] = q[2] - g->x[2];
@@ -1037,7 +1049,7 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
     size_t s;
     if (!out) return;
     if (!p || !positions || !normals || !patch_values || p->n == 0 || !p->key_sorted ||
-        !p->key_patch || !p->pos || !(p->h > 0.0f) || !rad__isfinite(p->h)) {
+        !p->key_patch || !p->pos || !p->nrm || !(p->h > 0.0f) || !rad__isfinite(p->h)) {
         for (s = 0; s < 3 * count; ++s) out[s] = 0.0f;
         return;
     }
@@ -1059,10 +1071,10 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
             g.n[a] = normals[3 * s + a];
             u = (g.x[a] - org[a]) * inv_h - 0.5;
             if (!rad__isfinite(u) || !rad__isfinite(g.n[a])) ok = 0;
+            if (!ok) break;
             /* far outside the grid: clamp so the integer conversion stays defined */
             if (u < -8.0) u = -8.0;
             if (u > (double)p->dims[a] + 8.0) u = (double)p->dims[a] + 8.0;
-            if (!ok) break;
             i0[a] = (int64_t)floor(u);
             f[a] = u - (double)i0[a];
             cc[a] = (int64_t)floor(u + 0.5); /* the cell containing x */
@@ -1075,7 +1087,7 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
         g.n[0] /= len;
         g.n[1] /= len;
         g.n[2] /= len;
-        g.tau = RAD__GATHER_BEHIND * h;
+        g.tau = RAD__GATHER_SLAB * h;
 
         /* the 8 surrounding cells: one binary search per (y, z) row pair */
         memset(corner, 0xFF, sizeof corner);
@@ -1126,8 +1138,8 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
                 acc[2] += wd * num[2] / den;
                 wsum += wd;
             } else {
-                uint32_t j = rad__nearest(p, cc, 1, d, &g);
-                if (j == UINT32_MAX) j = rad__nearest(p, cc, 2, d, &g);
+                uint32_t j = rad__nearest(p, cc, 1, d, 1, &g);
+                if (j == UINT32_MAX) j = rad__nearest(p, cc, 2, d, 1, &g);
                 if (j == UINT32_MAX) continue; /* class d has nothing here: drop it */
                 acc[0] += wd * patch_values[3 * (size_t)j];
                 acc[1] += wd * patch_values[3 * (size_t)j + 1];
@@ -1140,7 +1152,16 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
             o[1] = (float)(acc[1] / wsum);
             o[2] = (float)(acc[2] / wsum);
         } else {
-            o[0] = o[1] = o[2] = 0.0f;
+            /* Last resort (x far from every patch plane, e.g. a very rough surface inside one
+             * cell): the nearest patch nearby that faces the same way as x, else 0. */
+            uint32_t j = rad__nearest(p, cc, 1, 6, 0, &g);
+            if (j == UINT32_MAX) {
+                o[0] = o[1] = o[2] = 0.0f;
+            } else {
+                o[0] = patch_values[3 * (size_t)j];
+                o[1] = patch_values[3 * (size_t)j + 1];
+                o[2] = patch_values[3 * (size_t)j + 2];
+            }
         }
     }
 }

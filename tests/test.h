@@ -16,7 +16,8 @@ static const char *rad_test_current = "";
 #define TEST_BEGIN(name) do { rad_test_current = (name); rad_test_current_failed = 0; } while (0)
 #define TEST_END() do { \
     if (rad_test_current_failed) { rad_test_failed_total++; printf("FAIL %s\n", rad_test_current); } \
-    else printf("PASS %s\n", rad_test_current); fflush(stdout); } while (0)
+    else { printf("PASS %s\n", rad_test_current); } \
+    fflush(stdout); } while (0)
 #define TEST_SKIP(name, why) do { printf("SKIP %s: %s\n", (name), (why)); fflush(stdout); } while (0)
 
 #define CHECK(cond, ...) do { if (!(cond)) { rad_test_current_failed = 1; \

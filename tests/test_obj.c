@@ -8,12 +8,6 @@
 #include <time.h>
 #include <unistd.h>
 
-/* test.h's TEST_END puts two statements after an else on one line; gcc's
- * -Wmisleading-indentation (in -Wall) flags every expansion. */
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmisleading-indentation"
-#endif
-
 static char tmpdir[256];
 
 static double now_s(void)

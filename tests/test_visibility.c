@@ -534,14 +534,21 @@ static void test_embree(void)
     CHECK_RESULT(rad_scene_intersect(s, rays, o, d, NULL, h1), RAD_OK);
     CHECK_RESULT(rad_embree_intersect(e, rays, o, d, NULL, h2), RAD_OK);
     for (i = 0; i < rays; ++i) {
+        /* Embree's float t is accurate to ~1e-7 of the vertex distances, not of t: compare
+         * hit distances in world units, 1e-5 of the scene size (or 1e-5 of t) */
+        const float *dd = d + 3 * i;
+        float tol = 1e-5f * 1.7f / sqrtf(RAD__DOT(dd, dd)), dt = fabsf(h1[i].t - h2[i].t);
         int same = h1[i].triangle == h2[i].triangle;
+        if (tol < 1e-5f * fabsf(h1[i].t)) tol = 1e-5f * fabsf(h1[i].t);
         if (h1[i].triangle != UINT32_MAX) nhit++;
         if (same && h1[i].triangle != UINT32_MAX)
-            same = fabsf(h1[i].t - h2[i].t) <= 1e-5f * fabsf(h1[i].t) &&
-                   fabsf(h1[i].u - h2[i].u) <= 1e-3f && fabsf(h1[i].v - h2[i].v) <= 1e-3f;
+            same = dt <= tol && fabsf(h1[i].u - h2[i].u) <= 1e-3f && fabsf(h1[i].v - h2[i].v) <= 1e-3f;
         else if (!same && h1[i].triangle != UINT32_MAX && h2[i].triangle != UINT32_MAX)
-            same = fabsf(h1[i].t - h2[i].t) <= 1e-5f * fabsf(h1[i].t); /* a tie */
+            same = dt <= tol; /* a tie */
         if (!same) hitdiff++;
+        if (!same && getenv("DBG"))
+            printf("  DBG ray %u: bvh tri %u t %.9g u %.6g v %.6g | embree tri %u t %.9g u %.6g v %.6g\n", i,
+                   h1[i].triangle, h1[i].t, h1[i].u, h1[i].v, h2[i].triangle, h2[i].t, h2[i].u, h2[i].v);
         if (h1[i].triangle == UINT32_MAX)
             CHECK(h2[i].triangle != UINT32_MAX || h2[i].t == h1[i].t, "miss t differs");
     }

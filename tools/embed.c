@@ -20,7 +20,7 @@ int main(int argc, char **argv)
         }
         printf("const char %s[] = {", argv[i]);
         while ((c = fgetc(f)) != EOF) {
-            printf("%s%d", (len % 24) ? "," : ",\n", c);
+            printf("%s%d", len == 0 ? "\n" : (len % 24) ? "," : ",\n", c);
             len++;
         }
         printf(",\n0};\nconst size_t %s_size = %lu;\n", argv[i], (unsigned long)len);

@@ -58,6 +58,8 @@ static float luminance(const float *p)
 static float select_kth(float *a, size_t n, size_t k)
 {
     ptrdiff_t lo = 0, hi = (ptrdiff_t)n - 1, kk = (ptrdiff_t)k;
+    if (n == 0 || k >= n)
+        return 0.0f;
     while (lo < hi) {
         float pivot = a[lo + (hi - lo) / 2];
         ptrdiff_t i = lo - 1, j = hi + 1;
@@ -221,7 +223,8 @@ rad_result rad_image_write_hdr(const char *path, int w, int h, const float *rgb)
         return fail(RAD_ERROR_OUT_OF_MEMORY, "%s: out of memory", path);
     for (i = 0; i < n; i++) {
         float v = rgb[i];
-        clean[i] = v > 0.0f ? (v <= FLT_MAX ? v : FLT_MAX) : 0.0f;
+        /* 1e38 < 2^127, the largest RGBE exponent (FLT_MAX would wrap the exponent byte) */
+        clean[i] = v > 0.0f ? (v <= 1e38f ? v : 1e38f) : 0.0f;
     }
     r = write_atomic(path, KIND_HDR, w, h, clean);
     free(clean);

@@ -27,7 +27,7 @@ extern "C" {
 #endif
 
 /* Linear Radiance RGBE .hdr (about 1% precision per channel). Negative and NaN values are
- * written as 0, +Inf as the largest float. */
+ * written as 0, values above 1e38 (and +Inf) as 1e38, the RGBE maximum. */
 rad_result rad_image_write_hdr(const char *path, int w, int h, const float *rgb);
 
 /* 8-bit sRGB PNG. Tone map per channel: v = 1 - exp(-exposure * L) (smooth, never clips;

@@ -1,0 +1,99 @@
+#!/usr/bin/env bash
+# CLI contracts: exit codes, --help, --json fields, CSV columns, error messages.
+set -u
+RAD=${RAD_CLI:-build/rad}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass() { echo "PASS $1"; }
+failt() { echo "FAIL $1: $2"; }
+check() { # name, condition-command...
+    local name=$1; shift
+    if "$@"; then pass "$name"; else failt "$name" "command failed: $*"; fi
+}
+expect_exit() { # name, code, command...
+    local name=$1 code=$2; shift 2
+    "$@" >"$tmp/out" 2>"$tmp/err"; local rc=$?
+    if [ $rc -eq "$code" ]; then pass "$name"; else failt "$name" "exit $rc, expected $code; stderr: $(head -c 300 "$tmp/err")"; fi
+}
+one_line_error() { # name: stderr of the last expect_exit is exactly one line
+    local n; n=$(wc -l <"$tmp/err")
+    if [ "$n" -eq 1 ]; then pass "$1"; else failt "$1" "stderr has $n lines: $(head -c 300 "$tmp/err")"; fi
+}
+
+for c in bake relight viewfactor info demo; do
+    expect_exit "cli: rad $c --help exits 0" 0 "$RAD" "$c" --help
+done
+expect_exit "cli: no command is a usage error (2)" 2 "$RAD"
+expect_exit "cli: unknown command is a usage error (2)" 2 "$RAD" frobnicate
+expect_exit "cli: unknown flag is a usage error (2)" 2 "$RAD" bake cornell -o "$tmp/x.radb" --frob
+expect_exit "cli: bad --patches value is a usage error (2)" 2 "$RAD" bake cornell -o "$tmp/x.radb" --patches -5
+expect_exit "cli: bad --bounces value is a usage error (2)" 2 "$RAD" bake cornell -o "$tmp/x.radb" --bounces 0
+expect_exit "cli: missing scene file is an error (1)" 1 "$RAD" bake "$tmp/nope.obj" -o "$tmp/x.radb"
+one_line_error "cli: missing scene file gives a one-line message"
+expect_exit "cli: missing bake file is an error (1)" 1 "$RAD" relight "$tmp/nope.radb"
+one_line_error "cli: missing bake file gives a one-line message"
+expect_exit "cli: unwritable output is an error (1)" 1 "$RAD" bake cornell --patches 100 -o /nonexistent-dir/x.radb --quiet
+check "cli: failed bake leaves no file" test ! -e /nonexistent-dir/x.radb
+printf 'v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n' >"$tmp/nan.obj"
+expect_exit "cli: NaN coordinates are an error (1)" 1 "$RAD" bake "$tmp/nan.obj" -o "$tmp/nan.radb"
+one_line_error "cli: NaN coordinates give a one-line message"
+check "cli: no output after a failed bake" test ! -e "$tmp/nan.radb"
+printf 'garbage\n' >"$tmp/bad.radb"
+expect_exit "cli: a non-radb file is an error (1)" 1 "$RAD" info "$tmp/bad.radb"
+
+# A real bake, relight and info with --json.
+expect_exit "cli: bake cornell --json" 0 "$RAD" bake cornell --patches 300 -o "$tmp/c.radb" --json --quiet
+cp "$tmp/out" "$tmp/bake.json"
+for f in '"patches":' '"bytes_s":' '"timings":' '"form_factors":' '"bounces":"inf"'; do
+    check "cli: bake --json has $f" grep -q "$f" "$tmp/bake.json"
+done
+check "cli: bake --json is one valid JSON object" python3 -c "import json,sys; json.load(open('$tmp/bake.json'))"
+expect_exit "cli: relight with a point light, CSV and images" 0 "$RAD" relight "$tmp/c.radb" \
+    --light point:278,400,279:50000,50000,50000 --patch-csv "$tmp/p.csv" --image "$tmp/i.png" --image "$tmp/i.hdr" \
+    --width 64 --height 64 --spp 1 --json
+cp "$tmp/out" "$tmp/relight.json"
+check "cli: relight --json is valid JSON with timings and patches" python3 -c "
+import json; d=json.load(open('$tmp/relight.json')); assert d['patches']>0 and 'multiply' in d['timings'] and d['bytes_s']>0"
+check "cli: patch CSV header is the contract" bash -c "head -1 '$tmp/p.csv' | grep -qx 'patch,x,y,z,nx,ny,nz,area,direct_r,direct_g,direct_b,indirect_r,indirect_g,indirect_b'"
+check "cli: patch CSV has one row per patch" python3 -c "
+import json,csv; n=json.load(open('$tmp/relight.json'))['patches']; rows=list(csv.reader(open('$tmp/p.csv')))[1:]
+assert len(rows)==n, (len(rows), n); assert all(len(r)==14 for r in rows)
+assert sum(float(r[8]) for r in rows) > 0 and sum(float(r[11]) for r in rows) > 0"
+check "cli: PNG written" bash -c "head -c 8 '$tmp/i.png' | od -An -tx1 | grep -q '89 50 4e 47'"
+check "cli: HDR written" bash -c "head -c 10 '$tmp/i.hdr' | grep -q '#?RADIANCE'"
+expect_exit "cli: bad light spec is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light point:1,2:3
+expect_exit "cli: negative light intensity is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light point:1,2,3:-1,1,1
+expect_exit "cli: unavailable backend is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --backend vk
+one_line_error "cli: unavailable backend gives a one-line message"
+expect_exit "cli: info --json" 0 "$RAD" info "$tmp/c.radb" --json
+check "cli: info --json valid" python3 -c "import json; d=json.load(open('$tmp/out')); assert d['patches']>0"
+
+# viewfactor on an OBJ of two parallel unit squares one unit apart: F = 0.19982.
+cat >"$tmp/sq.obj" <<'OBJ'
+o bottom
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+f 1 2 3 4
+o top
+v 0 0 1
+v 0 1 1
+v 1 1 1
+v 1 0 1
+f 5 6 7 8
+OBJ
+expect_exit "cli: viewfactor --json" 0 "$RAD" viewfactor "$tmp/sq.obj" --from bottom --to top --json
+check "cli: viewfactor F(bottom->top) = 0.19982 within 1%" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['from']=='bottom' and d['to']=='top'; assert abs(d['F']-0.199825)/0.199825 < 0.01, d"
+expect_exit "cli: viewfactor unknown group is an error (1)" 1 "$RAD" viewfactor "$tmp/sq.obj" --from bottom --to nothing
+expect_exit "cli: viewfactor on the Cornell box (floor -> light)" 0 "$RAD" viewfactor cornell --from floor --to light --json
+# F(floor -> light) ~ A_light/(pi h^2) ~ 0.0144 at the centre, less on average, minus the blocks' shadow.
+check "cli: Cornell floor->light F is plausible, reciprocity holds" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert 0.003 < d['F'] < 0.0144, d; assert abs(d['reciprocity_error']) < 5e-3, d"
+
+# A truncated bake is refused with a one-line message.
+head -c 1000 "$tmp/c.radb" >"$tmp/t.radb"
+expect_exit "cli: truncated .radb is an error (1)" 1 "$RAD" relight "$tmp/t.radb"
+one_line_error "cli: truncated .radb gives a one-line message"
+exit 0

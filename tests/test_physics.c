@@ -1,0 +1,278 @@
+/* test_physics.c - analytic checks of the whole pipeline: configuration factors on the
+ * original triangles, and the white furnace through voxelize -> F -> S -> direct. */
+#include "rad.h"
+#include "test.h"
+#include "threads.h"
+
+static rad_hooks g_hooks;
+static int g_threads;
+
+/* Adds the quad (a, b, c, d) (CCW seen from its front) as two triangles. */
+static void add_quad(float *pos, uint32_t *idx, uint32_t *nv, uint32_t *nt, const float q[12])
+{
+    uint32_t b = *nv;
+    memcpy(pos + 3 * b, q, 12 * sizeof(float));
+    idx[3 * *nt] = b; idx[3 * *nt + 1] = b + 1; idx[3 * *nt + 2] = b + 2;
+    idx[3 * *nt + 3] = b; idx[3 * *nt + 4] = b + 2; idx[3 * *nt + 5] = b + 3;
+    *nv += 4;
+    *nt += 2;
+}
+
+/* Adds q with its vertex order fixed so that the normal faces the point c. */
+static void add_quad_facing(float *pos, uint32_t *idx, uint32_t *nv, uint32_t *nt, const float q[12],
+                            const float c[3])
+{
+    float e1[3], e2[3], n[3], r[12];
+    int k;
+    for (k = 0; k < 3; ++k) {
+        e1[k] = q[3 + k] - q[k];
+        e2[k] = q[6 + k] - q[k];
+    }
+    n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    if (n[0] * (c[0] - q[0]) + n[1] * (c[1] - q[1]) + n[2] * (c[2] - q[2]) >= 0) {
+        add_quad(pos, idx, nv, nt, q);
+        return;
+    }
+    for (k = 0; k < 4; ++k) memcpy(r + 3 * k, q + 3 * (3 - k), 3 * sizeof(float));
+    add_quad(pos, idx, nv, nt, r);
+}
+
+static rad_scene *make_scene(const float *pos, uint32_t nv, const uint32_t *idx, uint32_t nt,
+                             const uint32_t *tmat, const rad_material *mats, uint32_t nm)
+{
+    rad_scene_desc d;
+    rad_scene *s = NULL;
+    memset(&d, 0, sizeof d);
+    d.positions = pos;
+    d.vertex_count = nv;
+    d.indices = idx;
+    d.triangle_count = nt;
+    d.triangle_materials = tmat;
+    d.materials = mats;
+    d.material_count = nm;
+    d.hooks = g_hooks;
+    if (rad_scene_create(&d, &s)) return NULL;
+    return s;
+}
+
+static void test_configuration_factors(void)
+{
+    /* Square A: z = 0, facing +z. B parallel: z = 1 facing -z. C perpendicular: x = 0 plane,
+     * sharing A's edge x = 0, facing +x. D: a blocker between A and B (z = 0.5, half of it). */
+    const float A[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
+    const float B[12] = {0, 0, 1, 0, 1, 1, 1, 1, 1, 1, 0, 1};
+    const float C[12] = {0, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1};
+    float pos[64 * 3];
+    uint32_t idx[64 * 3], nv = 0, nt = 0, k;
+    rad_material m = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    uint8_t ma[8] = {1, 1, 0, 0, 0, 0, 0, 0}, mb[8] = {0, 0, 1, 1, 0, 0, 0, 0}, mc[8] = {0, 0, 0, 0, 1, 1, 0, 0};
+    rad_view_factor_desc vd;
+    rad_scene *s;
+    double F = 0, Fr = 0;
+    add_quad(pos, idx, &nv, &nt, A);
+    add_quad(pos, idx, &nv, &nt, B);
+    add_quad(pos, idx, &nv, &nt, C);
+    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+
+    TEST_BEGIN("viewfactor: parallel unit squares 1 apart, F = 0.19982 (within 1%)");
+    memset(&vd, 0, sizeof vd);
+    vd.from_mask = ma;
+    vd.to_mask = mb;
+    CHECK_RESULT(rad_scene_view_factor(s, &vd, &F), RAD_OK);
+    printf("  F = %.6f (analytic 0.199825), rel err %.2e\n", F, fabs(F - 0.199825) / 0.199825);
+    CHECK_REL(F, 0.199825, 0.01);
+    CHECK_REL(F, 0.199825, 0.002); /* we do better than the required 1% */
+    vd.from_mask = mb;
+    vd.to_mask = ma;
+    CHECK_RESULT(rad_scene_view_factor(s, &vd, &Fr), RAD_OK);
+    CHECK_REL(Fr, F, 1e-3); /* reciprocity with equal areas */
+    TEST_END();
+
+    TEST_BEGIN("viewfactor: perpendicular unit squares sharing an edge, F = 0.20004 (within 1%)");
+    vd.from_mask = ma;
+    vd.to_mask = mc;
+    CHECK_RESULT(rad_scene_view_factor(s, &vd, &F), RAD_OK);
+    printf("  F = %.6f (analytic 0.200044), rel err %.2e\n", F, fabs(F - 0.200044) / 0.200044);
+    CHECK_REL(F, 0.200044, 0.01);
+    CHECK_REL(F, 0.200044, 0.002);
+    vd.from_mask = mc;
+    vd.to_mask = ma;
+    CHECK_RESULT(rad_scene_view_factor(s, &vd, &Fr), RAD_OK);
+    CHECK_REL(Fr, F, 2e-3);
+    TEST_END();
+    rad_scene_destroy(s);
+
+    TEST_BEGIN("viewfactor: an opaque plate between the squares blocks the exchange");
+    {
+        /* A plate covering the whole gap region at z = 0.5 (both sides) blocks everything. */
+        const float P[12] = {-1, -1, 0.5f, 2, -1, 0.5f, 2, 2, 0.5f, -1, 2, 0.5f};
+        uint8_t ma2[8] = {1, 1, 0, 0, 0, 0, 0, 0}, mb2[8] = {0, 0, 1, 1, 0, 0, 0, 0};
+        nv = nt = 0;
+        add_quad(pos, idx, &nv, &nt, A);
+        add_quad(pos, idx, &nv, &nt, B);
+        add_quad(pos, idx, &nv, &nt, P);
+        s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+        vd.from_mask = ma2;
+        vd.to_mask = mb2;
+        CHECK_RESULT(rad_scene_view_factor(s, &vd, &F), RAD_OK);
+        CHECK(F == 0.0, "blocked F = %g", F);
+        vd.visibility = RAD_VISIBILITY_NONE;
+        CHECK_RESULT(rad_scene_view_factor(s, &vd, &F), RAD_OK);
+        CHECK_REL(F, 0.199825, 0.002);
+        vd.visibility = RAD_VISIBILITY_DEFAULT;
+        rad_scene_destroy(s);
+    }
+    TEST_END();
+
+    TEST_BEGIN("viewfactor: scale invariance (mm and km give the same F)");
+    {
+        double Fs[2];
+        int sc;
+        for (sc = 0; sc < 2; ++sc) {
+            float q[3][12];
+            float f = sc == 0 ? 1e-3f : 1e3f;
+            for (k = 0; k < 12; ++k) {
+                q[0][k] = A[k] * f;
+                q[1][k] = B[k] * f;
+            }
+            nv = nt = 0;
+            add_quad(pos, idx, &nv, &nt, q[0]);
+            add_quad(pos, idx, &nv, &nt, q[1]);
+            s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+            vd.from_mask = ma;
+            vd.to_mask = mb;
+            CHECK_RESULT(rad_scene_view_factor(s, &vd, &Fs[sc]), RAD_OK);
+            rad_scene_destroy(s);
+        }
+        CHECK_REL(Fs[0], Fs[1], 1e-5);
+        CHECK_REL(Fs[0], 0.199825, 0.002);
+    }
+    TEST_END();
+}
+
+/* Closed unit cube, normals inward, every surface with albedo rho and radiance Le. */
+static void furnace(double rho, double tol)
+{
+    const float faces[6][12] = {
+        {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1}, /* floor y=0, facing +y */
+        {0, 1, 0, 0, 1, 1, 1, 1, 1, 1, 1, 0}, /* ceiling y=1, facing -y */
+        {0, 0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0}, /* x=0 facing +x */
+        {1, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1}, /* x=1 facing -x */
+        {0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0, 0}, /* z=0 facing +z */
+        {0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1}, /* z=1 facing -z */
+    };
+    float pos[24 * 3];
+    uint32_t idx[12 * 3], nv = 0, nt = 0, f, i;
+    rad_material m;
+    rad_scene *s;
+    rad_bake_desc bd;
+    rad_bake *b = NULL;
+    rad_bake_info info;
+    rad_direct_desc dd;
+    float *direct, *indirect;
+    rad_device_desc dv;
+    rad_device *dev = NULL;
+    rad_matrix mx;
+    char name[128];
+    const float centre[3] = {0.5f, 0.5f, 0.5f};
+    double Le = 2.0, expect = rho / (1.0 - rho), worst = 0, worst_direct = 0, mean = 0;
+    snprintf(name, sizeof name, "furnace: closed box, albedo %.2f: indirect/direct = rho/(1-rho) within %.2g%%", rho, tol * 100);
+    TEST_BEGIN(name);
+    for (f = 0; f < 6; ++f) add_quad_facing(pos, idx, &nv, &nt, faces[f], centre);
+    m.albedo[0] = m.albedo[1] = m.albedo[2] = (float)rho;
+    m.emission[0] = m.emission[1] = m.emission[2] = (float)Le;
+    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+    CHECK(s != NULL, "scene");
+    if (!s) { TEST_END(); return; }
+    {
+        rad_scene_info si;
+        rad_scene_get_info(s, &si);
+        CHECK_NEAR(si.total_area, 6.0, 1e-5);
+    }
+    memset(&bd, 0, sizeof bd);
+    bd.scene = s;
+    bd.voxel_size = 0.125f; /* 8 x 8 patches per face */
+    bd.hooks = g_hooks;
+    CHECK_RESULT(rad_bake_create(&bd, &b), RAD_OK);
+    if (b) {
+        rad_bake_get_info(b, &info);
+        printf("  %u patches, max row sum %.6f, spectral radius %.6f\n", info.patch_count, info.max_row_sum, info.spectral_radius);
+        direct = calloc((size_t)info.patch_count * 3, sizeof(float));
+        indirect = calloc((size_t)info.patch_count * 3, sizeof(float));
+        memset(&dd, 0, sizeof dd);
+        dd.emitter_samples = 4;
+        CHECK_RESULT(rad_bake_direct(b, &dd, direct), RAD_OK);
+        memset(&dv, 0, sizeof dv);
+        dv.backend = RAD_BACKEND_CPU;
+        rad_device_create(&dv, &dev);
+        rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &mx);
+        rad_device_upload_matrix(dev, &mx);
+        CHECK_RESULT(rad_device_relight(dev, direct, indirect), RAD_OK);
+        for (i = 0; i < 3 * info.patch_count; ++i) {
+            /* direct = pi Le exactly: every point's hemisphere sees the emitting box. */
+            double ed = fabs(direct[i] - 3.14159265358979 * Le) / (3.14159265358979 * Le);
+            double r = indirect[i] / direct[i], e = fabs(r - expect) / expect;
+            if (ed > worst_direct) worst_direct = ed;
+            if (e > worst) worst = e;
+            mean += r;
+        }
+        mean /= 3 * info.patch_count;
+        printf("  direct vs pi*Le: worst rel err %.2e; indirect/direct mean %.6f, expected %.6f, worst rel err %.2e\n",
+               worst_direct, mean, expect, worst);
+        CHECK(worst_direct < 1e-3, "direct worst %.3g", worst_direct);
+        CHECK(worst < tol, "furnace worst rel err %.3g", worst);
+        rad_device_destroy(dev);
+        free(direct);
+        free(indirect);
+        rad_bake_destroy(b);
+    }
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
+static void test_not_convergent(void)
+{
+    /* A closed box with albedo just below 1 in a finite series is fine; the exact sum of a
+     * lossless box is refused (F rows sum to 1, rho -> 1 makes I - F^c singular). */
+    TEST_BEGIN("transfer: albedo 0.9999 closed box bakes; the series stays finite");
+    {
+        const float faces[6][12] = {
+            {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1}, {0, 1, 0, 0, 1, 1, 1, 1, 1, 1, 1, 0},
+            {0, 0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0}, {1, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1},
+            {0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0, 0}, {0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1},
+        };
+        float pos[24 * 3];
+        uint32_t idx[36], nv = 0, nt = 0, f;
+        rad_material m = {{0.9999f, 0.9999f, 0.9999f}, {0, 0, 0}};
+        rad_scene *s;
+        rad_bake_desc bd;
+        rad_bake *b = NULL;
+        const float centre[3] = {0.5f, 0.5f, 0.5f};
+        for (f = 0; f < 6; ++f) add_quad_facing(pos, idx, &nv, &nt, faces[f], centre);
+        s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+        memset(&bd, 0, sizeof bd);
+        bd.scene = s;
+        bd.voxel_size = 0.25f;
+        bd.bounces = 4;
+        bd.hooks = g_hooks;
+        CHECK_RESULT(rad_bake_create(&bd, &b), RAD_OK);
+        rad_bake_destroy(b);
+        b = NULL;
+        rad_scene_destroy(s);
+    }
+    TEST_END();
+}
+
+int main(void)
+{
+    memset(&g_hooks, 0, sizeof g_hooks);
+    g_threads = rad_threads_count();
+    rad_threads_hooks(&g_hooks, &g_threads);
+    test_configuration_factors();
+    furnace(0.5, 0.005);
+    furnace(0.9, 0.005);
+    test_not_convergent();
+    return TEST_EXIT();
+}
