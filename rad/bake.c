@@ -269,8 +269,7 @@ rad_result rad_matrix_multiply_reference(const rad_matrix *m, const float *x, do
     }
     if (m->kind == RAD_MATRIX_FORM_FACTORS_F32) {
         if (!m->f || !m->rho || m->bounces == 0) return RAD_ERROR_INVALID_ARGUMENT;
-        rad__naive_bounces(n, m->f, m->rho, m->bounces, x, y);
-        return RAD_OK;
+        return rad__naive_bounces(NULL, n, m->f, m->rho, m->bounces, x, y);
     }
     return RAD_ERROR_UNAVAILABLE;
 }

@@ -32,7 +32,8 @@ typedef struct rad__bvh_node {
 } rad__bvh_node;
 
 struct rad__bvh {
-    rad__bvh_node *nodes;
+    rad__bvh_node *nodes; /* 64-byte aligned view into nodes_mem */
+    void *nodes_mem;
     uint32_t node_count;
     uint32_t tri_count;
     float *tris;      /* 9 per triangle, in leaf order */
@@ -133,6 +134,13 @@ static uint32_t rad__bvh_partition(rad__bvh_prim *pr, const rad__bvh_task *task,
     return mid;
 }
 
+static void *rad__bvh_array(const rad_hooks *hooks, size_t count, size_t size)
+{
+    size_t bytes;
+    if (!rad__mul_size(count ? count : 1, size, &bytes)) return NULL;
+    return rad__alloc(hooks, bytes);
+}
+
 rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32_t tri_count,
                           rad__bvh **out)
 {
@@ -140,7 +148,7 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
     rad__bvh_prim *pr = NULL;
     rad__bvh_task stack[RAD__BVH_STACK];
     int sp = 0;
-    size_t nodes_cap, i;
+    size_t nodes_cap, i, nt;
     float scale;
     int k;
 
@@ -148,14 +156,41 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
     *out = NULL;
     b = (rad__bvh *)rad__calloc(hooks, 1, sizeof *b);
     if (!b) return RAD_ERROR_OUT_OF_MEMORY;
+    if (tri_count > 0x7FFFFFF0u) {
+        /* node indices are 32-bit: 2 n + 2 of them must fit */
+        rad__free(hooks, b);
+        return RAD_ERROR_LIMIT;
+    }
+    pr = (rad__bvh_prim *)rad__bvh_array(hooks, tri_count, sizeof(rad__bvh_prim));
+    if (!pr) {
+        rad__free(hooks, b);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    for (i = 0; i < tri_count; ++i) {
+        const float *v = tri_verts + 9 * i;
+        for (k = 0; k < 3; ++k) {
+            pr[i].lo[k] = RAD__MIN(RAD__MIN(v[k], v[3 + k]), v[6 + k]);
+            pr[i].hi[k] = RAD__MAX(RAD__MAX(v[k], v[3 + k]), v[6 + k]);
+        }
+        pr[i].id = (uint32_t)i;
+        pr[i].pad = 0.0f;
+    }
+    nt = tri_count;
     b->tri_count = tri_count;
-    /* a binary tree with leaves of >= 1 triangle has at most 2n - 1 nodes */
-    nodes_cap = tri_count ? 2 * (size_t)tri_count : 1;
-    b->nodes = (rad__bvh_node *)rad__calloc(hooks, nodes_cap, sizeof(rad__bvh_node));
-    b->tris = (float *)rad__calloc(hooks, tri_count ? tri_count : 1, 9 * sizeof(float));
-    b->ids = (uint32_t *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(uint32_t));
-    pr = (rad__bvh_prim *)rad__calloc(hooks, tri_count ? tri_count : 1, sizeof(rad__bvh_prim));
-    if (!b->nodes || !b->tris || !b->ids || !pr) {
+
+    /* A binary tree with leaves of >= 1 triangle has at most 2 n - 1 nodes. Not
+     * zeroed: every slot read is written first. Slot 1 is left unused so that sibling
+     * pairs start at even slots: with the array 64-byte aligned, both boxes tested at an
+     * inner node share one cache line. */
+    nodes_cap = 2 * nt + 2;
+    b->nodes_mem = rad__bvh_array(hooks, nodes_cap + 2, sizeof(rad__bvh_node));
+    if (b->nodes_mem) {
+        uintptr_t a = (uintptr_t)b->nodes_mem;
+        b->nodes = (rad__bvh_node *)((char *)b->nodes_mem + ((64u - (unsigned)(a & 63u)) & 63u));
+    }
+    b->tris = (float *)rad__bvh_array(hooks, nt, 9 * sizeof(float));
+    b->ids = (uint32_t *)rad__bvh_array(hooks, nt, sizeof(uint32_t));
+    if (!b->nodes || !b->tris || !b->ids) {
         rad__free(hooks, pr);
         rad__bvh_destroy(hooks, b);
         return RAD_ERROR_OUT_OF_MEMORY;
@@ -163,24 +198,18 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
 
     stack[0].node = 0;
     stack[0].begin = 0;
-    stack[0].end = tri_count;
+    stack[0].end = (uint32_t)nt;
     stack[0].depth = 0;
     rad__box_empty(stack[0].lo, stack[0].hi);
     rad__box_empty(stack[0].clo, stack[0].chi);
-    for (i = 0; i < tri_count; ++i) {
-        const float *v = tri_verts + 9 * i;
+    for (i = 0; i < nt; ++i) {
         for (k = 0; k < 3; ++k) {
-            float lo = RAD__MIN(RAD__MIN(v[k], v[3 + k]), v[6 + k]);
-            float hi = RAD__MAX(RAD__MAX(v[k], v[3 + k]), v[6 + k]);
-            pr[i].lo[k] = lo;
-            pr[i].hi[k] = hi;
+            float lo = pr[i].lo[k], hi = pr[i].hi[k];
             stack[0].lo[k] = RAD__MIN(stack[0].lo[k], lo);
             stack[0].hi[k] = RAD__MAX(stack[0].hi[k], hi);
             stack[0].clo[k] = RAD__MIN(stack[0].clo[k], lo + hi);
             stack[0].chi[k] = RAD__MAX(stack[0].chi[k], lo + hi);
         }
-        pr[i].id = (uint32_t)i;
-        pr[i].pad = 0.0f;
     }
 
     /* Scene scale for the segment tolerance: covers both the size of the scene and the
@@ -198,7 +227,7 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
     }
     b->seg_abs = RAD__SEG_ABS_SCALE * scale;
 
-    b->node_count = 1;
+    b->node_count = 2;
     if (tri_count == 0) {
         rad__box_empty(b->nodes[0].lo, b->nodes[0].hi);
         rad__free(hooks, pr);
@@ -319,7 +348,7 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
         }
     }
 
-    for (i = 0; i < tri_count; ++i) {
+    for (i = 0; i < nt; ++i) {
         b->ids[i] = pr[i].id;
         memcpy(b->tris + 9 * i, tri_verts + 9 * (size_t)pr[i].id, 9 * sizeof(float));
     }
@@ -331,7 +360,7 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
 void rad__bvh_destroy(const rad_hooks *hooks, rad__bvh *bvh)
 {
     if (!bvh) return;
-    rad__free(hooks, bvh->nodes);
+    rad__free(hooks, bvh->nodes_mem);
     rad__free(hooks, bvh->tris);
     rad__free(hooks, bvh->ids);
     rad__free(hooks, bvh);

@@ -5,11 +5,15 @@
  * of three kernels chosen by the centroid distance r and the patch sizes
  * L = max(sqrt(A), sqrt(2) * bounding radius) (L = side length for a square patch):
  *
- *  - NEAR  (r < 3 (L_i + L_j)): for every sample x of i, the exact point-to-polygon form
- *    factor (Lambert's contour integral) to every piece of j, weighted by the sample's area
- *    and by its visibility fraction (4 rays from x to samples of j); the same from j's side,
- *    and K = the mean of the two estimates. Exact in the inner integral, so it stays accurate
- *    for touching and adjacent patches where point kernels blow up.
+ *  - NEAR  (r < 3 (L_i + L_j)): the outer integral over i by quadrature, the inner one over
+ *    j exact: at every quadrature point x of i, the point-to-polygon form factor (Lambert's
+ *    contour integral) to every piece of j, times the visibility fraction of the sample of i
+ *    nearest to x (4 rays per sample to samples of j); the same from j's side, and K = the
+ *    mean of the two. The quadrature points are a 7-point degree-5 Dunavant rule on each fan
+ *    triangle of the patch's pieces (two unit squares sharing an edge: 0.006% error with
+ *    14 points, where the 4 x 4 sample midpoints give 0.24%); a patch with more than
+ *    FF_QUAD_MAX such points uses its samples instead. Exact in the inner integral, so it
+ *    stays accurate for touching and adjacent patches where point kernels blow up.
  *  - MID   (r < 8 (L_i + L_j)): the regularised point-to-disk kernel
  *    a_a a_b cos_a cos_b / (pi r^2 + (a_a + a_b) / 2) summed over up to 4 x 4 sample
  *    clusters (the samples of a patch grouped by quadrant around its centroid).
@@ -42,6 +46,17 @@
 #define FF_PEND_CAP (FF_SEG_CAP / 4u)
 #define FF_BLOCK_ROWS 64u    /* rows per parallel block (progress granularity) */
 #define FF_MAX_CLUSTERS 4
+#define FF_QUAD_MAX 64u      /* most Dunavant points per patch before falling back to samples */
+
+/* Dunavant's 7-point rule, exact to degree 5: barycentrics and weights (summing to 1). */
+static const double ff_dunavant7[7][4] = {
+    {0.333333333333333333, 0.333333333333333333, 0.333333333333333333, 0.225},
+    {0.059715871789769820, 0.470142064105115090, 0.470142064105115090, 0.132394152788506181},
+    {0.470142064105115090, 0.059715871789769820, 0.470142064105115090, 0.132394152788506181},
+    {0.470142064105115090, 0.470142064105115090, 0.059715871789769820, 0.132394152788506181},
+    {0.797426985353087322, 0.101286507323456339, 0.101286507323456339, 0.125939180544827153},
+    {0.101286507323456339, 0.797426985353087322, 0.101286507323456339, 0.125939180544827153},
+    {0.101286507323456339, 0.101286507323456339, 0.797426985353087322, 0.125939180544827153}};
 
 /* ------------------------------------------------------------ point to polygon */
 
@@ -195,7 +210,10 @@ typedef struct ff_patch {
     double mu;    /* max |n_s - n| over sample and piece normals */
     double tol;   /* float-noise scale of this patch's coordinates */
     uint32_t s0, ns, step;  /* samples [s0, s0+ns) in the unified arrays; coprime stride */
+    uint32_t g0, ng;        /* near-field quadrature points [g0, g0+ng) */
+    int dunavant;           /* the points are Dunavant's on the pieces, not the samples */
     uint32_t q0, nq;        /* pieces */
+    uint32_t nqv;           /* usable pieces (>= 3 vertices, non-zero area) */
     uint32_t ncl;
     ff_cluster cl[FF_MAX_CLUSTERS];
     int valid;
@@ -210,7 +228,7 @@ typedef struct ff_piece {
 typedef struct ff_pending {
     uint32_t j;
     uint32_t seg0, nseg;
-    uint32_t val0;  /* near: values for i's samples then j's samples */
+    uint32_t val0;  /* near: values for i's quadrature points, then j's */
     uint32_t off;   /* near: sample offset of the mapping */
     int near_pair;
     int a_is_i;     /* near: the side with more samples (the ray-mapping's 'a') is i */
@@ -232,8 +250,9 @@ typedef struct ff_ctx {
     const ff_patch *pt;
     const ff_piece *pc;
     const double *pv;
-    const double *sx, *sn, *sa; /* unified samples: pos, normal, area */
     const float *sf;            /* sample positions as floats for rays */
+    const double *gx, *gn, *gw; /* quadrature points: pos, normal, weight (area) */
+    const uint32_t *gs;         /* nearest sample of the patch (local index) per point */
     rad_visibility_callback vis;
     float *F;
     uint64_t *rays_row;
@@ -314,21 +333,21 @@ static double ff_mid_kernel(const ff_patch *P, const ff_patch *Q)
     return k;
 }
 
-/* Sum over samples x of P of a_x * sum over pieces of Q of F(x -> piece); into val. */
+/* Over the quadrature points x of P: w_x * sum over pieces of Q of F(x -> piece); into val. */
 static double ff_near_side(const ff_ctx *c, const ff_patch *P, const ff_patch *Q, double *val)
 {
     double total = 0.0;
-    uint32_t s, q;
-    for (s = 0; s < P->ns; ++s) {
-        const double *x = c->sx + 3 * (size_t)(P->s0 + s), *nx = c->sn + 3 * (size_t)(P->s0 + s);
+    uint32_t g, q;
+    for (g = 0; g < P->ng; ++g) {
+        const double *x = c->gx + 3 * (size_t)(P->g0 + g), *nx = c->gn + 3 * (size_t)(P->g0 + g);
         double f = 0.0;
         for (q = 0; q < Q->nq; ++q) {
             const ff_piece *pc = &c->pc[Q->q0 + q];
             if (pc->nv < 3) continue;
             f += ff_point_polygon_n(x, nx, c->pv + 3 * (size_t)pc->v0, pc->nv, pc->N);
         }
-        val[s] = f * c->sa[P->s0 + s];
-        total += val[s];
+        val[g] = f * c->gw[P->g0 + g];
+        total += val[g];
     }
     return total;
 }
@@ -385,11 +404,18 @@ static double ff_near_finish(const ff_ctx *c, ff_scratch *s, uint32_t i, const f
         vis_all += vis;
     }
     mean = pp->nseg ? (double)vis_all / (double)pp->nseg : 1.0;
-    va = s->val + pp->val0 + (pp->a_is_i ? 0 : P->ns);
-    vb = s->val + pp->val0 + (pp->a_is_i ? P->ns : 0);
-    /* Samples that got no ray take the pair's mean visibility. */
-    for (k = 0; k < A->ns; ++k) ka += va[k] * (ca[k] ? (double)ha[k] / ca[k] : mean);
-    for (k = 0; k < B->ns; ++k) kb += vb[k] * (cb[k] ? (double)hb[k] / cb[k] : mean);
+    va = s->val + pp->val0 + (pp->a_is_i ? 0 : P->ng);
+    vb = s->val + pp->val0 + (pp->a_is_i ? P->ng : 0);
+    /* Each quadrature point takes the visibility of its nearest sample; samples that got
+     * no ray take the pair's mean. */
+    for (k = 0; k < A->ng; ++k) {
+        uint32_t t = c->gs[A->g0 + k];
+        ka += va[k] * (ca[t] ? (double)ha[t] / ca[t] : mean);
+    }
+    for (k = 0; k < B->ng; ++k) {
+        uint32_t t = c->gs[B->g0 + k];
+        kb += vb[k] * (cb[t] ? (double)hb[t] / cb[t] : mean);
+    }
     return 0.5 * (ka + kb);
 }
 
@@ -437,9 +463,10 @@ static void ff_pair(const ff_ctx *c, ff_scratch *s, uint32_t i, uint32_t j)
         return;
     }
     size = P->L + Q->L;
-    if (r < FF_NEAR_K * size && P->nq > 0 && Q->nq > 0) {
-        /* NEAR: exact inner integral from every sample, both directions. */
-        uint32_t nval = P->ns + Q->ns, na, nb, nseg, off, m;
+    /* The near path needs polygons on both sides; without them the cluster kernel serves. */
+    if (r < FF_NEAR_K * size && P->nqv > 0 && Q->nqv > 0) {
+        /* NEAR: exact inner integral from every quadrature point, both directions. */
+        uint32_t nval = P->ng + Q->ng, na, nb, nseg, off, m;
         const ff_patch *A, *B;
         double ki, kj;
         int a_is_i = P->ns >= Q->ns;
@@ -454,7 +481,7 @@ static void ff_pair(const ff_ctx *c, ff_scratch *s, uint32_t i, uint32_t j)
                      s->npend >= FF_PEND_CAP))
             ff_flush(c, s, i);
         ki = ff_near_side(c, P, Q, s->val + s->nval);
-        kj = ff_near_side(c, Q, P, s->val + s->nval + P->ns);
+        kj = ff_near_side(c, Q, P, s->val + s->nval + P->ng);
         if (!(ki + kj > 0.0)) {
             ff_write(c, i, j, 0.0);
             return;
@@ -569,6 +596,8 @@ typedef struct ff_data {
     double *pv;
     double *sx, *sn, *sa;
     float *sf;
+    double *gx, *gn, *gw;
+    uint32_t *gs;
     uint64_t *rays_row;
     ff_scratch *slots;
     void *slot_mem;
@@ -584,6 +613,10 @@ static void ff_data_free(const rad_hooks *hooks, ff_data *d)
     rad__free(hooks, d->sn);
     rad__free(hooks, d->sa);
     rad__free(hooks, d->sf);
+    rad__free(hooks, d->gx);
+    rad__free(hooks, d->gn);
+    rad__free(hooks, d->gw);
+    rad__free(hooks, d->gs);
     rad__free(hooks, d->rays_row);
     rad__free(hooks, d->slots);
     rad__free(hooks, d->slot_mem);
@@ -658,10 +691,14 @@ static void ff_spread(ff_patch *P, const double nv[3])
     if (m > P->mu) P->mu = m;
 }
 
+static rad_result ff_quadrature(const rad_hooks *hooks, const rad__patches *p, ff_data *D,
+                                uint32_t *gmax_out);
+
 /* Fills the unified samples (a patch without samples gets its centroid as one), the pieces
- * in double with a consistent winding, and the per-patch bounds and clusters. */
+ * in double with a consistent winding, the per-patch bounds and clusters, and then the
+ * near-field quadrature points. */
 static rad_result ff_prepare(const rad_hooks *hooks, const rad__patches *p, ff_data *D,
-                             uint32_t *smax_out)
+                             uint32_t *smax_out, uint32_t *gmax_out)
 {
     uint32_t n = p->n, i, total = 0, smax = 1, nverts;
     size_t k;
@@ -777,7 +814,10 @@ static rad_result ff_prepare(const rad_hooks *hooks, const rad__patches *p, ff_d
         for (q = 0; q < P->nq; ++q) {
             const ff_piece *pc = &D->pc[P->q0 + q];
             uint32_t v;
-            if (pc->nv >= 3) ff_spread(P, pc->N);
+            if (pc->nv >= 3) {
+                ff_spread(P, pc->N);
+                P->nqv++;
+            }
             for (v = p->piece_vbegin[P->q0 + q]; v < p->piece_vbegin[P->q0 + q + 1]; ++v) {
                 ff_extent(P, D->pv + 3 * (size_t)v);
                 if (ff_maxabs3(D->pv + 3 * (size_t)v) > m) m = ff_maxabs3(D->pv + 3 * (size_t)v);
@@ -833,6 +873,87 @@ static rad_result ff_prepare(const rad_hooks *hooks, const rad__patches *p, ff_d
         }
     }
     *smax_out = smax;
+    return ff_quadrature(hooks, p, D, gmax_out);
+}
+
+/* Near-field quadrature points: Dunavant on the fan triangles of the pieces when that is
+ * at most FF_QUAD_MAX points, else the samples themselves. Each point remembers its nearest
+ * sample, whose rays give the point's visibility. */
+static rad_result ff_quadrature(const rad_hooks *hooks, const rad__patches *p, ff_data *D,
+                                uint32_t *gmax_out)
+{
+    uint32_t n = p->n, i, total = 0, gmax = 1;
+    for (i = 0; i < n; ++i) {
+        ff_patch *P = &D->pt[i];
+        uint32_t q, tris = 0;
+        for (q = 0; q < P->nq && tris <= FF_QUAD_MAX; ++q) {
+            int nv = D->pc[P->q0 + q].nv;
+            if (nv >= 3) tris += (uint32_t)(nv - 2);
+        }
+        P->dunavant = tris > 0 && 7u * tris <= FF_QUAD_MAX;
+        P->ng = P->dunavant ? 7u * tris : P->ns;
+        P->g0 = total;
+        if (P->ng > gmax) gmax = P->ng;
+        if (total > UINT32_MAX - P->ng) return RAD_ERROR_LIMIT;
+        total += P->ng;
+    }
+    D->gx = (double *)rad__calloc(hooks, total, 3 * sizeof(double));
+    D->gn = (double *)rad__calloc(hooks, total, 3 * sizeof(double));
+    D->gw = (double *)rad__calloc(hooks, total, sizeof(double));
+    D->gs = (uint32_t *)rad__calloc(hooks, total, sizeof(uint32_t));
+    if (!D->gx || !D->gn || !D->gw || !D->gs) return RAD_ERROR_OUT_OF_MEMORY;
+    for (i = 0; i < n; ++i) {
+        const ff_patch *P = &D->pt[i];
+        uint32_t g = P->g0, q, k, s;
+        if (!P->dunavant) {
+            for (s = 0; s < P->ns; ++s, ++g) {
+                for (k = 0; k < 3; ++k) {
+                    D->gx[3 * (size_t)g + k] = D->sx[3 * (size_t)(P->s0 + s) + k];
+                    D->gn[3 * (size_t)g + k] = D->sn[3 * (size_t)(P->s0 + s) + k];
+                }
+                D->gw[g] = D->sa[P->s0 + s];
+                D->gs[g] = s;
+            }
+            continue;
+        }
+        for (q = 0; q < P->nq; ++q) {
+            const ff_piece *pc = &D->pc[P->q0 + q];
+            const double *v = D->pv + 3 * (size_t)pc->v0;
+            int t;
+            if (pc->nv < 3) continue;
+            for (t = 1; t + 1 < pc->nv; ++t) {
+                const double *a = v, *b = v + 3 * t, *c = v + 3 * (t + 1);
+                double e1[3], e2[3], cr[3], area;
+                int r;
+                ff_sub3(b, a, e1);
+                ff_sub3(c, a, e2);
+                cr[0] = e1[1] * e2[2] - e1[2] * e2[1];
+                cr[1] = e1[2] * e2[0] - e1[0] * e2[2];
+                cr[2] = e1[0] * e2[1] - e1[1] * e2[0];
+                area = 0.5 * sqrt(RAD__DOT(cr, cr));
+                for (r = 0; r < 7; ++r, ++g) {
+                    double *x = D->gx + 3 * (size_t)g, best = -1.0;
+                    for (k = 0; k < 3; ++k) {
+                        x[k] = ff_dunavant7[r][0] * a[k] + ff_dunavant7[r][1] * b[k] +
+                               ff_dunavant7[r][2] * c[k];
+                        D->gn[3 * (size_t)g + k] = pc->N[k];
+                    }
+                    D->gw[g] = area * ff_dunavant7[r][3];
+                    D->gs[g] = 0;
+                    for (s = 0; s < P->ns; ++s) {
+                        double e[3], d2;
+                        ff_sub3(x, D->sx + 3 * (size_t)(P->s0 + s), e);
+                        d2 = RAD__DOT(e, e);
+                        if (best < 0.0 || d2 < best) {
+                            best = d2;
+                            D->gs[g] = s;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    *gmax_out = gmax;
     return RAD_OK;
 }
 
@@ -882,7 +1003,7 @@ rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
     ff_data D;
     ff_ctx C;
     rad_result res;
-    uint32_t n, smax = 1, slots, val_cap, b0;
+    uint32_t n, smax = 1, gmax = 1, slots, val_cap, b0;
     uint64_t rays = 0;
     size_t i;
     rad_progress_fn progress = desc ? desc->progress : NULL;
@@ -897,14 +1018,14 @@ rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
     if (res != RAD_OK) return res;
     if (progress && progress("form_factors", 0.0, puser)) return RAD_ERROR_CANCELLED;
 
-    res = ff_prepare(hooks, p, &D, &smax);
+    res = ff_prepare(hooks, p, &D, &smax, &gmax);
     if (res != RAD_OK) goto done;
     /* Room for at least two near pairs of the largest patches per batch. */
-    if (smax > (UINT32_MAX - 4096u) / 4u) {
+    if (smax > (UINT32_MAX - 4096u) / 4u || gmax > (UINT32_MAX - 4096u) / 4u) {
         res = RAD_ERROR_LIMIT;
         goto done;
     }
-    val_cap = 4u * smax > 4096u ? 4u * smax : 4096u;
+    val_cap = 4u * gmax > 4096u ? 4u * gmax : 4096u;
     slots = n < FF_BLOCK_ROWS ? n : FF_BLOCK_ROWS;
     res = ff_alloc_slots(hooks, &D, slots, val_cap, smax);
     if (res != RAD_OK) goto done;
@@ -920,10 +1041,11 @@ rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
     C.pt = D.pt;
     C.pc = D.pc;
     C.pv = D.pv;
-    C.sx = D.sx;
-    C.sn = D.sn;
-    C.sa = D.sa;
     C.sf = D.sf;
+    C.gx = D.gx;
+    C.gn = D.gn;
+    C.gw = D.gw;
+    C.gs = D.gs;
     if (desc) C.vis = desc->visibility;
     if (!C.vis.occluded) C.vis.user = NULL;
     C.F = F;

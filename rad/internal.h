@@ -143,6 +143,14 @@ double rad__ff_point_polygon(const double x[3], const double nx[3], const double
 /* ------------------------------------------------------------ dense linear algebra (rad/linalg.c) */
 /* C = A * B, all n x n row-major double. Uses BLAS when built with RAD_HAVE_BLAS. */
 void rad__gemm_d(const rad_hooks *hooks, uint32_t n, const double *A, const double *B, double *C);
+/* C = alpha A B + beta C for strided row-major blocks (A m x p, B p x q, C m x q). */
+void rad__gemm_ex_d(const rad_hooks *hooks, uint32_t m, uint32_t p, uint32_t q, double alpha,
+                    const double *A, size_t lda, const double *B, size_t ldb, double beta,
+                    double *C, size_t ldc);
+/* rad__solve_d with progress (fractions f0..f1 of stage) and cancellation. */
+rad_result rad__solve_progress_d(const rad_hooks *hooks, uint32_t n, double *A, uint32_t m,
+                                 double *B, const char *stage, rad_progress_fn progress,
+                                 void *progress_user, double f0, double f1);
 /* Solves A X = B in place for X (B n x m row-major, overwritten), A n x n overwritten by
  * its LU factors. Returns RAD_ERROR_NOT_CONVERGENT when a pivot is (numerically) zero. */
 rad_result rad__solve_d(const rad_hooks *hooks, uint32_t n, double *A, uint32_t m, double *B);
@@ -159,8 +167,8 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
                                 const float *rho, uint32_t bounces, float *S[3],
                                 rad_progress_fn progress, void *progress_user);
 /* Naive radiosity: y = sum_{i=1..k} (F diag(rho))^i x, by k products (float F, double acc). */
-void rad__naive_bounces(uint32_t n, const float *F, const float *rho, uint32_t bounces,
-                        const float *x, double *y);
+rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
+                              uint32_t bounces, const float *x, double *y);
 
 /* ------------------------------------------------------------ bake (rad/bake.c) */
 struct rad_bake {

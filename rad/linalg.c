@@ -38,13 +38,6 @@
 
 #define RAD__PIVOT_REL 1e-13
 
-/* Exported helpers (not in internal.h; transfer.c repeats these prototypes). */
-void rad__gemm_ex_d(const rad_hooks *hooks, uint32_t m, uint32_t p, uint32_t q, double alpha,
-                    const double *A, size_t lda, const double *B, size_t ldb, double beta,
-                    double *C, size_t ldc);
-rad_result rad__solve_progress_d(const rad_hooks *hooks, uint32_t n, double *A, uint32_t m,
-                                 double *B, const char *stage, rad_progress_fn progress,
-                                 void *progress_user, double f0, double f1);
 
 /* Max absolute row sum. */
 static double rad__norm_inf(uint32_t n, const double *A)

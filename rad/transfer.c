@@ -28,7 +28,7 @@
  *     2 <= k < inf:   3 double matrices + one row panel = 24 n^2 + 8 n min(n, 256) bytes
  *     k = infinite:   2 double matrices + pivots        = 16 n^2 + 8 n bytes
  *                     (+ 24 n bytes for the spectral-radius vectors, freed before)
- * e.g. n = 6656: 1.06 GB (finite k >= 2) or 709 MB (infinite), plus 532 MB of output.
+ * e.g. n = 6656: 1.08 GB (finite k >= 2) or 709 MB (infinite), plus 532 MB of output.
  * With BLAS, OpenBLAS/LAPACK add their own small internal buffers.
  */
 #include "internal.h"
@@ -37,20 +37,12 @@
 #include <math.h>
 #include <string.h>
 
-/* Defined in linalg.c (not declared in internal.h). */
-void rad__gemm_ex_d(const rad_hooks *hooks, uint32_t m, uint32_t p, uint32_t q, double alpha,
-                    const double *A, size_t lda, const double *B, size_t ldb, double beta,
-                    double *C, size_t ldc);
-rad_result rad__solve_progress_d(const rad_hooks *hooks, uint32_t n, double *A, uint32_t m,
-                                 double *B, const char *stage, rad_progress_fn progress,
-                                 void *progress_user, double f0, double f1);
-
 #define RAD__SR_MAX_ITER 200
 #define RAD__SR_GAP 1e-6
 #define RAD__CONV_SURE 1e-9      /* upper < 1 - this: converges */
 #define RAD__DIVERGE_SURE 1e-7   /* lower >= 1 - this: does not converge */
 #define RAD__CONV_ESTIMATE 1e-8  /* in between: estimate < 1 - this converges */
-#define RAD__PANEL_ROWS 256u     /* rows per in-place right multiplication panel */
+#define RAD__PANEL_ROWS 256u     /* rows per product panel (and per cancellation point) */
 
 static const char rad__stage[] = "transfer";
 
@@ -247,16 +239,47 @@ static int rad__tm_report(const rad__tm_progress *p, double f)
     return p->fn(rad__stage, f, p->user) != 0;
 }
 
+/* Progress of the finite-k powering: product number 'step' of 'total' for channel c. */
+typedef struct rad__fin_state {
+    const rad__tm_progress *pr;
+    int c;
+    uint32_t step, total;
+} rad__fin_state;
+
+static int rad__fin_report(const rad__fin_state *st, uint32_t done_rows, uint32_t n)
+{
+    double f = ((double)st->step + (double)done_rows / (double)n) / (double)st->total;
+    return rad__tm_report(st->pr, (st->c + f) / 3.0);
+}
+
+/* C = A B (n x n), by row panels of C so a long product can be cancelled in between. */
+static rad_result rad__prod(const rad_hooks *hooks, uint32_t n, const double *A,
+                            const double *B, double *C, uint32_t rows, rad__fin_state *st)
+{
+    uint32_t r0;
+    for (r0 = 0; r0 < n; r0 += rows) {
+        uint32_t b = n - r0 < rows ? n - r0 : rows;
+        rad__gemm_ex_d(hooks, b, n, n, 1.0, A + (size_t)r0 * n, n, B, n, 0.0,
+                       C + (size_t)r0 * n, n);
+        if (rad__fin_report(st, r0 + b, n)) return RAD_ERROR_CANCELLED;
+    }
+    st->step++;
+    return RAD_OK;
+}
+
 /* X <- X A in place, by row panels of W's height (W: rows x n scratch). */
-static void rad__right_mul_inplace(const rad_hooks *hooks, uint32_t n, double *X,
-                                   const double *A, double *W, uint32_t rows)
+static rad_result rad__rmul(const rad_hooks *hooks, uint32_t n, double *X, const double *A,
+                            double *W, uint32_t rows, rad__fin_state *st)
 {
     uint32_t r0;
     for (r0 = 0; r0 < n; r0 += rows) {
         uint32_t b = n - r0 < rows ? n - r0 : rows;
         memcpy(W, X + (size_t)r0 * n, (size_t)b * n * sizeof(double));
         rad__gemm_ex_d(hooks, b, n, n, 1.0, W, n, A, n, 0.0, X + (size_t)r0 * n, n);
+        if (rad__fin_report(st, r0 + b, n)) return RAD_ERROR_CANCELLED;
     }
+    st->step++;
+    return RAD_OK;
 }
 
 static void rad__add(size_t nn, double *S, const double *T)
@@ -265,7 +288,7 @@ static void rad__add(size_t nn, double *S, const double *T)
     for (i = 0; i < nn; ++i) S[i] += T[i];
 }
 
-/* Number of products binary powering does for k >= 2. */
+/* Number of products binary powering does for k >= 2; *top = index of the highest bit. */
 static uint32_t rad__power_products(uint32_t k, int *top)
 {
     int b = 31, bit;
@@ -284,10 +307,11 @@ static rad_result rad__transfer_finite(const rad_hooks *hooks, uint32_t n, const
                                        const rad__tm_progress *pr)
 {
     size_t nn = (size_t)n * n, bytes, wbytes;
-    uint32_t rows = n < RAD__PANEL_ROWS ? n : RAD__PANEL_ROWS;
+    /* row panels of 256 rows: efficient products, a cancellation point after each panel */
+    uint32_t rows = RAD__PANEL_ROWS;
     double *Sd = NULL, *P = NULL, *T = NULL, *W = NULL;
     rad_result r = RAD_OK;
-    uint32_t total, steps;
+    rad__fin_state st;
     int c, top;
 
     if (k == 1) {
@@ -304,6 +328,7 @@ static rad_result rad__transfer_finite(const rad_hooks *hooks, uint32_t n, const
         return RAD_OK;
     }
 
+    if (rows > n) rows = n;
     if (!rad__mul_size(nn, sizeof(double), &bytes) ||
         !rad__mul_size((size_t)rows * n, sizeof(double), &wbytes))
         return RAD_ERROR_LIMIT;
@@ -313,46 +338,36 @@ static rad_result rad__transfer_finite(const rad_hooks *hooks, uint32_t n, const
     W = (double *)rad__alloc(hooks, wbytes);
     if (!Sd || !P || !T || !W) { r = RAD_ERROR_OUT_OF_MEMORY; goto done; }
 
-    total = rad__power_products(k, &top);
+    st.pr = pr;
+    st.total = rad__power_products(k, &top);
     for (c = 0; c < 3 && !r; ++c) {
         int bit;
-        steps = 0;
+        st.c = c;
+        st.step = 0;
         rad__build_a(n, F, rho, c, Sd); /* S_1 = A */
         memcpy(P, Sd, bytes);           /* P_1 = A */
-#define RAD__STEP()                                                                        \
-    do {                                                                                   \
-        ++steps;                                                                           \
-        if (rad__tm_report(pr, (c + (double)steps / total) / 3.0)) {                         \
-            r = RAD_ERROR_CANCELLED;                                                       \
-            goto done;                                                                     \
-        }                                                                                  \
-    } while (0)
-        for (bit = top - 1; bit >= 0; --bit) {
+        for (bit = top - 1; bit >= 0 && !r; --bit) {
             int more = bit > 0, set = (int)((k >> bit) & 1u);
-            double *tmp;
-            /* doubling: S_2m = S_m + P_m S_m, P_2m = P_m^2 (only if needed later) */
-            rad__gemm_d(hooks, n, P, Sd, T);
+            /* doubling: S_2m = S_m + P_m S_m, P_2m = P_m^2 (only when needed later) */
+            r = rad__prod(hooks, n, P, Sd, T, rows, &st);
+            if (r) break;
             rad__add(nn, Sd, T);
-            RAD__STEP();
             if (more) {
-                rad__gemm_d(hooks, n, P, P, T);
+                double *tmp;
+                r = rad__prod(hooks, n, P, P, T, rows, &st);
+                if (r) break;
                 tmp = P; P = T; T = tmp;
-                RAD__STEP();
             }
             if (set) {
-                /* plus one: S_m+1 = S_m A + A, P_m+1 = P_m A; T holds A */
+                /* plus one: S_m+1 = S_m A + A, P_m+1 = P_m A, with T = A */
                 rad__build_a(n, F, rho, c, T);
-                rad__right_mul_inplace(hooks, n, Sd, T, W, rows);
+                r = rad__rmul(hooks, n, Sd, T, W, rows, &st);
+                if (r) break;
                 rad__add(nn, Sd, T);
-                RAD__STEP();
-                if (more) {
-                    rad__right_mul_inplace(hooks, n, P, T, W, rows);
-                    RAD__STEP();
-                }
+                if (more) r = rad__rmul(hooks, n, P, T, W, rows, &st);
             }
         }
-#undef RAD__STEP
-        r = rad__store(n, Sd, S[c]);
+        if (!r) r = rad__store(n, Sd, S[c]);
     }
 done:
     rad__free(hooks, W);
@@ -434,24 +449,22 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
  * per bounce). Scratch: 3n doubles, on the stack for n <= 512, else from the default
  * allocator (this interface has no hooks); should that fail, y is filled with NaN. */
 #define RAD__NAIVE_STACK 512u
-void rad__naive_bounces(uint32_t n, const float *F, const float *rho, uint32_t bounces,
-                        const float *x, double *y)
+rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
+                              uint32_t bounces, const float *x, double *y)
 {
     double stack_v[3 * RAD__NAIVE_STACK];
     double *v = stack_v;
     size_t i, j, n3;
     uint32_t b;
-    if (!F || !rho || !x || !y || n == 0) return;
+    if (!F || !rho || !x || !y || n == 0) return RAD_ERROR_INVALID_ARGUMENT;
     n3 = 3 * (size_t)n;
     for (i = 0; i < n3; ++i) y[i] = 0.0;
-    if (bounces == 0) return;
+    if (bounces == 0) return RAD_OK;
     if (n > RAD__NAIVE_STACK) {
         size_t bytes;
-        v = rad__mul_size(n3, sizeof(double), &bytes) ? (double *)rad__alloc(NULL, bytes) : NULL;
-        if (!v) {
-            for (i = 0; i < n3; ++i) y[i] = nan(""); /* no memory */
-            return;
-        }
+        if (!rad__mul_size(n3, sizeof(double), &bytes)) return RAD_ERROR_LIMIT;
+        v = (double *)rad__alloc(hooks, bytes);
+        if (!v) return RAD_ERROR_OUT_OF_MEMORY;
     }
     for (b = 0; b < bounces; ++b) {
         for (i = 0; i < n3; ++i) v[i] = (double)rho[i] * ((double)x[i] + y[i]);
@@ -469,5 +482,6 @@ void rad__naive_bounces(uint32_t n, const float *F, const float *rho, uint32_t b
             y[3 * i + 2] = s2;
         }
     }
-    if (v != stack_v) rad__free(NULL, v);
+    if (v != stack_v) rad__free(hooks, v);
+    return RAD_OK;
 }

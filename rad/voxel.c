@@ -104,6 +104,18 @@ static rad_result rad__radix_sort(const rad_hooks *hooks, rad__kv *a, size_t n, 
     return RAD_OK;
 }
 
+/* First index with key_sorted[i] >= key. */
+static uint32_t rad__lower_bound(const uint64_t *ks, uint32_t n, uint64_t key)
+{
+    uint32_t lo = 0, hi = n;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (ks[mid] < key) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
 /* ------------------------------------------------------------ polygons */
 typedef struct rad__poly {
     int n;
@@ -548,7 +560,11 @@ static rad_result rad__choose_h(rad__vox *vx, uint32_t target, const rad__progre
     double h = sqrt(vx->scene->total_area / (double)target);
     double lo = 0.0, hi = HUGE_VAL, best_h = h, best_err = HUGE_VAL;
     int pass;
-    vx->count_cap = 8u * (size_t)vx->scene->tri_count + 256u * (size_t)target + 4096u;
+    size_t a, b;
+    /* a counting pass gives up beyond this many pieces (h far too small); saturating */
+    if (!rad__mul_size(8u, (size_t)vx->scene->tri_count, &a) || !rad__mul_size(256u, target, &b) ||
+        !rad__add_size(a, b, &vx->count_cap) || !rad__add_size(vx->count_cap, 4096u, &vx->count_cap))
+        vx->count_cap = (size_t)-1;
     for (pass = 0; pass < RAD__SEARCH_PASSES; ++pass) {
         size_t n;
         float hf;
@@ -736,18 +752,6 @@ fail:
     rad__free(hooks, kv);
     rad__free(hooks, occ);
     return r;
-}
-
-/* First index with key_sorted[i] >= key. */
-static uint32_t rad__lower_bound(const uint64_t *ks, uint32_t n, uint64_t key)
-{
-    uint32_t lo = 0, hi = n;
-    while (lo < hi) {
-        uint32_t mid = lo + (hi - lo) / 2;
-        if (ks[mid] < key) lo = mid + 1;
-        else hi = mid;
-    }
-    return lo;
 }
 
 uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32_t z,
@@ -1002,44 +1006,95 @@ static int rad__usable(const rad__patches *p, uint32_t j, const rad__gpt *g)
     return d >= -g->tau && d <= g->tau;
 }
 
-/* Nearest patch of class d (any class when d > 5) among the cells within radius rad of
- * cell c; strict: only usable patches, else only patches facing the same way as x. */
-static uint32_t rad__nearest(const rad__patches *p, const int64_t c[3], int rad, uint32_t d,
-                             int strict, const rad__gpt *g)
+/* lower_bound for key, given that the answer is >= from (rows are visited in increasing key
+ * order, so each search gallops forward from the previous one: a few steps, not log n). */
+static uint32_t rad__gallop(const uint64_t *ks, uint32_t n, uint32_t from, uint64_t key)
 {
-    uint32_t best = UINT32_MAX;
-    double bestd = HUGE_VAL;
-    int64_t y, z, x0 = c[0] - rad, x1 = c[0] + rad;
+    uint32_t lo, hi, step = 1;
+    if (from == 0) return rad__lower_bound(ks, n, key); /* the first row: plain search */
+    if (from >= n || ks[from] >= key) return from;
+    lo = from; /* ks[lo] < key */
+    while (step < n - lo && ks[lo + step] < key) {
+        lo += step;
+        step *= 2;
+    }
+    hi = step < n - lo ? lo + step : n; /* ks[hi] >= key or hi == n */
+    lo += 1;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (ks[mid] < key) lo = mid + 1;
+        else hi = mid;
+    }
+    return lo;
+}
+
+/* Nearest-patch searches around cell c, per class (bit d of mask = class d wanted):
+ * ring 0 scans the 3x3 rows (y, z) around c over x in [c-2, c+2] and fills near->in (cells
+ * within the 3x3x3 block) and near->all (within 5x5x5); ring 1 adds the 16 outer rows of
+ * the 5x5x5 block to near->all. facing: instead of usable patches of the class, any patch
+ * facing the way of x (nrm . n > 0), reported as class 0. */
+typedef struct rad__near {
+    uint32_t in[6], all[6];
+    double din[6], dall[6];
+} rad__near;
+
+static void rad__near_init(rad__near *nr)
+{
+    int k;
+    for (k = 0; k < 6; ++k) {
+        nr->in[k] = nr->all[k] = UINT32_MAX;
+        nr->din[k] = nr->dall[k] = HUGE_VAL;
+    }
+}
+
+static void rad__near_put(uint32_t *best, double *bestd, uint32_t j, double dd)
+{
+    if (dd < *bestd || (dd == *bestd && j < *best)) {
+        *bestd = dd;
+        *best = j;
+    }
+}
+
+static void rad__scan(const rad__patches *p, const int64_t c[3], int ring, unsigned mask, int facing,
+                      const rad__gpt *g, rad__near *nr)
+{
+    int64_t y, z, x0 = c[0] - 2, x1 = c[0] + 2;
+    uint32_t i = 0;
     if (x0 < 0) x0 = 0;
     if (x1 > (int64_t)p->dims[0] - 1) x1 = (int64_t)p->dims[0] - 1;
-    if (x0 > x1) return UINT32_MAX;
-    for (z = c[2] - rad; z <= c[2] + rad; ++z) {
+    if (x0 > x1) return;
+    for (z = c[2] - 2; z <= c[2] + 2; ++z) {
+        int zin = z >= c[2] - 1 && z <= c[2] + 1;
         if (z < 0 || z >= (int64_t)p->dims[2]) continue;
-        for (y = c[1] - rad; y <= c[1] + rad; ++y) {
-            uint64_t row, lo, hi;
-            uint32_t i;
-            if (y < 0 || y >= (int64_t)p->dims[1]) continue;
+        for (y = c[1] - 2; y <= c[1] + 2; ++y) {
+            int yzin = zin && y >= c[1] - 1 && y <= c[1] + 1;
+            uint64_t row, lo, hi, b;
+            if (y < 0 || y >= (int64_t)p->dims[1] || yzin != !ring) continue;
             row = (uint64_t)p->dims[0] * ((uint64_t)y + (uint64_t)p->dims[1] * (uint64_t)z);
+            /* most rows of a block around a surface are empty: skip them by the bitset */
+            for (b = row + (uint64_t)x0; b <= row + (uint64_t)x1; ++b)
+                if ((p->occupied[b >> 3] >> (b & 7u)) & 1u) break;
+            if (b > row + (uint64_t)x1) continue;
             lo = (row + (uint64_t)x0) * 6u;
             hi = (row + (uint64_t)x1) * 6u + 6u;
-            for (i = rad__lower_bound(p->key_sorted, p->n, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
-                uint32_t j = p->key_patch[i];
+            for (i = rad__gallop(p->key_sorted, p->n, i, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
+                uint64_t key = p->key_sorted[i];
+                uint32_t j = p->key_patch[i], d = facing ? 0u : (uint32_t)(key % 6u);
+                int64_t dx = (int64_t)(key / 6u - row) - c[0];
                 const float *q = p->pos + 3 * (size_t)j;
                 double dd, e[3];
-                if (d <= 5 && p->key_sorted[i] % 6u != d) continue;
-                if (strict ? !rad__usable(p, j, g) : !(RAD__DOT(p->nrm + 3 * (size_t)j, g->n) > 0.0)) continue;
+                if (facing ? !(RAD__DOT(p->nrm + 3 * (size_t)j, g->n) > 0.0)
+                           : (!((mask >> d) & 1u) || !rad__usable(p, j, g)))
+                    continue;
                 e[0] = q[0] - g->x[0];
                 e[1] = q[1] - g->x[1];
                 e[2] = q[2] - g->x[2];
                 dd = RAD__DOT(e, e);
-                if (dd < bestd || (dd == bestd && j < best)) {
-                    bestd = dd;
-                    best = j;
-                }
+                rad__near_put(&nr->all[d], &nr->dall[d], j, dd);
+                if (yzin && dx >= -1 && dx <= 1) rad__near_put(&nr->in[d], &nr->din[d], j, dd);
             }
         }
     }
-    return best;
 }
 
 void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
@@ -1049,7 +1104,8 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
     size_t s;
     if (!out) return;
     if (!p || !positions || !normals || !patch_values || p->n == 0 || !p->key_sorted ||
-        !p->key_patch || !p->pos || !p->nrm || !(p->h > 0.0f) || !rad__isfinite(p->h)) {
+        !p->key_patch || !p->occupied || !p->pos || !p->nrm || !(p->h > 0.0f) ||
+        !rad__isfinite(p->h)) {
         for (s = 0; s < 3 * count; ++s) out[s] = 0.0f;
         return;
     }
@@ -1060,10 +1116,12 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
     org[2] = p->origin[2];
     for (s = 0; s < count; ++s) {
         rad__gpt g;
-        uint32_t corner[8][6];
+        uint32_t corner[8][6], at;
+        rad__near nr;
         int64_t i0[3], cc[3];
         double f[3], len, acc[3] = {0, 0, 0}, wsum = 0.0;
-        int a, ok = 1, dy, dz, c;
+        int a, ok = 1, dy, dz, c, scanned = 0;
+        unsigned mask = 0;
         float *o = out + 3 * s;
         for (a = 0; a < 3; ++a) {
             double u;
@@ -1088,9 +1146,12 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
         g.n[1] /= len;
         g.n[2] /= len;
         g.tau = RAD__GATHER_SLAB * h;
+        for (a = 0; a < 3; ++a)
+            if (g.n[a] != 0.0) mask |= 1u << (2 * a + (g.n[a] < 0.0 ? 1 : 0));
 
-        /* the 8 surrounding cells: one binary search per (y, z) row pair */
+        /* the 8 surrounding cells: one search per (y, z) row, galloping forward */
         memset(corner, 0xFF, sizeof corner);
+        at = 0;
         for (dz = 0; dz < 2; ++dz) {
             int64_t z = i0[2] + dz;
             if (z < 0 || z >= (int64_t)p->dims[2]) continue;
@@ -1105,7 +1166,7 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
                 row = (uint64_t)p->dims[0] * ((uint64_t)y + (uint64_t)p->dims[1] * (uint64_t)z);
                 lo = (row + (uint64_t)xa) * 6u;
                 hi = (row + (uint64_t)xb) * 6u + 6u;
-                for (i = rad__lower_bound(p->key_sorted, p->n, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
+                for (i = at = rad__gallop(p->key_sorted, p->n, at, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
                     uint64_t key = p->key_sorted[i];
                     int64_t dx = (int64_t)(key / 6u - row) - i0[0];
                     corner[dx + 2 * dy + 4 * dz][key % 6u] = p->key_patch[i];
@@ -1138,8 +1199,19 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
                 acc[2] += wd * num[2] / den;
                 wsum += wd;
             } else {
-                uint32_t j = rad__nearest(p, cc, 1, d, 1, &g);
-                if (j == UINT32_MAX) j = rad__nearest(p, cc, 2, d, 1, &g);
+                uint32_t j;
+                /* the block scans serve every class of this point */
+                if (scanned < 1) {
+                    rad__near_init(&nr);
+                    rad__scan(p, cc, 0, mask, 0, &g, &nr);
+                    scanned = 1;
+                }
+                j = nr.in[d];
+                if (j == UINT32_MAX) {
+                    if (scanned < 2) rad__scan(p, cc, 1, mask, 0, &g, &nr);
+                    scanned = 2;
+                    j = nr.all[d];
+                }
                 if (j == UINT32_MAX) continue; /* class d has nothing here: drop it */
                 acc[0] += wd * patch_values[3 * (size_t)j];
                 acc[1] += wd * patch_values[3 * (size_t)j + 1];
@@ -1154,7 +1226,10 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
         } else {
             /* Last resort (x far from every patch plane, e.g. a very rough surface inside one
              * cell): the nearest patch nearby that faces the same way as x, else 0. */
-            uint32_t j = rad__nearest(p, cc, 1, 6, 0, &g);
+            uint32_t j;
+            rad__near_init(&nr);
+            rad__scan(p, cc, 0, 0, 1, &g, &nr);
+            j = nr.in[0];
             if (j == UINT32_MAX) {
                 o[0] = o[1] = o[2] = 0.0f;
             } else {

@@ -154,6 +154,49 @@ static uint32_t b_quad_tris(builder *b, const double o[3], const double u[3], co
     return i;
 }
 
+/* One patch whose piece list is a g x g grid of triangle pairs (2 g^2 pieces), as a finely
+ * meshed surface gives: beyond the Dunavant budget, so the near path uses the samples. */
+static uint32_t b_quad_fine(builder *b, const double o[3], const double u[3], const double v[3], int m, int g)
+{
+    rad__patches *p = &b->p;
+    uint32_t i = b_quad(b, o, u, v, m), pv, k, q;
+    float nrm[3];
+    int a, c;
+    p->piece_count--;
+    pv = p->piece_vbegin[p->piece_count];
+    memcpy(nrm, p->piece_nrm + 3 * p->piece_count, sizeof nrm);
+    q = p->piece_count;
+    p->piece_count += (uint32_t)(2 * g * g);
+    p->piece_vbegin = (uint32_t *)xrealloc(p->piece_vbegin, sizeof(uint32_t) * (p->piece_count + 1));
+    p->piece_verts = (float *)xrealloc(p->piece_verts, 3 * sizeof(float) * (pv + 6 * g * g));
+    p->piece_nrm = (float *)xrealloc(p->piece_nrm, 3 * sizeof(float) * p->piece_count);
+    p->piece_tri = (uint32_t *)xrealloc(p->piece_tri, sizeof(uint32_t) * p->piece_count);
+    for (a = 0; a < g; ++a)
+        for (c = 0; c < g; ++c) {
+            double c00[3], c10[3], c11[3], c01[3];
+            const double *tv[6];
+            int t;
+            for (k = 0; k < 3; ++k) {
+                c00[k] = o[k] + u[k] * c / g + v[k] * a / g;
+                c10[k] = o[k] + u[k] * (c + 1) / g + v[k] * a / g;
+                c11[k] = o[k] + u[k] * (c + 1) / g + v[k] * (a + 1) / g;
+                c01[k] = o[k] + u[k] * c / g + v[k] * (a + 1) / g;
+            }
+            tv[0] = c00; tv[1] = c10; tv[2] = c11; tv[3] = c00; tv[4] = c11; tv[5] = c01;
+            for (t = 0; t < 6; ++t)
+                for (k = 0; k < 3; ++k) p->piece_verts[3 * (pv + t) + k] = (float)tv[t][k];
+            for (t = 0; t < 2; ++t) {
+                for (k = 0; k < 3; ++k) p->piece_nrm[3 * q + k] = nrm[k];
+                p->piece_tri[q] = i;
+                p->piece_vbegin[q + 1] = pv + 3 * (uint32_t)(t + 1);
+                q++;
+            }
+            pv += 6;
+        }
+    p->piece_begin[i + 1] = p->piece_count;
+    return i;
+}
+
 /* A parallelogram split into k x k patches. */
 static void b_split(builder *b, const double o[3], const double u[3], const double v[3], int k, int m)
 {
@@ -519,7 +562,8 @@ static void test_analytic_pairs(void)
         f21 = F[2];
         printf("  %dx%d samples: F12 = %.6f F21 = %.6f, analytic %.6f, rel err %.3f%%\n", ms[t], ms[t], f12,
                f21, ref, 100 * fabs(f12 - ref) / ref);
-        if (ms[t] >= 8) CHECK_REL(f12, ref, 0.01);
+        CHECK_REL(f12, ref, 0.01);
+        CHECK_REL(f12, ref, 0.001); /* the near path's quadrature does much better than 1% */
         CHECK_NEAR(ref, 0.19982, 1e-5);
         free(F);
         b_free(&b);
@@ -542,7 +586,8 @@ static void test_analytic_pairs(void)
         f12 = F[1];
         printf("  %dx%d samples: F12 = %.6f F21 = %.6f, analytic %.6f, rel err %.3f%%\n", ms[t], ms[t], f12,
                F[2], ref, 100 * fabs(f12 - ref) / ref);
-        if (ms[t] >= 8) CHECK_REL(f12, ref, 0.01);
+        CHECK_REL(f12, ref, 0.01);
+        CHECK_REL(f12, ref, 0.001);
         CHECK_NEAR(ref, 0.20004, 1e-5);
         free(F);
         b_free(&b);
@@ -649,6 +694,21 @@ static void test_pieces_and_samples(void)
                " analytic %.6f\n",
                F1[1], F2[1], ref);
         CHECK_NEAR(F2[1], F1[1], 1e-6);
+        /* finely meshed patches: the near path falls back to the 8 x 8 sample midpoints */
+        {
+            builder bf;
+            float *FF;
+            b_init(&bf);
+            b_quad_fine(&bf, o1, u1, v1, 8, 4);
+            b_quad_fine(&bf, o2, u2, v2, 8, 4);
+            FF = ff_run(&bf.p, NULL, no_vis(), NULL, &r);
+            CHECK_RESULT(r, RAD_OK);
+            printf("  32 triangle pieces per patch (sample quadrature): F = %.6f, rel err %.3f%%\n", FF[1],
+                   100 * fabs(FF[1] - ref) / ref);
+            CHECK_REL(FF[1], ref, 0.01);
+            free(FF);
+            b_free(&bf);
+        }
         /* a patch without samples falls back to its centroid */
         b_init(&b3);
         b_quad(&b3, o1, u1, v1, 8);
@@ -657,8 +717,8 @@ static void test_pieces_and_samples(void)
         b3.p.sample_begin[2] = b3.p.sample_count;
         F3 = ff_run(&b3.p, NULL, no_vis(), NULL, &r);
         CHECK_RESULT(r, RAD_OK);
-        printf("  second patch without samples: F12 = %.6f (coarser, centroid stands in)\n", F3[1]);
-        CHECK(F3[1] > 0.15 && F3[1] < 0.3, "F %g", F3[1]);
+        printf("  second patch without samples (its centroid stands in for rays): F12 = %.6f\n", F3[1]);
+        CHECK_REL(F3[1], ref, 0.001);
         CHECK_REL(b3.p.area[0] * F3[1], b3.p.area[1] * F3[2], 1e-6);
         free(F1);
         free(F2);
@@ -882,6 +942,105 @@ static void test_visibility(void)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ with the real voxelizer */
+/* The box [0,1]^3 seen from inside (12 triangles), optionally with a solid block inside. */
+static void test_voxelized(void)
+{
+    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    int pass;
+    for (pass = 0; pass < 2; ++pass) {
+        float P[3 * 16];
+        uint32_t I[3 * 24];
+        rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+        rad_scene_desc sd;
+        rad_scene *sc = NULL;
+        rad__patches p;
+        rad__voxelize_desc vd;
+        rad__ff_desc fd;
+        uint32_t nt = 0, b, k, f, i, j, n;
+        float *F;
+        uint64_t rays = 0;
+        double minsum = 2, maxsum = 0, worst = 0;
+        int diag = 1;
+        uint32_t closed_rows = 0;
+        rad_result r;
+        TEST_BEGIN(pass ? "ff_voxelized_box_with_block" : "ff_voxelized_closed_box");
+        for (b = 0; b < (uint32_t)(pass ? 2 : 1); ++b) {
+            /* box 0: the room (faces inward); box 1: a block on the floor (faces outward) */
+            double lo = b ? 0.3 : 0.0, hi = b ? 0.6 : 1.0;
+            for (k = 0; k < 8; ++k) {
+                P[3 * (8 * b + k) + 0] = (float)((k & 1) ? hi : lo);
+                P[3 * (8 * b + k) + 1] = (float)((k & 2) ? hi : lo);
+                P[3 * (8 * b + k) + 2] = (float)((k & 4) ? (b ? 0.5 : hi) : (b ? 0.0 : lo));
+            }
+            for (f = 0; f < 6; ++f) {
+                /* quad[] winds CCW seen from inside the box (inward normals), as the room
+                 * needs; the block's faces point outward, so reverse them */
+                uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
+                uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
+                uint32_t *t = I + 3 * nt;
+                if (b == 1) {
+                    uint32_t tmp = q1;
+                    q1 = q3;
+                    q3 = tmp;
+                }
+                t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
+                nt += 2;
+            }
+        }
+        memset(&sd, 0, sizeof sd);
+        sd.positions = P;
+        sd.vertex_count = pass ? 16 : 8;
+        sd.indices = I;
+        sd.triangle_count = nt;
+        sd.materials = &mat;
+        sd.material_count = 1;
+        memset(&vd, 0, sizeof vd);
+        vd.target_patches = 600;
+        vd.samples_per_patch = 16;
+        memset(&p, 0, sizeof p);
+        r = rad_scene_create(&sd, &sc);
+        CHECK_RESULT(r, RAD_OK);
+        if (r == RAD_OK) r = rad__voxelize(sc, &vd, &p);
+        CHECK_RESULT(r, RAD_OK);
+        if (r != RAD_OK) {
+            if (sc) rad_scene_destroy(sc);
+            TEST_END();
+            continue;
+        }
+        n = p.n;
+        F = (float *)malloc(sizeof(float) * (size_t)n * n);
+        memset(&fd, 0, sizeof fd);
+        fd.visibility.occluded = rad__bvh_segments_occluded;
+        fd.visibility.user = sc->bvh;
+        fd.rays_traced = &rays;
+        CHECK_RESULT(rad__form_factors(NULL, &p, &fd, F), RAD_OK);
+        for (i = 0; i < n; ++i) {
+            double s = 0;
+            for (j = 0; j < n; ++j) {
+                double a = (double)p.area[i] * F[(size_t)i * n + j], c = (double)p.area[j] * F[(size_t)j * n + i];
+                s += F[(size_t)i * n + j];
+                if (a > 0 && fabs(a - c) / a > worst) worst = fabs(a - c) / a;
+            }
+            if (F[(size_t)i * n + i] != 0.0f) diag = 0;
+            if (s < minsum) minsum = s;
+            if (s > maxsum) maxsum = s;
+            if (fabs(s - 1) <= 2e-3) closed_rows++;
+        }
+        printf("  %u voxel patches (%u samples, %u pieces), BVH visibility, %llu rays: row sums in [%.5f, %.5f],"
+               " %u rows within 2e-3 of 1, reciprocity %.1e\n",
+               n, p.sample_count, p.piece_count, (unsigned long long)rays, minsum, maxsum, closed_rows, worst);
+        CHECK(maxsum <= 1.0 + 1e-6, "row sum %g", maxsum);
+        if (!pass) CHECK(minsum >= 1.0 - 2e-3, "closed room row sum %g", minsum);
+        CHECK(worst <= 1e-6, "reciprocity %g", worst);
+        CHECK(diag, "F_ii != 0");
+        free(F);
+        rad__patches_free(NULL, &p);
+        rad_scene_destroy(sc);
+        TEST_END();
+    }
+}
+
 /* ------------------------------------------------------------ hooks, errors */
 typedef struct count_alloc {
     long allocs, frees, fail_at;
@@ -1093,6 +1252,7 @@ int main(void)
     test_reciprocity();
     test_closed_box();
     test_visibility();
+    test_voxelized();
     test_hooks();
     test_speed();
     return TEST_EXIT();

@@ -51,6 +51,7 @@ static void test_parallel_for(rad_task_fn fn, void *ctx, size_t count, void *use
 {
     enum { MAXT = 16 };
     pthread_t th[MAXT];
+    int created[MAXT];
     pf_job jobs[MAXT];
     int t, nt = *(int *)user;
     if (nt > MAXT) nt = MAXT;
@@ -61,11 +62,13 @@ static void test_parallel_for(rad_task_fn fn, void *ctx, size_t count, void *use
         jobs[t].begin = count * (size_t)t / (size_t)nt;
         jobs[t].end = count * (size_t)(t + 1) / (size_t)nt;
     }
-    for (t = 1; t < nt; ++t)
-        if (pthread_create(&th[t], NULL, pf_thread, &jobs[t]) != 0) pf_thread(&jobs[t]), th[t] = th[0];
+    for (t = 1; t < nt; ++t) {
+        created[t] = pthread_create(&th[t], NULL, pf_thread, &jobs[t]) == 0;
+        if (!created[t]) pf_thread(&jobs[t]); /* no thread: run it here */
+    }
     pf_thread(&jobs[0]);
     for (t = 1; t < nt; ++t)
-        if (!pthread_equal(th[t], th[0])) pthread_join(th[t], NULL);
+        if (created[t]) pthread_join(th[t], NULL);
 }
 static int g_threads = 2;
 
@@ -505,7 +508,7 @@ static void test_doubling(void)
         for (t = 0; t < sizeof kn / sizeof kn[0]; ++t) {
             double e = 0.0, sc = 0.0;
             CHECK_RESULT(transfer(n, F, rho, kn[t], S), RAD_OK);
-            rad__naive_bounces(n, F, rho, kn[t], x, y);
+            CHECK_RESULT(rad__naive_bounces(NULL, n, F, rho, kn[t], x, y), RAD_OK);
             for (i = 0; i < n; ++i)
                 for (c = 0; c < 3; ++c) {
                     double s = 0.0;
@@ -526,7 +529,7 @@ static void test_doubling(void)
             uint32_t b;
             random_f(n2, F2, 0.5, 0.9);
             for (i = 0; i < 3 * n2; ++i) { r2[i] = (float)urand(); x2[i] = (float)urand(); }
-            rad__naive_bounces(n2, F2, r2, k, x2, y2);
+            CHECK_RESULT(rad__naive_bounces(NULL, n2, F2, r2, k, x2, y2), RAD_OK);
             for (c = 0; c < 3; ++c) {
                 for (i = 0; i < n2; ++i) { v[i] = x2[3 * i + c]; acc[i] = 0.0; }
                 for (b = 0; b < k; ++b) {
@@ -661,8 +664,34 @@ static void test_convergence(void)
         kappa = na * ninv;
         CHECK_REL(ninv, 1.0 / (1.0 - (double)0.99f), 1e-5);
         CHECK(kappa >= 99.0 && kappa <= 200.0, "kappa_inf = %.3g", kappa);
-        printf("  rho = 0.99 closed room: kappa_inf(I - A) = %.1f (~ 1/(1-0.99) = 100), exact vs series rel err %.2g\n",
-               kappa, emax);
+        /* the same in double: rad__solve_d on (I - A) X = A against a 2^13-term series
+         * summed here by naive doubling; expected error ~ kappa * eps ~ 2e-14 */
+        {
+            double *Ad = dalloc(nn), *M = dalloc(nn), *X = dalloc(nn), *Ss = dalloc(nn);
+            double *P = dalloc(nn), *T = dalloc(nn), ed = 0.0, sc = 0.0;
+            int d;
+            build_a(n, F, rho, 0, Ad);
+            for (i = 0; i < nn; ++i) { X[i] = Ad[i]; M[i] = -Ad[i]; }
+            for (i = 0; i < n; ++i) M[(size_t)i * n + i] += 1.0;
+            CHECK_RESULT(rad__solve_d(NULL, n, M, n, X), RAD_OK);
+            memcpy(Ss, Ad, nn * sizeof(double));
+            memcpy(P, Ad, nn * sizeof(double));
+            for (d = 0; d < 13; ++d) { /* S_2m = S_m + P S_m, P_2m = P^2 */
+                naive_gemm(n, P, Ss, T);
+                for (i = 0; i < nn; ++i) Ss[i] += T[i];
+                naive_gemm(n, P, P, T);
+                memcpy(P, T, nn * sizeof(double));
+            }
+            for (i = 0; i < nn; ++i) {
+                ed = fmax(ed, fabs(X[i] - Ss[i]));
+                sc = fmax(sc, fabs(Ss[i]));
+            }
+            CHECK(ed <= 1e-11 * sc, "double exact vs series: max err %.3g (scale %.3g)", ed, sc);
+            printf("  rho = 0.99 closed room: kappa_inf(I - A) = %.1f = (1 + rho)/(1 - rho), i.e. ~ 1/(1-0.99);"
+                   " double solve vs 8192-term series: rel err %.2g; float S: %.2g\n",
+                   kappa, ed / sc, emax);
+            free(Ad); free(M); free(X); free(Ss); free(P); free(T);
+        }
     }
     TEST_END();
 
@@ -800,13 +829,20 @@ static void time_products(void)
         double *A = dalloc(nn), *B = dalloc(nn), *C = dalloc(nn), t0, t1, t2;
         double gf = 2.0 * n * (double)n * n * 1e-9;
         for (i = 0; i < nn; ++i) { A[i] = urand(); B[i] = urand(); }
-        t0 = now_s();
-        rad__gemm_d(NULL, n, A, B, C);
-        t1 = now_s();
-        rad__gemm_d(&par, n, A, B, C);
-        t2 = now_s();
-        printf("TIME gemm %s n=%u: %.3f s (%.2f GFLOP/s) default hooks; %.3f s (%.2f GFLOP/s) with a %d-thread parallel_for\n",
-               PATH_NAME, n, t1 - t0, gf / (t1 - t0), t2 - t1, gf / (t2 - t1), g_threads);
+        int rep;
+        double ts = HUGE_VAL, tp = HUGE_VAL; /* best of 2: the timing machine may be noisy */
+        for (rep = 0; rep < 2; ++rep) {
+            t0 = now_s();
+            rad__gemm_d(NULL, n, A, B, C);
+            t1 = now_s();
+            rad__gemm_d(&par, n, A, B, C);
+            t2 = now_s();
+            ts = fmin(ts, t1 - t0);
+            tp = fmin(tp, t2 - t1);
+        }
+        printf("TIME gemm %s n=%u: %.3f s (%.2f GFLOP/s) default hooks; %.3f s (%.2f GFLOP/s) with a %d-thread parallel_for%s\n",
+               PATH_NAME, n, ts, gf / ts, tp, gf / tp, g_threads,
+               strcmp(PATH_NAME, "blas") == 0 ? " (ignored: OpenBLAS runs its own threads)" : "");
         free(A); free(B); free(C);
     }
     {
@@ -834,6 +870,7 @@ static void time_products(void)
 
 int main(void)
 {
+    if (getenv("RAD_TEST_THREADS")) g_threads = atoi(getenv("RAD_TEST_THREADS"));
     printf("test_transfer: %s path\n", PATH_NAME);
     test_gemm();
     test_solve();

@@ -505,7 +505,7 @@ static void test_gather(void)
     scene_free(&s);
     mesh_free(&M);
 
-    /* tilted plane: constant exact; linear within 0.5 h |grad| at least 1.5 h from the edges */
+    /* tilted plane: constant exact; linear within 0.1 h |grad| at least 1.5 h from the edges */
     mesh_tilted(&M, 5, R);
     scene_from_mesh(&s, &M);
     CHECK_RESULT(vox(&s, 0.1f, 0, 4, &p), RAD_OK);
@@ -530,9 +530,10 @@ static void test_gather(void)
             }
         }
         CHECK(errc <= 1e-6, "constant field on a tilted plane: max error %g", errc);
-        CHECK(errl <= 0.5 * 0.1 * grad, "linear field on a tilted plane: max error %g > %g", errl,
-              0.5 * 0.1 * grad);
-        printf("  linear field, tilted plane interior: max error %.3g = %.3f h|grad| (tolerance 0.5 h|grad|)\n",
+        /* patch centroids are off the cell centres on a tilted plane: error O(h |grad|) */
+        CHECK(errl <= 0.1 * 0.1 * grad, "linear field on a tilted plane: max error %g > %g", errl,
+              0.1 * 0.1 * grad);
+        printf("  linear field, tilted plane interior: max error %.3g = %.3f h|grad| (tolerance 0.1 h|grad|)\n",
                errl, errl / (0.1 * grad));
         free(vc);
         free(vl);
@@ -859,9 +860,9 @@ static void test_speed(void)
     rad__voxelize_desc d;
     clock_t t0, t1, t2;
     double o[3], u[3], v[3];
-    int i, j, k, nlat = 180, nlon = 360;
-    TEST_BEGIN("voxel_speed_331k");
-    /* a 10 x 8 x 3 room (walls finely tessellated) with a sphere of 2 * 180 * 360 triangles */
+    int i, j, k, nlat = 240, nlon = 420;
+    TEST_BEGIN("voxel_speed_330k");
+    /* a 10 x 8 x 3 room (walls finely tessellated: 128k triangles) and a sphere of 201k */
     v3(o, 0, 0, 0); v3(u, 10, 0, 0); v3(v, 0, 8, 0); mesh_quad(&M, o, u, v, 200, 160, 0);
     v3(o, 0, 0, 3); v3(u, 0, 8, 0); v3(v, 10, 0, 0); mesh_quad(&M, o, u, v, 200, 100, 0);
     v3(o, 0, 0, 0); v3(u, 0, 8, 0); v3(v, 0, 0, 3); mesh_quad(&M, o, u, v, 100, 30, 0);
@@ -914,6 +915,27 @@ static void test_speed(void)
         t2 = clock();
         rad__patches_gather(&p, 1000000, pts, nrm, val, out);
         dt = (double)(clock() - t2) / CLOCKS_PER_SEC;
+        {
+            /* the two kinds separately: flat floor (one class) and sphere (up to 3 classes) */
+            float *pf = (float *)malloc(500000 * 3 * sizeof(float)), *nf = (float *)malloc(500000 * 3 * sizeof(float));
+            double tf = 0.0, ts = 0.0;
+            int kind;
+            for (kind = 0; kind < 2; ++kind) {
+                for (i = 0; i < 500000; ++i)
+                    for (k = 0; k < 3; ++k) {
+                        pf[3 * i + k] = pts[3 * (2 * i + (kind == 0)) + k];
+                        nf[3 * i + k] = nrm[3 * (2 * i + (kind == 0)) + k];
+                    }
+                t2 = clock();
+                rad__patches_gather(&p, 500000, pf, nf, val, out);
+                if (kind == 0) tf = (double)(clock() - t2) / CLOCKS_PER_SEC;
+                else ts = (double)(clock() - t2) / CLOCKS_PER_SEC;
+            }
+            printf("  gather per point: floor %.0f ns, sphere %.0f ns\n", tf / 5e5 * 1e9, ts / 5e5 * 1e9);
+            free(pf);
+            free(nf);
+            rad__patches_gather(&p, 1000000, pts, nrm, val, out);
+        }
         {
             int zeros = 0;
             for (i = 0; i < 1000000; ++i)
