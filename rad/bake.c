@@ -41,6 +41,7 @@ void rad_bake_destroy(rad_bake *b)
     rad__free(&hooks, b->F);
     for (c = 0; c < 3; ++c) rad__free(&hooks, b->S[c]);
     rad__free(&hooks, b->rho);
+    rad__compressed_free(&hooks, &b->comp);
     rad__free(&hooks, b);
 }
 
@@ -165,6 +166,15 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
         rad__free(&b->hooks, b->F);
         b->F = NULL;
     }
+    b->info.bytes_s = (uint64_t)nn * 3u * sizeof(float);
+    b->info.bytes_matrix = b->info.bytes_s;
+    if (d->compress.format == RAD_FORMAT_BC1) {
+        r = rad__compress(b, &d->compress, d->progress, d->progress_user);
+        if (r) goto fail;
+    } else if (d->compress.format != RAD_FORMAT_FLOAT) {
+        r = RAD_ERROR_INVALID_ARGUMENT;
+        goto fail;
+    }
     if (rad__report(d, "done", 1.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
 
     b->info.patch_count = n;
@@ -174,7 +184,6 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
         b->info.grid_origin[c] = b->patches.origin[c];
     }
     b->info.samples_total = b->patches.sample_count;
-    b->info.bytes_s = (uint64_t)nn * 3u * sizeof(float);
     b->info.bytes_f = b->F ? (uint64_t)nn * sizeof(float) : 0u;
     for (c = 0; c < 7; ++c) b->info.camera[c] = d->camera[c];
     b->info.has_camera = d->camera[6] > 0.0f;
@@ -233,6 +242,7 @@ rad_result rad_bake_get_matrix(const rad_bake *b, uint32_t kind, rad_matrix *m)
     m->n = b->patches.n;
     switch (kind) {
     case RAD_MATRIX_RGB_F32:
+        if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
         m->rgb[0] = b->S[0];
         m->rgb[1] = b->S[1];
         m->rgb[2] = b->S[2];
@@ -244,6 +254,21 @@ rad_result rad_bake_get_matrix(const rad_bake *b, uint32_t kind, rad_matrix *m)
         /* The naive variant does as many bounces as the bake; an exact bake has none to
          * match, so callers set m->bounces themselves (8 is the paper-like default). */
         m->bounces = b->info.bounces == RAD_BOUNCES_INFINITE ? 8u : b->info.bounces;
+        return RAD_OK;
+    case RAD_MATRIX_BC1:
+        if (b->comp.format != RAD_FORMAT_BC1) return RAD_ERROR_NO_MATRIX;
+        m->blocks = b->comp.blocks;
+        m->block_bytes = b->comp.block_bytes;
+        m->n4 = b->comp.n4;
+        m->perm = b->comp.perm;
+        m->shift = b->info.shift;
+        m->log_ref[0] = b->info.log_ref[0];
+        m->log_ref[1] = b->info.log_ref[1];
+        m->log_ref[2] = b->info.log_ref[2];
+        m->zero_level = b->comp.zero_level;
+        m->row_scale = b->comp.row_scale;
+        m->outliers = b->comp.outliers;
+        m->outlier_count = b->comp.outlier_count;
         return RAD_OK;
     default:
         return RAD_ERROR_NO_MATRIX;
@@ -271,7 +296,8 @@ rad_result rad_matrix_multiply_reference(const rad_matrix *m, const float *x, do
         if (!m->f || !m->rho || m->bounces == 0) return RAD_ERROR_INVALID_ARGUMENT;
         return rad__naive_bounces(NULL, n, m->f, m->rho, m->bounces, x, y);
     }
-    return RAD_ERROR_UNAVAILABLE;
+    if (m->kind == RAD_MATRIX_BC1) return rad__bc1_multiply_reference(m, x, y);
+    return RAD_ERROR_INVALID_ARGUMENT;
 }
 
 rad_result rad_bake_solve_exact(const rad_bake *b, const float *direct, double *indirect)

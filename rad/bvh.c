@@ -5,8 +5,10 @@
  * holds count > 0 triangles [first, first + count) of the BVH's own reordered copy.
  * Ray/triangle: the watertight test of Woop, Benthin and Wald (JCGT 2013), with a double
  * fallback on exact zero edge functions, so rays through shared edges/vertices of a closed
- * mesh do not slip through. Box test: slabs with the far distance scaled up by 1 + 2 gamma(3)
- * (Ize 2013) so float rounding never culls a box the ray actually touches. */
+ * mesh do not slip through; the distance of an accepted hit comes from the plane equation
+ * in double. Box test: slabs with the far distance scaled up by 1 + 2 gamma(3) (Ize 2013)
+ * so float rounding never culls a box the ray actually touches; axes the ray does not move
+ * along are tested by containment. Traversal: iterative, fixed stack, nearer child first. */
 #include "internal.h"
 
 #include <float.h>
@@ -25,9 +27,8 @@
 #define RAD__SEG_ABS_SCALE 1e-5f
 
 typedef struct rad__bvh_node {
-    float lo[3];
+    float box[6];   /* lo xyz, hi xyz */
     uint32_t first; /* inner: left child (right = first + 1); leaf: first triangle */
-    float hi[3];
     uint32_t count; /* 0 = inner node */
 } rad__bvh_node;
 
@@ -229,7 +230,7 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
 
     b->node_count = 2;
     if (tri_count == 0) {
-        rad__box_empty(b->nodes[0].lo, b->nodes[0].hi);
+        rad__box_empty(b->nodes[0].box, b->nodes[0].box + 3);
         rad__free(hooks, pr);
         *out = b;
         return RAD_OK;
@@ -247,8 +248,8 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
         float best_cost = FLT_MAX;
 
         for (k = 0; k < 3; ++k) {
-            node->lo[k] = task.lo[k];
-            node->hi[k] = task.hi[k];
+            node->box[k] = task.lo[k];
+            node->box[3 + k] = task.hi[k];
         }
         if (n <= 2) {
             /* a split could at best save one triangle test; not worth a node */
@@ -328,7 +329,8 @@ rad_result rad__bvh_build(const rad_hooks *hooks, const float *tri_verts, uint32
         } else {
             best_axis = n <= RAD__BVH_MAX_LEAF ? -1 : -2;
         }
-        if (best_axis == -1) {
+        /* (the depth bound keeps sp far below the stack size; the test is belt and braces) */
+        if (best_axis == -1 || sp + 2 > RAD__BVH_STACK) {
             node->first = task.begin;
             node->count = n;
             continue;
@@ -370,6 +372,8 @@ void rad__bvh_destroy(const rad_hooks *hooks, rad__bvh *bvh)
 typedef struct rad__ray {
     float o[3], d[3], inv[3];
     int flat[3]; /* axis the ray (practically) does not move along: containment test */
+    int any_flat;
+    int near[3], far[3]; /* index into rad__bvh_node.box of the slab planes met first/last */
     int kx, ky, kz;
     float sx, sy, sz;
 } rad__ray;
@@ -393,7 +397,10 @@ static int rad__ray_setup(rad__ray *r, const float o[3], const float d[3])
          * between points of one axis-aligned floor). */
         r->flat[k] = a < 1e-30f * dmax || a < 1e-35f;
         r->inv[k] = r->flat[k] ? 0.0f : 1.0f / d[k];
+        r->near[k] = d[k] < 0.0f ? 3 + k : k;
+        r->far[k] = d[k] < 0.0f ? k : 3 + k;
     }
+    r->any_flat = r->flat[0] | r->flat[1] | r->flat[2];
     r->kx = (r->kz + 1) % 3;
     r->ky = (r->kx + 1) % 3;
     r->sx = d[r->kx] / d[r->kz];
@@ -408,19 +415,31 @@ static int rad__ray_setup(rad__ray *r, const float o[3], const float d[3])
 static int rad__ray_box(const rad__ray *r, const rad__bvh_node *n, float tmin, float tmax,
                         float *tnear)
 {
-    float t0, t1, tn = tmin, tf, f = FLT_MAX, a, c;
+    const float *bx = n->box;
+    float tn = tmin, tf, f = FLT_MAX;
     int k;
-    for (k = 0; k < 3; ++k) {
-        if (r->flat[k]) {
-            if (r->o[k] < n->lo[k] || r->o[k] > n->hi[k]) return 0;
-            continue;
+    if (!r->any_flat) {
+        /* planes pre-ordered by the direction's signs: no compare-and-swap per axis */
+        float n0 = (bx[r->near[0]] - r->o[0]) * r->inv[0];
+        float n1 = (bx[r->near[1]] - r->o[1]) * r->inv[1];
+        float n2 = (bx[r->near[2]] - r->o[2]) * r->inv[2];
+        float f0 = (bx[r->far[0]] - r->o[0]) * r->inv[0];
+        float f1 = (bx[r->far[1]] - r->o[1]) * r->inv[1];
+        float f2 = (bx[r->far[2]] - r->o[2]) * r->inv[2];
+        tn = RAD__MAX(RAD__MAX(tn, n0), RAD__MAX(n1, n2));
+        f = RAD__MIN(RAD__MIN(f0, f1), f2);
+    } else {
+        for (k = 0; k < 3; ++k) {
+            float a, c;
+            if (r->flat[k]) {
+                if (r->o[k] < bx[k] || r->o[k] > bx[3 + k]) return 0;
+                continue;
+            }
+            a = (bx[r->near[k]] - r->o[k]) * r->inv[k];
+            c = (bx[r->far[k]] - r->o[k]) * r->inv[k];
+            tn = RAD__MAX(tn, a);
+            f = RAD__MIN(f, c);
         }
-        a = (n->lo[k] - r->o[k]) * r->inv[k];
-        c = (n->hi[k] - r->o[k]) * r->inv[k];
-        t0 = a < c ? a : c;
-        t1 = a < c ? c : a;
-        if (t0 > tn) tn = t0;
-        if (t1 < f) f = t1;
     }
     tf = f * RAD__BOX_PAD;
     if (tmax < tf) tf = tmax;

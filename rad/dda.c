@@ -13,7 +13,14 @@
  *      of to: (1 - t1) * L < h.
  * Rules 2-3 exist because a surface point near a cell face or in a corner shares the
  * neighbouring cells with the adjoining surfaces (a floor next to a wall); limiting them
- * to one cell of travel keeps a wall more than a cell away from blocking as it should. */
+ * to one cell of travel keeps a wall more than a cell away from blocking as it should.
+ *
+ * Refinement when the patch lookup is present (p->key_sorted, as after rad__voxelize):
+ * an occupied cell other than the endpoint cells blocks only when the segment crosses the
+ * plane of one of the cell's patches (centroid, normal) inside that cell, from one side to
+ * the other by more than 1e-3 h, within a disc of about the patch's area around its
+ * centroid (r^2 <= 0.6 A + 0.01 h^2). A floor then no longer blocks the grazing rays that run
+ * above it through its own cell layer, while walls, blocks and thin partitions still do. */
 #include "internal.h"
 
 #include <float.h>
@@ -44,12 +51,44 @@ static int rad__dda_neighbour(const int64_t a[3], const int64_t b[3])
     return 1;
 }
 
+/* Does the piece [t0, t1] of from + t d cross the plane of a patch of cell c? */
+static int rad__dda_crosses(const rad__patches *p, const int64_t c[3], const double f[3], const double d[3],
+                            double t0, double t1)
+{
+    uint32_t a;
+    double eps = 1e-3 * (double)p->h;
+    for (a = 0; a < 6; ++a) {
+        uint32_t j = rad__patches_find(p, (uint32_t)c[0], (uint32_t)c[1], (uint32_t)c[2], a);
+        const float *pc, *pn;
+        double d0 = 0.0, d1 = 0.0;
+        int k;
+        if (j == UINT32_MAX) continue;
+        pc = p->pos + 3 * (size_t)j;
+        pn = p->nrm + 3 * (size_t)j;
+        for (k = 0; k < 3; ++k) {
+            d0 += (f[k] + t0 * d[k] - pc[k]) * pn[k];
+            d1 += (f[k] + t1 * d[k] - pc[k]) * pn[k];
+        }
+        if ((d0 > eps && d1 < -eps) || (d0 < -eps && d1 > eps)) {
+            /* Only near the patch's actual surface: within a disc of about its area around
+             * the centroid, not the plane's whole extent through the cell (block corners). */
+            double tc = t0 + (t1 - t0) * d0 / (d0 - d1), r2 = 0.0;
+            for (k = 0; k < 3; ++k) {
+                double x = f[k] + tc * d[k] - pc[k];
+                r2 += x * x;
+            }
+            if (r2 <= 0.6 * (double)p->area[j] + 0.01 * (double)p->h * p->h) return 1;
+        }
+    }
+    return 0;
+}
+
 static int rad__dda_segment(const rad__patches *p, const float *from, const float *to)
 {
     double f[3], d[3], h = (double)p->h, L, ta = 0.0, tb = 1.0;
     double tmax[3], tdelta[3], t0;
     int64_t cf[3], ct[3], c[3], dims[3];
-    int step[3], k;
+    int step[3], k, planes;
     uint64_t guard;
 
     for (k = 0; k < 3; ++k) {
@@ -64,7 +103,8 @@ static int rad__dda_segment(const rad__patches *p, const float *from, const floa
         cf[k] = rad__dda_cell(f[k], p->origin[k], h);
         ct[k] = rad__dda_cell((double)to[k], p->origin[k], h);
     }
-    if (rad__dda_neighbour(cf, ct)) return 0; /* every cell visited is rule 1 or 2/3-adjacent */
+    planes = p->key_sorted && p->key_patch && p->pos && p->nrm;
+    if (!planes && rad__dda_neighbour(cf, ct)) return 0; /* every cell visited is rule 1 or 2/3-adjacent */
 
     /* clip [0,1] to the grid box */
     for (k = 0; k < 3; ++k) {
@@ -112,11 +152,15 @@ static int rad__dda_segment(const rad__patches *p, const float *from, const floa
         int a = tmax[0] < tmax[1] ? (tmax[0] < tmax[2] ? 0 : 2) : (tmax[1] < tmax[2] ? 1 : 2);
         double t1 = tmax[a] < tb ? tmax[a] : tb;
         if (rad__dda_occ(p, c[0], c[1], c[2])) {
-            int skip = (c[0] == cf[0] && c[1] == cf[1] && c[2] == cf[2]) ||
-                       (c[0] == ct[0] && c[1] == ct[1] && c[2] == ct[2]) ||
-                       (rad__dda_neighbour(c, cf) && t0 * L < h) ||
-                       (rad__dda_neighbour(c, ct) && (1.0 - t1) * L < h);
-            if (!skip) return 1;
+            int own = (c[0] == cf[0] && c[1] == cf[1] && c[2] == cf[2]) ||
+                      (c[0] == ct[0] && c[1] == ct[1] && c[2] == ct[2]);
+            if (planes) {
+                if (!own && rad__dda_crosses(p, c, f, d, t0, t1)) return 1;
+            } else {
+                int skip = own || (rad__dda_neighbour(c, cf) && t0 * L < h) ||
+                           (rad__dda_neighbour(c, ct) && (1.0 - t1) * L < h);
+                if (!skip) return 1;
+            }
         }
         if (tmax[a] >= tb) break;
         c[a] += step[a];

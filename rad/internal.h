@@ -117,9 +117,10 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
 rad_result rad__patches_index(const rad_hooks *hooks, rad__patches *p);
 
 /* ------------------------------------------------------------ voxel DDA (rad/dda.c) */
-/* rad_visibility_callback-compatible: user = const rad__patches*. Walks the occupancy grid
- * from 'from' to 'to'; cells containing either endpoint (and their face neighbours along
- * the endpoint normal are NOT skipped) - see dda.c for the exact rule. */
+/* rad_visibility_callback-compatible: user = const rad__patches*. 3D-DDA through the
+ * occupancy grid; the endpoint cells, and occupied neighbours of an endpoint cell entered
+ * within one cell of travel from that endpoint, never block (surfaces in corners share
+ * cells). Exact rule in dda.c. */
 void rad__dda_segments_occluded(void *user, size_t count, const float *from, const float *to,
                                 uint8_t *blocked);
 
@@ -170,16 +171,44 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
 rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
                               uint32_t bounces, const float *x, double *y);
 
+/* ------------------------------------------------------------ compressed S (rad/compress.c) */
+typedef struct rad__compressed {
+    uint32_t format;          /* RAD_FORMAT_BC1 */
+    uint32_t n4;
+    uint32_t zero_level;
+    uint32_t outlier_mode;
+    float outlier_value;
+    uint32_t *perm;           /* n */
+    float *row_scale;         /* 3n: true dense row sum / decoded dense row sum */
+    uint8_t *blocks;          /* (n4/4)^2 * 8 */
+    size_t block_bytes;
+    rad_outlier *outliers;
+    size_t outlier_count;
+} rad__compressed;
+
 /* ------------------------------------------------------------ bake (rad/bake.c) */
 struct rad_bake {
     rad_hooks hooks;
     rad_scene *scene;         /* owned copy */
     rad__patches patches;
     float *F;                 /* n*n or NULL */
-    float *S[3];              /* n*n each */
+    float *S[3];              /* n*n each, or NULL when only the compressed S is kept */
     float *rho;               /* 3n (patch albedo) */
+    rad__compressed comp;     /* format != 0 when S is compressed */
     rad_bake_info info;
 };
+
+/* Builds b->comp from b->S (float planes) per desc; frees the float S unless keep_float. */
+rad_result rad__compress(rad_bake *b, const rad_compress_desc *desc, rad_progress_fn progress,
+                         void *progress_user);
+void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c);
+/* Reference y = S x for a RAD_MATRIX_BC1 view (exact decoder, double sums). */
+rad_result rad__bc1_multiply_reference(const rad_matrix *m, const float *x, double *y);
+/* The same under any RAD_BC1_DECODE_* decoder (rad/bc1.h). */
+rad_result rad__bc1_multiply_reference_ex(const rad_matrix *m, int decoder, const float *x, double *y);
+/* Reference decode of the compressed dense part into three n x n float planes (original order). */
+rad_result rad__compressed_decode(const rad_hooks *hooks, uint32_t n, const rad__compressed *c,
+                                  const float ref[3], float shift, float *planes[3]);
 
 rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_scene **out);
 

@@ -174,6 +174,41 @@ typedef struct rad_view_factor_desc {
 rad_result rad_scene_view_factor(const rad_scene *scene, const rad_view_factor_desc *desc,
                                  double *F);
 
+/* ------------------------------------------------------------ compression (paper 2.2) */
+/* Storage of S: float RGB, or the paper's pipeline: large entries split out as exact sparse
+ * outliers, the rest log-scaled to 8 bits per channel, rows and columns permuted together,
+ * and coded as a BC1 (DXT1) texture that GPUs decode in hardware. */
+enum { RAD_FORMAT_FLOAT = 0, RAD_FORMAT_BC1 = 1 };
+enum {
+    RAD_REORDER_NONE = 0,   /* patch generation order (voxel key) */
+    RAD_REORDER_CURVE = 1,  /* normal class, then Hilbert curve on position: milliseconds */
+    RAD_REORDER_CHAIN = 2,  /* nearest-neighbour chain on [row | column] + 2-opt: best */
+    RAD_REORDER_SKETCH = 3, /* the chain on row sketches: large n */
+    RAD_REORDER_DEFAULT = 255 /* CHAIN up to a size, SKETCH above */
+};
+enum {
+    RAD_OUTLIERS_DEFAULT = 0,   /* fraction of entries 0.5% */
+    RAD_OUTLIERS_ABSOLUTE = 1,  /* value: entries whose largest channel exceeds it */
+    RAD_OUTLIERS_ENTRIES = 2,   /* value: fraction of entries (largest first) kept exact */
+    RAD_OUTLIERS_ENERGY = 3,    /* value: fraction of the matrix sum kept exact */
+    RAD_OUTLIERS_NONE = 4
+};
+typedef struct rad_compress_desc {
+    uint32_t format;        /* RAD_FORMAT_FLOAT (default) or RAD_FORMAT_BC1 */
+    float shift;            /* log range in e-folds below the largest dense entry; 0 = 8 */
+    uint32_t outlier_mode;  /* RAD_OUTLIERS_* */
+    float outlier_value;
+    uint32_t reorder;       /* RAD_REORDER_*; 0 = NONE, use RAD_REORDER_DEFAULT for the default */
+    uint32_t quality;       /* BC1 encoder level 0..2; 0 = fastest */
+    int keep_float;         /* also keep the float S (for comparisons) */
+} rad_compress_desc;
+
+/* One exact entry of S kept out of the dense part (original, unpermuted indices). */
+typedef struct rad_outlier {
+    uint32_t row, col;
+    float rgb[3];
+} rad_outlier;
+
 /* ------------------------------------------------------------ bake */
 #define RAD_BOUNCES_INFINITE 0xFFFFFFFFu
 
@@ -188,6 +223,7 @@ typedef struct rad_bake_desc {
     int keep_form_factors;     /* keep F (needed for the naive k-bounce variant) */
     uint64_t max_memory;       /* refuse when the estimate exceeds this many bytes; 0 = no limit */
     float camera[7];           /* optional metadata saved with the bake: eye xyz, target xyz, fov deg */
+    rad_compress_desc compress;/* storage of S (default float RGB) */
     rad_progress_fn progress;
     void *progress_user;
     rad_hooks hooks;
@@ -209,6 +245,15 @@ typedef struct rad_bake_info {
     uint64_t rays_traced;        /* visibility segments tested during the bake */
     float camera[7];
     int has_camera;
+    /* compression */
+    uint32_t format;             /* RAD_FORMAT_* of S */
+    uint64_t bytes_matrix;       /* bytes of S as stored: blocks + outliers + permutation */
+    uint64_t outlier_count;
+    float shift;
+    float log_ref[3];            /* largest dense entry per channel */
+    uint32_t reorder, quality;
+    double log_rmse;             /* BC1 error in 8-bit log levels (dense texels) */
+    double s_rel_rmse;           /* ||S_decoded - S||_F / ||S||_F */
 } rad_bake_info;
 
 /* The whole preprocess: voxelize, form factors, transfer matrix. */
@@ -247,12 +292,28 @@ typedef struct rad_matrix {
     const float *f;
     const float *rho;        /* 3 per patch, interleaved */
     uint32_t bounces;
-    /* RAD_MATRIX_BC1 (compression module) */
-    const void *blocks;
+    /* RAD_MATRIX_BC1: y = R P^T D(blocks) P x + outliers x, with D the decoded dense part,
+ * R = diag(row_scale):
+     * texel (row a, col b) of the padded n4 x n4 texture codes S[perm[a]][perm[b]];
+     * an 8-bit decoded value d maps to rad_log_decode(d, ...) per channel. */
+    const void *blocks;          /* (n4/4)^2 BC1 blocks of 8 bytes, block rows top to bottom */
     size_t block_bytes;
-    const void *outliers;
+    uint32_t n4;                 /* n rounded up to a multiple of 4 */
+    const uint32_t *perm;        /* perm[a] = original patch of permuted index a */
+    float shift;
+    float log_ref[3];
+    uint32_t zero_level;         /* smallest level used by non-zero entries */
+    const float *row_scale;      /* 3n, original order: dense row i, channel c is scaled by
+                                    row_scale[3i+c] (restores each row's sum; NULL = 1) */
+    const rad_outlier *outliers;
     size_t outlier_count;
 } rad_matrix;
+
+/* The log scaling of the compressed matrix (documented in docs/compression.md):
+ *   q(m) = 0 for m = 0, else clamp(z + (255 - z) (ln(m / ref) + shift) / shift, z, 255)
+ *   m(d) = ref exp(((d - z) / (255 - z) - 1) shift) for d >= z; a linear ramp to 0 below z. */
+float rad_log_encode(float m, float ref, float shift, uint32_t zero_level);
+float rad_log_decode(float d, float ref, float shift, uint32_t zero_level);
 
 /* A view into the bake's own storage (valid until rad_bake_destroy). */
 rad_result rad_bake_get_matrix(const rad_bake *bake, uint32_t kind, rad_matrix *matrix);
@@ -263,6 +324,11 @@ rad_result rad_matrix_multiply_reference(const rad_matrix *matrix, const float *
 /* Exact infinite-bounce indirect light in double precision: solves
  * (I - F diag(rho)) (d + y) = d for y, given direct d. Needs keep_form_factors. */
 rad_result rad_bake_solve_exact(const rad_bake *bake, const float *direct, double *indirect);
+
+/* A new bake with S stored as desc says (from a bake that holds float S): the same patches,
+ * form factors and metadata. Lets one bake be compressed many ways. */
+rad_result rad_bake_compress(const rad_bake *bake, const rad_compress_desc *desc,
+                             rad_bake **out_bake);
 
 /* ------------------------------------------------------------ lights, direct light */
 enum { RAD_LIGHT_POINT = 1, RAD_LIGHT_SPOT = 2 };

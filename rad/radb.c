@@ -3,13 +3,18 @@
  * Layout (all integers and floats little-endian, IEEE-754 binary32):
  *   header  64 bytes: magic "RADB\r\n\x1a\n", u32 version, u32 header_size (64),
  *           u32 section_count, u32 flags (0), u64 file_size, u32 header_crc (CRC-32 of the
- *           64 header bytes with this field zeroed), 28 bytes zero.
+ *           64 header bytes with this field zeroed), u32 table_crc (CRC-32 of the section
+ *           table), 24 bytes zero.
+ *   Every byte is covered: header and table by their CRCs, sections by theirs, and the
+ *   alignment padding between sections must be zero.
  *   table   section_count entries of 32 bytes: u32 type, u32 flags, u64 offset, u64 size,
  *           u32 crc32 (of the section bytes), u32 reserved (0).
  *   data    sections, each 8-byte aligned, in table order, non-overlapping.
  * Readers validate every size with overflow-checked arithmetic before use; unknown section
  * types are skipped (forward-compatible additions), a newer major version is refused. */
+#include "bc1.h"
 #include "internal.h"
+#include "reorder.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -25,8 +30,15 @@ enum {
     RAD__SEC_PATCHES = 3,  /* per-patch arrays */
     RAD__SEC_SAMPLES = 4,  /* per-patch sample points */
     RAD__SEC_S_F32 = 5,    /* three n*n float planes */
-    RAD__SEC_F_F32 = 6     /* n*n float form factors (optional) */
+    RAD__SEC_F_F32 = 6,    /* n*n float form factors (optional) */
+    RAD__SEC_COMP = 7,     /* compression parameters and measured errors */
+    RAD__SEC_PERM = 8,     /* n u32: perm[a] = original patch */
+    RAD__SEC_BC1 = 9,      /* (n4/4)^2 BC1 blocks, 8 bytes each */
+    RAD__SEC_OUTLIERS = 10,/* count x (u32 row, u32 col, 3 f32) */
+    RAD__SEC_ROW_SCALE = 11/* 3n f32: dense row sum corrections */
 };
+#define RAD__SEC_MAX 11
+#define RAD__COMP_WORDS 24u
 
 static const unsigned char rad__magic[8] = {'R', 'A', 'D', 'B', '\r', '\n', 0x1a, '\n'};
 
@@ -228,8 +240,43 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         for (k = 0; k < 7; ++k) e |= rad__put_f32(s, in->camera[k]);
         e |= rad__put_u32(s, (uint32_t)in->has_camera);
         e |= rad__put_u32(s, b->F ? 1u : 0u);
-        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 23)); /* 23 words written above */
+        e |= rad__put_u32(s, b->S[0] ? 1u : 0u);
+        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 24)); /* 24 words written above */
         return e;
+    }
+    case RAD__SEC_COMP: {
+        const rad__compressed *c = &b->comp;
+        const rad_bake_info *in = &b->info;
+        int e = 0;
+        e |= rad__put_u32(s, c->format);
+        e |= rad__put_u32(s, c->n4);
+        e |= rad__put_u32(s, c->zero_level);
+        e |= rad__put_u32(s, c->outlier_mode);
+        e |= rad__put_f32(s, c->outlier_value);
+        e |= rad__put_f32(s, in->shift);
+        for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->log_ref[k]);
+        e |= rad__put_u32(s, in->reorder);
+        e |= rad__put_u32(s, in->quality);
+        e |= rad__put_f32(s, (float)in->log_rmse);
+        e |= rad__put_f32(s, (float)in->s_rel_rmse);
+        e |= rad__put_u64(s, c->outlier_count);
+        e |= rad__put_u64(s, c->block_bytes);
+        e |= rad__put_zeros(s, 4 * (RAD__COMP_WORDS - 17)); /* 17 words written above */
+        return e;
+    }
+    case RAD__SEC_PERM:
+        return rad__put_words(s, b->comp.perm, n);
+    case RAD__SEC_ROW_SCALE:
+        return rad__put_words(s, b->comp.row_scale, 3 * n);
+    case RAD__SEC_BC1:
+        return s->write(s, b->comp.blocks, b->comp.block_bytes);
+    case RAD__SEC_OUTLIERS: {
+        size_t o;
+        for (o = 0; o < b->comp.outlier_count; ++o) {
+            const rad_outlier *ol = &b->comp.outliers[o];
+            if (rad__put_u32(s, ol->row) || rad__put_u32(s, ol->col) || rad__put_words(s, ol->rgb, 3)) return 1;
+        }
+        return 0;
     }
     case RAD__SEC_SCENE: {
         const rad_scene *sc = b->scene;
@@ -287,29 +334,38 @@ static uint64_t rad__section_size(const rad_bake *b, int type)
     case RAD__SEC_SAMPLES: return 4u + (n + 1) * 4u + ns * 28u;
     case RAD__SEC_S_F32: return 12u * n * n;
     case RAD__SEC_F_F32: return 4u * n * n;
+    case RAD__SEC_COMP: return 4u * RAD__COMP_WORDS;
+    case RAD__SEC_PERM: return 4u * n;
+    case RAD__SEC_ROW_SCALE: return 12u * n;
+    case RAD__SEC_BC1: return b->comp.block_bytes;
+    case RAD__SEC_OUTLIERS: return 20u * (uint64_t)b->comp.outlier_count;
     default: return 0;
     }
 }
 
 typedef struct rad__layout {
     int count;
-    int type[8];
-    uint64_t offset[8], size[8];
-    uint32_t crc[8];
+    int type[16];
+    uint64_t offset[16], size[16];
+    uint32_t crc[16];
     uint64_t total;
 } rad__layout;
 
 static rad_result rad__plan(const rad_bake *b, rad__layout *L)
 {
     static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_PATCHES, RAD__SEC_SAMPLES,
-                                RAD__SEC_S_F32, RAD__SEC_F_F32};
+                                RAD__SEC_S_F32, RAD__SEC_F_F32, RAD__SEC_COMP, RAD__SEC_PERM,
+                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS};
     uint64_t off;
     int i;
     memset(L, 0, sizeof *L);
-    for (i = 0; i < 6; ++i) {
+    for (i = 0; i < (int)(sizeof order / sizeof order[0]); ++i) {
         if (order[i] == RAD__SEC_F_F32 && !b->F) continue;
+        if (order[i] == RAD__SEC_S_F32 && !b->S[0]) continue;
+        if (order[i] >= RAD__SEC_COMP && b->comp.format == RAD_FORMAT_FLOAT) continue;
         L->type[L->count++] = order[i];
     }
+    if (!b->S[0] && b->comp.format == RAD_FORMAT_FLOAT) return RAD_ERROR_NO_MATRIX;
     off = RAD__RADB_HEADER + (uint64_t)L->count * RAD__RADB_ENTRY;
     for (i = 0; i < L->count; ++i) {
         rad__sink crc;
@@ -338,18 +394,20 @@ static int rad__emit(rad__sink *s, const rad_bake *b, const rad__layout *L)
     rad__le32(h + 12, RAD__RADB_HEADER);
     rad__le32(h + 16, (uint32_t)L->count);
     rad__le32(h + 20, 0);
-    rad__le64(h + 24, L->total);
-    rad__le32(h + 32, rad__crc32(0, h, sizeof h));
-    if (s->write(s, h, sizeof h)) return 1;
+    unsigned char table[16 * RAD__RADB_ENTRY];
+    memset(table, 0, sizeof table);
     for (i = 0; i < L->count; ++i) {
-        unsigned char e[RAD__RADB_ENTRY];
-        memset(e, 0, sizeof e);
+        unsigned char *e = table + (size_t)i * RAD__RADB_ENTRY;
         rad__le32(e, (uint32_t)L->type[i]);
         rad__le64(e + 8, L->offset[i]);
         rad__le64(e + 16, L->size[i]);
         rad__le32(e + 24, L->crc[i]);
-        if (s->write(s, e, sizeof e)) return 1;
     }
+    rad__le64(h + 24, L->total);
+    rad__le32(h + 36, rad__crc32(0, table, (size_t)L->count * RAD__RADB_ENTRY));
+    rad__le32(h + 32, rad__crc32(0, h, sizeof h));
+    if (s->write(s, h, sizeof h)) return 1;
+    if (s->write(s, table, (size_t)L->count * RAD__RADB_ENTRY)) return 1;
     for (i = 0; i < L->count; ++i) {
         if (rad__put_zeros(s, (size_t)(L->offset[i] - s->pos))) return 1;
         if (rad__write_section(s, b, L->type[i])) return 1;
@@ -483,8 +541,9 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     rad_bake *b = NULL;
     uint32_t version, hsize, count, i, n = 0, has_f = 0;
     uint64_t fsize;
-    const unsigned char *sec[8] = {0};
-    uint64_t secsize[8] = {0};
+    const unsigned char *sec[RAD__SEC_MAX + 1] = {0};
+    uint64_t secsize[RAD__SEC_MAX + 1] = {0};
+    uint32_t has_s = 0;
     uint64_t order_off[RAD__RADB_MAX_SECTIONS];
     uint64_t order_end[RAD__RADB_MAX_SECTIONS];
     rad_result r = RAD_ERROR_FORMAT;
@@ -512,6 +571,9 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     if (fsize > size) return RAD_ERROR_TRUNCATED;
     if (fsize < size) return RAD_ERROR_FORMAT; /* trailing bytes: not what we wrote */
     if ((uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY > fsize) return RAD_ERROR_TRUNCATED;
+    if (rad__crc32(0, d + RAD__RADB_HEADER, (size_t)count * RAD__RADB_ENTRY) != rad__rd32(h + 36)) return RAD_ERROR_CRC;
+    for (i = 40; i < RAD__RADB_HEADER; ++i)
+        if (h[i] != 0) return RAD_ERROR_FORMAT;
 
     /* Section table: bounds, alignment, no overlap, CRCs. */
     for (i = 0; i < count; ++i) {
@@ -527,14 +589,31 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         order_off[i] = off;
         order_end[i] = off + sz;
         if (rad__crc32(0, d + off, (size_t)sz) != rad__rd32(e + 24)) return RAD_ERROR_CRC;
-        if (type >= 1 && type <= 6) {
+        if (type >= 1 && type <= RAD__SEC_MAX) {
             if (sec[type]) return RAD_ERROR_FORMAT; /* duplicate */
             sec[type] = d + off;
             secsize[type] = sz;
         }
     }
-    for (k = RAD__SEC_INFO; k <= RAD__SEC_S_F32; ++k)
+    for (k = RAD__SEC_INFO; k <= RAD__SEC_SAMPLES; ++k)
         if (!sec[k]) return RAD_ERROR_FORMAT;
+    /* Bytes between sections (alignment) must be zero, so every byte is checked. */
+    {
+        uint64_t pos = (uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY;
+        for (;;) {
+            uint64_t next = fsize, next_end = fsize;
+            uint32_t j;
+            for (j = 0; j < count; ++j)
+                if (order_off[j] >= pos && order_off[j] < next) {
+                    next = order_off[j];
+                    next_end = order_end[j];
+                }
+            for (; pos < next; ++pos)
+                if (d[pos] != 0) return RAD_ERROR_FORMAT;
+            if (next == fsize) break;
+            pos = next_end;
+        }
+    }
 
     b = (rad_bake *)rad__calloc(&hooks, 1, sizeof *b);
     if (!b) return RAD_ERROR_OUT_OF_MEMORY;
@@ -563,12 +642,13 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         for (k = 0; k < 7; ++k) rad__get_f32(&c, &in->camera[k]);
         rad__get_u32(&c, &has_cam);
         rad__get_u32(&c, &has_f);
+        rad__get_u32(&c, &has_s);
         if (!rad__take(&c, c.left, &q)) goto bad;
         in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
         in->max_row_sum = mrs;
         in->spectral_radius = sr;
         in->has_camera = has_cam ? 1 : 0;
-        if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1) goto bad;
+        if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1 || has_s > 1) goto bad;
         if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
             !rad__all_finite(in->camera, 7))
             goto bad;
@@ -576,7 +656,13 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
             (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)
             goto bad;
         if (in->bounces == 0) goto bad;
-        if ((uint64_t)n * n * 12u != secsize[RAD__SEC_S_F32]) goto bad;
+        if (has_s ? (!sec[RAD__SEC_S_F32] || (uint64_t)n * n * 12u != secsize[RAD__SEC_S_F32])
+                  : sec[RAD__SEC_S_F32] != NULL)
+            goto bad;
+        if (!has_s && !sec[RAD__SEC_COMP]) goto bad; /* no matrix at all */
+        if (!sec[RAD__SEC_COMP] && (sec[RAD__SEC_PERM] || sec[RAD__SEC_BC1] || sec[RAD__SEC_OUTLIERS] ||
+                                    sec[RAD__SEC_ROW_SCALE]))
+            goto bad;
         if (has_f ? (!sec[RAD__SEC_F_F32] || (uint64_t)n * n * 4u != secsize[RAD__SEC_F_F32])
                   : sec[RAD__SEC_F_F32] != NULL)
             goto bad;
@@ -683,11 +769,13 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     /* MATRICES */
     {
         size_t nn = (size_t)n * n;
-        c.p = sec[RAD__SEC_S_F32];
-        c.left = secsize[RAD__SEC_S_F32];
-        for (k = 0; k < 3; ++k) {
-            if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->S[k]))) goto fail;
-            if (!rad__all_finite(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+        if (has_s) {
+            c.p = sec[RAD__SEC_S_F32];
+            c.left = secsize[RAD__SEC_S_F32];
+            for (k = 0; k < 3; ++k) {
+                if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->S[k]))) goto fail;
+                if (!rad__all_finite(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+            }
         }
         if (has_f) {
             c.p = sec[RAD__SEC_F_F32];
@@ -702,8 +790,90 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
             b->info.grid_origin[k] = b->patches.origin[k];
         }
         b->info.samples_total = b->patches.sample_count;
-        b->info.bytes_s = (uint64_t)nn * 12u;
+        b->info.bytes_s = has_s ? (uint64_t)nn * 12u : 0u;
         b->info.bytes_f = has_f ? (uint64_t)nn * 4u : 0u;
+        b->info.bytes_matrix = b->info.bytes_s;
+    }
+    /* COMPRESSED S */
+    if (sec[RAD__SEC_COMP]) {
+        rad__compressed *cp = &b->comp;
+        rad_bake_info *in = &b->info;
+        uint32_t fmt = 0, n4 = 0, zl = 0, om = 0, reo = 0, qual = 0, lo, hi;
+        float ov = 0, sh = 0, lr = 0, sr = 0;
+        uint64_t ocount, bbytes;
+        size_t o;
+        c.p = sec[RAD__SEC_COMP];
+        c.left = secsize[RAD__SEC_COMP];
+        if (c.left != 4u * RAD__COMP_WORDS) goto bad;
+        rad__get_u32(&c, &fmt);
+        rad__get_u32(&c, &n4);
+        rad__get_u32(&c, &zl);
+        rad__get_u32(&c, &om);
+        rad__get_f32(&c, &ov);
+        rad__get_f32(&c, &sh);
+        for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->log_ref[k]);
+        rad__get_u32(&c, &reo);
+        rad__get_u32(&c, &qual);
+        rad__get_f32(&c, &lr);
+        rad__get_f32(&c, &sr);
+        rad__get_u32(&c, &lo);
+        rad__get_u32(&c, &hi);
+        ocount = (uint64_t)lo | ((uint64_t)hi << 32);
+        rad__get_u32(&c, &lo);
+        rad__get_u32(&c, &hi);
+        bbytes = (uint64_t)lo | ((uint64_t)hi << 32);
+        if (fmt != RAD_FORMAT_BC1 || n4 != ((n + 3u) & ~3u) || zl == 0 || zl >= 255u || om > RAD_OUTLIERS_NONE ||
+            !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD_REORDER_SKETCH ||
+            qual > RAD_BC1_LEVEL_MAX || !rad__isfinite(lr) || !rad__isfinite(sr))
+            goto bad;
+        for (k = 0; k < 3; ++k)
+            if (!(in->log_ref[k] > 0.0f) || !rad__isfinite(in->log_ref[k])) goto bad;
+        if (bbytes != (uint64_t)(n4 / 4) * (n4 / 4) * 8u) goto bad;
+        if (!sec[RAD__SEC_PERM] || secsize[RAD__SEC_PERM] != 4u * (uint64_t)n) goto bad;
+        if (!sec[RAD__SEC_BC1] || secsize[RAD__SEC_BC1] != bbytes) goto bad;
+        if (!sec[RAD__SEC_OUTLIERS] || ocount > (uint64_t)n * n || secsize[RAD__SEC_OUTLIERS] != 20u * ocount) goto bad;
+        if (bbytes > (uint64_t)(size_t)-1) { r = RAD_ERROR_LIMIT; goto fail; }
+        c.p = sec[RAD__SEC_PERM];
+        c.left = secsize[RAD__SEC_PERM];
+        if ((r = rad__get_words(&hooks, &c, n, (void **)&cp->perm))) goto fail;
+        if (!rad__perm_valid(n, cp->perm)) goto bad;
+        if (!sec[RAD__SEC_ROW_SCALE] || secsize[RAD__SEC_ROW_SCALE] != 12u * (uint64_t)n) goto bad;
+        c.p = sec[RAD__SEC_ROW_SCALE];
+        c.left = secsize[RAD__SEC_ROW_SCALE];
+        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&cp->row_scale))) goto fail;
+        r = RAD_ERROR_FORMAT;
+        for (o = 0; o < 3u * (size_t)n; ++o)
+            if (!(cp->row_scale[o] > 0.0f) || !rad__isfinite(cp->row_scale[o])) goto bad;
+        cp->blocks = (uint8_t *)rad__alloc(&hooks, (size_t)bbytes);
+        cp->outliers = (rad_outlier *)rad__calloc(&hooks, ocount ? (size_t)ocount : 1u, sizeof(rad_outlier));
+        if (!cp->blocks || !cp->outliers) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
+        memcpy(cp->blocks, sec[RAD__SEC_BC1], (size_t)bbytes);
+        cp->block_bytes = (size_t)bbytes;
+        c.p = sec[RAD__SEC_OUTLIERS];
+        c.left = secsize[RAD__SEC_OUTLIERS];
+        for (o = 0; o < (size_t)ocount; ++o) {
+            rad_outlier *ol = &cp->outliers[o];
+            rad__get_u32(&c, &ol->row);
+            rad__get_u32(&c, &ol->col);
+            for (k = 0; k < 3; ++k) rad__get_f32(&c, &ol->rgb[k]);
+            if (ol->row >= n || ol->col >= n) goto bad;
+            for (k = 0; k < 3; ++k)
+                if (!rad__isfinite(ol->rgb[k]) || ol->rgb[k] < 0.0f) goto bad;
+        }
+        cp->outlier_count = (size_t)ocount;
+        cp->format = fmt;
+        cp->n4 = n4;
+        cp->zero_level = zl;
+        cp->outlier_mode = om;
+        cp->outlier_value = ov;
+        in->format = fmt;
+        in->shift = sh;
+        in->reorder = reo;
+        in->quality = qual;
+        in->log_rmse = lr;
+        in->s_rel_rmse = sr;
+        in->outlier_count = ocount;
+        in->bytes_matrix = bbytes + ocount * sizeof(rad_outlier) + 16u * (uint64_t)n;
     }
     *out = b;
     return RAD_OK;

@@ -93,13 +93,27 @@ static int ref_tri(const float *v, const float o[3], const float d[3], double tm
 /* ------------------------------------------------------------------ (a) BVH vs brute */
 static void test_bvh_brute(void)
 {
-    const uint32_t n = 2000, big = 16, nt = n + big, rays = 10000;
-    float *soup = make_soup(n, big, 0.06f);
+    const uint32_t n = 2000, big = 16, grid = 8, nt = n + big + 2 * grid * grid, rays = 10000;
+    float *soup = make_soup(n + 2 * grid * grid, big, 0.06f);
     rad__bvh *bvh = NULL, **single = (rad__bvh **)calloc(nt, sizeof(rad__bvh *));
     uint32_t i, r, tie = 0, hits = 0, ref_mismatch = 0, occ_checked = 0;
     int ok = 1, bad = 0;
 
     TEST_BEGIN("bvh_closest_and_any_hit_vs_brute_force");
+    /* plus an axis-aligned mesh at z = 0.5 (shared edges; rays in its plane) */
+    for (i = 0; i < grid * grid; ++i) {
+        float x0 = (float)(i % grid) / grid, y0 = (float)(i / grid) / grid, s = 1.0f / grid;
+        float q[4][3];
+        float *t0 = soup + 9 * (size_t)(n + big + 2 * i), *t1 = t0 + 9;
+        int k;
+        q[0][0] = x0; q[0][1] = y0;
+        q[1][0] = x0 + s; q[1][1] = y0;
+        q[2][0] = x0 + s; q[2][1] = y0 + s;
+        q[3][0] = x0; q[3][1] = y0 + s;
+        for (k = 0; k < 4; ++k) q[k][2] = 0.5f;
+        memcpy(t0, q[0], 12); memcpy(t0 + 3, q[1], 12); memcpy(t0 + 6, q[2], 12);
+        memcpy(t1, q[0], 12); memcpy(t1 + 3, q[2], 12); memcpy(t1 + 6, q[3], 12);
+    }
     CHECK_RESULT(rad__bvh_build(NULL, soup, nt, &bvh), RAD_OK);
     for (i = 0; i < nt; ++i) ok &= rad__bvh_build(NULL, soup + 9 * i, 1, &single[i]) == RAD_OK;
     CHECK(ok && bvh, "build failed");
@@ -112,6 +126,10 @@ static void test_bvh_brute(void)
         uint32_t rtri = UINT32_MAX;
         int h, bh = 0;
         random_ray(o, d);
+        /* axis-parallel components (exactly zero), some rays in the mesh plane */
+        if ((r & 3) == 1) d[r % 3] = 0.0f;
+        if ((r & 7) == 2) { d[r % 3] = 0.0f; d[(r + 1) % 3] = 0.0f; }
+        if ((r & 15) == 5) { d[2] = 0.0f; o[2] = 0.5f; }
         if ((r % 7) == 3) tmin = rndf(0.0f, 0.5f);
         h = rad__bvh_intersect(bvh, o, d, tmin, tmax, &t, &tri, &u, &v);
         /* brute force through the same triangle kernel: one 1-triangle BVH each */
@@ -166,7 +184,7 @@ static void test_bvh_brute(void)
     printf("  %u rays, %u hits, %u exact t ties with different ids, %u any-hit checks, "
            "%u float/double grazing mismatches (allowed < 1e-3 of rays)\n",
            rays, hits, tie, occ_checked, ref_mismatch);
-    CHECK(hits > rays / 4, "too few hits (%u) for a meaningful test", hits);
+    CHECK(hits > rays / 6, "too few hits (%u) for a meaningful test", hits);
     CHECK(ref_mismatch * 1000u < rays, "%u mismatches against the double reference", ref_mismatch);
 out:
     TEST_END();
@@ -317,6 +335,23 @@ static void test_segments(void)
         }
         CHECK(axis_hits == 2000, "rays from inside a closed box towards its edges escaped: %u of 2000 hit",
               axis_hits);
+        /* rays lying in the floor or ceiling plane (zero z direction, origin exactly in the
+         * plane, which is also a face of many node boxes) hit a side wall */
+        axis_hits = 0;
+        for (i = 0; i < 2000; ++i) {
+            float o[3], d[3], t = 0.0f;
+            uint32_t tri = UINT32_MAX;
+            o[0] = off[0] + rndf(0.1f, S - 0.1f);
+            o[1] = off[1] + rndf(0.1f, S - 0.1f);
+            o[2] = off[2] + ((i & 1) ? S : 0.0f);
+            d[0] = rndf(-1.0f, 1.0f);
+            d[1] = (i & 2) ? 0.0f : rndf(-1.0f, 1.0f);
+            d[2] = 0.0f;
+            if (d[0] == 0.0f) d[0] = 0.5f;
+            if (rad__bvh_intersect(walled, o, d, 0.0f, 3.4e38f, &t, &tri, NULL, NULL) && tri >= 4)
+                axis_hits++;
+        }
+        CHECK(axis_hits == 2000, "rays in the floor/ceiling plane: %u of 2000 hit a wall", axis_hits);
     }
 out:
     TEST_END();
@@ -556,8 +591,9 @@ static void test_embree(void)
     for (i = 0; i < segs; ++i) {
         int k;
         point_on(soup + 9 * (size_t)(rnd() * nt), from + 3 * i);
-        if (i & 1) point_on(soup + 9 * (size_t)(rnd() * nt), to + 3 * i);
-        else for (k = 0; k < 3; ++k) to[3 * i + k] = rndf(-0.2f, 1.2f);
+        if (i % 3 == 0) point_on(soup + 9 * (size_t)(rnd() * nt), to + 3 * i);
+        else if (i % 3 == 1) for (k = 0; k < 3; ++k) to[3 * i + k] = rndf(-0.2f, 1.2f);
+        else for (k = 0; k < 3; ++k) to[3 * i + k] = from[3 * i + k] + rndf(-0.05f, 0.05f);
     }
     rad__bvh_segments_occluded(s->bvh, segs, from, to, b1);
     cb = rad_embree_visibility(e);
@@ -597,8 +633,11 @@ static void test_embree(void)
         rad_scene_destroy(rs);
     }
     CHECK_RESULT(rad_embree_intersect(NULL, 1, o, d, NULL, h2), RAD_ERROR_INVALID_ARGUMENT);
-    CHECK_RESULT(rad_embree_create(NULL, &e), RAD_ERROR_INVALID_ARGUMENT);
-    e = NULL;
+    {
+        rad_embree *none = (rad_embree *)&info; /* must be reset to NULL on failure */
+        CHECK_RESULT(rad_embree_create(NULL, &none), RAD_ERROR_INVALID_ARGUMENT);
+        CHECK(none == NULL, "out not cleared on failure");
+    }
 out:
     TEST_END();
     rad_embree_destroy(e);
@@ -649,6 +688,23 @@ static void test_speed(void)
            nt, tb, rays / tr * 1e-6, hits, rays / ts * 1e-6, nblk);
     /* loose: catches a quadratic build, not a slow machine (sanitizer builds included) */
     CHECK(tb < 20.0, "build took %.2f s", tb);
+    {
+        /* DDA through a 64^3 grid with 3% of the cells occupied */
+        rad__patches p;
+        uint8_t *bits = (uint8_t *)calloc((64 * 64 * 64 + 7) / 8, 1);
+        memset(&p, 0, sizeof p);
+        p.h = 1.0f / 64.0f;
+        p.dims[0] = p.dims[1] = p.dims[2] = 64;
+        p.occupied = bits;
+        for (i = 0; i < 64 * 64 * 64; ++i)
+            if (rnd() < 0.03) bits[i >> 3] |= (uint8_t)(1u << (i & 7u));
+        t0 = now_s();
+        rad__dda_segments_occluded(&p, rays, o, to, blk);
+        ts = now_s() - t0;
+        for (i = 0, nblk = 0; i < rays; ++i) nblk += blk[i];
+        printf("  DDA 64^3 grid, 3%% occupied: %.2f M segments/s (%u blocked)\n", rays / ts * 1e-6, nblk);
+        free(bits);
+    }
 out:
     TEST_END();
     rad__bvh_destroy(NULL, bvh);

@@ -277,7 +277,18 @@ typedef struct relight_result {
     float *direct, *indirect;
     double t_direct, t_upload, t_multiply_median, t_multiply_min, t_multiply_max, t_render;
     int backend;
+    int matrix_kind;
 } relight_result;
+
+static const char *matrix_name(int kind)
+{
+    switch (kind) {
+    case RAD_MATRIX_RGB_F32: return "float";
+    case RAD_MATRIX_FORM_FACTORS_F32: return "naive";
+    case RAD_MATRIX_BC1: return "bc1";
+    default: return "none";
+    }
+}
 
 static int cmp_double(const void *a, const void *b)
 {
@@ -285,8 +296,8 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int backend, int repeat,
-                           const rad_hooks *hooks, relight_result *rr)
+static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
+                           uint32_t naive_k, int repeat, const rad_hooks *hooks, relight_result *rr)
 {
     rad_device_desc dev_desc;
     rad_device *dev = NULL;
@@ -311,7 +322,15 @@ static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int 
     r = rad_device_create(&dev_desc, &dev);
     if (r) return fail("backend '%s': %s", rad_backend_name(backend), rad_result_string(r));
     rr->backend = rad_device_backend(dev);
-    rad_bake_get_matrix(bake, RAD_MATRIX_RGB_F32, &m);
+    /* The stored form: BC1 when the bake is compressed (unless asked otherwise), else float. */
+    if (matrix_kind == 0) matrix_kind = info.format == RAD_FORMAT_BC1 ? RAD_MATRIX_BC1 : RAD_MATRIX_RGB_F32;
+    r = rad_bake_get_matrix(bake, (uint32_t)matrix_kind, &m);
+    if (r) {
+        rad_device_destroy(dev);
+        return fail("matrix: %s", rad_result_string(r));
+    }
+    if (matrix_kind == RAD_MATRIX_FORM_FACTORS_F32) m.bounces = naive_k;
+    rr->matrix_kind = matrix_kind;
     t = now_s();
     r = rad_device_upload_matrix(dev, &m);
     rr->t_upload = now_s() - t;
@@ -435,6 +454,14 @@ static void fmt_bounces(char buf[32], uint32_t b)
     else snprintf(buf, 32, "%u", b);
 }
 
+static const char *bounces_text(uint32_t b)
+{
+    static char buf[32]; /* CLI only, single-threaded */
+    if (b == RAD_BOUNCES_INFINITE) return "inf";
+    snprintf(buf, sizeof buf, "%u", b);
+    return buf;
+}
+
 /* ------------------------------------------------------------ rad bake */
 static const char *bake_help =
     "usage: rad bake SCENE|cornell -o OUT.radb [options]\n"
@@ -447,6 +474,13 @@ static const char *bake_help =
     "  --visibility V          voxel|bvh|embree|none (default: embree when built, else bvh)\n"
     "  --samples N             sample points per patch for form factors (default 16)\n"
     "  --no-form-factors       do not store F in the file (no naive variant, no exact check)\n"
+    "  --format float|bc1      storage of S (default float; bc1 = the paper's compressed texture)\n"
+    "  --shift S               bc1: log range in e-folds below the largest dense entry (default 8)\n"
+    "  --threshold T           bc1: outliers kept exact: VALUE, entries:F, energy:F or none\n"
+    "                          (default entries:0.005)\n"
+    "  --reorder R             bc1: none|curve|chain|sketch|default (default: chain, sketch for large n)\n"
+    "  --quality Q             bc1: encoder level 0..2 (default 2)\n"
+    "  --keep-float            bc1: also keep the float S in the file\n"
     "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
     "  --threads N             worker threads (default: all cores)\n"
     "  --quiet                 no progress bar\n"
@@ -459,7 +493,46 @@ typedef struct bake_opts {
     const char *visibility;
     int keep_f, json, quiet, threads;
     double max_memory_mb;
+    rad_compress_desc comp;
 } bake_opts;
+
+static const char *reorder_name(uint32_t r)
+{
+    switch (r) {
+    case RAD_REORDER_NONE: return "none";
+    case RAD_REORDER_CURVE: return "curve";
+    case RAD_REORDER_CHAIN: return "chain";
+    case RAD_REORDER_SKETCH: return "sketch";
+    default: return "default";
+    }
+}
+
+/* --threshold: an absolute value, entries:F, energy:F or none. */
+static int parse_threshold(const char *v, rad_compress_desc *c)
+{
+    float f;
+    if (!v) return 0;
+    if (strcmp(v, "none") == 0) {
+        c->outlier_mode = RAD_OUTLIERS_NONE;
+        return 1;
+    }
+    if (strncmp(v, "entries:", 8) == 0 && parse_float(v + 8, &f) && f >= 0.0f && f <= 1.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ENTRIES;
+        c->outlier_value = f;
+        return 1;
+    }
+    if (strncmp(v, "energy:", 7) == 0 && parse_float(v + 7, &f) && f >= 0.0f && f <= 1.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ENERGY;
+        c->outlier_value = f;
+        return 1;
+    }
+    if (parse_float(v, &f) && f >= 0.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ABSOLUTE;
+        c->outlier_value = f;
+        return 1;
+    }
+    return 0;
+}
 
 static uint64_t physical_memory(void)
 {
@@ -473,6 +546,8 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
     memset(o, 0, sizeof *o);
     o->keep_f = 1;
     o->visibility = default_visibility();
+    o->comp.reorder = RAD_REORDER_DEFAULT;
+    o->comp.quality = 2;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -503,6 +578,31 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             uint32_t t;
             if (!parse_u32(v, 1, 64, &t)) return usage_error(cmd, "--threads needs 1..64");
             o->threads = (int)t; i++;
+        } else if (strcmp(a, "--format") == 0) {
+            if (v && strcmp(v, "float") == 0) o->comp.format = RAD_FORMAT_FLOAT;
+            else if (v && strcmp(v, "bc1") == 0) o->comp.format = RAD_FORMAT_BC1;
+            else return usage_error(cmd, "--format must be float or bc1");
+            i++;
+        } else if (strcmp(a, "--shift") == 0) {
+            if (!parse_float(v, &o->comp.shift) || !(o->comp.shift > 0.0f && o->comp.shift <= 80.0f))
+                return usage_error(cmd, "--shift needs a number in (0, 80]");
+            i++;
+        } else if (strcmp(a, "--threshold") == 0) {
+            if (!parse_threshold(v, &o->comp)) return usage_error(cmd, "--threshold needs VALUE, entries:F, energy:F or none");
+            i++;
+        } else if (strcmp(a, "--reorder") == 0) {
+            if (v && strcmp(v, "none") == 0) o->comp.reorder = RAD_REORDER_NONE;
+            else if (v && strcmp(v, "curve") == 0) o->comp.reorder = RAD_REORDER_CURVE;
+            else if (v && strcmp(v, "chain") == 0) o->comp.reorder = RAD_REORDER_CHAIN;
+            else if (v && strcmp(v, "sketch") == 0) o->comp.reorder = RAD_REORDER_SKETCH;
+            else if (v && strcmp(v, "default") == 0) o->comp.reorder = RAD_REORDER_DEFAULT;
+            else return usage_error(cmd, "--reorder must be none, curve, chain, sketch or default");
+            i++;
+        } else if (strcmp(a, "--quality") == 0) {
+            if (!parse_u32(v, 0, 2, &o->comp.quality)) return usage_error(cmd, "--quality needs 0, 1 or 2");
+            i++;
+        } else if (strcmp(a, "--keep-float") == 0) {
+            o->comp.keep_float = 1;
         } else if (strcmp(a, "--no-form-factors") == 0) {
             o->keep_f = 0;
         } else if (strcmp(a, "--json") == 0) {
@@ -549,6 +649,7 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
     bd.camera[4] = cs->camera.target[1];
     bd.camera[5] = cs->camera.target[2];
     bd.camera[6] = cs->camera.fov_deg;
+    bd.compress = o->comp;
     bd.progress = on_progress;
     bd.progress_user = sc;
     bd.hooks = *hooks;
@@ -610,19 +711,29 @@ static int cmd_bake(int argc, char **argv)
                    "\"degenerate_triangles\":%lu,\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],"
                    "\"bounces\":%s,\"visibility\":\"%s\",\"samples\":%u,\"rays\":%llu,"
                    "\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
-                   "\"timings\":{\"load\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,\"transfer\":%.6f,\"save\":%.6f}}\n",
+                   "\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,"
+                   "\"shift\":%.6g,\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
+                   "\"timings\":{\"load\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,\"transfer\":%.6f,"
+                   "\"compress\":%.6f,\"save\":%.6f}}\n",
                    o.scene, o.out, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
                    info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
                    bounces, o.visibility, info.samples_total, (unsigned long long)info.rays_traced,
                    (unsigned long long)info.bytes_s, (unsigned long long)info.bytes_f, info.max_row_sum,
-                   info.spectral_radius, t_load, stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"),
-                   stage_seconds(&sc, "transfer"), t_save);
+                   info.spectral_radius, info.format == RAD_FORMAT_BC1 ? "bc1" : "float",
+                   (unsigned long long)info.bytes_matrix,
+                   (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
+                   (unsigned long long)info.outlier_count, info.shift, reorder_name(info.reorder), info.quality,
+                   info.log_rmse, info.s_rel_rmse, t_load, stage_seconds(&sc, "voxelize"),
+                   stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"), stage_seconds(&sc, "compress"),
+                   t_save);
         } else {
-            printf("baked %s -> %s: %u patches (voxel %.4g, grid %ux%ux%u), %s bounces, S %.1f MB, "
-                   "voxelize %.2fs, form factors %.2fs, transfer %.2fs\n",
+            printf("baked %s -> %s: %u patches (voxel %.4g, grid %ux%ux%u), %s bounces, S as %s %.2f MB "
+                   "(%.3g bytes/element), voxelize %.2fs, form factors %.2fs, transfer %.2fs, compress %.2fs\n",
                    o.scene, o.out, info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
-                   info.bounces == RAD_BOUNCES_INFINITE ? "inf" : "k", (double)info.bytes_s / 1e6,
-                   stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"));
+                   bounces_text(info.bounces), info.format == RAD_FORMAT_BC1 ? "bc1" : "float",
+                   (double)info.bytes_matrix / 1e6, (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
+                   stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"),
+                   stage_seconds(&sc, "compress"));
         }
     }
     rad_bake_destroy(bake);
@@ -643,6 +754,7 @@ static const char *relight_help =
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
     "  --backend B             cpu|gl|vk|cl|auto (default cpu)\n"
+    "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
     "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
     "  --width W --height H    image size (default 256x256)\n"
     "  --spp N                 samples per pixel (default 4)\n"
@@ -656,8 +768,8 @@ static int cmd_relight(int argc, char **argv)
 {
     const char *bake_path = NULL, *images[4], *csv = NULL, *vis = default_visibility();
     int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
-    int width = 256, height = 256, has_cam = 0;
-    uint32_t spp = 4, repeat = 1, esamples = 16, u;
+    int width = 256, height = 256, has_cam = 0, matrix_kind = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8;
     float exposure = 0.0f;
     rad_light lights[MAX_LIGHTS];
     rad_camera cam;
@@ -719,6 +831,15 @@ static int cmd_relight(int argc, char **argv)
         } else if (strcmp(a, "--threads") == 0) {
             if (!parse_u32(v, 1, 64, &u)) return usage_error("relight", "--threads needs 1..64");
             i++;
+        } else if (strcmp(a, "--matrix") == 0) {
+            if (v && strcmp(v, "float") == 0) matrix_kind = RAD_MATRIX_RGB_F32;
+            else if (v && strcmp(v, "bc1") == 0) matrix_kind = RAD_MATRIX_BC1;
+            else if (v && strncmp(v, "naive", 5) == 0) {
+                matrix_kind = RAD_MATRIX_FORM_FACTORS_F32;
+                if (v[5] == ':' && !parse_u32(v + 6, 1, 1000, &naive_k))
+                    return usage_error("relight", "--matrix naive:K needs K in 1..1000");
+            } else return usage_error("relight", "--matrix must be float, bc1 or naive[:K]");
+            i++;
         } else if (strcmp(a, "--no-emitters") == 0) {
             no_emit = 1;
         } else if (strcmp(a, "--json") == 0) {
@@ -763,7 +884,7 @@ static int cmd_relight(int argc, char **argv)
         return 1;
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
-    rc = compute_relight(bake, &dd, backend, (int)repeat, &hooks, &rr);
+    rc = compute_relight(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, &hooks, &rr);
     if (!rc && csv) rc = write_patch_csv(csv, bake, rr.direct, rr.indirect);
     if (!rc && nimages) {
         rc = render_image(bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, &rgb, &t_render);
@@ -779,21 +900,21 @@ static int cmd_relight(int argc, char **argv)
                 si_[c] += rr.indirect[3 * p + c];
             }
         if (json) {
-            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"lights\":%d,"
-                   "\"emitters\":%s,\"bytes_s\":%llu,\"direct_mean\":[%.9g,%.9g,%.9g],\"indirect_mean\":[%.9g,%.9g,%.9g],"
+            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"matrix\":\"%s\",\"lights\":%d,"
+                   "\"emitters\":%s,\"bytes_matrix\":%llu,\"bytes_s\":%llu,\"direct_mean\":[%.9g,%.9g,%.9g],\"indirect_mean\":[%.9g,%.9g,%.9g],"
                    "\"timings\":{\"load\":%.6f,\"direct\":%.6f,\"upload\":%.6f,\"multiply\":%.6f,"
                    "\"multiply_min\":%.6f,\"multiply_max\":%.6f,\"render\":%.6f},\"repeat\":%u",
-                   bake_path, rr.n, rad_backend_name(rr.backend), nlights, no_emit ? "false" : "true",
-                   (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
+                   bake_path, rr.n, rad_backend_name(rr.backend), matrix_name(rr.matrix_kind), nlights,
+                   no_emit ? "false" : "true", (unsigned long long)info.bytes_matrix, (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
                    si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
                    rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
             printf(",\"images\":[");
             for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
             printf("]}\n");
         } else {
-            printf("relit %s: %u patches on %s, direct %.3fs, multiply %.3f ms (median of %u), render %.2fs\n",
-                   bake_path, rr.n, rad_backend_name(rr.backend), rr.t_direct, rr.t_multiply_median * 1e3, repeat,
-                   t_render);
+            printf("relit %s: %u patches, %s matrix on %s, direct %.3fs, multiply %.3f ms (median of %u), render %.2fs\n",
+                   bake_path, rr.n, matrix_name(rr.matrix_kind), rad_backend_name(rr.backend), rr.t_direct,
+                   rr.t_multiply_median * 1e3, repeat, t_render);
         }
     }
     free(rgb);
@@ -960,17 +1081,31 @@ static int cmd_info(int argc, char **argv)
     if (json)
         printf("{\"file\":\"%s\",\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],\"bounces\":%s,"
                "\"triangles\":%lu,\"samples\":%u,\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,"
-               "\"spectral_radius\":%.9g}\n",
+               "\"spectral_radius\":%.9g,\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,"
+               "\"bytes_per_element_float_f\":4,\"bytes_per_element_float_s\":12,\"outliers\":%llu,\"shift\":%.6g,"
+               "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g}\n",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
-               in.spectral_radius);
-    else
-        printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, S %.2f MB, F %.2f MB, "
-               "max row sum %.6f, spectral radius %.6f\n",
-               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
-               bounces, (unsigned long)si.triangle_count,
-               in.bytes_s / 1e6, in.bytes_f / 1e6, in.max_row_sum, in.spectral_radius);
+               in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
+               (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
+               in.shift, reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+    else {
+        double nn = (double)in.patch_count * in.patch_count;
+        printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, max row sum %.6f, "
+               "spectral radius %.6f\n",
+               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2], bounces,
+               (unsigned long)si.triangle_count, in.max_row_sum, in.spectral_radius);
+        printf("  S stored as %s: %.3f MB = %.3f bytes/element (float F: 4, float RGB S: 12)\n",
+               in.format == RAD_FORMAT_BC1 ? "bc1" : "float RGB", in.bytes_matrix / 1e6, in.bytes_matrix / nn);
+        if (in.format == RAD_FORMAT_BC1)
+            printf("  bc1: shift %.3g, %llu outliers (%.3f%% of entries), reorder %s, quality %u, "
+                   "log RMSE %.3f levels, S rel RMSE %.3e\n",
+                   in.shift, (unsigned long long)in.outlier_count, 100.0 * in.outlier_count / nn,
+                   reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+        if (in.bytes_f) printf("  F kept: %.3f MB (naive radiosity and exact solves available)\n", in.bytes_f / 1e6);
+        if (in.bytes_s && in.format == RAD_FORMAT_BC1) printf("  float S kept too: %.3f MB\n", in.bytes_s / 1e6);
+    }
     rad_bake_destroy(bake);
     return 0;
 }
@@ -1085,7 +1220,7 @@ static int cmd_demo(int argc, char **argv)
         goto out;
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
-    rc = compute_relight(loaded, &dd, backend, 21, &hooks, &rr);
+    rc = compute_relight(loaded, &dd, backend, RAD_MATRIX_RGB_F32, 8, 21, &hooks, &rr);
     if (rc) goto out;
     exact = calloc((size_t)rr.n * 3, sizeof(double));
     naive = calloc((size_t)rr.n * 3, sizeof(double));
@@ -1186,6 +1321,206 @@ out:
     return rc;
 }
 
+/* ------------------------------------------------------------ rad sweep / rad compress */
+static const char *sweep_help =
+    "usage: rad sweep BAKE.radb [options]\n"
+    "  Compresses one float bake many ways and measures each: bytes, compression time, BC1\n"
+    "  error in log levels, relative error of S, relit error against float S (and against the\n"
+    "  exact solve when F is stored), CPU multiply time. Lists are comma-separated.\n"
+    "  --shift LIST        e.g. 8,12,16 (default 8)\n"
+    "  --threshold LIST    e.g. entries:0.005,energy:0.5,none (default entries:0.005)\n"
+    "  --reorder LIST      e.g. none,curve,chain (default chain)\n"
+    "  --quality LIST      e.g. 0,1,2 (default 2)\n"
+    "  --light SPEC        as in rad relight (default: the scene's emitters)\n"
+    "  --repeat N          multiplies timed per setting (default 11)\n"
+    "  --csv FILE          write the table as CSV\n"
+    "  --json              one JSON object per line on stdout\n";
+
+static int split_list(const char *arg, char out[][64], int max)
+{
+    int n = 0;
+    const char *p = arg;
+    while (*p && n < max) {
+        const char *q = strchr(p, ',');
+        size_t len = q ? (size_t)(q - p) : strlen(p);
+        if (len == 0 || len >= 64) return -1;
+        memcpy(out[n], p, len);
+        out[n][len] = '\0';
+        n++;
+        if (!q) break;
+        p = q + 1;
+    }
+    return n;
+}
+
+static int cmd_sweep(int argc, char **argv)
+{
+    const char *path = NULL, *csv = NULL;
+    char shifts[16][64], thresholds[16][64], reorders[8][64], qualities[4][64];
+    int ns = 1, nt = 1, nr = 1, nq = 1, json = 0, i, a, b2, c2, d2, rc = 0, threads, nlights = 0;
+    uint32_t repeat = 11;
+    rad_light lights[MAX_LIGHTS];
+    rad_hooks hooks;
+    rad_bake *bake = NULL;
+    rad_bake_info info;
+    rad_direct_desc dd;
+    relight_result base;
+    double *exact = NULL;
+    FILE *out = NULL;
+    rad_result r;
+    if (wants_help(argc, argv)) {
+        fputs(sweep_help, stdout);
+        return 0;
+    }
+    strcpy(shifts[0], "12");
+    strcpy(thresholds[0], "entries:0.005");
+    strcpy(reorders[0], "chain");
+    strcpy(qualities[0], "2");
+    for (i = 0; i < argc; ++i) {
+        const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(o, "--shift") == 0) {
+            if (!v || (ns = split_list(v, shifts, 16)) < 1) return usage_error("sweep", "--shift needs a list");
+            i++;
+        } else if (strcmp(o, "--threshold") == 0) {
+            if (!v || (nt = split_list(v, thresholds, 16)) < 1) return usage_error("sweep", "--threshold needs a list");
+            i++;
+        } else if (strcmp(o, "--reorder") == 0) {
+            if (!v || (nr = split_list(v, reorders, 8)) < 1) return usage_error("sweep", "--reorder needs a list");
+            i++;
+        } else if (strcmp(o, "--quality") == 0) {
+            if (!v || (nq = split_list(v, qualities, 4)) < 1) return usage_error("sweep", "--quality needs a list");
+            i++;
+        } else if (strcmp(o, "--light") == 0) {
+            if (!v || nlights >= MAX_LIGHTS || !parse_light(v, &lights[nlights])) return usage_error("sweep", "bad --light");
+            nlights++;
+            i++;
+        } else if (strcmp(o, "--repeat") == 0) {
+            if (!parse_u32(v, 1, 1000, &repeat)) return usage_error("sweep", "--repeat needs 1..1000");
+            i++;
+        } else if (strcmp(o, "--csv") == 0) {
+            if (!v) return usage_error("sweep", "--csv needs a path");
+            csv = v;
+            i++;
+        } else if (strcmp(o, "--json") == 0) {
+            json = 1;
+        } else if (o[0] == '-' && o[1]) {
+            return usage_error("sweep", "unknown option '%s'", o);
+        } else if (!path) {
+            path = o;
+        } else {
+            return usage_error("sweep", "unexpected argument '%s'", o);
+        }
+    }
+    if (!path) return usage_error("sweep", "missing BAKE.radb");
+    memset(&hooks, 0, sizeof hooks);
+    threads = rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    r = rad_bake_load(path, &hooks, &bake);
+    if (r) return fail("%s: %s", path, rad_result_string(r));
+    rad_bake_get_info(bake, &info);
+    memset(&dd, 0, sizeof dd);
+    dd.lights = lights;
+    dd.light_count = (size_t)nlights;
+    dd.skip_emitters = nlights > 0;
+    rc = compute_relight(bake, &dd, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, 8, (int)repeat, &hooks, &base);
+    if (rc) {
+        rad_bake_destroy(bake);
+        return rc;
+    }
+    exact = calloc((size_t)base.n * 3, sizeof(double));
+    if (!exact || rad_bake_solve_exact(bake, base.direct, exact) != RAD_OK) {
+        free(exact);
+        exact = NULL; /* no F stored: only the comparison against float S */
+    }
+    if (csv) {
+        out = fopen(csv, "w");
+        if (!out) {
+            rc = fail("%s: cannot write: %s", csv, strerror(errno));
+            goto done;
+        }
+        fprintf(out, "patches,shift,threshold,reorder,quality,bytes,bytes_per_element,outliers,compress_s,log_rmse,"
+                     "s_rel_rmse,relit_err_vs_float,relit_err_vs_exact,multiply_ms,float_multiply_ms\n");
+    }
+    if (!json)
+        printf("%6s %5s %-14s %-7s %2s %10s %6s %8s %8s %8s %9s %10s %10s %9s\n", "n", "shift", "threshold", "reorder",
+               "q", "bytes", "B/elem", "outliers", "comp_s", "logRMSE", "S_relRMS", "err_float", "err_exact", "mult_ms");
+    for (a = 0; a < ns; ++a)
+        for (b2 = 0; b2 < nt; ++b2)
+            for (c2 = 0; c2 < nr; ++c2)
+                for (d2 = 0; d2 < nq; ++d2) {
+                    rad_compress_desc cd;
+                    rad_bake *cb = NULL;
+                    rad_bake_info ci;
+                    relight_result rr;
+                    double t, tcomp, ef, ee = -1;
+                    size_t k;
+                    uint32_t qv;
+                    memset(&cd, 0, sizeof cd);
+                    cd.format = RAD_FORMAT_BC1;
+                    if (!parse_float(shifts[a], &cd.shift) || !(cd.shift > 0)) { rc = usage_error("sweep", "bad shift '%s'", shifts[a]); goto done; }
+                    if (!parse_threshold(thresholds[b2], &cd)) { rc = usage_error("sweep", "bad threshold '%s'", thresholds[b2]); goto done; }
+                    if (strcmp(reorders[c2], "none") == 0) cd.reorder = RAD_REORDER_NONE;
+                    else if (strcmp(reorders[c2], "curve") == 0) cd.reorder = RAD_REORDER_CURVE;
+                    else if (strcmp(reorders[c2], "chain") == 0) cd.reorder = RAD_REORDER_CHAIN;
+                    else if (strcmp(reorders[c2], "sketch") == 0) cd.reorder = RAD_REORDER_SKETCH;
+                    else { rc = usage_error("sweep", "bad reorder '%s'", reorders[c2]); goto done; }
+                    if (!parse_u32(qualities[d2], 0, 2, &qv)) { rc = usage_error("sweep", "bad quality '%s'", qualities[d2]); goto done; }
+                    cd.quality = qv;
+                    t = now_s();
+                    r = rad_bake_compress(bake, &cd, &cb);
+                    tcomp = now_s() - t;
+                    if (r) { rc = fail("compress: %s", rad_result_string(r)); goto done; }
+                    rad_bake_get_info(cb, &ci);
+                    rc = compute_relight(cb, &dd, RAD_BACKEND_CPU, RAD_MATRIX_BC1, 8, (int)repeat, &hooks, &rr);
+                    if (rc) { rad_bake_destroy(cb); goto done; }
+                    {
+                        double num = 0, den = 0, ne = 0, de = 0;
+                        for (k = 0; k < (size_t)rr.n * 3; ++k) {
+                            double dlt = (double)rr.indirect[k] - base.indirect[k];
+                            num += dlt * dlt;
+                            den += (double)base.indirect[k] * base.indirect[k];
+                            if (exact) {
+                                dlt = (double)rr.indirect[k] - exact[k];
+                                ne += dlt * dlt;
+                                de += exact[k] * exact[k];
+                            }
+                        }
+                        ef = den > 0 ? sqrt(num / den) : 0;
+                        if (exact) ee = de > 0 ? sqrt(ne / de) : 0;
+                    }
+                    if (json)
+                        printf("{\"patches\":%u,\"shift\":%s,\"threshold\":\"%s\",\"reorder\":\"%s\",\"quality\":%u,"
+                               "\"bytes\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,\"compress_s\":%.4f,"
+                               "\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,\"relit_err_vs_float\":%.6g,\"relit_err_vs_exact\":%.6g,"
+                               "\"multiply_ms\":%.6g,\"float_multiply_ms\":%.6g}\n",
+                               rr.n, shifts[a], thresholds[b2], reorders[c2], qv, (unsigned long long)ci.bytes_matrix,
+                               (double)ci.bytes_matrix / ((double)rr.n * rr.n), (unsigned long long)ci.outlier_count, tcomp,
+                               ci.log_rmse, ci.s_rel_rmse, ef, ee, rr.t_multiply_median * 1e3, base.t_multiply_median * 1e3);
+                    else
+                        printf("%6u %5s %-14s %-7s %2u %10llu %6.3f %8llu %8.2f %8.3f %9.3e %10.3e %10.3e %9.3f\n", rr.n,
+                               shifts[a], thresholds[b2], reorders[c2], qv, (unsigned long long)ci.bytes_matrix,
+                               (double)ci.bytes_matrix / ((double)rr.n * rr.n), (unsigned long long)ci.outlier_count, tcomp,
+                               ci.log_rmse, ci.s_rel_rmse, ef, ee, rr.t_multiply_median * 1e3);
+                    if (out)
+                        fprintf(out, "%u,%s,%s,%s,%u,%llu,%.6g,%llu,%.4f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", rr.n, shifts[a],
+                                thresholds[b2], reorders[c2], qv, (unsigned long long)ci.bytes_matrix,
+                                (double)ci.bytes_matrix / ((double)rr.n * rr.n), (unsigned long long)ci.outlier_count,
+                                tcomp, ci.log_rmse, ci.s_rel_rmse, ef, ee, rr.t_multiply_median * 1e3,
+                                base.t_multiply_median * 1e3);
+                    relight_result_free(&rr);
+                    rad_bake_destroy(cb);
+                }
+    if (!json)
+        printf("float S: %llu bytes (12 per element), multiply %.3f ms\n", (unsigned long long)info.bytes_s,
+               base.t_multiply_median * 1e3);
+done:
+    if (out && fclose(out) != 0 && !rc) rc = fail("%s: write failed", csv);
+    free(exact);
+    relight_result_free(&base);
+    rad_bake_destroy(bake);
+    return rc;
+}
+
 /* ------------------------------------------------------------ main */
 static const char *main_help =
     "rad - real-time radiosity with a precomputed multi-bounce transfer matrix\n"
@@ -1194,7 +1529,8 @@ static const char *main_help =
     "  bake        scene -> .radb (voxel patches, form factors, transfer matrix)\n"
     "  relight     .radb + lights -> per-patch light, images\n"
     "  viewfactor  form factor between two groups of an OBJ\n"
-    "  info        what a .radb holds\n";
+    "  info        what a .radb holds\n"
+    "  sweep       compress a float bake many ways and measure bytes, time and error\n";
 
 int main(int argc, char **argv)
 {
@@ -1217,6 +1553,7 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "viewfactor") == 0) return cmd_viewfactor(argc - 2, argv + 2);
     if (strcmp(cmd, "info") == 0) return cmd_info(argc - 2, argv + 2);
     if (strcmp(cmd, "demo") == 0) return cmd_demo(argc - 2, argv + 2);
+    if (strcmp(cmd, "sweep") == 0) return cmd_sweep(argc - 2, argv + 2);
     fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);
     return EXIT_USAGE;
 }

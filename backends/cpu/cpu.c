@@ -16,6 +16,17 @@ typedef struct rad__cpu {
     uint32_t kind;
     uint32_t n;
     uint32_t bounces;
+    /* RAD_MATRIX_BC1 */
+    uint32_t n4;
+    uint8_t *blocks;
+    uint32_t *perm;
+    uint32_t *inv;       /* inv[perm[a]] = a */
+    float *row_scale;    /* 3n original order, or NULL */
+    rad_outlier *outliers;
+    size_t outlier_count;
+    float table[3][256]; /* 8-bit decoded level -> linear value, per channel */
+    float *xp[3];        /* permuted, padded input */
+    float *yp;           /* permuted output, 3 * n4 interleaved */
     float *m[3];      /* RGB planes, or m[0] = F */
     float *rho;       /* 3n (naive) */
     float *x[3];      /* planar input */
@@ -60,7 +71,146 @@ static void rad__cpu_free_all(rad__cpu *c)
     rad__free(&c->hooks, c->rho);
     rad__free(&c->hooks, c->y);
     c->rho = c->y = NULL;
+    for (k = 0; k < 3; ++k) {
+        rad__free(&c->hooks, c->xp[k]);
+        c->xp[k] = NULL;
+    }
+    rad__free(&c->hooks, c->yp);
+    rad__free(&c->hooks, c->blocks);
+    rad__free(&c->hooks, c->perm);
+    rad__free(&c->hooks, c->inv);
+    rad__free(&c->hooks, c->row_scale);
+    rad__free(&c->hooks, c->outliers);
+    c->inv = NULL;
+    c->row_scale = NULL;
+    c->yp = NULL;
+    c->blocks = NULL;
+    c->perm = NULL;
+    c->outliers = NULL;
+    c->outlier_count = 0;
     c->n = 0;
+}
+
+/* BC1 upload: keep the blocks as they are (read once, in order, per multiply) and a
+ * 256-entry table per channel so no exp() runs per element. */
+static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m)
+{
+    size_t nb = m->n4 / 4, k, v;
+    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || m->block_bytes != nb * nb * 8 ||
+        (m->outlier_count && !m->outliers))
+        return RAD_ERROR_INVALID_ARGUMENT;
+    c->blocks = (uint8_t *)rad__alloc(&c->hooks, m->block_bytes);
+    c->perm = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
+    c->inv = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
+    c->outliers = (rad_outlier *)rad__calloc(&c->hooks, m->outlier_count ? m->outlier_count : 1, sizeof(rad_outlier));
+    c->yp = (float *)rad__calloc(&c->hooks, m->n4, 3 * sizeof(float));
+    c->y = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
+    for (k = 0; k < 3; ++k) c->xp[k] = (float *)rad__calloc(&c->hooks, m->n4, sizeof(float));
+    if (!c->blocks || !c->perm || !c->inv || !c->outliers || !c->yp || !c->y || !c->xp[0] || !c->xp[1] || !c->xp[2]) {
+        rad__cpu_free_all(c);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    memcpy(c->blocks, m->blocks, m->block_bytes);
+    memcpy(c->perm, m->perm, m->n * sizeof(uint32_t));
+    if (m->row_scale) {
+        c->row_scale = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
+        if (!c->row_scale) {
+            rad__cpu_free_all(c);
+            return RAD_ERROR_OUT_OF_MEMORY;
+        }
+        memcpy(c->row_scale, m->row_scale, (size_t)m->n * 3 * sizeof(float));
+    }
+    if (m->outlier_count) memcpy(c->outliers, m->outliers, m->outlier_count * sizeof(rad_outlier));
+    for (k = 0; k < m->n; ++k) c->inv[k] = UINT32_MAX;
+    for (k = 0; k < m->n; ++k) {
+        if (c->perm[k] >= m->n || c->inv[c->perm[k]] != UINT32_MAX) {
+            rad__cpu_free_all(c);
+            return RAD_ERROR_INVALID_ARGUMENT; /* not a permutation */
+        }
+        c->inv[c->perm[k]] = (uint32_t)k;
+    }
+    for (k = 0; k < m->outlier_count; ++k)
+        if (c->outliers[k].row >= m->n || c->outliers[k].col >= m->n) {
+            rad__cpu_free_all(c);
+            return RAD_ERROR_BAD_INDEX;
+        }
+    for (k = 0; k < 3; ++k)
+        for (v = 0; v < 256; ++v)
+            c->table[k][v] = rad_log_decode((float)v, m->log_ref[k], m->shift, m->zero_level);
+    c->outlier_count = m->outlier_count;
+    c->n4 = m->n4;
+    c->kind = m->kind;
+    c->n = m->n;
+    return RAD_OK;
+}
+
+/* Integer palette of one block, rounded to the nearest level (the Intel/AMD-style decode:
+ * tests check it against rad__bc1_palette(RAD_BC1_DECODE_INTEL)). Returns the selectors. */
+static uint32_t rad__cpu_bc1_palette(const uint8_t *blk, uint8_t pal[4][3])
+{
+    uint32_t c0 = (uint32_t)blk[0] | ((uint32_t)blk[1] << 8), c1 = (uint32_t)blk[2] | ((uint32_t)blk[3] << 8);
+    uint32_t e0[3], e1[3];
+    int k;
+    e0[0] = ((c0 >> 11) & 31u) << 3 | ((c0 >> 11) & 31u) >> 2;
+    e0[1] = ((c0 >> 5) & 63u) << 2 | ((c0 >> 5) & 63u) >> 4;
+    e0[2] = (c0 & 31u) << 3 | (c0 & 31u) >> 2;
+    e1[0] = ((c1 >> 11) & 31u) << 3 | ((c1 >> 11) & 31u) >> 2;
+    e1[1] = ((c1 >> 5) & 63u) << 2 | ((c1 >> 5) & 63u) >> 4;
+    e1[2] = (c1 & 31u) << 3 | (c1 & 31u) >> 2;
+    for (k = 0; k < 3; ++k) {
+        pal[0][k] = (uint8_t)e0[k];
+        pal[1][k] = (uint8_t)e1[k];
+        if (c0 > c1) {
+            pal[2][k] = (uint8_t)((171u * e0[k] + 85u * e1[k] + 128u) >> 8);
+            pal[3][k] = (uint8_t)((85u * e0[k] + 171u * e1[k] + 128u) >> 8);
+        } else {
+            pal[2][k] = (uint8_t)((e0[k] + e1[k] + 1u) >> 1);
+            pal[3][k] = 0;
+        }
+    }
+    return (uint32_t)blk[4] | ((uint32_t)blk[5] << 8) | ((uint32_t)blk[6] << 16) | ((uint32_t)blk[7] << 24);
+}
+
+static void rad__cpu_bc1_rows(void *vc, size_t begin, size_t end)
+{
+    rad__cpu *c = (rad__cpu *)vc;
+    size_t nb = c->n4 / 4, by, bx;
+    for (by = begin; by < end; ++by) {
+        const uint8_t *blk = c->blocks + 8 * by * nb;
+        double acc[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+        for (bx = 0; bx < nb;) {
+            /* float sums over a run of blocks, then double: bounded rounding, fast inner loop */
+            float fa[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+            size_t stop = bx + 64 < nb ? bx + 64 : nb;
+            int r, k;
+            for (; bx < stop; ++bx, blk += 8) {
+                uint8_t pal[4][3];
+                float lin[4][3];
+                uint32_t sel = rad__cpu_bc1_palette(blk, pal);
+                const float *x0 = c->xp[0] + 4 * bx, *x1 = c->xp[1] + 4 * bx, *x2 = c->xp[2] + 4 * bx;
+                int s;
+                for (s = 0; s < 4; ++s) {
+                    lin[s][0] = c->table[0][pal[s][0]];
+                    lin[s][1] = c->table[1][pal[s][1]];
+                    lin[s][2] = c->table[2][pal[s][2]];
+                }
+                for (r = 0; r < 4; ++r, sel >>= 8)
+                    for (k = 0; k < 4; ++k) {
+                        uint32_t q = (sel >> (2 * k)) & 3u;
+                        fa[r][0] += lin[q][0] * x0[k];
+                        fa[r][1] += lin[q][1] * x1[k];
+                        fa[r][2] += lin[q][2] * x2[k];
+                    }
+            }
+            for (r = 0; r < 4; ++r)
+                for (k = 0; k < 3; ++k) acc[r][k] += fa[r][k];
+        }
+        {
+            int r, k;
+            for (r = 0; r < 4; ++r)
+                for (k = 0; k < 3; ++k) c->yp[3 * (4 * by + (size_t)r) + (size_t)k] = (float)acc[r][k];
+        }
+    }
 }
 
 static rad_result rad__cpu_create(const rad_device_desc *desc, void **impl)
@@ -88,6 +238,7 @@ static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m)
     size_t nn, n = m->n;
     int k, planes;
     rad__cpu_free_all(c);
+    if (m->kind == RAD_MATRIX_BC1) return rad__cpu_upload_bc1(c, m);
     if (m->kind != RAD_MATRIX_RGB_F32 && m->kind != RAD_MATRIX_FORM_FACTORS_F32)
         return RAD_ERROR_UNAVAILABLE;
     if (m->kind == RAD_MATRIX_RGB_F32 && (!m->rgb[0] || !m->rgb[1] || !m->rgb[2]))
@@ -130,6 +281,15 @@ static rad_result rad__cpu_upload_vector(void *impl, const float *x)
 {
     rad__cpu *c = (rad__cpu *)impl;
     uint32_t j;
+    if (c->kind == RAD_MATRIX_BC1) {
+        for (j = 0; j < c->n; ++j) {
+            const float *v = x + 3 * (size_t)c->perm[j];
+            c->xp[0][j] = v[0];
+            c->xp[1][j] = v[1];
+            c->xp[2][j] = v[2];
+        }
+        return RAD_OK;
+    }
     for (j = 0; j < c->n; ++j) {
         c->x[0][j] = x[3 * (size_t)j];
         c->x[1][j] = x[3 * (size_t)j + 1];
@@ -166,6 +326,29 @@ static rad_result rad__cpu_multiply(void *impl)
     rad__cpu_job job;
     memset(&job, 0, sizeof job);
     job.c = c;
+    if (c->kind == RAD_MATRIX_BC1) {
+        size_t o, a;
+        rad__parallel_for(&c->hooks, rad__cpu_bc1_rows, c, c->n4 / 4);
+        for (a = 0; a < c->n; ++a) {
+            size_t i = c->perm[a];
+            float *dst = c->y + 3 * i;
+            const float one[3] = {1.0f, 1.0f, 1.0f};
+            const float *sc = c->row_scale ? c->row_scale + 3 * i : one;
+            dst[0] = c->yp[3 * a] * sc[0];
+            dst[1] = c->yp[3 * a + 1] * sc[1];
+            dst[2] = c->yp[3 * a + 2] * sc[2];
+        }
+        /* Outliers: exact entries in original indices. x is read back from the permuted copy. */
+        for (o = 0; o < c->outlier_count; ++o) {
+            const rad_outlier *ol = &c->outliers[o];
+            float *dst = c->y + 3 * (size_t)ol->row;
+            size_t src = c->inv[ol->col];
+            dst[0] += ol->rgb[0] * c->xp[0][src];
+            dst[1] += ol->rgb[1] * c->xp[1][src];
+            dst[2] += ol->rgb[2] * c->xp[2][src];
+        }
+        return RAD_OK;
+    }
     if (c->kind == RAD_MATRIX_RGB_F32) {
         job.m = c->m;
         job.x = c->x;

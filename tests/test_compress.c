@@ -1,0 +1,307 @@
+/* test_compress.c - the compressed S: log scaling, outlier split, reordering invariance,
+ * the CPU BC1 multiply against the reference decoders, .radb round trip, and the relit
+ * error of BC1 against float S on the Cornell box. */
+#include "bc1.h"
+#include "internal.h"
+#include "rad.h"
+#include "reorder.h"
+#include "sceneio.h"
+#include "test.h"
+#include "threads.h"
+
+static rad_hooks g_hooks;
+static int g_threads;
+
+static double rel_rms(const double *a, const double *b, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        num += (a[i] - b[i]) * (a[i] - b[i]);
+        den += b[i] * b[i];
+    }
+    return den > 0 ? sqrt(num / den) : sqrt(num);
+}
+
+static void test_log_scaling(void)
+{
+    float ref = 0.37f, shift = 12.0f;
+    uint32_t z = 8;
+    int i;
+    TEST_BEGIN("compress: log scaling and its inverse");
+    CHECK(rad_log_encode(0.0f, ref, shift, z) == 0.0f, "zero must stay zero");
+    CHECK(rad_log_decode(0.0f, ref, shift, z) == 0.0f, "zero must decode to zero");
+    CHECK_NEAR(rad_log_encode(ref, ref, shift, z), 255.0, 1e-4);
+    CHECK_NEAR(rad_log_encode(ref * expf(-shift), ref, shift, z), (double)z, 1e-3);
+    CHECK(rad_log_encode(ref * 1e-30f, ref, shift, z) == (float)z, "tiny non-zero clamps to the zero level");
+    for (i = 0; i <= 200; ++i) {
+        float m = ref * expf(-shift * i / 200.0f);
+        float q = rad_log_encode(m, ref, shift, z);
+        CHECK_REL(rad_log_decode(q, ref, shift, z), m, 1e-5);
+    }
+    /* Below the zero level the decode ramps linearly down to 0: monotone and continuous. */
+    CHECK_NEAR(rad_log_decode((float)z, ref, shift, z), ref * exp(-shift), 1e-9);
+    CHECK(rad_log_decode(4.0f, ref, shift, z) < rad_log_decode(8.0f, ref, shift, z), "ramp");
+    CHECK(rad_log_decode(4.0f, ref, shift, z) > 0.0f, "ramp positive");
+    TEST_END();
+}
+
+static rad_bake *bake(const rad_scene *s, uint32_t patches)
+{
+    rad_bake_desc d;
+    rad_bake *b = NULL;
+    memset(&d, 0, sizeof d);
+    d.scene = s;
+    d.target_patches = patches;
+    d.keep_form_factors = 1;
+    d.hooks = g_hooks;
+    if (rad_bake_create(&d, &b)) return NULL;
+    return b;
+}
+
+static void relight(const rad_bake *b, uint32_t kind, const float *direct, float *y, int *ok)
+{
+    rad_device_desc dv;
+    rad_device *dev = NULL;
+    rad_matrix m;
+    memset(&dv, 0, sizeof dv);
+    dv.backend = RAD_BACKEND_CPU;
+    dv.hooks = g_hooks;
+    *ok = rad_device_create(&dv, &dev) == RAD_OK && rad_bake_get_matrix(b, kind, &m) == RAD_OK &&
+          rad_device_upload_matrix(dev, &m) == RAD_OK && rad_device_relight(dev, direct, y) == RAD_OK;
+    rad_device_destroy(dev);
+}
+
+static void test_cornell(void)
+{
+    rad_cli_scene cs;
+    char err[256];
+    rad_bake *fb, *cb = NULL;
+    rad_bake_info fi, ci;
+    rad_direct_desc dd;
+    rad_compress_desc cd;
+    uint32_t n, i;
+    float *direct, *yf, *yc;
+    double *ref, *tmp, e_bc1;
+    int ok;
+    size_t k;
+
+    if (rad_cli_scene_load("cornell", &g_hooks, &cs, err, sizeof err)) {
+        TEST_BEGIN("compress: cornell loads");
+        CHECK(0, "%s", err);
+        TEST_END();
+        return;
+    }
+    fb = bake(cs.scene, 1500);
+    if (!fb) {
+        rad_cli_scene_free(&cs);
+        return;
+    }
+    rad_bake_get_info(fb, &fi);
+    n = fi.patch_count;
+    direct = calloc((size_t)n * 3, sizeof(float));
+    yf = calloc((size_t)n * 3, sizeof(float));
+    yc = calloc((size_t)n * 3, sizeof(float));
+    ref = calloc((size_t)n * 3, sizeof(double));
+    tmp = calloc((size_t)n * 3, sizeof(double));
+    memset(&dd, 0, sizeof dd);
+    rad_bake_direct(fb, &dd, direct);
+    relight(fb, RAD_MATRIX_RGB_F32, direct, yf, &ok);
+    for (i = 0; i < 3 * n; ++i) ref[i] = yf[i];
+
+    TEST_BEGIN("compress: outlier split keeps the requested share exact");
+    memset(&cd, 0, sizeof cd);
+    cd.format = RAD_FORMAT_BC1;
+    cd.outlier_mode = RAD_OUTLIERS_ENTRIES;
+    cd.outlier_value = 0.01f;
+    cd.reorder = RAD_REORDER_CURVE;
+    cd.keep_float = 1;
+    CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_OK);
+    if (cb) {
+        rad_matrix m, mf;
+        double frac, tmin = 1e30, dmax = 0;
+        rad_bake_get_info(cb, &ci);
+        rad_bake_get_matrix(cb, RAD_MATRIX_BC1, &m);
+        rad_bake_get_matrix(cb, RAD_MATRIX_RGB_F32, &mf);
+        frac = (double)m.outlier_count / ((double)n * n);
+        printf("  %lu outliers = %.3f%% of entries (asked 1%%)\n", (unsigned long)m.outlier_count, 100 * frac);
+        CHECK(frac >= 0.01 && frac < 0.0105, "fraction %.5f", frac);
+        /* Every outlier is exact; every dense entry is at most the smallest outlier. */
+        for (k = 0; k < m.outlier_count; ++k) {
+            const rad_outlier *o = &m.outliers[k];
+            int c;
+            double mx = 0;
+            for (c = 0; c < 3; ++c) {
+                CHECK(o->rgb[c] == mf.rgb[c][(size_t)o->row * n + o->col], "outlier %lu channel %d not exact",
+                      (unsigned long)k, c);
+                if (o->rgb[c] > mx) mx = o->rgb[c];
+            }
+            if (mx < tmin) tmin = mx;
+        }
+        for (k = 0; k < (size_t)n * n; ++k) {
+            double mx = mf.rgb[0][k];
+            if (mf.rgb[1][k] > mx) mx = mf.rgb[1][k];
+            if (mf.rgb[2][k] > mx) mx = mf.rgb[2][k];
+            if (mx < tmin && mx > dmax) dmax = mx;
+        }
+        CHECK(dmax < tmin, "dense max %g >= smallest outlier %g", dmax, tmin);
+        CHECK(ci.log_ref[0] > 0 && ci.log_ref[0] <= tmin * 1.0001, "log_ref %g vs smallest outlier %g", ci.log_ref[0], tmin);
+        rad_bake_destroy(cb);
+        cb = NULL;
+    }
+    TEST_END();
+
+    TEST_BEGIN("compress: CPU BC1 multiply matches the reference decode");
+    memset(&cd, 0, sizeof cd);
+    cd.format = RAD_FORMAT_BC1;
+    cd.reorder = RAD_REORDER_DEFAULT;
+    cd.quality = RAD_BC1_LEVEL_MAX;
+    CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_OK);
+    if (cb) {
+        rad_matrix m;
+        double e_int, e_exact;
+        rad_bake_get_info(cb, &ci);
+        CHECK(ci.bytes_s == 0, "float S dropped");
+        CHECK_RESULT(rad_bake_get_matrix(cb, RAD_MATRIX_RGB_F32, &m), RAD_ERROR_NO_MATRIX);
+        CHECK_RESULT(rad_bake_get_matrix(cb, RAD_MATRIX_BC1, &m), RAD_OK);
+        relight(cb, RAD_MATRIX_BC1, direct, yc, &ok);
+        CHECK(ok, "device relight");
+        for (i = 0; i < 3 * n; ++i) tmp[i] = yc[i];
+        {
+            double *yi = calloc((size_t)n * 3, sizeof(double)), *ye = calloc((size_t)n * 3, sizeof(double));
+            rad__bc1_multiply_reference_ex(&m, RAD_BC1_DECODE_INTEL, direct, yi);
+            rad__bc1_multiply_reference_ex(&m, RAD_BC1_DECODE_EXACT, direct, ye);
+            e_int = rel_rms(tmp, yi, (size_t)3 * n);
+            e_exact = rel_rms(tmp, ye, (size_t)3 * n);
+            printf("  CPU vs reference (nearest-rounding decoder) %.2e, vs spec-exact decoder %.2e\n", e_int, e_exact);
+            CHECK(e_int < 1e-5, "CPU BC1 vs same-decoder reference %.3g", e_int);
+            /* Rounding the interpolants to integer levels moves each by <= 0.5 level, i.e. by
+             * <= shift/(2*247) relative: the relit sums move by far less. */
+            CHECK(e_exact < 0.5 * ci.shift / 247.0, "CPU BC1 vs exact decoder %.3g", e_exact);
+            free(yi);
+            free(ye);
+        }
+        e_bc1 = rel_rms(tmp, ref, (size_t)3 * n);
+        printf("  %u patches: bc1 %.3f bytes/element (float S 12), %lu outliers, log RMSE %.3f levels, "
+               "S rel RMSE %.3e, relit rel RMS error vs float S %.3e\n",
+               n, (double)ci.bytes_matrix / ((double)n * n), (unsigned long)ci.outlier_count, ci.log_rmse,
+               ci.s_rel_rmse, e_bc1);
+        CHECK(e_bc1 < 0.01, "relit BC1 vs float S rel RMS %.3g (target 1%%)", e_bc1);
+        CHECK((double)ci.bytes_matrix / ((double)n * n) < 1.0, "bytes per element %.3f", (double)ci.bytes_matrix / ((double)n * n));
+        /* .radb round trip of the compressed bake. */
+        {
+            size_t size;
+            unsigned char *buf;
+            rad_bake *back = NULL;
+            rad_matrix m2;
+            rad_bake_save_memory(cb, NULL, 0, &size);
+            buf = malloc(size);
+            CHECK_RESULT(rad_bake_save_memory(cb, buf, size, &size), RAD_OK);
+            CHECK_RESULT(rad_bake_load_memory(buf, size, &g_hooks, &back), RAD_OK);
+            if (back) {
+                rad_bake_get_matrix(back, RAD_MATRIX_BC1, &m2);
+                CHECK(m2.block_bytes == m.block_bytes && memcmp(m2.blocks, m.blocks, m.block_bytes) == 0, "blocks");
+                CHECK(m2.outlier_count == m.outlier_count &&
+                      memcmp(m2.outliers, m.outliers, m.outlier_count * sizeof(rad_outlier)) == 0, "outliers");
+                CHECK(memcmp(m2.perm, m.perm, n * sizeof(uint32_t)) == 0, "perm");
+                CHECK(m2.shift == m.shift && m2.log_ref[1] == m.log_ref[1], "params");
+                rad_bake_destroy(back);
+                back = NULL;
+            }
+            /* corrupt one byte inside the blocks: CRC */
+            buf[size - 1 - 20 * m.outlier_count - 3] ^= 1;
+            CHECK_RESULT(rad_bake_load_memory(buf, size, &g_hooks, &back), RAD_ERROR_CRC);
+            free(buf);
+        }
+        rad_bake_destroy(cb);
+        cb = NULL;
+    }
+    TEST_END();
+
+    TEST_BEGIN("compress: a symmetric permutation of float S leaves the relit result unchanged");
+    {
+        rad_matrix mf;
+        rad__reorder_input in;
+        uint32_t *perm = calloc(n, sizeof(uint32_t)), *inv = calloc(n, sizeof(uint32_t));
+        float *pl[3], *xp = calloc((size_t)n * 3, sizeof(float));
+        double *yp = calloc((size_t)n * 3, sizeof(double)), *yo = calloc((size_t)n * 3, sizeof(double)), e;
+        int c;
+        rad_bake_get_matrix(fb, RAD_MATRIX_RGB_F32, &mf);
+        memset(&in, 0, sizeof in);
+        in.n = n;
+        in.pos = fb->patches.pos;
+        in.axis = fb->patches.axis;
+        CHECK_RESULT(rad__reorder(&g_hooks, RAD_REORDER_CURVE, &in, perm), RAD_OK);
+        CHECK(rad__perm_valid(n, perm), "valid permutation");
+        rad__perm_invert(n, perm, inv);
+        for (c = 0; c < 3; ++c) {
+            pl[c] = calloc((size_t)n * n, sizeof(float));
+            CHECK_RESULT(rad__permute_matrix(&g_hooks, n, sizeof(float), mf.rgb[c], perm, pl[c]), RAD_OK);
+        }
+        for (i = 0; i < n; ++i)
+            for (c = 0; c < 3; ++c) xp[3 * i + c] = direct[3 * perm[i] + c];
+        mf.rgb[0] = pl[0];
+        mf.rgb[1] = pl[1];
+        mf.rgb[2] = pl[2];
+        rad_matrix_multiply_reference(&mf, xp, yp);
+        for (i = 0; i < n; ++i)
+            for (c = 0; c < 3; ++c) yo[3 * perm[i] + c] = yp[3 * i + c];
+        e = rel_rms(yo, ref, (size_t)3 * n);
+        printf("  permuted float S vs original: rel RMS %.2e\n", e);
+        CHECK(e < 1e-6, "permuted result differs by %.3g", e);
+        for (c = 0; c < 3; ++c) free(pl[c]);
+        free(perm);
+        free(inv);
+        free(xp);
+        free(yp);
+        free(yo);
+    }
+    TEST_END();
+
+    TEST_BEGIN("compress: reordering cuts the BC1 error (none > curve > chain)");
+    {
+        int methods[3] = {RAD_REORDER_NONE, RAD_REORDER_CURVE, RAD_REORDER_CHAIN}, q;
+        double lr[3] = {0, 0, 0}, er[3] = {0, 0, 0};
+        for (q = 0; q < 3; ++q) {
+            memset(&cd, 0, sizeof cd);
+            cd.format = RAD_FORMAT_BC1;
+            cd.reorder = (uint32_t)methods[q];
+            cd.quality = 1;
+            if (rad_bake_compress(fb, &cd, &cb) != RAD_OK) {
+                CHECK(0, "compress with reorder %d", methods[q]);
+                continue;
+            }
+            rad_bake_get_info(cb, &ci);
+            relight(cb, RAD_MATRIX_BC1, direct, yc, &ok);
+            for (i = 0; i < 3 * n; ++i) tmp[i] = yc[i];
+            lr[q] = ci.log_rmse;
+            er[q] = rel_rms(tmp, ref, (size_t)3 * n);
+            printf("  reorder %d: log RMSE %.3f levels, relit error %.3e\n", methods[q], lr[q], er[q]);
+            rad_bake_destroy(cb);
+            cb = NULL;
+        }
+        CHECK(lr[2] < lr[1] && lr[1] < lr[0], "log RMSE chain %.3f, curve %.3f, none %.3f", lr[2], lr[1], lr[0]);
+        CHECK(lr[0] / lr[2] > 2.0, "reordering gains only %.2fx", lr[0] / lr[2]);
+        CHECK(er[2] < er[1] && er[1] < er[0], "relit error chain %.3g, curve %.3g, none %.3g", er[2], er[1], er[0]);
+        CHECK(er[2] < 0.01 && er[0] < 0.05, "relit error chain %.3g, none %.3g", er[2], er[0]);
+    }
+    TEST_END();
+
+    free(direct);
+    free(yf);
+    free(yc);
+    free(ref);
+    free(tmp);
+    rad_bake_destroy(fb);
+    rad_cli_scene_free(&cs);
+}
+
+int main(void)
+{
+    memset(&g_hooks, 0, sizeof g_hooks);
+    g_threads = rad_threads_count();
+    rad_threads_hooks(&g_hooks, &g_threads);
+    test_log_scaling();
+    test_cornell();
+    return TEST_EXIT();
+}

@@ -1,0 +1,801 @@
+/* test_reorder.c - symmetric reordering of the 8-bit transfer matrix (rad/reorder.c):
+ * permutation helpers, the objective, every method's output on a synthetic room whose matrix
+ * looks like a log-scaled multi-bounce S (walls, floor, ceiling, a partition with a door gap
+ * and a block), the expected ranking CHAIN <= CURVE <= random, SKETCH close to CHAIN,
+ * determinism across thread counts, error paths and out-of-memory cleanup, and a report of
+ * times, costs and a BC1-like block error per method. */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 200809L
+#endif
+#include "reorder.h"
+#include "test.h"
+
+#include <pthread.h>
+#include <time.h>
+
+/* ------------------------------------------------------------ helpers */
+static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
+static uint64_t urand64(void)
+{
+    rng_state ^= rng_state << 13;
+    rng_state ^= rng_state >> 7;
+    rng_state ^= rng_state << 17;
+    return rng_state;
+}
+
+static double now_s(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static void *xmalloc(size_t size)
+{
+    void *p = malloc(size ? size : 1);
+    if (!p) {
+        printf("FAIL test_reorder: out of memory in the test\n");
+        exit(1);
+    }
+    return p;
+}
+
+/* A threaded parallel_for hook (the library's default is serial). */
+typedef struct pf_job {
+    rad_task_fn fn;
+    void *ctx;
+    size_t begin, end;
+} pf_job;
+static void *pf_thread(void *p)
+{
+    pf_job *j = (pf_job *)p;
+    if (j->begin < j->end) j->fn(j->ctx, j->begin, j->end);
+    return NULL;
+}
+static void test_parallel_for(rad_task_fn fn, void *ctx, size_t count, void *user)
+{
+    enum { MAXT = 16 };
+    pthread_t th[MAXT];
+    int created[MAXT];
+    pf_job jobs[MAXT];
+    int t, nt = *(int *)user;
+    if (nt > MAXT) nt = MAXT;
+    if (nt < 1) nt = 1;
+    for (t = 0; t < nt; ++t) {
+        jobs[t].fn = fn;
+        jobs[t].ctx = ctx;
+        jobs[t].begin = count * (size_t)t / (size_t)nt;
+        jobs[t].end = count * (size_t)(t + 1) / (size_t)nt;
+        created[t] = t > 0 && pthread_create(&th[t], NULL, pf_thread, &jobs[t]) == 0;
+        if (t > 0 && !created[t]) pf_thread(&jobs[t]);
+    }
+    pf_thread(&jobs[0]);
+    for (t = 1; t < nt; ++t)
+        if (created[t]) pthread_join(th[t], NULL);
+}
+
+/* Allocator that counts live blocks and can fail the k-th allocation. */
+typedef struct count_alloc {
+    long live, calls, fail_at;
+} count_alloc;
+static void *ca_alloc(size_t size, void *user)
+{
+    count_alloc *c = (count_alloc *)user;
+    c->calls++;
+    if (c->fail_at > 0 && c->calls == c->fail_at) return NULL;
+    c->live++;
+    return malloc(size);
+}
+static void ca_free(void *p, void *user)
+{
+    count_alloc *c = (count_alloc *)user;
+    c->live--;
+    free(p);
+}
+
+/* ------------------------------------------------------------ synthetic room */
+/* 8 x 3 x 6 m box (y up), a partition at x = 4 over z < 4 (door gap z in [4,6]), both sides
+ * patched, and a 1 m block on the floor; patches on an h-grid per face, the floor under the
+ * block removed; sorted by voxel key (cell * 6 + axis) like the bake's generation order. */
+typedef struct room {
+    uint32_t n;
+    float *pos, *nrm, *area, *rho; /* rho: 3 per patch */
+    uint8_t *axis;
+} room;
+
+typedef struct face {
+    float o[3], u[3], v[3], nrm[3];
+    uint8_t axis;
+    float rho[3];
+} face;
+
+static void room_free(room *r)
+{
+    free(r->pos);
+    free(r->nrm);
+    free(r->area);
+    free(r->rho);
+    free(r->axis);
+}
+
+static const float BLK0[3] = {1.5f, 0.0f, 1.5f}, BLK1[3] = {2.5f, 1.0f, 2.5f};
+
+typedef struct tmp_patch {
+    uint64_t key;
+    float pos[3], nrm[3], area, rho[3];
+    uint8_t axis;
+} tmp_patch;
+
+static int tmp_cmp(const void *a, const void *b)
+{
+    const tmp_patch *x = (const tmp_patch *)a, *y = (const tmp_patch *)b;
+    return x->key < y->key ? -1 : (x->key > y->key);
+}
+
+static void room_make(double h, uint32_t max_n, room *r)
+{
+    face F[13];
+    int nf = 0, f;
+    size_t cap = 0, cnt = 0;
+    tmp_patch *tp = NULL;
+    uint32_t dimx = (uint32_t)ceil(8.0 / h) + 1, dimy = (uint32_t)ceil(3.0 / h) + 1;
+    uint32_t i;
+#define FACE(ox, oy, oz, ux, uy, uz, vx, vy, vz, nx, ny, nz, ax, r0, r1, r2) do { \
+        face *q = &F[nf++]; \
+        q->o[0] = ox; q->o[1] = oy; q->o[2] = oz; q->u[0] = ux; q->u[1] = uy; q->u[2] = uz; \
+        q->v[0] = vx; q->v[1] = vy; q->v[2] = vz; q->nrm[0] = nx; q->nrm[1] = ny; q->nrm[2] = nz; \
+        q->axis = ax; q->rho[0] = r0; q->rho[1] = r1; q->rho[2] = r2; } while (0)
+    FACE(0, 0, 0, 8, 0, 0, 0, 0, 6, 0, 1, 0, 2, 0.6f, 0.5f, 0.4f);      /* floor */
+    FACE(0, 3, 0, 8, 0, 0, 0, 0, 6, 0, -1, 0, 3, 0.8f, 0.8f, 0.8f);     /* ceiling */
+    FACE(0, 0, 0, 0, 3, 0, 0, 0, 6, 1, 0, 0, 0, 0.7f, 0.2f, 0.2f);      /* x = 0 */
+    FACE(8, 0, 0, 0, 3, 0, 0, 0, 6, -1, 0, 0, 1, 0.2f, 0.7f, 0.2f);     /* x = 8 */
+    FACE(0, 0, 0, 8, 0, 0, 0, 3, 0, 0, 0, 1, 4, 0.7f, 0.7f, 0.6f);      /* z = 0 */
+    FACE(0, 0, 6, 8, 0, 0, 0, 3, 0, 0, 0, -1, 5, 0.5f, 0.5f, 0.7f);     /* z = 6 */
+    FACE(3.99f, 0, 0, 0, 3, 0, 0, 0, 4, -1, 0, 0, 1, 0.6f, 0.6f, 0.6f); /* partition, -x side */
+    FACE(4.01f, 0, 0, 0, 3, 0, 0, 0, 4, 1, 0, 0, 0, 0.6f, 0.6f, 0.6f);  /* partition, +x side */
+    FACE(1.5f, 1, 1.5f, 1, 0, 0, 0, 0, 1, 0, 1, 0, 2, 0.7f, 0.2f, 0.2f); /* block top */
+    FACE(1.5f, 0, 1.5f, 0, 1, 0, 0, 0, 1, -1, 0, 0, 1, 0.7f, 0.2f, 0.2f);
+    FACE(2.5f, 0, 1.5f, 0, 1, 0, 0, 0, 1, 1, 0, 0, 0, 0.7f, 0.2f, 0.2f);
+    FACE(1.5f, 0, 1.5f, 1, 0, 0, 0, 1, 0, 0, 0, -1, 5, 0.7f, 0.2f, 0.2f);
+    FACE(1.5f, 0, 2.5f, 1, 0, 0, 0, 1, 0, 0, 0, 1, 4, 0.7f, 0.2f, 0.2f);
+#undef FACE
+    for (f = 0; f < nf; ++f) {
+        const face *q = &F[f];
+        double lu = sqrt(RAD__DOT(q->u, q->u)), lv = sqrt(RAD__DOT(q->v, q->v));
+        int nu = (int)ceil(lu / h - 1e-9), nv = (int)ceil(lv / h - 1e-9), a, b, k;
+        for (a = 0; a < nu; ++a) {
+            for (b = 0; b < nv; ++b) {
+                tmp_patch *t;
+                double su = (a + 0.5) / nu, sv = (b + 0.5) / nv;
+                float p[3];
+                uint32_t c[3];
+                for (k = 0; k < 3; ++k) p[k] = (float)(q->o[k] + su * q->u[k] + sv * q->v[k]);
+                /* floor hidden under the block */
+                if (f == 0 && p[0] > BLK0[0] && p[0] < BLK1[0] && p[2] > BLK0[2] && p[2] < BLK1[2])
+                    continue;
+                if (cnt == cap) {
+                    cap = cap ? 2 * cap : 1024;
+                    tp = (tmp_patch *)realloc(tp, cap * sizeof *tp);
+                    if (!tp) {
+                        printf("FAIL test_reorder: out of memory in the test\n");
+                        exit(1);
+                    }
+                }
+                t = &tp[cnt++];
+                for (k = 0; k < 3; ++k) {
+                    t->pos[k] = p[k];
+                    t->nrm[k] = q->nrm[k];
+                    t->rho[k] = q->rho[k];
+                    c[k] = (uint32_t)floor(p[k] / h);
+                }
+                t->area = (float)(lu * lv / (nu * nv));
+                t->axis = q->axis;
+                t->key = (uint64_t)(c[0] + dimx * (c[1] + dimy * c[2])) * 6u + q->axis;
+                t->key = (t->key << 20) | (cnt - 1); /* unique: a fixed order under qsort */
+            }
+        }
+    }
+    qsort(tp, cnt, sizeof *tp, tmp_cmp);
+    if (max_n && cnt > max_n) cnt = max_n;
+    r->n = (uint32_t)cnt;
+    r->pos = (float *)xmalloc(cnt * 3 * sizeof(float));
+    r->nrm = (float *)xmalloc(cnt * 3 * sizeof(float));
+    r->rho = (float *)xmalloc(cnt * 3 * sizeof(float));
+    r->area = (float *)xmalloc(cnt * sizeof(float));
+    r->axis = (uint8_t *)xmalloc(cnt);
+    for (i = 0; i < cnt; ++i) {
+        memcpy(r->pos + 3 * i, tp[i].pos, sizeof tp[i].pos);
+        memcpy(r->nrm + 3 * i, tp[i].nrm, sizeof tp[i].nrm);
+        memcpy(r->rho + 3 * i, tp[i].rho, sizeof tp[i].rho);
+        r->area[i] = tp[i].area;
+        r->axis[i] = tp[i].axis;
+    }
+    free(tp);
+}
+
+static int seg_blocked(const float *a, const float *b)
+{
+    double t0 = 1e-4, t1 = 1.0 - 1e-4;
+    int k;
+    /* partition: plane x = 4, z < 4 */
+    if ((a[0] - 4.0) * (b[0] - 4.0) < 0.0) {
+        double t = (4.0 - a[0]) / (b[0] - a[0]);
+        if (a[2] + t * (b[2] - a[2]) < 4.0) return 1;
+    }
+    /* block (shrunk a little so that its own patches do not block themselves) */
+    for (k = 0; k < 3; ++k) {
+        double lo = BLK0[k] + 1e-3, hi = BLK1[k] - 1e-3, d = b[k] - a[k];
+        if (fabs(d) < 1e-12) {
+            if (a[k] < lo || a[k] > hi) return 0;
+        } else {
+            double u = (lo - a[k]) / d, w = (hi - a[k]) / d;
+            if (u > w) {
+                double s = u;
+                u = w;
+                w = s;
+            }
+            if (u > t0) t0 = u;
+            if (w < t1) t1 = w;
+            if (t0 > t1) return 0;
+        }
+    }
+    return 1;
+}
+
+/* values[(i n + j) C + c] = 255 (ln m + 16) / 16 clamped, m = rho_j (F_ij + ambient_ij):
+ * a point-to-point form factor with occlusion plus a smooth multi-bounce floor. */
+static uint8_t *room_matrix(const room *r, uint32_t C)
+{
+    uint32_t n = r->n, i, j, c;
+    uint8_t *v = (uint8_t *)xmalloc((size_t)n * n * C);
+    double atot = 0;
+    for (i = 0; i < n; ++i) atot += r->area[i];
+    for (i = 0; i < n; ++i) {
+        const float *pi = r->pos + 3 * i, *ni = r->nrm + 3 * i;
+        for (j = 0; j < n; ++j) {
+            const float *pj = r->pos + 3 * j, *nj = r->nrm + 3 * j;
+            double d[3], r2, ci, cj, ff = 0.0, amb, dist;
+            int occ;
+            d[0] = pj[0] - pi[0];
+            d[1] = pj[1] - pi[1];
+            d[2] = pj[2] - pi[2];
+            r2 = RAD__DOT(d, d);
+            dist = sqrt(r2);
+            occ = i != j && seg_blocked(pi, pj);
+            if (i != j && r2 > 0) {
+                ci = RAD__DOT(ni, d) / dist;
+                cj = -RAD__DOT(nj, d) / dist;
+                if (ci > 0 && cj > 0 && !occ) ff = ci * cj * r->area[j] / (3.14159265358979 * r2 + r->area[j]);
+            }
+            amb = 0.3 * r->area[j] / atot * (0.5 + 0.5 * exp(-dist / 4.0)) * (occ ? 0.6 : 1.0);
+            for (c = 0; c < C; ++c) {
+                double rho = C == 1 ? (r->rho[3 * j] + r->rho[3 * j + 1] + r->rho[3 * j + 2]) / 3.0
+                                    : r->rho[3 * j + c];
+                double m = rho * (ff + amb), q = 255.0 * (log(m) + 16.0) / 16.0;
+                v[((size_t)i * n + j) * C + c] = (uint8_t)(q <= 0 ? 0 : q >= 255 ? 255 : q + 0.5);
+            }
+        }
+    }
+    return v;
+}
+
+static void random_perm(uint32_t n, uint32_t *p)
+{
+    uint32_t i;
+    for (i = 0; i < n; ++i) p[i] = i;
+    for (i = n; i > 1; --i) {
+        uint32_t j = (uint32_t)(urand64() % i), t = p[i - 1];
+        p[i - 1] = p[j];
+        p[j] = t;
+    }
+}
+
+/* BC1-like error of the permuted matrix: per 4x4 block and channel, 4 evenly spaced levels
+ * between least-squares endpoints (3 rounds of select + refit). q5: endpoints rounded to the
+ * 5-bit levels of BC1's red/blue ((q << 3) | (q >> 2)) and the output to integers, as a
+ * decoder would. Returns the RMSE in 8-bit levels over full blocks. */
+static double bc1_like_rmse(const uint8_t *v, uint32_t n, uint32_t C, const uint32_t *perm, int q5)
+{
+    uint32_t nb = n / 4, bi, bj, c, t, it;
+    double se = 0.0;
+    size_t cnt = 0;
+    for (bi = 0; bi < nb; ++bi) {
+        for (bj = 0; bj < nb; ++bj) {
+            for (c = 0; c < C; ++c) {
+                double x[16], e0 = 1e9, e1 = -1e9, w[16];
+                for (t = 0; t < 16; ++t) {
+                    uint32_t r = perm[4 * bi + t / 4], col = perm[4 * bj + t % 4];
+                    x[t] = v[((size_t)r * n + col) * C + c];
+                    if (x[t] < e0) e0 = x[t];
+                    if (x[t] > e1) e1 = x[t];
+                }
+                for (it = 0; it < 4; ++it) {
+                    double sw = 0, sww = 0, sx = 0, swx = 0, det;
+                    if (q5 && it == 3) {
+                        /* round the endpoints to the 5-bit levels */
+                        double ee[2];
+                        int k;
+                        ee[0] = e0;
+                        ee[1] = e1;
+                        for (k = 0; k < 2; ++k) {
+                            int q, bq = 0;
+                            double bd = 1e9;
+                            for (q = 0; q < 32; ++q) {
+                                double l = (double)((q << 3) | (q >> 2));
+                                if (fabs(l - ee[k]) < bd) {
+                                    bd = fabs(l - ee[k]);
+                                    bq = q;
+                                }
+                            }
+                            ee[k] = (double)((bq << 3) | (bq >> 2));
+                        }
+                        e0 = ee[0];
+                        e1 = ee[1];
+                    }
+                    for (t = 0; t < 16; ++t) {
+                        double s = e1 != e0 ? 3.0 * (x[t] - e0) / (e1 - e0) : 0.0;
+                        s = floor(s + 0.5);
+                        if (s < 0) s = 0;
+                        if (s > 3) s = 3;
+                        w[t] = s / 3.0;
+                    }
+                    if (it == 3) break;
+                    for (t = 0; t < 16; ++t) {
+                        sw += w[t];
+                        sww += w[t] * w[t];
+                        sx += x[t];
+                        swx += w[t] * x[t];
+                    }
+                    det = 16.0 * sww - sw * sw;
+                    if (fabs(det) > 1e-12) {
+                        double b = (16.0 * swx - sw * sx) / det, a = (sx - b * sw) / 16.0;
+                        e0 = a;
+                        e1 = a + b;
+                    }
+                }
+                for (t = 0; t < 16; ++t) {
+                    double y = e0 + w[t] * (e1 - e0);
+                    if (q5) y = floor(y + 0.5);
+                    se += (y - x[t]) * (y - x[t]);
+                }
+                cnt += 16;
+            }
+        }
+    }
+    return cnt ? sqrt(se / (double)cnt) : 0.0;
+}
+
+/* The objective from its definition, on the explicitly permuted matrix. */
+static double brute_cost(const uint8_t *v, uint32_t n, uint32_t C, const uint32_t *perm)
+{
+    double s = 0;
+    uint32_t i, j, c;
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j)
+            for (c = 0; c < C; ++c) {
+                int x = v[((size_t)perm[i] * n + perm[j]) * C + c];
+                if (i + 1 < n) s += abs(x - (int)v[((size_t)perm[i + 1] * n + perm[j]) * C + c]);
+                if (j + 1 < n) s += abs(x - (int)v[((size_t)perm[i] * n + perm[j + 1]) * C + c]);
+            }
+    return s;
+}
+
+static rad_hooks hooks_threads(int *nt)
+{
+    rad_hooks h;
+    memset(&h, 0, sizeof h);
+    h.parallel_for = test_parallel_for;
+    h.parallel_user = nt;
+    return h;
+}
+
+static const char *method_name(int m)
+{
+    switch (m) {
+    case RAD_REORDER_NONE: return "none";
+    case RAD_REORDER_CURVE: return "curve";
+    case RAD_REORDER_CHAIN: return "chain";
+    case RAD_REORDER_SKETCH: return "sketch";
+    default: return "random";
+    }
+}
+
+/* ------------------------------------------------------------ tests */
+static void test_perm_helpers(void)
+{
+    uint32_t p[8] = {3, 1, 4, 0, 2, 7, 6, 5}, inv[8], i;
+    uint32_t *big;
+    const uint32_t nbig = 200000;
+    TEST_BEGIN("reorder perm_valid / perm_invert");
+    CHECK(rad__perm_valid(8, p), "valid");
+    CHECK(rad__perm_valid(0, NULL), "n = 0 is valid");
+    CHECK(!rad__perm_valid(3, NULL), "NULL");
+    rad__perm_invert(8, p, inv);
+    for (i = 0; i < 8; ++i) CHECK(inv[p[i]] == i && p[inv[i]] == i, "inverse at %u", i);
+    p[2] = 1;
+    CHECK(!rad__perm_valid(8, p), "duplicate");
+    p[2] = 8;
+    CHECK(!rad__perm_valid(8, p), "out of range");
+    p[2] = 4;
+    /* beyond one 65536-value window of the bitmap */
+    big = (uint32_t *)xmalloc(nbig * sizeof *big);
+    for (i = 0; i < nbig; ++i) big[i] = nbig - 1 - i;
+    CHECK(rad__perm_valid(nbig, big), "large reversed");
+    big[10] = big[nbig - 3]; /* value 2 twice (first window) */
+    CHECK(!rad__perm_valid(nbig, big), "large duplicate in window 0");
+    big[10] = nbig - 11;
+    big[5] = big[nbig - 150001]; /* value 150000 twice (third window) */
+    CHECK(!rad__perm_valid(nbig, big), "large duplicate in window 2");
+    free(big);
+    TEST_END();
+}
+
+static void test_permute_matrix(void)
+{
+    static const size_t sizes[4] = {1, 3, 4, 12};
+    uint32_t n = 37, perm[37], inv[37], i, j;
+    int nt = 3, s;
+    rad_hooks h = hooks_threads(&nt);
+    TEST_BEGIN("reorder permute_matrix (perm then inverse = identity)");
+    random_perm(n, perm);
+    rad__perm_invert(n, perm, inv);
+    for (s = 0; s < 4; ++s) {
+        size_t es = sizes[s], bytes = (size_t)n * n * es, k;
+        unsigned char *a = (unsigned char *)xmalloc(bytes), *b = (unsigned char *)xmalloc(bytes),
+                      *c = (unsigned char *)xmalloc(bytes);
+        for (k = 0; k < bytes; ++k) a[k] = (unsigned char)urand64();
+        CHECK_RESULT(rad__permute_matrix(&h, n, es, a, perm, b), RAD_OK);
+        for (i = 0; i < n; ++i)
+            for (j = 0; j < n; ++j)
+                CHECK(memcmp(b + ((size_t)i * n + j) * es, a + ((size_t)perm[i] * n + perm[j]) * es, es) == 0,
+                      "es %u at %u,%u", (unsigned)es, i, j);
+        CHECK_RESULT(rad__permute_matrix(NULL, n, es, b, inv, c), RAD_OK);
+        CHECK(memcmp(a, c, bytes) == 0, "round trip, elem_size %u", (unsigned)es);
+        CHECK_RESULT(rad__permute_matrix(NULL, n, es, a, perm, a), RAD_ERROR_INVALID_ARGUMENT);
+        free(a);
+        free(b);
+        free(c);
+    }
+    {
+        uint32_t bad[3] = {0, 0, 1};
+        unsigned char x[9], y[9];
+        memset(x, 0, sizeof x);
+        CHECK_RESULT(rad__permute_matrix(NULL, 3, 1, x, bad, y), RAD_ERROR_INVALID_ARGUMENT);
+        CHECK_RESULT(rad__permute_matrix(NULL, 3, 0, x, perm, y), RAD_ERROR_INVALID_ARGUMENT);
+        CHECK_RESULT(rad__permute_matrix(NULL, 3, 1, NULL, perm, y), RAD_ERROR_INVALID_ARGUMENT);
+        CHECK_RESULT(rad__permute_matrix(NULL, 0, 1, NULL, NULL, NULL), RAD_OK);
+    }
+    TEST_END();
+}
+
+/* n = 1, 2, 3, 17, 500: every method gives a permutation; NONE is the identity; the cost
+ * matches its definition. */
+static void test_all_methods_valid(void)
+{
+    static const uint32_t ns[5] = {1, 2, 3, 17, 500};
+    int nt = 2, k, method;
+    rad_hooks h = hooks_threads(&nt);
+    TEST_BEGIN("reorder every method returns a permutation (n = 1, 2, 3, 17, 500); NONE = identity");
+    for (k = 0; k < 5; ++k) {
+        room r;
+        uint32_t n, C, i;
+        uint8_t *v;
+        uint32_t *perm;
+        room_make(0.25, ns[k], &r);
+        n = r.n;
+        CHECK(n == ns[k], "room has %u patches, wanted %u", n, ns[k]);
+        for (C = 1; C <= 3; C += 2) {
+            rad__reorder_input in;
+            v = room_matrix(&r, C);
+            perm = (uint32_t *)xmalloc(n * sizeof *perm);
+            memset(&in, 0, sizeof in);
+            in.n = n;
+            in.pos = r.pos;
+            in.axis = r.axis;
+            in.values = v;
+            in.channels = C;
+            in.time_budget_s = 0.2;
+            for (method = RAD_REORDER_NONE; method <= RAD_REORDER_SKETCH; ++method) {
+                memset(perm, 0xFF, n * sizeof *perm);
+                CHECK_RESULT(rad__reorder(&h, method, &in, perm), RAD_OK);
+                CHECK(rad__perm_valid(n, perm), "n %u C %u method %s", n, C, method_name(method));
+                if (method == RAD_REORDER_NONE)
+                    for (i = 0; i < n; ++i) CHECK(perm[i] == i, "identity at %u", i);
+                if (n <= 17) {
+                    double c0 = rad__reorder_cost(&in, perm), c1 = brute_cost(v, n, C, perm);
+                    CHECK_NEAR(c0, c1, 0.0);
+                }
+            }
+            free(perm);
+            free(v);
+        }
+        room_free(&r);
+    }
+    TEST_END();
+}
+
+static void test_curve(void)
+{
+    /* 16^3 lattice in class 0: the quantised cells fall in distinct cells of the level-4
+     * Hilbert partition, so consecutive points of the order must be lattice neighbours. */
+    uint32_t n = 4096, i, *perm = (uint32_t *)xmalloc(4096 * sizeof *perm), bad = 0;
+    float *pos = (float *)xmalloc(3 * 4096 * sizeof *pos);
+    uint8_t *axis = (uint8_t *)xmalloc(4096);
+    rad__reorder_input in;
+    TEST_BEGIN("reorder CURVE: Hilbert steps are unit steps; classes sorted");
+    for (i = 0; i < n; ++i) {
+        pos[3 * i] = (float)(i % 16);
+        pos[3 * i + 1] = (float)((i / 16) % 16);
+        pos[3 * i + 2] = (float)(i / 256);
+        axis[i] = 0;
+    }
+    memset(&in, 0, sizeof in);
+    in.n = n;
+    in.pos = pos;
+    in.axis = axis;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_OK);
+    CHECK(rad__perm_valid(n, perm), "valid");
+    for (i = 0; i + 1 < n; ++i) {
+        const float *a = pos + 3 * perm[i], *b = pos + 3 * perm[i + 1];
+        double d = fabs(a[0] - b[0]) + fabs(a[1] - b[1]) + fabs(a[2] - b[2]);
+        if (d != 1.0) bad++;
+    }
+    CHECK(bad == 0, "%u non-unit steps", bad);
+    /* classes: sorted by axis first, whatever the position */
+    for (i = 0; i < n; ++i) axis[i] = (uint8_t)((i * 7u) % 6u);
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_OK);
+    for (i = 0; i + 1 < n; ++i) CHECK(axis[perm[i]] <= axis[perm[i + 1]], "class order at %u", i);
+    /* without positions: by class, then index */
+    in.pos = NULL;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_OK);
+    for (i = 0; i + 1 < n; ++i)
+        CHECK(axis[perm[i]] < axis[perm[i + 1]] || (axis[perm[i]] == axis[perm[i + 1]] && perm[i] < perm[i + 1]),
+              "class then index at %u", i);
+    free(perm);
+    free(pos);
+    free(axis);
+    TEST_END();
+}
+
+static void test_errors(void)
+{
+    uint32_t perm[4];
+    float pos[12] = {0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1};
+    uint8_t axis[4] = {0, 1, 2, 6}, v[16];
+    rad__reorder_input in;
+    TEST_BEGIN("reorder error paths");
+    memset(v, 7, sizeof v);
+    memset(&in, 0, sizeof in);
+    in.n = 4;
+    in.pos = pos;
+    in.axis = axis;
+    in.channels = 1;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    axis[3] = 5;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_OK);
+    CHECK_RESULT(rad__reorder(NULL, 4, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK_RESULT(rad__reorder(NULL, -1, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, NULL, perm), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, NULL), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_ERROR_INVALID_ARGUMENT);  /* values NULL */
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_SKETCH, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    in.values = v;
+    in.channels = 0;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    in.channels = 1;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_OK);
+    CHECK(rad__perm_valid(4, perm), "constant matrix");
+    pos[4] = (float)strtod("nan", NULL);
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_ERROR_NONFINITE);
+    pos[4] = 0;
+    in.n = 0;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, NULL), RAD_OK);
+    in.n = 4;
+    CHECK(rad__reorder_cost(NULL, perm) < 0, "cost NULL input");
+    CHECK(rad__reorder_cost(&in, NULL) < 0, "cost NULL perm");
+    perm[0] = 9;
+    CHECK(rad__reorder_cost(&in, perm) < 0, "cost bad perm");
+    in.values = NULL;
+    perm[0] = 0;
+    CHECK(rad__reorder_cost(&in, perm) < 0, "cost NULL values");
+    TEST_END();
+}
+
+/* Every allocation failing in turn: OUT_OF_MEMORY and nothing leaked. */
+static void test_oom(void)
+{
+    room r;
+    uint8_t *v;
+    uint32_t *perm;
+    int method;
+    TEST_BEGIN("reorder out-of-memory at every allocation frees everything");
+    room_make(0.5, 300, &r);
+    v = room_matrix(&r, 3);
+    perm = (uint32_t *)xmalloc(r.n * sizeof *perm);
+    for (method = RAD_REORDER_CURVE; method <= RAD_REORDER_SKETCH; ++method) {
+        count_alloc ca;
+        rad_hooks h;
+        rad__reorder_input in;
+        long total, k;
+        memset(&in, 0, sizeof in);
+        in.n = r.n;
+        in.pos = r.pos;
+        in.axis = r.axis;
+        in.values = v;
+        in.channels = 3;
+        memset(&h, 0, sizeof h);
+        memset(&ca, 0, sizeof ca);
+        h.allocator.alloc = ca_alloc;
+        h.allocator.free = ca_free;
+        h.allocator.user = &ca;
+        CHECK_RESULT(rad__reorder(&h, method, &in, perm), RAD_OK);
+        CHECK(ca.live == 0, "%ld blocks leaked (%s)", ca.live, method_name(method));
+        total = ca.calls;
+        for (k = 1; k <= total; ++k) {
+            memset(&ca, 0, sizeof ca);
+            ca.fail_at = k;
+            CHECK_RESULT(rad__reorder(&h, method, &in, perm), RAD_ERROR_OUT_OF_MEMORY);
+            CHECK(ca.live == 0, "%ld blocks leaked, failing allocation %ld (%s)", ca.live, k, method_name(method));
+        }
+    }
+    free(perm);
+    free(v);
+    room_free(&r);
+    TEST_END();
+}
+
+/* Same permutation whatever the thread count. */
+static void test_determinism(void)
+{
+    room r;
+    uint8_t *v;
+    uint32_t *p1, *p4;
+    int nt1 = 1, nt4 = 4, method;
+    rad_hooks h1 = hooks_threads(&nt1), h4 = hooks_threads(&nt4);
+    TEST_BEGIN("reorder deterministic across thread counts");
+    room_make(0.4, 0, &r);
+    v = room_matrix(&r, 3);
+    p1 = (uint32_t *)xmalloc(r.n * sizeof *p1);
+    p4 = (uint32_t *)xmalloc(r.n * sizeof *p4);
+    for (method = RAD_REORDER_CURVE; method <= RAD_REORDER_SKETCH; ++method) {
+        rad__reorder_input in;
+        memset(&in, 0, sizeof in);
+        in.n = r.n;
+        in.pos = r.pos;
+        in.axis = r.axis;
+        in.values = v;
+        in.channels = 3;
+        CHECK_RESULT(rad__reorder(&h1, method, &in, p1), RAD_OK);
+        CHECK_RESULT(rad__reorder(&h4, method, &in, p4), RAD_OK);
+        CHECK(memcmp(p1, p4, r.n * sizeof *p1) == 0, "%s differs", method_name(method));
+        CHECK_RESULT(rad__reorder(NULL, method, &in, p4), RAD_OK);
+        CHECK(memcmp(p1, p4, r.n * sizeof *p1) == 0, "%s differs serial", method_name(method));
+    }
+    free(p1);
+    free(p4);
+    free(v);
+    room_free(&r);
+    TEST_END();
+}
+
+typedef struct method_result {
+    double cost, time, rmse, rmse5;
+} method_result;
+
+/* Runs all methods (and a random order) on one room; -1 is random. */
+static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, double budget,
+                        int with_chain, int with_rmse, method_result res[5])
+{
+    uint32_t n = r->n, *perm = (uint32_t *)xmalloc(n * sizeof *perm);
+    rad_hooks h = hooks_threads(&nt);
+    rad__reorder_input in;
+    int k;
+    memset(&in, 0, sizeof in);
+    in.n = n;
+    in.pos = r->pos;
+    in.axis = r->axis;
+    in.values = v;
+    in.channels = C;
+    in.time_budget_s = budget;
+    for (k = 0; k < 5; ++k) {
+        double t0 = now_s();
+        int method = k == 4 ? -1 : k;
+        res[k].cost = res[k].time = res[k].rmse = res[k].rmse5 = -1;
+        if (method == RAD_REORDER_CHAIN && !with_chain) continue;
+        if (method < 0) {
+            random_perm(n, perm);
+        } else if (rad__reorder(&h, method, &in, perm) != RAD_OK || !rad__perm_valid(n, perm)) {
+            res[k].cost = -2;
+            continue;
+        }
+        res[k].time = now_s() - t0;
+        res[k].cost = rad__reorder_cost(&in, perm);
+        if (with_rmse) {
+            res[k].rmse = bc1_like_rmse(v, n, C, perm, 0);
+            res[k].rmse5 = bc1_like_rmse(v, n, C, perm, 1);
+        }
+    }
+    free(perm);
+}
+
+static void print_results(const char *label, uint32_t n, uint32_t C, const method_result res[5])
+{
+    int k;
+    double per = 2.0 * (n - 1) * (double)n * C; /* neighbour pairs */
+    for (k = 0; k < 5; ++k) {
+        int method = k == 4 ? -1 : k;
+        if (res[k].cost < 0) continue;
+        printf("  %s n=%u C=%u %-6s: %8.3f s  cost/random %.4f  mean neighbour diff %6.3f", label, n, C,
+               method_name(method), res[k].time, res[k].cost / res[4].cost, res[k].cost / per);
+        if (res[k].rmse >= 0) printf("  BC1-like RMSE %.3f (5-bit endpoints %.3f)", res[k].rmse, res[k].rmse5);
+        printf("\n");
+    }
+}
+
+/* The ranking on a room-like matrix and SKETCH close to CHAIN, n ~ 1500, 3 channels. */
+static void test_quality(void)
+{
+    room r;
+    uint8_t *v;
+    method_result res[5];
+    TEST_BEGIN("reorder quality: cost CHAIN <= CURVE <= random; SKETCH within 5% of CHAIN (n ~ 1500)");
+    room_make(0.37, 0, &r);
+    v = room_matrix(&r, 3);
+    run_methods(&r, v, 3, 4, 1.0, 1, 1, res);
+    print_results("quality", r.n, 3, res);
+    CHECK(r.n > 1300 && r.n < 1700, "n = %u", r.n);
+    CHECK(res[RAD_REORDER_CHAIN].cost <= res[RAD_REORDER_CURVE].cost, "chain %.0f curve %.0f",
+          res[RAD_REORDER_CHAIN].cost, res[RAD_REORDER_CURVE].cost);
+    CHECK(res[RAD_REORDER_CURVE].cost <= res[4].cost, "curve %.0f random %.0f", res[RAD_REORDER_CURVE].cost,
+          res[4].cost);
+    CHECK(res[RAD_REORDER_SKETCH].cost <= 1.05 * res[RAD_REORDER_CHAIN].cost, "sketch %.0f chain %.0f",
+          res[RAD_REORDER_SKETCH].cost, res[RAD_REORDER_CHAIN].cost);
+    CHECK(res[RAD_REORDER_CHAIN].rmse <= res[RAD_REORDER_CURVE].rmse && res[RAD_REORDER_CURVE].rmse <= res[4].rmse,
+          "BC1-like RMSE chain %.3f curve %.3f random %.3f", res[RAD_REORDER_CHAIN].rmse,
+          res[RAD_REORDER_CURVE].rmse, res[4].rmse);
+    free(v);
+    room_free(&r);
+    TEST_END();
+}
+
+/* Times for n = 1000, 2000 (all methods) and 4000 (CHAIN switches to SKETCH). */
+static void test_timings(void)
+{
+    static const double hs[3] = {0.452, 0.32, 0.226};
+    int k, nt = 4;
+    TEST_BEGIN("reorder timings n = 1000, 2000, 4000");
+    for (k = 0; k < 3; ++k) {
+        room r;
+        uint8_t *v;
+        method_result res[5];
+        double t0 = now_s(), tg;
+        room_make(hs[k], 0, &r);
+        v = room_matrix(&r, 3);
+        tg = now_s() - t0;
+        run_methods(&r, v, 3, nt, 1.0, 1, k < 2, res);
+        printf("TIME reorder n=%u (3 channels, %d threads; matrix generation %.2f s): none %.4f s, curve %.4f s, chain %.3f s%s, sketch %.3f s\n",
+               r.n, nt, tg, res[0].time, res[1].time, res[2].time, r.n > RAD_REORDER_EXACT_MAX_N ? " (= sketch above the threshold)" : "",
+               res[3].time);
+        print_results("timing", r.n, 3, res);
+        CHECK(res[RAD_REORDER_CHAIN].cost >= 0 && res[RAD_REORDER_SKETCH].cost >= 0, "runs failed");
+        CHECK(res[RAD_REORDER_SKETCH].cost <= res[RAD_REORDER_CURVE].cost, "sketch %.0f curve %.0f",
+              res[RAD_REORDER_SKETCH].cost, res[RAD_REORDER_CURVE].cost);
+        free(v);
+        room_free(&r);
+    }
+    TEST_END();
+}
+
+int main(void)
+{
+    test_perm_helpers();
+    test_permute_matrix();
+    test_all_methods_valid();
+    test_curve();
+    test_errors();
+    test_oom();
+    test_determinism();
+    test_quality();
+    test_timings();
+    return TEST_EXIT();
+}
