@@ -291,7 +291,7 @@ double rad__bc1_block_sse(const uint8_t block[8], int decoder, const uint8_t rgb
 /* The exact decoder's values are multiples of 1/6 (thirds and halves of integers), so errors
  * are computed exactly in integers on 6x scaled values: err = 36 * SSE. */
 typedef struct rad__bc1_enc {
-    int x6[3][16];     /* 6 * texel, planar (the selection loops vectorise) */
+    int x6[3][16];     /* 6 * texel, planar */
     float xf[16][3];   /* texel */
     uint32_t zmask;    /* bit t: texel t is (0,0,0) and must decode to exactly 0 */
     int nz;            /* texels that are not (0,0,0) */
@@ -334,8 +334,7 @@ static void rad__bc1_load(const uint8_t rgb[48], int keep_zeros, rad__bc1_enc *e
 static void rad__bc1_eval(const rad__bc1_enc *e, rad__bc1_cand *c)
 {
     static const int order[2][4] = {{0, 1, 2, 3}, {0, 1, 3, 2}};
-    int p[4][3], k, t, ch;
-    int dist[16], sel[16];
+    int p[4][3], dist[16], sel[16], k, t, ch;
     int32_t err = 0;
     for (ch = 0; ch < 3; ch++) {
         int ea = rad__bc1_expand(c->a[ch], ch), eb = rad__bc1_expand(c->b[ch], ch);
@@ -351,8 +350,9 @@ static void rad__bc1_eval(const rad__bc1_enc *e, rad__bc1_cand *c)
         for (t = 0; t < 16; t++) {
             int d0 = r - e->x6[0][t], d1 = g - e->x6[1][t], d2 = b - e->x6[2][t];
             int d = d0 * d0 + d1 * d1 + d2 * d2;
-            sel[t] = d < dist[t] ? s : sel[t];
-            dist[t] = d < dist[t] ? d : dist[t];
+            int lt = d < dist[t];
+            sel[t] = lt ? s : sel[t];
+            dist[t] = lt ? d : dist[t];
         }
     }
     for (t = 0; t < 16; t++) {
@@ -447,7 +447,7 @@ static int64_t rad__bc1_round_opt(const rad__bc1_groups *g, rad__bc1_cand *c, co
 {
     int64_t total = 0;
     const int *wa = rad__bc1_wa[c->three], *wb = rad__bc1_wb[c->three];
-    int64_t saa = 0, sbb = 0, sab = 0;
+    int32_t saa = 0, sbb = 0, sab = 0;
     int s, ch;
     for (s = 0; s < 4; s++) {
         saa += g->cnt[s] * wa[s] * wa[s];
@@ -455,7 +455,7 @@ static int64_t rad__bc1_round_opt(const rad__bc1_groups *g, rad__bc1_cand *c, co
         sab += g->cnt[s] * wa[s] * wb[s];
     }
     for (ch = 0; ch < 3; ch++) {
-        int64_t sax = 0, sbx = 0, best = 0;
+        int32_t sax = 0, sbx = 0, best = 0;
         int qmax = rad__bc1_qmax[ch];
         int la = rad__bc1_qlow(A[ch], ch) - radius, ha = la + 1 + 2 * radius;
         int lb = rad__bc1_qlow(B[ch], ch) - radius, hb = lb + 1 + 2 * radius;
@@ -469,11 +469,11 @@ static int64_t rad__bc1_round_opt(const rad__bc1_groups *g, rad__bc1_cand *c, co
         if (lb < 0) lb = 0;
         if (hb > qmax) hb = qmax;
         for (qa = la; qa <= ha; qa++) {
-            int64_t ea = rad__bc1_expand(qa, ch);
+            int32_t ea = rad__bc1_expand(qa, ch);
             for (qb = lb; qb <= hb; qb++) {
-                int64_t eb = rad__bc1_expand(qb, ch);
-                /* channel error minus the constant sum(x^2) */
-                int64_t err = ea * (ea * saa + 2 * eb * sab - 2 * sax) + eb * (eb * sbb - 2 * sbx);
+                int32_t eb = rad__bc1_expand(qb, ch);
+                /* channel error minus the constant sum(x^2); |.| < 2^29 */
+                int32_t err = ea * (ea * saa + 2 * eb * sab - 2 * sax) + eb * (eb * sbb - 2 * sbx);
                 if (first || err < best) {
                     best = err;
                     besta = qa;

@@ -402,3 +402,55 @@ rad_result rad_bake_compress(const rad_bake *src, const rad_compress_desc *d, ra
     }
     return r;
 }
+
+rad_result rad_bake_log_image(const rad_bake *b, int decoded, uint8_t *rgb, size_t capacity, uint32_t *side)
+{
+    const rad__compressed *c;
+    size_t n, n4, need, i, j;
+    if (!b || !side) return RAD_ERROR_INVALID_ARGUMENT;
+    c = &b->comp;
+    if (c->format != RAD_FORMAT_BC1) return RAD_ERROR_NO_MATRIX;
+    n = b->patches.n;
+    n4 = c->n4;
+    *side = c->n4;
+    if (!rgb) return RAD_OK;
+    if (!rad__mul_size(n4 * n4, 3, &need)) return RAD_ERROR_LIMIT;
+    if (capacity < need) return RAD_ERROR_SIZE_MISMATCH;
+    memset(rgb, 0, need);
+    if (decoded) {
+        size_t nb = n4 / 4, bx, by;
+        for (by = 0; by < nb; ++by)
+            for (bx = 0; bx < nb; ++bx) {
+                float px[48];
+                int tt, k;
+                rad__bc1_decode_block(c->blocks + 8 * (by * nb + bx), RAD_BC1_DECODE_EXACT, px);
+                for (tt = 0; tt < 16; ++tt)
+                    for (k = 0; k < 3; ++k)
+                        rgb[((4 * by + (size_t)(tt / 4)) * n4 + 4 * bx + (size_t)(tt % 4)) * 3 + (size_t)k] =
+                            (uint8_t)(px[3 * tt + k] + 0.5f);
+            }
+        return RAD_OK;
+    }
+    if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
+    {
+        /* Outliers are zero in the dense part: mark them (they are stored row-major sorted). */
+        size_t o = 0;
+        uint8_t *mark;
+        if (!rad__mul_size(n, n, &need)) return RAD_ERROR_LIMIT;
+        mark = (uint8_t *)rad__calloc(&b->hooks, need, 1);
+        if (!mark) return RAD_ERROR_OUT_OF_MEMORY;
+        for (o = 0; o < c->outlier_count; ++o) mark[(size_t)c->outliers[o].row * n + c->outliers[o].col] = 1;
+        for (i = 0; i < n; ++i)
+            for (j = 0; j < n; ++j) {
+                size_t e = (size_t)c->perm[i] * n + c->perm[j];
+                int k;
+                for (k = 0; k < 3; ++k) {
+                    float q = mark[e] ? 0.0f
+                                      : rad_log_encode(b->S[k][e], b->info.log_ref[k], b->info.shift, c->zero_level);
+                    rgb[(i * n4 + j) * 3 + (size_t)k] = (uint8_t)(q + 0.5f);
+                }
+            }
+        rad__free(&b->hooks, mark);
+    }
+    return RAD_OK;
+}

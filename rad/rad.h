@@ -330,6 +330,13 @@ rad_result rad_bake_solve_exact(const rad_bake *bake, const float *direct, doubl
 rad_result rad_bake_compress(const rad_bake *bake, const rad_compress_desc *desc,
                              rad_bake **out_bake);
 
+/* The compressed matrix as an 8-bit RGB image (n4 x n4 texels, rows top to bottom, in the
+ * stored permuted order). decoded = 0: the log-scaled matrix before BC1 (needs the float S,
+ * i.e. compress.keep_float); 1: the BC1 blocks as decoded (spec-exact, rounded).
+ * Size query: rgb == NULL returns the side n4 in *side. */
+rad_result rad_bake_log_image(const rad_bake *bake, int decoded, uint8_t *rgb, size_t capacity,
+                              uint32_t *side);
+
 /* ------------------------------------------------------------ lights, direct light */
 enum { RAD_LIGHT_POINT = 1, RAD_LIGHT_SPOT = 2 };
 typedef struct rad_light {

@@ -291,77 +291,90 @@ static void random_perm(uint32_t n, uint32_t *p)
 }
 
 /* BC1-like error of the permuted matrix: per 4x4 block and channel, 4 evenly spaced levels
- * between least-squares endpoints (3 rounds of select + refit). q5: endpoints rounded to the
- * 5-bit levels of BC1's red/blue ((q << 3) | (q >> 2)) and the output to integers, as a
- * decoder would. Returns the RMSE in 8-bit levels over full blocks. */
-static double bc1_like_rmse(const uint8_t *v, uint32_t n, uint32_t C, const uint32_t *perm, int q5)
+ * between least-squares endpoints (min/max, then 3 rounds of select + refit). q5: the
+ * endpoints then go to the 5-bit levels of BC1's red/blue ((q << 3) | (q >> 2)), trying the
+ * level below and above each, and the output is rounded to integers as a decoder's.
+ * Returns the RMSE in 8-bit levels over the full blocks. */
+static double fit_levels(const double x[16], double e0, double e1, int round_out)
 {
-    uint32_t nb = n / 4, bi, bj, c, t, it;
-    double se = 0.0;
-    size_t cnt = 0;
-    for (bi = 0; bi < nb; ++bi) {
-        for (bj = 0; bj < nb; ++bj) {
-            for (c = 0; c < C; ++c) {
-                double x[16], e0 = 1e9, e1 = -1e9, w[16];
-                for (t = 0; t < 16; ++t) {
-                    uint32_t r = perm[4 * bi + t / 4], col = perm[4 * bj + t % 4];
-                    x[t] = v[((size_t)r * n + col) * C + c];
-                    if (x[t] < e0) e0 = x[t];
-                    if (x[t] > e1) e1 = x[t];
-                }
-                for (it = 0; it < 4; ++it) {
-                    double sw = 0, sww = 0, sx = 0, swx = 0, det;
-                    if (q5 && it == 3) {
-                        /* round the endpoints to the 5-bit levels */
-                        double ee[2];
-                        int k;
-                        ee[0] = e0;
-                        ee[1] = e1;
-                        for (k = 0; k < 2; ++k) {
-                            int q, bq = 0;
-                            double bd = 1e9;
-                            for (q = 0; q < 32; ++q) {
-                                double l = (double)((q << 3) | (q >> 2));
-                                if (fabs(l - ee[k]) < bd) {
-                                    bd = fabs(l - ee[k]);
-                                    bq = q;
-                                }
-                            }
-                            ee[k] = (double)((bq << 3) | (bq >> 2));
-                        }
-                        e0 = ee[0];
-                        e1 = ee[1];
-                    }
-                    for (t = 0; t < 16; ++t) {
-                        double s = e1 != e0 ? 3.0 * (x[t] - e0) / (e1 - e0) : 0.0;
-                        s = floor(s + 0.5);
-                        if (s < 0) s = 0;
-                        if (s > 3) s = 3;
-                        w[t] = s / 3.0;
-                    }
-                    if (it == 3) break;
-                    for (t = 0; t < 16; ++t) {
-                        sw += w[t];
-                        sww += w[t] * w[t];
-                        sx += x[t];
-                        swx += w[t] * x[t];
-                    }
-                    det = 16.0 * sww - sw * sw;
-                    if (fabs(det) > 1e-12) {
-                        double b = (16.0 * swx - sw * sx) / det, a = (sx - b * sw) / 16.0;
-                        e0 = a;
-                        e1 = a + b;
-                    }
-                }
-                for (t = 0; t < 16; ++t) {
-                    double y = e0 + w[t] * (e1 - e0);
-                    if (q5) y = floor(y + 0.5);
-                    se += (y - x[t]) * (y - x[t]);
-                }
-                cnt += 16;
-            }
+    double se = 0;
+    int t, k;
+    for (t = 0; t < 16; ++t) {
+        double best = 1e300;
+        for (k = 0; k < 4; ++k) {
+            double y = e0 + (e1 - e0) * k / 3.0, d;
+            if (round_out) y = floor(y + 0.5);
+            d = (y - x[t]) * (y - x[t]);
+            if (d < best) best = d;
+        }
+        se += best;
+    }
+    return se;
+}
+
+static double block_error(const double x[16], int q5)
+{
+    double e0 = 1e9, e1 = -1e9, w[16];
+    int t, it;
+    for (t = 0; t < 16; ++t) {
+        if (x[t] < e0) e0 = x[t];
+        if (x[t] > e1) e1 = x[t];
+    }
+    for (it = 0; it < 3 && e1 > e0; ++it) {
+        double sw = 0, sww = 0, sx = 0, swx = 0, det;
+        for (t = 0; t < 16; ++t) {
+            double q = floor(3.0 * (x[t] - e0) / (e1 - e0) + 0.5);
+            w[t] = (q < 0 ? 0 : q > 3 ? 3 : q) / 3.0;
+            sw += w[t];
+            sww += w[t] * w[t];
+            sx += x[t];
+            swx += w[t] * x[t];
+        }
+        det = 16.0 * sww - sw * sw;
+        if (fabs(det) > 1e-12) {
+            double b = (16.0 * swx - sw * sx) / det, a = (sx - b * sw) / 16.0;
+            e0 = a;
+            e1 = a + b;
         }
     }
+    if (!q5) return fit_levels(x, e0, e1, 0);
+    {
+        double lv[2][2], best = 1e300;
+        int k, i, j;
+        for (k = 0; k < 2; ++k) {
+            double e = k ? e1 : e0;
+            int q;
+            lv[k][0] = 0;
+            lv[k][1] = 255;
+            for (q = 0; q < 32; ++q) {
+                double l = (double)((q << 3) | (q >> 2));
+                if (l <= e) lv[k][0] = l;
+                if (l >= e && l < lv[k][1]) lv[k][1] = l;
+            }
+        }
+        for (i = 0; i < 2; ++i)
+            for (j = 0; j < 2; ++j) {
+                double se = fit_levels(x, lv[0][i], lv[1][j], 1);
+                if (se < best) best = se;
+            }
+        return best;
+    }
+}
+
+static double bc1_like_rmse(const uint8_t *v, uint32_t n, uint32_t C, const uint32_t *perm, int q5)
+{
+    uint32_t nb = n / 4, bi, bj, c, t;
+    double se = 0.0;
+    size_t cnt = 0;
+    for (bi = 0; bi < nb; ++bi)
+        for (bj = 0; bj < nb; ++bj)
+            for (c = 0; c < C; ++c) {
+                double x[16];
+                for (t = 0; t < 16; ++t)
+                    x[t] = v[((size_t)perm[4 * bi + t / 4] * n + perm[4 * bj + t % 4]) * C + c];
+                se += block_error(x, q5);
+                cnt += 16;
+            }
     return cnt ? sqrt(se / (double)cnt) : 0.0;
 }
 
@@ -396,7 +409,7 @@ static const char *method_name(int m)
     case RAD_REORDER_CURVE: return "curve";
     case RAD_REORDER_CHAIN: return "chain";
     case RAD_REORDER_SKETCH: return "sketch";
-    default: return "random";
+    default: return "chain/sketch";
     }
 }
 
@@ -475,7 +488,7 @@ static void test_all_methods_valid(void)
     static const uint32_t ns[5] = {1, 2, 3, 17, 500};
     int nt = 2, k, method;
     rad_hooks h = hooks_threads(&nt);
-    TEST_BEGIN("reorder every method returns a permutation (n = 1, 2, 3, 17, 500); NONE = identity");
+    TEST_BEGIN("reorder every method (and block 4) returns a permutation (n = 1, 2, 3, 17, 500); NONE = identity");
     for (k = 0; k < 5; ++k) {
         room r;
         uint32_t n, C, i;
@@ -495,10 +508,11 @@ static void test_all_methods_valid(void)
             in.values = v;
             in.channels = C;
             in.time_budget_s = 0.2;
-            for (method = RAD_REORDER_NONE; method <= RAD_REORDER_SKETCH; ++method) {
+            for (method = RAD_REORDER_NONE; method <= RAD_REORDER_SKETCH + 2; ++method) {
+                in.block = method > RAD_REORDER_SKETCH ? 4 : 0;
                 memset(perm, 0xFF, n * sizeof *perm);
-                CHECK_RESULT(rad__reorder(&h, method, &in, perm), RAD_OK);
-                CHECK(rad__perm_valid(n, perm), "n %u C %u method %s", n, C, method_name(method));
+                CHECK_RESULT(rad__reorder(&h, method > RAD_REORDER_SKETCH ? method - 2 : method, &in, perm), RAD_OK);
+                CHECK(rad__perm_valid(n, perm), "n %u C %u method %s block %u", n, C, method_name(method), in.block);
                 if (method == RAD_REORDER_NONE)
                     for (i = 0; i < n; ++i) CHECK(perm[i] == i, "identity at %u", i);
                 if (n <= 17) {
@@ -582,9 +596,15 @@ static void test_errors(void)
     in.values = v;
     in.channels = 0;
     CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    in.channels = 5;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
     in.channels = 1;
+    in.block = 17;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_ERROR_INVALID_ARGUMENT);
+    in.block = 4;
     CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_OK);
     CHECK(rad__perm_valid(4, perm), "constant matrix");
+    in.block = 0;
     pos[4] = (float)strtod("nan", NULL);
     CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CURVE, &in, perm), RAD_ERROR_NONFINITE);
     pos[4] = 0;
@@ -623,6 +643,8 @@ static void test_oom(void)
         in.axis = r.axis;
         in.values = v;
         in.channels = 3;
+        in.time_budget_s = 0.05;
+        in.block = 4;
         memset(&h, 0, sizeof h);
         memset(&ca, 0, sizeof ca);
         h.allocator.alloc = ca_alloc;
@@ -665,6 +687,8 @@ static void test_determinism(void)
         in.axis = r.axis;
         in.values = v;
         in.channels = 3;
+        in.time_budget_s = 0.2;
+        in.block = method == RAD_REORDER_SKETCH ? 4 : 0;
         CHECK_RESULT(rad__reorder(&h1, method, &in, p1), RAD_OK);
         CHECK_RESULT(rad__reorder(&h4, method, &in, p4), RAD_OK);
         CHECK(memcmp(p1, p4, r.n * sizeof *p1) == 0, "%s differs", method_name(method));
@@ -682,9 +706,16 @@ typedef struct method_result {
     double cost, time, rmse, rmse5;
 } method_result;
 
-/* Runs all methods (and a random order) on one room; -1 is random. */
+/* Rows of the report: the four methods, CHAIN with block = 4, and a random order. */
+enum { R_NONE, R_CURVE, R_CHAIN, R_SKETCH, R_BLOCK, R_RANDOM, R_COUNT };
+static const char *row_name(int k)
+{
+    static const char *names[R_COUNT] = {"none", "curve", "chain", "sketch", "chain+block4", "random"};
+    return names[k];
+}
+
 static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, double budget,
-                        int with_chain, int with_rmse, method_result res[5])
+                        int with_rmse, method_result res[R_COUNT])
 {
     uint32_t n = r->n, *perm = (uint32_t *)xmalloc(n * sizeof *perm);
     rad_hooks h = hooks_threads(&nt);
@@ -697,14 +728,14 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
     in.values = v;
     in.channels = C;
     in.time_budget_s = budget;
-    for (k = 0; k < 5; ++k) {
+    for (k = 0; k < R_COUNT; ++k) {
         double t0 = now_s();
-        int method = k == 4 ? -1 : k;
         res[k].cost = res[k].time = res[k].rmse = res[k].rmse5 = -1;
-        if (method == RAD_REORDER_CHAIN && !with_chain) continue;
-        if (method < 0) {
+        in.block = k == R_BLOCK ? 4 : 0;
+        if (k == R_RANDOM) {
             random_perm(n, perm);
-        } else if (rad__reorder(&h, method, &in, perm) != RAD_OK || !rad__perm_valid(n, perm)) {
+        } else if (rad__reorder(&h, k == R_BLOCK ? RAD_REORDER_CHAIN : k, &in, perm) != RAD_OK ||
+                   !rad__perm_valid(n, perm)) {
             res[k].cost = -2;
             continue;
         }
@@ -718,68 +749,143 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
     free(perm);
 }
 
-static void print_results(const char *label, uint32_t n, uint32_t C, const method_result res[5])
+static void print_results(const char *label, uint32_t n, uint32_t C, const method_result res[R_COUNT])
 {
     int k;
     double per = 2.0 * (n - 1) * (double)n * C; /* neighbour pairs */
-    for (k = 0; k < 5; ++k) {
-        int method = k == 4 ? -1 : k;
+    for (k = 0; k < R_COUNT; ++k) {
         if (res[k].cost < 0) continue;
-        printf("  %s n=%u C=%u %-6s: %8.3f s  cost/random %.4f  mean neighbour diff %6.3f", label, n, C,
-               method_name(method), res[k].time, res[k].cost / res[4].cost, res[k].cost / per);
+        printf("  %s n=%u C=%u %-12s: %7.3f s  cost/random %.4f  mean neighbour diff %6.3f", label, n, C,
+               row_name(k), res[k].time, res[k].cost / res[R_RANDOM].cost, res[k].cost / per);
         if (res[k].rmse >= 0) printf("  BC1-like RMSE %.3f (5-bit endpoints %.3f)", res[k].rmse, res[k].rmse5);
         printf("\n");
     }
 }
 
-/* The ranking on a room-like matrix and SKETCH close to CHAIN, n ~ 1500, 3 channels. */
+/* The ranking on a room-like matrix, SKETCH close to CHAIN, and block = 4 lowering the
+ * BC1-like error; n ~ 1500, 3 channels. */
 static void test_quality(void)
 {
     room r;
     uint8_t *v;
-    method_result res[5];
-    TEST_BEGIN("reorder quality: cost CHAIN <= CURVE <= random; SKETCH within 5% of CHAIN (n ~ 1500)");
-    room_make(0.37, 0, &r);
+    method_result res[R_COUNT];
+    TEST_BEGIN("reorder quality: cost CHAIN <= CURVE <= random; SKETCH within 5% of CHAIN; block 4 (n ~ 1500)");
+    room_make(0.392, 0, &r);
     v = room_matrix(&r, 3);
-    run_methods(&r, v, 3, 4, 1.0, 1, 1, res);
+    run_methods(&r, v, 3, 4, 1.0, 1, res);
     print_results("quality", r.n, 3, res);
     CHECK(r.n > 1300 && r.n < 1700, "n = %u", r.n);
-    CHECK(res[RAD_REORDER_CHAIN].cost <= res[RAD_REORDER_CURVE].cost, "chain %.0f curve %.0f",
-          res[RAD_REORDER_CHAIN].cost, res[RAD_REORDER_CURVE].cost);
-    CHECK(res[RAD_REORDER_CURVE].cost <= res[4].cost, "curve %.0f random %.0f", res[RAD_REORDER_CURVE].cost,
-          res[4].cost);
-    CHECK(res[RAD_REORDER_SKETCH].cost <= 1.05 * res[RAD_REORDER_CHAIN].cost, "sketch %.0f chain %.0f",
-          res[RAD_REORDER_SKETCH].cost, res[RAD_REORDER_CHAIN].cost);
-    CHECK(res[RAD_REORDER_CHAIN].rmse <= res[RAD_REORDER_CURVE].rmse && res[RAD_REORDER_CURVE].rmse <= res[4].rmse,
-          "BC1-like RMSE chain %.3f curve %.3f random %.3f", res[RAD_REORDER_CHAIN].rmse,
-          res[RAD_REORDER_CURVE].rmse, res[4].rmse);
+    CHECK(res[R_CHAIN].cost <= res[R_CURVE].cost, "chain %.0f curve %.0f", res[R_CHAIN].cost, res[R_CURVE].cost);
+    CHECK(res[R_CURVE].cost <= res[R_RANDOM].cost, "curve %.0f random %.0f", res[R_CURVE].cost, res[R_RANDOM].cost);
+    CHECK(res[R_SKETCH].cost <= 1.05 * res[R_CHAIN].cost, "sketch %.0f chain %.0f", res[R_SKETCH].cost,
+          res[R_CHAIN].cost);
+    CHECK(res[R_CHAIN].rmse <= res[R_CURVE].rmse && res[R_CURVE].rmse <= res[R_RANDOM].rmse,
+          "BC1-like RMSE chain %.3f curve %.3f random %.3f", res[R_CHAIN].rmse, res[R_CURVE].rmse,
+          res[R_RANDOM].rmse);
+    CHECK(res[R_BLOCK].rmse < 0.97 * res[R_CHAIN].rmse, "block 4 RMSE %.3f vs chain %.3f", res[R_BLOCK].rmse,
+          res[R_CHAIN].rmse);
+    CHECK(res[R_BLOCK].cost < res[R_CURVE].cost, "block 4 cost %.0f vs curve %.0f", res[R_BLOCK].cost,
+          res[R_CURVE].cost);
     free(v);
     room_free(&r);
     TEST_END();
 }
 
-/* Times for n = 1000, 2000 (all methods) and 4000 (CHAIN switches to SKETCH). */
+/* The local search pays: CHAIN beats the best plain nearest-neighbour chain over all starts
+ * (exact distances computed here, independently of the library). */
+static void test_beats_greedy(void)
+{
+    room r;
+    uint8_t *v, *vis;
+    uint32_t n, i, j, k, s, *perm, C = 3;
+    uint64_t *D, best = UINT64_MAX;
+    rad__reorder_input in;
+    double chain;
+    TEST_BEGIN("reorder CHAIN shorter than the best greedy chain over all starts (n = 500)");
+    room_make(0.3, 500, &r);
+    n = r.n;
+    v = room_matrix(&r, C);
+    D = (uint64_t *)xmalloc((size_t)n * n * sizeof *D);
+    perm = (uint32_t *)xmalloc(n * sizeof *perm);
+    vis = (uint8_t *)xmalloc(n);
+    for (i = 0; i < n; ++i)
+        for (j = 0; j < n; ++j) {
+            uint64_t d = 0;
+            for (k = 0; k < n * C; ++k) {
+                d += (uint64_t)abs((int)v[(size_t)i * n * C + k] - (int)v[(size_t)j * n * C + k]);
+                d += (uint64_t)abs((int)v[((size_t)(k / C) * n + i) * C + k % C] - (int)v[((size_t)(k / C) * n + j) * C + k % C]);
+            }
+            D[(size_t)i * n + j] = d;
+        }
+    for (s = 0; s < n; ++s) {
+        uint64_t len = 0;
+        uint32_t cur = s;
+        memset(vis, 0, n);
+        vis[cur] = 1;
+        for (k = 1; k < n; ++k) {
+            uint32_t nx = 0;
+            uint64_t bd = UINT64_MAX;
+            for (j = 0; j < n; ++j)
+                if (!vis[j] && D[(size_t)cur * n + j] < bd) {
+                    bd = D[(size_t)cur * n + j];
+                    nx = j;
+                }
+            vis[nx] = 1;
+            len += bd;
+            cur = nx;
+        }
+        if (len < best) best = len;
+    }
+    memset(&in, 0, sizeof in);
+    in.n = n;
+    in.pos = r.pos;
+    in.axis = r.axis;
+    in.values = v;
+    in.channels = C;
+    CHECK_RESULT(rad__reorder(NULL, RAD_REORDER_CHAIN, &in, perm), RAD_OK);
+    chain = rad__reorder_cost(&in, perm);
+    /* the path length under D equals the objective */
+    {
+        uint64_t len = 0;
+        for (i = 0; i + 1 < n; ++i) len += D[(size_t)perm[i] * n + perm[i + 1]];
+        CHECK_NEAR(chain, (double)len, 0.0);
+    }
+    printf("  n=%u: best greedy chain %.0f, CHAIN %.0f (%.1f%% shorter)\n", n, (double)best, chain,
+           100.0 * (1.0 - chain / (double)best));
+    CHECK(chain < 0.99 * (double)best, "chain %.0f vs greedy %.0f", chain, (double)best);
+    free(D);
+    free(perm);
+    free(vis);
+    free(v);
+    room_free(&r);
+    TEST_END();
+}
+
+/* Times for n ~ 1000, 2000 (all methods) and 4000 (CHAIN switches to SKETCH). */
 static void test_timings(void)
 {
-    static const double hs[3] = {0.452, 0.32, 0.226};
+    static const double hs[3] = {0.478, 0.333, 0.235};
     int k, nt = 4;
-    TEST_BEGIN("reorder timings n = 1000, 2000, 4000");
+    TEST_BEGIN("reorder timings n ~ 1000, 2000, 4000");
     for (k = 0; k < 3; ++k) {
         room r;
         uint8_t *v;
-        method_result res[5];
+        method_result res[R_COUNT];
         double t0 = now_s(), tg;
         room_make(hs[k], 0, &r);
         v = room_matrix(&r, 3);
         tg = now_s() - t0;
-        run_methods(&r, v, 3, nt, 1.0, 1, k < 2, res);
-        printf("TIME reorder n=%u (3 channels, %d threads; matrix generation %.2f s): none %.4f s, curve %.4f s, chain %.3f s%s, sketch %.3f s\n",
-               r.n, nt, tg, res[0].time, res[1].time, res[2].time, r.n > RAD_REORDER_EXACT_MAX_N ? " (= sketch above the threshold)" : "",
-               res[3].time);
+        run_methods(&r, v, 3, nt, 1.0, 1, res);
+        printf("TIME reorder n=%u (3 channels, %d threads, budget 1 s; matrix generation %.2f s): none %.4f s, curve %.4f s, chain %.3f s%s, sketch %.3f s, chain+block4 %.3f s\n",
+               r.n, nt, tg, res[R_NONE].time, res[R_CURVE].time, res[R_CHAIN].time,
+               r.n > RAD_REORDER_EXACT_MAX_N ? " (= sketch above the threshold)" : "", res[R_SKETCH].time,
+               res[R_BLOCK].time);
         print_results("timing", r.n, 3, res);
-        CHECK(res[RAD_REORDER_CHAIN].cost >= 0 && res[RAD_REORDER_SKETCH].cost >= 0, "runs failed");
-        CHECK(res[RAD_REORDER_SKETCH].cost <= res[RAD_REORDER_CURVE].cost, "sketch %.0f curve %.0f",
-              res[RAD_REORDER_SKETCH].cost, res[RAD_REORDER_CURVE].cost);
+        CHECK(res[R_CHAIN].cost >= 0 && res[R_SKETCH].cost >= 0, "runs failed");
+        CHECK(res[R_SKETCH].cost <= res[R_CURVE].cost, "sketch %.0f curve %.0f", res[R_SKETCH].cost,
+              res[R_CURVE].cost);
+        if (r.n > RAD_REORDER_EXACT_MAX_N)
+            CHECK(res[R_CHAIN].cost == res[R_SKETCH].cost, "CHAIN above the threshold is SKETCH");
         free(v);
         room_free(&r);
     }
@@ -795,6 +901,7 @@ int main(void)
     test_errors();
     test_oom();
     test_determinism();
+    test_beats_greedy();
     test_quality();
     test_timings();
     return TEST_EXIT();

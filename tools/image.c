@@ -235,6 +235,18 @@ rad_result rad_image_write_hdr(const char *path, int w, int h, const float *rgb)
 #endif
 }
 
+rad_result rad_image_write_png_raw(const char *path, int w, int h, const uint8_t *rgb)
+{
+#ifdef RAD_HAVE_STB
+    if (!path || !rgb || !valid_size(w, h, 3))
+        return fail(RAD_ERROR_INVALID_ARGUMENT, "rad_image_write_png_raw: bad argument");
+    return write_atomic(path, KIND_PNG, w, h, rgb);
+#else
+    (void)path, (void)w, (void)h, (void)rgb;
+    return UNAVAILABLE("rad_image_write_png_raw");
+#endif
+}
+
 rad_result rad_image_write_png(const char *path, int w, int h, const float *rgb, float exposure)
 {
 #ifdef RAD_HAVE_STB

@@ -35,6 +35,8 @@ rad_result rad_image_write_hdr(const char *path, int w, int h, const float *rgb)
  * function, rounded to 8 bits. Negative/NaN L -> 0. exposure <= 0 means
  * rad_image_auto_exposure(). */
 rad_result rad_image_write_png(const char *path, int w, int h, const float *rgb, float exposure);
+/* 8-bit RGB written as it is (no tone mapping): data images such as the log-scaled matrix. */
+rad_result rad_image_write_png_raw(const char *path, int w, int h, const uint8_t *rgb);
 
 /* Exposure that maps the 95th-percentile luminance (Rec.709 Y) to 0.8 after the tone map
  * above: ln(5) / Y95. Falls back to the maximum luminance when Y95 is 0, and returns 1 for a

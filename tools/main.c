@@ -1094,7 +1094,7 @@ static int cmd_info(int argc, char **argv)
         double nn = (double)in.patch_count * in.patch_count;
         printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, max row sum %.6f, "
                "spectral radius %.6f\n",
-               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2], bounces,
+               path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2], bounces_text(in.bounces),
                (unsigned long)si.triangle_count, in.max_row_sum, in.spectral_radius);
         printf("  S stored as %s: %.3f MB = %.3f bytes/element (float F: 4, float RGB S: 12)\n",
                in.format == RAD_FORMAT_BC1 ? "bc1" : "float RGB", in.bytes_matrix / 1e6, in.bytes_matrix / nn);
@@ -1521,6 +1521,113 @@ done:
     return rc;
 }
 
+/* ------------------------------------------------------------ rad export */
+static const char *export_help =
+    "usage: rad export BAKE.radb [--dds OUT.dds] [--png OUT.png] [--decoded]\n"
+    "  Writes the compressed transfer matrix for viewing in ordinary tools:\n"
+    "  --dds OUT.dds   the BC1 texture in a standard DDS container (DXT1, n4 x n4)\n"
+    "  --png OUT.png   the log-scaled 8-bit RGB matrix before compression, in the stored\n"
+    "                  permuted order (needs a bake made with --keep-float), or with\n"
+    "  --decoded       the BC1 blocks as decoded instead\n";
+
+static void put32(unsigned char *p, uint32_t v)
+{
+    p[0] = (unsigned char)v;
+    p[1] = (unsigned char)(v >> 8);
+    p[2] = (unsigned char)(v >> 16);
+    p[3] = (unsigned char)(v >> 24);
+}
+
+static int write_dds(const char *path, const rad_matrix *m)
+{
+    unsigned char h[128];
+    char tmp[4096];
+    FILE *f;
+    int bad;
+    memset(h, 0, sizeof h);
+    memcpy(h, "DDS ", 4);
+    put32(h + 4, 124);                                   /* dwSize */
+    put32(h + 8, 0x1u | 0x2u | 0x4u | 0x1000u | 0x80000u); /* CAPS|HEIGHT|WIDTH|PIXELFORMAT|LINEARSIZE */
+    put32(h + 12, m->n4);                                /* height */
+    put32(h + 16, m->n4);                                /* width */
+    put32(h + 20, (uint32_t)m->block_bytes);             /* linear size */
+    put32(h + 76, 32);                                   /* pixel format size */
+    put32(h + 80, 0x4u);                                 /* DDPF_FOURCC */
+    memcpy(h + 84, "DXT1", 4);
+    put32(h + 108, 0x1000u);                             /* DDSCAPS_TEXTURE */
+    if (strlen(path) + 8 > sizeof tmp) return fail("%s: path too long", path);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    f = fopen(tmp, "wb");
+    if (!f) return fail("%s: cannot write: %s", path, strerror(errno));
+    bad = fwrite(h, 1, sizeof h, f) != sizeof h;
+    bad |= fwrite(m->blocks, 1, m->block_bytes, f) != m->block_bytes;
+    bad |= fclose(f) != 0;
+    if (bad || rename(tmp, path) != 0) {
+        remove(tmp);
+        return fail("%s: write failed", path);
+    }
+    return 0;
+}
+
+static int cmd_export(int argc, char **argv)
+{
+    const char *path = NULL, *dds = NULL, *png = NULL;
+    int decoded = 0, i, rc = 0;
+    rad_bake *bake = NULL;
+    rad_matrix m;
+    rad_result r;
+    if (wants_help(argc, argv)) {
+        fputs(export_help, stdout);
+        return 0;
+    }
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--dds") == 0) {
+            if (!v) return usage_error("export", "--dds needs a path");
+            dds = v; i++;
+        } else if (strcmp(a, "--png") == 0) {
+            if (!v) return usage_error("export", "--png needs a path");
+            png = v; i++;
+        } else if (strcmp(a, "--decoded") == 0) {
+            decoded = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return usage_error("export", "unknown option '%s'", a);
+        } else if (!path) {
+            path = a;
+        } else {
+            return usage_error("export", "unexpected argument '%s'", a);
+        }
+    }
+    if (!path || (!dds && !png)) return usage_error("export", "needs BAKE.radb and --dds and/or --png");
+    r = rad_bake_load(path, NULL, &bake);
+    if (r) return fail("%s: %s", path, rad_result_string(r));
+    r = rad_bake_get_matrix(bake, RAD_MATRIX_BC1, &m);
+    if (r) {
+        rad_bake_destroy(bake);
+        return fail("%s: not a compressed bake (bake with --format bc1)", path);
+    }
+    if (dds) rc = write_dds(dds, &m);
+    if (!rc && png) {
+        uint32_t side = 0;
+        uint8_t *rgb8;
+        size_t cnt;
+        rad_bake_log_image(bake, decoded, NULL, 0, &side);
+        cnt = (size_t)side * side * 3;
+        rgb8 = malloc(cnt);
+        if (!rgb8) rc = fail("out of memory");
+        else if ((r = rad_bake_log_image(bake, decoded, rgb8, cnt, &side)) != RAD_OK)
+            rc = fail("%s: %s%s", path, rad_result_string(r),
+                      r == RAD_ERROR_NO_MATRIX ? " (no float S kept: bake with --keep-float, or use --decoded)" : "");
+        else {
+            r = rad_image_write_png_raw(png, (int)side, (int)side, rgb8);
+            if (r) rc = fail("%s: %s (%s)", png, rad_result_string(r), rad_image_last_error());
+        }
+        free(rgb8);
+    }
+    rad_bake_destroy(bake);
+    return rc;
+}
+
 /* ------------------------------------------------------------ main */
 static const char *main_help =
     "rad - real-time radiosity with a precomputed multi-bounce transfer matrix\n"
@@ -1530,7 +1637,8 @@ static const char *main_help =
     "  relight     .radb + lights -> per-patch light, images\n"
     "  viewfactor  form factor between two groups of an OBJ\n"
     "  info        what a .radb holds\n"
-    "  sweep       compress a float bake many ways and measure bytes, time and error\n";
+    "  sweep       compress a float bake many ways and measure bytes, time and error\n"
+    "  export      the compressed matrix as DDS (BC1) or PNG (log-scaled levels)\n";
 
 int main(int argc, char **argv)
 {
@@ -1554,6 +1662,7 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "info") == 0) return cmd_info(argc - 2, argv + 2);
     if (strcmp(cmd, "demo") == 0) return cmd_demo(argc - 2, argv + 2);
     if (strcmp(cmd, "sweep") == 0) return cmd_sweep(argc - 2, argv + 2);
+    if (strcmp(cmd, "export") == 0) return cmd_export(argc - 2, argv + 2);
     fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);
     return EXIT_USAGE;
 }
