@@ -149,7 +149,8 @@ static const uint8_t rad__bc1_floor6[256] = {
 };
 
 #define RAD__BC1_BIG 0x7FFFFFFF
-#define RAD__BC1_PRE 32 /* cluster splits kept by the unquantised error */
+#define RAD__BC1_PRE 64 /* cluster splits kept by the unquantised error */
+#define RAD__BC1_SPLITS 969 /* 4-colour splits of 16 texels: C(19, 3) */
 #define RAD__BC1_TOPK 8 /* of those, refined by the error after optimal rounding */
 
 static const int rad__bc1_qmax[3] = {31, 63, 31};
@@ -609,28 +610,34 @@ static void rad__bc1_sort(const rad__bc1_enc *e, const float axis[3], int ord[16
     }
 }
 
-typedef struct rad__bc1_topk {
-    int n;
-    float err[RAD__BC1_PRE];
-    int split[RAD__BC1_PRE][3];
-} rad__bc1_topk;
-
-static void rad__bc1_topk_add(rad__bc1_topk *k, int cap, float err, int i, int j, int l)
+/* Moves the k largest of v[0..n) (with their codes) to the front, in no particular order
+ * (quickselect with a middle pivot: deterministic). */
+static void rad__bc1_select(float *v, uint16_t *code, int n, int k)
 {
-    int p;
-    if (k->n == cap && err >= k->err[cap - 1]) return;
-    p = k->n < cap ? k->n++ : cap - 1;
-    while (p > 0 && k->err[p - 1] > err) {
-        k->err[p] = k->err[p - 1];
-        k->split[p][0] = k->split[p - 1][0];
-        k->split[p][1] = k->split[p - 1][1];
-        k->split[p][2] = k->split[p - 1][2];
-        p--;
+    int lo = 0, hi = n - 1;
+    if (k >= n) return;
+    while (lo < hi) {
+        float pivot = v[(lo + hi) / 2];
+        int i = lo, j = hi;
+        while (i <= j) {
+            while (v[i] > pivot) i++;
+            while (v[j] < pivot) j--;
+            if (i <= j) {
+                float tv = v[i];
+                uint16_t tc = code[i];
+                v[i] = v[j];
+                code[i] = code[j];
+                v[j] = tv;
+                code[j] = tc;
+                i++;
+                j--;
+            }
+        }
+        /* now v[lo..j] >= pivot >= v[i..hi] */
+        if (k - 1 <= j) hi = j;
+        else if (k - 1 >= i) lo = i;
+        else break;
     }
-    k->err[p] = err;
-    k->split[p][0] = i;
-    k->split[p][1] = j;
-    k->split[p][2] = l;
 }
 
 /* Cluster fit. The non-zero texels sorted along the axis are split into consecutive runs
@@ -642,19 +649,19 @@ static void rad__bc1_topk_add(rad__bc1_topk *k, int cap, float err, int i, int j
  *     N = 9n s1 - 18(i + j + l) s2 + 9 T.T aa,  D = aa bb - ab^2;
  *   3-colour, runs [0,i) [i,j) [j,n): u = P[i] + P[j], aa = 3i + j, bb = 4n - i - 3j,
  *     ab = j - i (x4): N = 4n s1 - 4(i + j) s2 + 4 T.T aa,  D = aa bb - ab^2.
- * No division unless a split enters the list. The best pre splits are then ranked by their
- * exact error after optimal rounding (fixed selectors, from the prefix sums), and the best
- * keep of those are re-selected and refined; *best is updated when one beats it. */
+ * The pre splits with the largest R are re-ranked by their exact error after optimal rounding
+ * (fixed selectors, group sums straight from the prefix sums), and the best keep of those are
+ * re-selected and refined; *best is updated when one beats it. (Refining the 8 best by the
+ * unquantised error alone gave 0.5% higher RMSE: good splits often round badly.) */
 static void rad__bc1_cluster(const rad__bc1_enc *e, const float axis[3], int three, int pre,
                              int keep, int radius, rad__bc1_cand *best)
 {
     double px[17][3], T[3], tt;
-    int pi[17][3], ord[16], n = e->nz, i, j, l, ch, t, nk = 0;
-    rad__bc1_topk top;
+    int pi[17][3], ord[16], n = e->nz, i, j, l, ch, t, nk = 0, m = 0;
+    float rv[RAD__BC1_SPLITS];
+    uint16_t code[RAD__BC1_SPLITS];
     rad__bc1_cand kc[RAD__BC1_TOPK];
     int64_t ke[RAD__BC1_TOPK];
-    double thr = 0.0; /* the pre-th best R so far (0 until the list is full) */
-    top.n = 0;
     rad__bc1_sort(e, axis, ord);
     for (ch = 0; ch < 3; ch++) {
         px[0][ch] = 0.0;
@@ -676,9 +683,9 @@ static void rad__bc1_cluster(const rad__bc1_enc *e, const float axis[3], int thr
                 double s1 = v0 * v0 + v1 * v1 + v2 * v2;
                 double s2 = T[0] * v0 + T[1] * v1 + T[2] * v2;
                 double N = 4.0 * n * s1 - 4.0 * (i + j) * s2 + 4.0 * tt * aa;
-                if (D > 0 && N > thr * D) {
-                    rad__bc1_topk_add(&top, pre, (float)(-N / D), i, j, n);
-                    if (top.n == pre) thr = -(double)top.err[pre - 1];
+                if (D > 0) {
+                    rv[m] = (float)(N / D);
+                    code[m++] = (uint16_t)(i | (j << 5) | (n << 10));
                 }
                 continue;
             }
@@ -689,15 +696,17 @@ static void rad__bc1_cluster(const rad__bc1_enc *e, const float axis[3], int thr
                 int aa = 5 * i + 3 * j + l, bb = 9 * n - i - 3 * j - 5 * l, ab = 2 * (l - i);
                 int D = aa * bb - ab * ab;
                 double N = 9.0 * n * s1 - 18.0 * (i + j + l) * s2 + 9.0 * tt * aa;
-                if (D > 0 && N > thr * D) {
-                    rad__bc1_topk_add(&top, pre, (float)(-N / D), i, j, l);
-                    if (top.n == pre) thr = -(double)top.err[pre - 1];
+                if (D > 0) {
+                    rv[m] = (float)(N / D);
+                    code[m++] = (uint16_t)(i | (j << 5) | (l << 10));
                 }
             }
         }
     }
+    rad__bc1_select(rv, code, m, pre);
+    if (m > pre) m = pre;
     /* rank by the error after optimal rounding */
-    for (t = 0; t < top.n; t++) {
+    for (t = 0; t < m; t++) {
         static const int run_sel[2][4] = {{0, 2, 3, 1}, {0, 2, 1, 1}};
         rad__bc1_groups g;
         rad__bc1_cand c;
@@ -705,9 +714,9 @@ static void rad__bc1_cluster(const rad__bc1_enc *e, const float axis[3], int thr
         int64_t err;
         int bound[5], r, p;
         bound[0] = 0;
-        bound[1] = top.split[t][0];
-        bound[2] = top.split[t][1];
-        bound[3] = top.split[t][2];
+        bound[1] = code[t] & 31;
+        bound[2] = (code[t] >> 5) & 31;
+        bound[3] = code[t] >> 10;
         bound[4] = n;
         memset(&g, 0, sizeof g);
         g.cnt[3] = 16 - n; /* zero texels on black (3-colour only: 4-colour has none) */
@@ -873,9 +882,7 @@ void rad__bc1_encode_block(const uint8_t rgb[48], int level, uint8_t block[8])
     }
     rad__bc1_axis(&e, mean, axis);
     /* zero-free blocks: 4-colour first (its level-0 start is exactly the baseline); blocks
-     * with zeros: 3-colour only, zeros on black (4-colour would need a black endpoint: tried,
-     * +1% on the exact decoder but -8% on NVIDIA, whose G interpolant is off by up to 5 levels
-     * at the large spreads that needs) */
+     * with zeros: 3-colour only, zeros on black (see bc1.h for why not 4-colour + black) */
     rad__bc1_fit0(&e, e.zmask != 0, mean, axis, &best);
     if (level >= 1) {
         rad__bc1_refine(&e, &best, 0, 8);

@@ -43,20 +43,27 @@ enum {
 /* Encoder levels. Every level: all-zero blocks -> 8 zero bytes; blocks whose non-zero texels
  * share one colour -> optimal single-colour tables (exact decoder, 2/3 point in 4-colour mode
  * and 1/2 point in 3-colour mode, the better of the two); blocks with zero texels -> 3-colour
- * mode, zero texels on selector 3 (black), the rest fitted with c0, c1 and their midpoint.
- * Each level also keeps the previous level's result as a candidate, so the error never grows
- * with the level (block by block), and level 0 never loses to the baseline on zero-free
- * blocks.
+ * mode only, zero texels on selector 3 (black), the rest fitted with c0, c1 and their
+ * midpoint (4-colour with a black endpoint would also keep zeros: it gained 1% on the exact
+ * decoder but lost 8% on NVIDIA, whose G interpolant is off by up to 5 levels at the large
+ * spreads it needs, so it is not used). Each level keeps the previous level's result as a
+ * candidate, so the error never grows with the level (block by block), and on zero-free
+ * blocks level 0 starts from exactly the baseline, so no level loses to it there.
  *  0: principal axis (PCA) range fit, nearest 5:6:5 rounding, then 2 iterations of
  *     least-squares endpoints given the selectors (re-rounded, re-selected, kept if better).
- *  1: + optimal rounding (both neighbouring 5:6:5 values of each float endpoint channel, best
- *     pair for the fixed selectors, then re-selection), iterated to convergence; zero-free
- *     blocks also try 3-colour mode (black usable by dark texels); blocks with zeros also try
- *     4-colour mode with one endpoint black.
- *  2: + cluster fit (libsquish style): every ordered split of the texels sorted along the
- *     principal axis into 4 (3 in 3-colour mode) clusters, least-squares endpoints for each,
- *     the best few refined as in level 1 with a wider rounding search, the axis re-derived
- *     from the best endpoints once, then a +-1 hill climb on the six 5:6:5 components. */
+ *  1: + optimal rounding: for the fixed selectors each channel takes the best of the 2x2
+ *     5:6:5 pairs bracketing the float endpoints (exact integer error), then re-selection,
+ *     iterated while the error drops; zero-free blocks also try 3-colour mode (black usable
+ *     by dark texels).
+ *  2: + cluster fit (libsquish style): every split of the texels sorted along the principal
+ *     axis into 4 consecutive runs (3 in 3-colour mode), least-squares endpoints for each in
+ *     closed form; the 64 best by that error are re-ranked by their exact error after optimal
+ *     rounding, the best 8 re-selected and refined as in level 1 with a 4x4 rounding search;
+ *     zero-free blocks also try a small 3-colour cluster fit; finally a hill climb moving each
+ *     channel's endpoint pair by -1..+1 jointly (8 neighbours, full re-selection).
+ * Measured (tests/test_bc1.c, one core of the dev machine): level 0 ~ 35, level 1 ~ 50-60,
+ * level 2 ~ 800 (blocks with zeros) to 1400 (zero-free smooth data) ms per megapixel; a
+ * 4096 x 4096 matrix at level 2 takes ~15-25 s on one core. */
 enum { RAD_BC1_LEVEL_FAST = 0, RAD_BC1_LEVEL_DEFAULT = 1, RAD_BC1_LEVEL_MAX = 2 };
 
 /* Decodes 16 texels into rgb[3*t + c], 8-bit units as float. */

@@ -20,7 +20,8 @@
 #define RAD__RO_MAXC 4u        /* channels supported (the sketch accumulators are on the stack) */
 /* Local-search work units per budget second: one unit is one table lookup or array move
  * (~4 ns: the table is mostly cache-resident along the path); a sketch distance counts
- * 1 + dim / 24 units. Calibrated on an AMD EPYC core (1 budget second ~ 1 s there). */
+ * 1 + dim / 64 units (dim a multiple of 64). Calibrated on an AMD EPYC core: 1 budget second
+ * took 0.3-0.9 s there. */
 #define RAD__RO_WORK_PER_S 2.4e8
 /* The perturbation phase also ends after this many failed kicks per patch in a row: on the
  * synthetic room the last improvement came after ~15 n kicks. */
@@ -43,6 +44,15 @@ static uint32_t rad__l1_u8(const uint8_t *a, const uint8_t *b, size_t len)
         }
         s += t;
     }
+    for (; k + 16 <= len; k += 16) {
+        uint32_t t = 0;
+        int j;
+        for (j = 0; j < 16; ++j) {
+            int d = (int)a[k + j] - (int)b[k + j];
+            t += (uint32_t)(d < 0 ? -d : d);
+        }
+        s += t;
+    }
 #else
     while (k + 32 <= len) {
         uint16_t acc[32];
@@ -59,26 +69,6 @@ static uint32_t rad__l1_u8(const uint8_t *a, const uint8_t *b, size_t len)
         for (j = 0; j < 32; ++j) s += acc[j];
     }
 #endif
-    for (; k < len; ++k) {
-        int d = (int)a[k] - (int)b[k];
-        s += (uint32_t)(d < 0 ? -d : d);
-    }
-    return s;
-}
-
-static uint32_t rad__l1_u16(const uint16_t *a, const uint16_t *b, size_t len)
-{
-    uint32_t s = 0;
-    size_t k = 0;
-    for (; k + 32 <= len; k += 32) {
-        uint32_t t = 0;
-        int j;
-        for (j = 0; j < 32; ++j) {
-            int d = (int)a[k + j] - (int)b[k + j];
-            t += (uint32_t)(d < 0 ? -d : d);
-        }
-        s += t;
-    }
     for (; k < len; ++k) {
         int d = (int)a[k] - (int)b[k];
         s += (uint32_t)(d < 0 ? -d : d);
@@ -290,14 +280,14 @@ static rad_result rad__curve_order(const rad_hooks *hooks, const rad__reorder_in
 typedef struct rad__metric {
     uint32_t n;
     const uint32_t *D;  /* exact table n x n (CHAIN), or NULL */
-    const uint16_t *f;  /* sketches n x dim (SKETCH) */
+    const uint8_t *f;   /* sketches n x dim (SKETCH) */
     size_t dim;
 } rad__metric;
 
 static uint32_t rad__md(const rad__metric *m, uint32_t a, uint32_t b)
 {
     if (m->D) return m->D[(size_t)a * m->n + b];
-    return rad__l1_u16(m->f + (size_t)a * m->dim, m->f + (size_t)b * m->dim, m->dim);
+    return rad__l1_u8(m->f + (size_t)a * m->dim, m->f + (size_t)b * m->dim, m->dim);
 }
 
 /* Transpose (T[i][k] = V[k][i], per channel), blocks of 32 rows of T. */
@@ -365,13 +355,13 @@ static void rad__mirror_task(void *vctx, size_t begin, size_t end)
 }
 
 /* Sketches: per patch, the row and the column averaged over groups of G consecutive patches
- * of the CURVE order, per channel, as round(16 * sum / G) in 16 bits (sub-level precision:
- * neighbouring rows of a good order differ by ~1 level). Layout: [row groups | column groups]
- * each g * C. A short last group weighs less, as its share of the true L1 does. */
+ * of the CURVE order, per channel, as round(sum / G) in 8 bits (keeping 4 more fractional
+ * bits in 16 changed the final cost by < 0.5% and ran the L1 5x slower). Layout: [row groups |
+ * column groups], each g * C. A short last group weighs less, as its share of the L1 does. */
 typedef struct rad__sk_ctx {
     const uint8_t *V;
     const uint32_t *curve;
-    uint16_t *f;
+    uint8_t *f;
     size_t n, C, G, g, dim;
 } rad__sk_ctx;
 
@@ -393,7 +383,7 @@ static void rad__sketch_task(void *vctx, size_t begin, size_t end)
         }
         for (i = 0; i < cnt; ++i)
             for (e = 0; e < gc; ++e)
-                c->f[(i0 + i) * c->dim + gc + e] = (uint16_t)((acc[i][e] * 16u + G / 2) / G);
+                c->f[(i0 + i) * c->dim + gc + e] = (uint8_t)((acc[i][e] + G / 2) / G);
         /* Rows. */
         for (i = 0; i < cnt; ++i) {
             const uint8_t *row = c->V + (i0 + i) * n * C;
@@ -404,7 +394,7 @@ static void rad__sketch_task(void *vctx, size_t begin, size_t end)
                 for (ch = 0; ch < C; ++ch) acc[0][off + ch] += src[ch];
             }
             for (e = 0; e < gc; ++e)
-                c->f[(i0 + i) * c->dim + e] = (uint16_t)((acc[0][e] * 16u + G / 2) / G);
+                c->f[(i0 + i) * c->dim + e] = (uint8_t)((acc[0][e] + G / 2) / G);
         }
     }
 }
@@ -770,7 +760,7 @@ static void rad__ls_ils(rad__ls *s, uint32_t *save, uint32_t *seg)
         uint32_t C0 = s->tour[(p0 + b + 1) % m], Cend = s->tour[(p0 + b + c) % m];
         uint32_t d = s->tour[(p0 + b + c + 1) % m];
         memcpy(save, s->tour, m * sizeof *save);
-        s->work += m / 4 + 1;
+        s->work += m / 16 + b + c; /* a sequential copy is far cheaper than a lookup */
         s->len += (int64_t)rad__ls_d(s, a, C0) + rad__ls_d(s, Cend, B0) + rad__ls_d(s, Bend, d) -
                   rad__ls_d(s, a, B0) - rad__ls_d(s, Bend, C0) - rad__ls_d(s, Cend, d);
         /* a B C d -> a C B d */
@@ -794,7 +784,7 @@ static void rad__ls_ils(rad__ls *s, uint32_t *save, uint32_t *seg)
         stall++;
         memcpy(s->tour, save, m * sizeof *save);
         for (k = 0; k < m; ++k) s->pos[s->tour[k]] = k;
-        s->work += m / 2;
+        s->work += m / 8;
         s->len = before;
     }
 }
@@ -913,8 +903,7 @@ static rad_result rad__chain(const rad_hooks *hooks, int exact, const rad__reord
     size_t C = in->channels, len = (size_t)n * C;
     uint32_t *D = NULL, *nbr = NULL, *nd = NULL, *rem = NULL, *where = NULL, *dbuf = NULL;
     uint32_t *path = NULL, *best = NULL, *tour = NULL, *tpos = NULL, *queue = NULL;
-    uint16_t *f = NULL;
-    uint8_t *T = NULL, *vis = NULL, *inq = NULL;
+    uint8_t *f = NULL, *T = NULL, *vis = NULL, *inq = NULL;
     uint32_t starts[RAD__RO_STARTS];
     uint64_t best_len = UINT64_MAX;
     rad__metric m;
@@ -957,8 +946,8 @@ static rad_result rad__chain(const rad_hooks *hooks, int exact, const rad__reord
         sc.C = C;
         sc.G = (n + RAD_REORDER_SKETCH_GROUPS - 1) / RAD_REORDER_SKETCH_GROUPS;
         sc.g = (n + sc.G - 1) / sc.G;
-        sc.dim = 2 * sc.g * C;
-        f = (uint16_t *)rad__calloc(hooks, (size_t)n * sc.dim, sizeof *f);
+        sc.dim = (2 * sc.g * C + 63) & ~(size_t)63; /* zero padding: whole kernel blocks */
+        f = (uint8_t *)rad__calloc(hooks, (size_t)n * sc.dim, 1);
         if (!f) goto done;
         sc.f = f;
         rad__parallel_for(hooks, rad__sketch_task, &sc, (n + RAD__RO_SKB - 1) / RAD__RO_SKB);
@@ -1040,7 +1029,7 @@ static rad_result rad__chain(const rad_hooks *hooks, int exact, const rad__reord
     ls.qhead = 0;
     ls.qcount = 0;
     ls.work = 0;
-    ls.unit = exact ? 1u : 1u + (uint64_t)m.dim / 24u;
+    ls.unit = exact ? 1u : 1u + (uint64_t)m.dim / 64u;
     budget = in->time_budget_s > 0.0 && rad__isfinite(in->time_budget_s) ? in->time_budget_s : 1.0;
     budget *= RAD__RO_WORK_PER_S;
     ls.budget = budget >= 1.8e19 ? UINT64_MAX : (uint64_t)budget;

@@ -265,6 +265,94 @@ static void test_not_convergent(void)
     TEST_END();
 }
 
+static void test_point_and_spot(void)
+{
+    /* A 10 x 10 floor facing +y; a light at height 2 above (1, 0, 1). */
+    const float floor_q[12] = {-5, 0, -5, -5, 0, 5, 5, 0, 5, 5, 0, -5};
+    float pos[12], pts[3 * 4], nrm[3 * 4], E[3 * 4];
+    uint32_t idx[6], nv = 0, nt = 0, k;
+    rad_material m = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    rad_scene *s;
+    rad_light L;
+    rad_direct_desc dd;
+    const float xs[4] = {1.0f, 3.0f, -2.0f, 1.0f}, zs[4] = {1.0f, 1.0f, 4.0f, 1.9326153f}; /* last: 25 deg */
+    TEST_BEGIN("direct: point light irradiance I cos / r^2; spot cone; shadows; bad lights");
+    add_quad(pos, idx, &nv, &nt, floor_q);
+    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+    for (k = 0; k < 4; ++k) {
+        pts[3 * k] = xs[k];
+        pts[3 * k + 1] = 0.0f;
+        pts[3 * k + 2] = zs[k];
+        nrm[3 * k] = 0.0f;
+        nrm[3 * k + 1] = 1.0f;
+        nrm[3 * k + 2] = 0.0f;
+    }
+    memset(&L, 0, sizeof L);
+    L.type = RAD_LIGHT_POINT;
+    L.position[0] = 1.0f;
+    L.position[1] = 2.0f;
+    L.position[2] = 1.0f;
+    L.intensity[0] = 10.0f;
+    L.intensity[1] = 20.0f;
+    L.intensity[2] = 30.0f;
+    memset(&dd, 0, sizeof dd);
+    dd.lights = &L;
+    dd.light_count = 1;
+    CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_OK);
+    for (k = 0; k < 4; ++k) {
+        double dx = L.position[0] - xs[k], dy = 2.0, dz = L.position[2] - zs[k];
+        double r2 = dx * dx + dy * dy + dz * dz, cosv = dy / sqrt(r2);
+        CHECK_REL(E[3 * k], 10.0 * cosv / r2, 1e-5);
+        CHECK_REL(E[3 * k + 2], 30.0 * cosv / r2, 1e-5);
+    }
+    /* Spot pointing straight down, full inside 20 deg, zero outside 30 deg. */
+    L.type = RAD_LIGHT_SPOT;
+    L.direction[1] = -1.0f;
+    L.inner_angle_deg = 20.0f;
+    L.outer_angle_deg = 30.0f;
+    CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_OK);
+    CHECK_REL(E[0], 10.0 / 4.0, 1e-5); /* straight below: 0 deg */
+    CHECK(E[3] == 0.0f, "45 deg off axis must be dark, got %g", E[3]);
+    {
+        /* 25 deg: between the cones, smoothstep falloff t^2 (3 - 2t) */
+        double r2 = 4.0 + 0.9326153 * 0.9326153, c25 = cos(25.0 * 3.14159265358979 / 180.0);
+        double t = (c25 - cos(30.0 * 3.14159265358979 / 180.0)) /
+                   (cos(20.0 * 3.14159265358979 / 180.0) - cos(30.0 * 3.14159265358979 / 180.0));
+        CHECK_REL(E[9], 10.0 * c25 / r2 * t * t * (3.0 - 2.0 * t), 1e-4);
+    }
+    rad_scene_destroy(s);
+    /* A blocker between the light and the point casts a shadow. */
+    {
+        const float blk[12] = {0.5f, 1, 0.5f, 1.5f, 1, 0.5f, 1.5f, 1, 1.5f, 0.5f, 1, 1.5f};
+        nv = nt = 0;
+        {
+            float pos2[24];
+            uint32_t idx2[12];
+            add_quad(pos2, idx2, &nv, &nt, floor_q);
+            add_quad(pos2, idx2, &nv, &nt, blk);
+            s = make_scene(pos2, nv, idx2, nt, NULL, &m, 1);
+        }
+        L.type = RAD_LIGHT_POINT;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_OK);
+        CHECK(E[0] == 0.0f, "shadowed point lit: %g", E[0]);
+        CHECK(E[3] > 0.0f, "unshadowed point dark");
+        dd.visibility = RAD_VISIBILITY_NONE;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_OK);
+        CHECK(E[0] > 0.0f, "no-visibility mode still shadows");
+        dd.visibility = RAD_VISIBILITY_DEFAULT;
+        L.intensity[1] = -1.0f;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_ERROR_BAD_LIGHT);
+        L.intensity[1] = NAN;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_ERROR_BAD_LIGHT);
+        L.intensity[1] = 1.0f;
+        L.type = RAD_LIGHT_SPOT;
+        L.direction[1] = 0.0f;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_ERROR_BAD_LIGHT);
+        rad_scene_destroy(s);
+    }
+    TEST_END();
+}
+
 int main(void)
 {
     memset(&g_hooks, 0, sizeof g_hooks);
@@ -274,5 +362,6 @@ int main(void)
     furnace(0.5, 0.005);
     furnace(0.9, 0.005);
     test_not_convergent();
+    test_point_and_spot();
     return TEST_EXIT();
 }

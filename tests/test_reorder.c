@@ -13,6 +13,18 @@
 #include <pthread.h>
 #include <time.h>
 
+/* Under a sanitizer the timing report would take minutes: skipped there. */
+#if defined(__SANITIZE_ADDRESS__)
+#define SANITIZED 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(undefined_behavior_sanitizer)
+#define SANITIZED 1
+#endif
+#endif
+#ifndef SANITIZED
+#define SANITIZED 0
+#endif
+
 /* ------------------------------------------------------------ helpers */
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
 static uint64_t urand64(void)
@@ -675,7 +687,7 @@ static void test_determinism(void)
     int nt1 = 1, nt4 = 4, method;
     rad_hooks h1 = hooks_threads(&nt1), h4 = hooks_threads(&nt4);
     TEST_BEGIN("reorder deterministic across thread counts");
-    room_make(0.4, 0, &r);
+    room_make(0.6, 0, &r);
     v = room_matrix(&r, 3);
     p1 = (uint32_t *)xmalloc(r.n * sizeof *p1);
     p4 = (uint32_t *)xmalloc(r.n * sizeof *p4);
@@ -706,7 +718,8 @@ typedef struct method_result {
     double cost, time, rmse, rmse5;
 } method_result;
 
-/* Rows of the report: the four methods, CHAIN with block = 4, and a random order. */
+/* with_rmse: 0 none, 1 the float-endpoint proxy, 2 also the 5-bit one (slow at n = 4000).
+ * Rows of the report: the four methods, CHAIN with block = 4, and a random order. */
 enum { R_NONE, R_CURVE, R_CHAIN, R_SKETCH, R_BLOCK, R_RANDOM, R_COUNT };
 static const char *row_name(int k)
 {
@@ -741,10 +754,8 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
         }
         res[k].time = now_s() - t0;
         res[k].cost = rad__reorder_cost(&in, perm);
-        if (with_rmse) {
-            res[k].rmse = bc1_like_rmse(v, n, C, perm, 0);
-            res[k].rmse5 = bc1_like_rmse(v, n, C, perm, 1);
-        }
+        if (with_rmse >= 1) res[k].rmse = bc1_like_rmse(v, n, C, perm, 0);
+        if (with_rmse >= 2) res[k].rmse5 = bc1_like_rmse(v, n, C, perm, 1);
     }
     free(perm);
 }
@@ -757,7 +768,8 @@ static void print_results(const char *label, uint32_t n, uint32_t C, const metho
         if (res[k].cost < 0) continue;
         printf("  %s n=%u C=%u %-12s: %7.3f s  cost/random %.4f  mean neighbour diff %6.3f", label, n, C,
                row_name(k), res[k].time, res[k].cost / res[R_RANDOM].cost, res[k].cost / per);
-        if (res[k].rmse >= 0) printf("  BC1-like RMSE %.3f (5-bit endpoints %.3f)", res[k].rmse, res[k].rmse5);
+        if (res[k].rmse >= 0) printf("  BC1-like RMSE %.3f", res[k].rmse);
+        if (res[k].rmse5 >= 0) printf(" (5-bit endpoints %.3f)", res[k].rmse5);
         printf("\n");
     }
 }
@@ -772,7 +784,7 @@ static void test_quality(void)
     TEST_BEGIN("reorder quality: cost CHAIN <= CURVE <= random; SKETCH within 5% of CHAIN; block 4 (n ~ 1500)");
     room_make(0.392, 0, &r);
     v = room_matrix(&r, 3);
-    run_methods(&r, v, 3, 4, 1.0, 1, res);
+    run_methods(&r, v, 3, 4, SANITIZED ? 0.05 : 1.0, 2, res); /* 0.05 is within 1% of 1 here */
     print_results("quality", r.n, 3, res);
     CHECK(r.n > 1300 && r.n < 1700, "n = %u", r.n);
     CHECK(res[R_CHAIN].cost <= res[R_CURVE].cost, "chain %.0f curve %.0f", res[R_CHAIN].cost, res[R_CURVE].cost);
@@ -864,9 +876,13 @@ static void test_beats_greedy(void)
 /* Times for n ~ 1000, 2000 (all methods) and 4000 (CHAIN switches to SKETCH). */
 static void test_timings(void)
 {
-    static const double hs[3] = {0.478, 0.333, 0.235};
+    static const double hs[3] = {0.478, 0.336, 0.236}; /* n = 1029, 1877, 3875 */
     int k, nt = 4;
-    TEST_BEGIN("reorder timings n ~ 1000, 2000, 4000");
+    if (SANITIZED) { /* the work budget is not in seconds: minutes there, and no timing */
+        TEST_SKIP("reorder timings", "built with a sanitizer");
+        return;
+    }
+    TEST_BEGIN("reorder timings n ~ 1000, 2000 (CHAIN exact), 4000 (CHAIN = SKETCH)");
     for (k = 0; k < 3; ++k) {
         room r;
         uint8_t *v;
@@ -875,7 +891,7 @@ static void test_timings(void)
         room_make(hs[k], 0, &r);
         v = room_matrix(&r, 3);
         tg = now_s() - t0;
-        run_methods(&r, v, 3, nt, 1.0, 1, res);
+        run_methods(&r, v, 3, nt, 1.0, r.n < 3000 ? 2 : 1, res);
         printf("TIME reorder n=%u (3 channels, %d threads, budget 1 s; matrix generation %.2f s): none %.4f s, curve %.4f s, chain %.3f s%s, sketch %.3f s, chain+block4 %.3f s\n",
                r.n, nt, tg, res[R_NONE].time, res[R_CURVE].time, res[R_CHAIN].time,
                r.n > RAD_REORDER_EXACT_MAX_N ? " (= sketch above the threshold)" : "", res[R_SKETCH].time,

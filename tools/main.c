@@ -479,7 +479,7 @@ static const char *bake_help =
     "  --threshold T           bc1: outliers kept exact: VALUE, entries:F, energy:F or none\n"
     "                          (default entries:0.005)\n"
     "  --reorder R             bc1: none|curve|chain|sketch|default (default: chain, sketch for large n)\n"
-    "  --quality Q             bc1: encoder level 0..2 (default 2)\n"
+    "  --quality Q             bc1: encoder level 0..2 (default 1; 2 is ~20x slower for ~4% less error)\n"
     "  --keep-float            bc1: also keep the float S in the file\n"
     "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
     "  --threads N             worker threads (default: all cores)\n"
@@ -547,7 +547,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
     o->keep_f = 1;
     o->visibility = default_visibility();
     o->comp.reorder = RAD_REORDER_DEFAULT;
-    o->comp.quality = 2;
+    o->comp.quality = 1;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
