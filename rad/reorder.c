@@ -4,10 +4,13 @@
  * (sum of L1 differences between neighbouring rows and neighbouring columns) is the length of
  * a path through the patches under d(a,b) = |row a - row b|_1 + |col a - col b|_1, so we solve
  * that travelling-salesman path: greedy nearest-neighbour chain (several starts when the
- * exact table is at hand), then 2-opt and Or-opt with k-nearest neighbour lists and a work
- * budget. The open path is handled as a cycle through a dummy node at distance 0 from all.
- * CHAIN uses exact distances (an n x n table); SKETCH the L1 between short summaries of each
- * row and column. See shared/notes/reorder.md for the measurements behind the choices. */
+ * exact table is at hand), 2-opt and Or-opt with k-nearest neighbour lists, then an iterated
+ * local search (local double-bridge kicks) for the rest of a work budget. The open path is a
+ * cycle through a dummy node at distance 0 from all. CHAIN uses exact distances (an n x n
+ * table); SKETCH the L1 between short summaries of each row and column. Optionally (block),
+ * patches are then regrouped for a b x b block codec. Everything is deterministic: parallel
+ * loops only fill disjoint slots, choices are serial with ties to the smaller id, and the
+ * budget is counted in operations, not read from a clock. See shared/notes/reorder.md. */
 #include "reorder.h"
 
 #include <stdlib.h>

@@ -16,8 +16,8 @@
  *  CURVE  cheap default: axis class (0..5), then a 3D Hilbert curve on the position
  *         (2^10 per axis over the common bounding box); O(n log n)
  *  CHAIN  best: nearest-neighbour chain on exact [row | column] L1 distances of the 8-bit
- *         matrix, then 2-opt + Or-opt; O(n^3 channels) for the distance table;
- *         n > RAD_REORDER_EXACT_MAX_N runs SKETCH instead
+ *         matrix, then 2-opt + Or-opt and an iterated local search within time_budget_s;
+ *         O(n^3 channels) for the distance table; n > RAD_REORDER_EXACT_MAX_N runs SKETCH
  *  SKETCH the same chain and local search on sketches: each row and each column averaged
  *         over groups of consecutive columns in the CURVE order (RAD_REORDER_SKETCH_GROUPS
  *         groups); O(n^2 (channels + dim)) */
@@ -26,7 +26,9 @@
  * matrix (28 MB at n = 2048, 3 channels) and costs ~n^3 channels byte operations; above this
  * n it switches to SKETCH. */
 #define RAD_REORDER_EXACT_MAX_N 2048u
-/* Groups per half-sketch per channel: a sketch has 2 * channels * min(n, 64) entries. */
+/* Groups per half-sketch per channel: a sketch has 2 * channels * min(n, 64) bytes (padded to
+ * a multiple of 64: 384 for RGB); O(n^2 dim) for the neighbour lists. 32 cost +0.4%, 128
+ * -0.2% on the synthetic room at n = 3875. */
 #define RAD_REORDER_SKETCH_GROUPS 64u
 #define RAD_REORDER_MAX_BLOCK 16u
 
@@ -37,20 +39,24 @@ typedef struct rad__reorder_input {
     const uint8_t *values;  /* the 8-bit log-scaled matrix, n*n*channels, row-major, channels
                                interleaved; may be NULL for NONE and CURVE */
     uint32_t channels;      /* >= 1 (1 or 3 in practice) */
-    double time_budget_s;   /* work allowed for the 2-opt/Or-opt refinement, in approximate
-                               seconds of one core (counted in distance evaluations, not read
-                               from a clock, so the result is deterministic); <= 0: 1 s */
+    double time_budget_s;   /* work allowed for the local search (2-opt/Or-opt, then kicks), in
+                               approximate seconds of one core (counted in distance
+                               evaluations, not read from a clock, so the result is
+                               deterministic; ~0.3-0.9 s per budget second measured; the kicks
+                               also stop after 32 n failures in a row). <= 0: 1 s. 0.05 came
+                               within 0.1% (CHAIN) / 0.7% (SKETCH) of 1 at n = 1476 */
     uint32_t block;         /* CHAIN/SKETCH only. 0 or 1 (default): the path objective alone.
                                b >= 2 (4 for BC1/BC4): afterwards regroup the patches among the
                                aligned groups of b positions so that each group is alike, which
-                               is all a b x b block codec sees (BC1-like RMSE -9% on the
-                               synthetic room, neighbour cost +15%); <= RAD_REORDER_MAX_BLOCK */
+                               is all a b x b block codec sees. Synthetic room n = 1476: the
+                               per-channel 4-level proxy -9%, rad's BC1 encoder (level 1,
+                               exact decoder) -2.7%, neighbour cost +21%. <= MAX_BLOCK */
 } rad__reorder_input;
 
 /* Fills perm (n entries, perm[new] = old). Deterministic for a given input, whatever the
  * parallel_for hook does. Errors: INVALID_ARGUMENT (NULL in/perm, unknown method, axis > 5;
- * for CHAIN/SKETCH: values NULL, channels not 1..4, block > 16), NONFINITE (NaN/Inf position), LIMIT (n*n*channels
- * overflows size_t), OUT_OF_MEMORY. n = 0 is a no-op. */
+ * for CHAIN/SKETCH: values NULL, channels not 1..4, block > 16), NONFINITE (NaN/Inf
+ * position), LIMIT (n*n*channels overflows size_t), OUT_OF_MEMORY. n = 0 is a no-op. */
 rad_result rad__reorder(const rad_hooks *hooks, int method, const rad__reorder_input *in,
                         uint32_t *perm);
 

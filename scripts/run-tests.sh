@@ -5,7 +5,7 @@ set -u
 dir=${1:-build/tests}
 pass=0; fail=0; skip=0
 log=$(mktemp)
-for t in "$dir"/test_* "$dir"/*.sh; do
+for t in "$dir"/test_*; do
     [ -e "$t" ] || continue
     [ -x "$t" ] || continue
     echo "== $(basename "$t")"

@@ -48,8 +48,16 @@ for f in '"patches":' '"bytes_s":' '"timings":' '"form_factors":' '"bounces":"in
     check "cli: bake --json has $f" grep -q "$f" "$tmp/bake.json"
 done
 check "cli: bake --json is one valid JSON object" python3 -c "import json,sys; json.load(open('$tmp/bake.json'))"
+if "$RAD" --version | grep -q ' images'; then
+    images=(--image "$tmp/i.png" --image "$tmp/i.hdr")
+else
+    images=()
+    echo "SKIP cli: image output: this build has no stb_image_write (HAVE_STB=0)"
+    expect_exit "cli: --image without image support is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --image "$tmp/x.png"
+    one_line_error "cli: --image without image support gives a one-line message"
+fi
 expect_exit "cli: relight with a point light, CSV and images" 0 "$RAD" relight "$tmp/c.radb" \
-    --light point:278,400,279:50000,50000,50000 --patch-csv "$tmp/p.csv" --image "$tmp/i.png" --image "$tmp/i.hdr" \
+    --light point:278,400,279:50000,50000,50000 --patch-csv "$tmp/p.csv" "${images[@]}" \
     --width 64 --height 64 --spp 1 --json
 cp "$tmp/out" "$tmp/relight.json"
 check "cli: relight --json is valid JSON with timings and patches" python3 -c "
@@ -59,14 +67,43 @@ check "cli: patch CSV has one row per patch" python3 -c "
 import json,csv; n=json.load(open('$tmp/relight.json'))['patches']; rows=list(csv.reader(open('$tmp/p.csv')))[1:]
 assert len(rows)==n, (len(rows), n); assert all(len(r)==14 for r in rows)
 assert sum(float(r[8]) for r in rows) > 0 and sum(float(r[11]) for r in rows) > 0"
-check "cli: PNG written" bash -c "head -c 8 '$tmp/i.png' | od -An -tx1 | grep -q '89 50 4e 47'"
-check "cli: HDR written" bash -c "head -c 10 '$tmp/i.hdr' | grep -q '#?RADIANCE'"
+if [ ${#images[@]} -gt 0 ]; then
+    check "cli: PNG written" bash -c "head -c 8 '$tmp/i.png' | od -An -tx1 | grep -q '89 50 4e 47'"
+    check "cli: HDR written" bash -c "head -c 10 '$tmp/i.hdr' | grep -q '#?RADIANCE'"
+fi
 expect_exit "cli: bad light spec is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light point:1,2:3
 expect_exit "cli: negative light intensity is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light point:1,2,3:-1,1,1
 expect_exit "cli: unavailable backend is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --backend vk
 one_line_error "cli: unavailable backend gives a one-line message"
 expect_exit "cli: info --json" 0 "$RAD" info "$tmp/c.radb" --json
 check "cli: info --json valid" python3 -c "import json; d=json.load(open('$tmp/out')); assert d['patches']>0"
+
+# The compressed format: bake, info, relight, export; CSV rows stay in patch order.
+expect_exit "cli: bake --format bc1" 0 "$RAD" bake cornell --patches 300 --format bc1 -o "$tmp/b.radb" --json --quiet
+check "cli: bc1 bake --json reports bytes per element < 1" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['format']=='bc1' and 0 < d['bytes_per_element'] < 1.0, d"
+expect_exit "cli: info on a bc1 bake" 0 "$RAD" info "$tmp/b.radb"
+check "cli: info shows bytes/element against float F and S" grep -q "bytes/element (float F: 4, float RGB S: 12)" "$tmp/out"
+expect_exit "cli: relight a bc1 bake" 0 "$RAD" relight "$tmp/b.radb" --patch-csv "$tmp/pb.csv" --json
+check "cli: relight uses the bc1 matrix" grep -q '"matrix":"bc1"' "$tmp/out"
+expect_exit "cli: relight the float bake with emitters" 0 "$RAD" relight "$tmp/c.radb" --patch-csv "$tmp/pf.csv"
+check "cli: bc1 CSV rows are in the original patch order, values within 5% of float" python3 -c "
+import csv, math
+a=list(csv.reader(open('$tmp/pf.csv')))[1:]; b=list(csv.reader(open('$tmp/pb.csv')))[1:]
+assert len(a)==len(b)
+for x,y in zip(a,b): assert x[:8]==y[:8], (x[:8], y[:8])
+num=sum((float(x[k])-float(y[k]))**2 for x,y in zip(a,b) for k in (11,12,13)); den=sum(float(x[k])**2 for x in a for k in (11,12,13))
+assert math.sqrt(num/den) < 0.05, math.sqrt(num/den)"
+expect_exit "cli: export --dds" 0 "$RAD" export "$tmp/b.radb" --dds "$tmp/b.dds"
+check "cli: DDS has the DXT1 header" python3 -c "
+d=open('$tmp/b.dds','rb').read(); import struct
+assert d[:4]==b'DDS ' and d[84:88]==b'DXT1'; h,w=struct.unpack('<II', d[12:20]); assert h==w and h%4==0 and len(d)==128+(h//4)*(w//4)*8"
+expect_exit "cli: export --png without the float S is an error (1)" 1 "$RAD" export "$tmp/b.radb" --png "$tmp/b.png"
+if "$RAD" --version | grep -q ' images'; then
+    expect_exit "cli: export --png --decoded" 0 "$RAD" export "$tmp/b.radb" --png "$tmp/b.png" --decoded
+fi
+expect_exit "cli: export of a float bake is an error (1)" 1 "$RAD" export "$tmp/c.radb" --dds "$tmp/c.dds"
+expect_exit "cli: bad --format is a usage error (2)" 2 "$RAD" bake cornell -o "$tmp/x.radb" --format jpeg
 
 # viewfactor on an OBJ of two parallel unit squares one unit apart: F = 0.19982.
 cat >"$tmp/sq.obj" <<'OBJ'

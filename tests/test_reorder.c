@@ -782,11 +782,12 @@ static void test_quality(void)
     uint8_t *v;
     method_result res[R_COUNT];
     TEST_BEGIN("reorder quality: cost CHAIN <= CURVE <= random; SKETCH within 5% of CHAIN; block 4 (n ~ 1500)");
-    room_make(0.392, 0, &r);
+    /* n = 1476; under a sanitizer (no vectorised L1, 10x slower) n = 700 and a small budget */
+    room_make(SANITIZED ? 0.55 : 0.392, 0, &r);
     v = room_matrix(&r, 3);
-    run_methods(&r, v, 3, 4, SANITIZED ? 0.05 : 1.0, 2, res); /* 0.05 is within 1% of 1 here */
+    run_methods(&r, v, 3, 4, SANITIZED ? 0.05 : 1.0, 2, res);
     print_results("quality", r.n, 3, res);
-    CHECK(r.n > 1300 && r.n < 1700, "n = %u", r.n);
+    CHECK(SANITIZED || (r.n > 1300 && r.n < 1700), "n = %u", r.n);
     CHECK(res[R_CHAIN].cost <= res[R_CURVE].cost, "chain %.0f curve %.0f", res[R_CHAIN].cost, res[R_CURVE].cost);
     CHECK(res[R_CURVE].cost <= res[R_RANDOM].cost, "curve %.0f random %.0f", res[R_CURVE].cost, res[R_RANDOM].cost);
     CHECK(res[R_SKETCH].cost <= 1.05 * res[R_CHAIN].cost, "sketch %.0f chain %.0f", res[R_SKETCH].cost,

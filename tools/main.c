@@ -1653,7 +1653,21 @@ int main(int argc, char **argv)
         return 0;
     }
     if (strcmp(cmd, "--version") == 0) {
-        printf("rad %d.%d.%d\n", RAD_VERSION_MAJOR, RAD_VERSION_MINOR, RAD_VERSION_PATCH);
+        int b;
+        printf("rad %d.%d.%d\nfeatures:", RAD_VERSION_MAJOR, RAD_VERSION_MINOR, RAD_VERSION_PATCH);
+#ifdef RAD_HAVE_EMBREE
+        printf(" embree");
+#endif
+#ifdef RAD_HAVE_BLAS
+        printf(" blas");
+#endif
+#ifdef RAD_HAVE_STB
+        printf(" images");
+#endif
+        printf("\nbackends:");
+        for (b = RAD_BACKEND_CPU; b <= RAD_BACKEND_CL; ++b)
+            if (rad_backend_compiled(b)) printf(" %s", rad_backend_name(b));
+        printf("\n");
         return 0;
     }
     if (strcmp(cmd, "bake") == 0) return cmd_bake(argc - 2, argv + 2);
