@@ -215,6 +215,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
         in.axis = b->patches.axis;
         in.values = q;
         in.channels = 3;
+        in.block = 4;
         r = rad__reorder(&b->hooks, reorder, &in, c->perm);
         if (r) goto fail;
         if (!rad__perm_valid(n, c->perm)) { r = RAD_ERROR_INVALID_ARGUMENT; goto fail; }

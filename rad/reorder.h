@@ -48,9 +48,10 @@ typedef struct rad__reorder_input {
     uint32_t block;         /* CHAIN/SKETCH only. 0 or 1 (default): the path objective alone.
                                b >= 2 (4 for BC1/BC4): afterwards regroup the patches among the
                                aligned groups of b positions so that each group is alike, which
-                               is all a b x b block codec sees. Synthetic room n = 1476: the
-                               per-channel 4-level proxy -9%, rad's BC1 encoder (level 1,
-                               exact decoder) -2.7%, neighbour cost +21%. <= MAX_BLOCK */
+                               is all a b x b block codec sees. Synthetic room n = 1476, RMSE
+                               vs block 0: rad's BC1 encoder level 1 -2.7%, level 2 -4.4%
+                               (exact decoder; the per-channel 4-level proxy -9%); neighbour
+                               cost +21%. <= RAD_REORDER_MAX_BLOCK */
 } rad__reorder_input;
 
 /* Fills perm (n entries, perm[new] = old). Deterministic for a given input, whatever the
