@@ -58,14 +58,15 @@ ifeq ($(HAVE_EMBREE),1)
 EXT_SRC += $(wildcard ext/embree/*.c)
 endif
 TOOL_SRC := $(filter-out tools/main.c tools/embed.c,$(wildcard tools/*.c))
-TEST_SRC := $(wildcard tests/test_*.c)
-TEST_SH := $(wildcard tests/*.sh)
+TEST_SRC := $(wildcard tests/test_*.c tests/*/test_*.c)
+TEST_SH := $(wildcard tests/test_*.sh tests/*/test_*.sh)
 
 CORE_OBJ := $(CORE_SRC:%.c=$(BUILD)/obj/%.o)
 BACKEND_OBJ := $(BACKEND_SRC:%.c=$(BUILD)/obj/%.o)
 EXT_OBJ := $(EXT_SRC:%.c=$(BUILD)/obj/%.o)
 TOOL_OBJ := $(TOOL_SRC:%.c=$(BUILD)/obj/%.o) $(BUILD)/obj/cornell_data.o
-TEST_BIN := $(TEST_SRC:tests/%.c=$(BUILD)/tests/%) $(TEST_SH:tests/%=$(BUILD)/tests/%)
+TEST_BIN := $(foreach t,$(TEST_SRC),$(BUILD)/tests/$(basename $(notdir $(t)))) \
+            $(foreach t,$(TEST_SH),$(BUILD)/tests/$(notdir $(t)))
 
 LIB := $(BUILD)/librad.a
 TOOLLIB := $(BUILD)/libradtools.a
@@ -147,11 +148,15 @@ $(TOOLLIB): $(TOOL_OBJ)
 $(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
-$(BUILD)/tests/%: tests/%.c tests/test.h $(TOOLLIB) $(LIB)
+# Test programs live in tests/ or one folder below (tests/numerics/, tests/bad/, ...);
+# each builds to build/tests/<name>. Scripts are copied there and run from the repo root.
+vpath test_%.c tests $(wildcard tests/*/)
+vpath test_%.sh tests $(wildcard tests/*/)
+$(BUILD)/tests/test_%: test_%.c tests/test.h $(TOOLLIB) $(LIB)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
 
-$(BUILD)/tests/%.sh: tests/%.sh
+$(BUILD)/tests/test_%.sh: test_%.sh
 	@mkdir -p $(dir $@)
 	cp $< $@
 	chmod +x $@

@@ -1330,7 +1330,7 @@ static const char *sweep_help =
     "  --shift LIST        e.g. 8,12,16 (default 8)\n"
     "  --threshold LIST    e.g. entries:0.005,energy:0.5,none (default entries:0.005)\n"
     "  --reorder LIST      e.g. none,curve,chain (default chain)\n"
-    "  --quality LIST      e.g. 0,1,2 (default 2)\n"
+    "  --quality LIST      e.g. 0,1,2 (default 1)\n"
     "  --light SPEC        as in rad relight (default: the scene's emitters)\n"
     "  --repeat N          multiplies timed per setting (default 11)\n"
     "  --csv FILE          write the table as CSV\n"
@@ -1375,7 +1375,7 @@ static int cmd_sweep(int argc, char **argv)
     strcpy(shifts[0], "12");
     strcpy(thresholds[0], "entries:0.005");
     strcpy(reorders[0], "chain");
-    strcpy(qualities[0], "2");
+    strcpy(qualities[0], "1");
     for (i = 0; i < argc; ++i) {
         const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(o, "--shift") == 0) {
