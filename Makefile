@@ -160,3 +160,7 @@ $(BUILD)/tests/test_%.sh: test_%.sh
 	@mkdir -p $(dir $@)
 	cp $< $@
 	chmod +x $@
+
+# ---------------------------------------------------------------- fuzzing (clang libFuzzer)
+#   make fuzz FUZZ_SECONDS=N   (tests/fuzz/fuzz.mk; make fuzz-quick is the CI variant)
+include tests/fuzz/fuzz.mk

@@ -50,12 +50,26 @@ static int rad__report(const rad_bake_desc *d, const char *stage, double f)
     return d->progress ? d->progress(stage, f, d->progress_user) : 0;
 }
 
-/* Peak bytes of the matrix stages for n patches: F (float) + S (3 float planes) + the
- * transfer's double scratch (3 matrices, see transfer.c). */
-static int rad__estimate_memory(uint32_t n, uint64_t *bytes)
+/* Bytes already held when the matrices are allocated: the scene copy with its BVH (about
+ * 2 nodes of 32 bytes and 36 bytes of vertices per triangle) and the patch arrays. */
+static double rad__held_bytes(const rad_bake *b)
 {
-    double nn = (double)n * (double)n;
-    double b = nn * (4.0 + 12.0 + 24.0);
+    const rad__patches *p = &b->patches;
+    double tris = (double)b->scene->tri_count, verts = p->piece_vbegin ? (double)p->piece_vbegin[p->piece_count] : 0.0;
+    return tris * (36.0 + 12.0 + 4.0 + 4.0 + 4.0 + 36.0 + 64.0) + (double)p->n * (13.0 * 4.0 + 4.0 + 1.0 + 12.0 + 12.0) +
+           (double)p->piece_count * (4.0 + 12.0 + 4.0) + verts * 12.0 + (double)p->sample_count * 28.0 +
+           (double)p->dims[0] * p->dims[1] * p->dims[2] / 8.0;
+}
+
+/* Peak bytes of the matrix stages for n patches: F (float) + S (3 float planes) + the
+ * transfer's double scratch (transfer.c: 16 n^2 + 8 n for k = inf, 24 n^2 + 8 n min(n, 256)
+ * for finite k), + the per-patch arrays and the compression's 8-bit copies when asked. */
+static int rad__estimate_memory(uint32_t n, uint32_t bounces, int compress, double held, uint64_t *bytes)
+{
+    double nn = (double)n * (double)n, panel = (double)n * (n < 256u ? n : 256u);
+    double scratch = bounces == RAD_BOUNCES_INFINITE ? 16.0 * nn + 8.0 * n : 24.0 * nn + 8.0 * panel;
+    double b = nn * (4.0 + 12.0) + scratch + 256.0 * n + held;
+    if (compress) b += 6.0 * nn; /* 8-bit matrix + padded texture, after the doubles are freed */
     if (b > 1.8e19) return 0;
     *bytes = (uint64_t)b;
     return 1;
@@ -71,8 +85,8 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     size_t nn;
     uint64_t need;
     int c;
+    if (out) *out = NULL;
     if (!d || !out || !d->scene) return RAD_ERROR_INVALID_ARGUMENT;
-    *out = NULL;
     if (!(d->voxel_size >= 0.0f) || !rad__isfinite(d->voxel_size)) return RAD_ERROR_INVALID_ARGUMENT;
     if (d->visibility < RAD_VISIBILITY_DEFAULT || d->visibility > RAD_VISIBILITY_CUSTOM)
         return RAD_ERROR_INVALID_ARGUMENT;
@@ -97,7 +111,11 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     if (r) goto fail;
     n = b->patches.n;
     if (n == 0) { r = RAD_ERROR_EMPTY_SCENE; goto fail; }
-    if (!rad__estimate_memory(n, &need)) { r = RAD_ERROR_LIMIT; goto fail; }
+    if (!rad__estimate_memory(n, d->bounces == 0 ? RAD_BOUNCES_INFINITE : d->bounces,
+                              d->compress.format != RAD_FORMAT_FLOAT, rad__held_bytes(b), &need)) {
+        r = RAD_ERROR_LIMIT;
+        goto fail;
+    }
     if (d->max_memory && need > d->max_memory) {
         rad__log(&b->hooks, RAD_LOG_ERROR,
                  "bake of %u patches needs about %.0f MB, above the limit of %.0f MB", n,

@@ -574,9 +574,10 @@ done:
     return 1;
 }
 
-/* Any hit. With seg != NULL (segment mode) hits on triangles whose plane holds both segment
- * ends (within seg_abs) are ignored: such a segment runs along the surface, and float
- * rounding would otherwise make it hit its own plane at a random t. */
+/* Any hit. With seg != NULL (segment mode) hits on triangles whose plane holds either
+ * segment end (within seg_abs) are ignored: a line meets a plane once, so a segment that
+ * starts or ends on a plane can cross it only there; any other hit on it is float rounding
+ * (a grazing ray re-hitting its own surface, or a segment running along the surface). */
 static int rad__bvh_any(const rad__bvh *bvh, const rad__ray *r, float tmin, float tmax,
                         const float *seg_from, const float *seg_to)
 {
@@ -608,7 +609,7 @@ static int rad__bvh_any(const rad__bvh *bvh, const rad__ray *r, float tmin, floa
                             df += nn[k] * ((double)seg_from[k] - v[k]);
                             dt += nn[k] * ((double)seg_to[k] - v[k]);
                         }
-                        if (fabs(df) <= len && fabs(dt) <= len) continue;
+                        if (fabs(df) <= len || fabs(dt) <= len) continue;
                     }
                     return 1;
                 }
@@ -655,8 +656,8 @@ int rad__bvh_occluded(const rad__bvh *bvh, const float orig[3], const float dir[
  * L = |to - from|, a = 1e-5 * max(scene bounds diagonal, largest |coordinate|).
  * So surfaces at either endpoint (the sample points lie on them) never block, neither do
  * surfaces within a of an endpoint, and segments shorter than 2a are never blocked.
- * Hits on a triangle whose plane passes within a of both ends are ignored (the segment
- * lies along that surface). */
+ * Hits on a triangle whose plane passes within a of either end are ignored (see
+ * rad__bvh_any). */
 void rad__bvh_segments_occluded(void *user, size_t count, const float *from, const float *to,
                                 uint8_t *blocked)
 {

@@ -47,6 +47,11 @@
 #define FF_BLOCK_ROWS 64u    /* rows per parallel block (progress granularity) */
 #define FF_MAX_CLUSTERS 4
 #define FF_QUAD_MAX 64u      /* most Dunavant points per patch before falling back to samples */
+/* Most pieces a patch may have for the exact near path. Patches cut from finely meshed
+ * models hold hundreds of slivers; there the cluster kernel over samples is about as
+ * accurate as the scene's own tessellation and 20x cheaper (Sibenik, 820 patches:
+ * 21.6 s -> 1.1 s). */
+#define FF_NEAR_MAX_PIECES 64u
 
 /* Dunavant's 7-point rule, exact to degree 5: barycentrics and weights (summing to 1). */
 static const double ff_dunavant7[7][4] = {
@@ -464,7 +469,8 @@ static void ff_pair(const ff_ctx *c, ff_scratch *s, uint32_t i, uint32_t j)
     }
     size = P->L + Q->L;
     /* The near path needs polygons on both sides; without them the cluster kernel serves. */
-    if (r < FF_NEAR_K * size && P->nqv > 0 && Q->nqv > 0) {
+    if (r < FF_NEAR_K * size && P->nqv > 0 && Q->nqv > 0 && P->nq <= FF_NEAR_MAX_PIECES &&
+        Q->nq <= FF_NEAR_MAX_PIECES) {
         /* NEAR: exact inner integral from every quadrature point, both directions. */
         uint32_t nval = P->ng + Q->ng, na, nb, nseg, off, m;
         const ff_patch *A, *B;
@@ -944,7 +950,10 @@ static rad_result ff_quadrature(const rad_hooks *hooks, const rad__patches *p, f
                         double e[3], d2;
                         ff_sub3(x, D->sx + 3 * (size_t)(P->s0 + s), e);
                         d2 = RAD__DOT(e, e);
-                        if (best < 0.0 || d2 < best) {
+                        /* Regular sample grids give exact ties, and float sample positions
+                         * break them differently at each scale; a 1e-5 relative margin keeps
+                         * the lowest index (same F in mm and in m). */
+                        if (best < 0.0 || d2 < best * (1.0 - 1e-5)) {
                             best = d2;
                             D->gs[g] = s;
                         }

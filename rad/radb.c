@@ -604,7 +604,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
             uint64_t next = fsize, next_end = fsize;
             uint32_t j;
             for (j = 0; j < count; ++j)
-                if (order_off[j] >= pos && order_off[j] < next) {
+                if (order_end[j] > order_off[j] && order_off[j] >= pos && order_off[j] < next) {
                     next = order_off[j];
                     next_end = order_end[j];
                 }
@@ -649,13 +649,16 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         in->spectral_radius = sr;
         in->has_camera = has_cam ? 1 : 0;
         if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1 || has_s > 1) goto bad;
+        /* n <= 2^30 keeps every n*n*12 product below 2^64; no real bake comes near it. */
+        if (n > 0x40000000u) { r = RAD_ERROR_LIMIT; goto fail; }
         if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
             !rad__all_finite(in->camera, 7))
             goto bad;
         if (p->dims[0] == 0 || p->dims[1] == 0 || p->dims[2] == 0 ||
             (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)
             goto bad;
-        if (in->bounces == 0) goto bad;
+        /* k is bounded like the CLI's --bounces: a huge k would make the naive view loop. */
+        if (in->bounces == 0 || (in->bounces > 1000000u && in->bounces != RAD_BOUNCES_INFINITE)) goto bad;
         if (has_s ? (!sec[RAD__SEC_S_F32] || (uint64_t)n * n * 12u != secsize[RAD__SEC_S_F32])
                   : sec[RAD__SEC_S_F32] != NULL)
             goto bad;
@@ -843,7 +846,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&cp->row_scale))) goto fail;
         r = RAD_ERROR_FORMAT;
         for (o = 0; o < 3u * (size_t)n; ++o)
-            if (!(cp->row_scale[o] > 0.0f) || !rad__isfinite(cp->row_scale[o])) goto bad;
+            if (!(cp->row_scale[o] >= 0.0f) || !rad__isfinite(cp->row_scale[o])) goto bad; /* 0: an all-zero row */
         cp->blocks = (uint8_t *)rad__alloc(&hooks, (size_t)bbytes);
         cp->outliers = (rad_outlier *)rad__calloc(&hooks, ocount ? (size_t)ocount : 1u, sizeof(rad_outlier));
         if (!cp->blocks || !cp->outliers) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
@@ -898,6 +901,14 @@ rad_result rad_bake_load(const char *path, const rad_hooks *hooks_in, rad_bake *
     if (hooks_in) hooks = *hooks_in;
     f = fopen(path, "rb");
     if (!f) return RAD_ERROR_IO;
+    /* A directory opens on some systems and reports an absurd length: read one byte first. */
+    {
+        int c0 = fgetc(f);
+        if (c0 == EOF && ferror(f)) {
+            fclose(f);
+            return RAD_ERROR_IO;
+        }
+    }
     if (fseek(f, 0, SEEK_END) != 0 || (len = ftell(f)) < 0 || fseek(f, 0, SEEK_SET) != 0) {
         fclose(f);
         return RAD_ERROR_IO;

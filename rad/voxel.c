@@ -677,6 +677,46 @@ static uint32_t rad__piece_samples(const float *pv, uint32_t nv, double area, do
     return count;
 }
 
+/* Samples of one patch. Pieces worth at least half a sample (spp * area / A >= 0.5) are
+ * sampled on their own; smaller ones are pooled in order, one sample per sample's worth of
+ * area at the centroid of the piece that completes it, carrying the pooled area. So a patch
+ * made of hundreds of slivers (a finely meshed model) still gets about spp samples, and the
+ * sample areas still sum to the patch area. Returns the count; writes when pos. */
+static uint32_t rad__patch_samples(const rad__patches *P, const double *parea, uint32_t i, uint32_t spp,
+                                   float *pos, float *snrm, float *sarea)
+{
+    double A = 0.0, acc_a = 0.0, acc_k = 0.0;
+    uint32_t j, count = 0, last = UINT32_MAX;
+    for (j = P->piece_begin[i]; j < P->piece_begin[i + 1]; ++j) A += parea[j];
+    for (j = P->piece_begin[i]; j < P->piece_begin[i + 1]; ++j) {
+        uint32_t v0 = P->piece_vbegin[j], nv = P->piece_vbegin[j + 1] - v0;
+        double kd = A > 0.0 ? (double)spp * parea[j] / A : 1.0;
+        if (kd >= 0.5) {
+            count += rad__piece_samples(P->piece_verts + 3 * (size_t)v0, nv, parea[j], A, spp,
+                                        P->piece_nrm + 3 * (size_t)j, pos ? pos + 3 * (size_t)count : NULL,
+                                        pos ? snrm + 3 * (size_t)count : NULL, pos ? sarea + count : NULL);
+            continue;
+        }
+        acc_a += parea[j];
+        acc_k += kd;
+        last = j;
+        if (acc_k >= 1.0) {
+            count += rad__piece_samples(P->piece_verts + 3 * (size_t)v0, nv, acc_a, acc_a, 1,
+                                        P->piece_nrm + 3 * (size_t)j, pos ? pos + 3 * (size_t)count : NULL,
+                                        pos ? snrm + 3 * (size_t)count : NULL, pos ? sarea + count : NULL);
+            acc_a = acc_k = 0.0;
+            last = UINT32_MAX;
+        }
+    }
+    if (last != UINT32_MAX && acc_a > 0.0) {
+        uint32_t v0 = P->piece_vbegin[last], nv = P->piece_vbegin[last + 1] - v0;
+        count += rad__piece_samples(P->piece_verts + 3 * (size_t)v0, nv, acc_a, acc_a, 1,
+                                    P->piece_nrm + 3 * (size_t)last, pos ? pos + 3 * (size_t)count : NULL,
+                                    pos ? snrm + 3 * (size_t)count : NULL, pos ? sarea + count : NULL);
+    }
+    return count;
+}
+
 /* ------------------------------------------------------------ public (internal) entry points */
 void rad__patches_free(const rad_hooks *hooks, rad__patches *p)
 {
@@ -776,7 +816,7 @@ rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
     rad__kv *order = NULL;
     double *parea = NULL, h;
     float hf;
-    uint32_t t, spp, target, n, i, j;
+    uint32_t t, spp, target, n, i;
     size_t pc, q;
     rad_result r;
 
@@ -868,10 +908,12 @@ rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
     P.piece_tri = (uint32_t *)rad__calloc(hooks, pc, sizeof(uint32_t));
     P.sample_begin = (uint32_t *)rad__calloc(hooks, (size_t)n + 1, sizeof(uint32_t));
     parea = (double *)rad__calloc(hooks, pc, sizeof(double));
+    r = RAD_ERROR_OUT_OF_MEMORY;
     if (!P.pos || !P.nrm || !P.area || !P.albedo || !P.emission || !P.cell || !P.axis ||
         !P.piece_begin || !P.piece_vbegin || !P.piece_verts || !P.piece_nrm || !P.piece_tri ||
         !P.sample_begin || !parea)
         goto fail;
+    r = RAD_OK;
 
     /* pieces in patch order, and the area-weighted patch attributes (double sums) */
     {
@@ -930,14 +972,8 @@ rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
     {
         uint64_t total = 0;
         for (i = 0; i < n; ++i) {
-            double A = 0.0;
             P.sample_begin[i] = (uint32_t)total;
-            for (j = P.piece_begin[i]; j < P.piece_begin[i + 1]; ++j) A += parea[j];
-            for (j = P.piece_begin[i]; j < P.piece_begin[i + 1]; ++j) {
-                uint32_t v0 = P.piece_vbegin[j];
-                total += rad__piece_samples(P.piece_verts + 3 * (size_t)v0, P.piece_vbegin[j + 1] - v0,
-                                            parea[j], A, spp, NULL, NULL, NULL, NULL);
-            }
+            total += rad__patch_samples(&P, parea, i, spp, NULL, NULL, NULL);
             if (total > RAD__VOX_MAX) {
                 r = RAD_ERROR_LIMIT;
                 goto fail;
@@ -955,16 +991,9 @@ rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
             goto fail;
         }
         for (i = 0; i < n; ++i) {
-            double A = 0.0;
             uint32_t s = P.sample_begin[i];
-            for (j = P.piece_begin[i]; j < P.piece_begin[i + 1]; ++j) A += parea[j];
-            for (j = P.piece_begin[i]; j < P.piece_begin[i + 1]; ++j) {
-                uint32_t v0 = P.piece_vbegin[j];
-                s += rad__piece_samples(P.piece_verts + 3 * (size_t)v0, P.piece_vbegin[j + 1] - v0,
-                                        parea[j], A, spp, P.piece_nrm + 3 * (size_t)j,
-                                        P.sample_pos + 3 * (size_t)s, P.sample_nrm + 3 * (size_t)s,
-                                        P.sample_area + s);
-            }
+            rad__patch_samples(&P, parea, i, spp, P.sample_pos + 3 * (size_t)s, P.sample_nrm + 3 * (size_t)s,
+                               P.sample_area + s);
         }
     }
     rad__free(hooks, parea);

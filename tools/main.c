@@ -885,10 +885,19 @@ static int cmd_relight(int argc, char **argv)
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
     rc = compute_relight(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, &hooks, &rr);
-    if (!rc && csv) rc = write_patch_csv(csv, bake, rr.direct, rr.indirect);
-    if (!rc && nimages) {
-        rc = render_image(bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, &rgb, &t_render);
-        for (i = 0; !rc && i < nimages; ++i) rc = write_image(images[i], width, height, rgb, exposure);
+    {
+        int csv_written = 0, images_written = 0;
+        if (!rc && csv) csv_written = !(rc = write_patch_csv(csv, bake, rr.direct, rr.indirect));
+        if (!rc && nimages) {
+            rc = render_image(bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, &rgb, &t_render);
+            for (i = 0; !rc && i < nimages; ++i)
+                if (!(rc = write_image(images[i], width, height, rgb, exposure))) images_written++;
+        }
+        if (rc) {
+            /* All or nothing: a failed command removes the outputs it wrote itself. */
+            if (csv_written) remove(csv);
+            for (i = 0; i < images_written; ++i) remove(images[i]);
+        }
     }
     if (!rc) {
         double sd[3] = {0, 0, 0}, si_[3] = {0, 0, 0};

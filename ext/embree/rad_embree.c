@@ -131,7 +131,7 @@ fail:
     return r ? r : RAD_ERROR_BACKEND;
 }
 
-/* Rejects hits on triangles whose plane holds both segment ends (same rule as bvh.c). */
+/* Rejects hits on triangles whose plane holds either segment end (same rule as bvh.c). */
 static void rad__embree_seg_filter(const struct RTCFilterFunctionNArguments *args)
 {
     const rad__embree_ctx *c = (const rad__embree_ctx *)args->context;
@@ -159,7 +159,7 @@ static void rad__embree_seg_filter(const struct RTCFilterFunctionNArguments *arg
             df += nn[k] * ((double)c->from[k] - v[k]);
             dt += nn[k] * ((double)c->to[k] - v[k]);
         }
-        if (fabs(df) <= len && fabs(dt) <= len) args->valid[i] = 0;
+        if (fabs(df) <= len || fabs(dt) <= len) args->valid[i] = 0;
     }
 }
 

@@ -21,7 +21,7 @@ void rad_embree_destroy(rad_embree *e);
 /* Segment visibility with the internal BVH's rules: the open segment from -> to is
  * tested for t in (max(1e-4, a/L), min(1 - 1e-4, 1 - a/L)), L = |to - from|,
  * a = 1e-5 * max(scene bounds diagonal, largest |coordinate|); hits on a triangle whose
- * plane lies within a of both ends are ignored. Thread-safe. Valid until destroy. */
+ * plane lies within a of either end are ignored. Thread-safe. Valid until destroy. */
 rad_visibility_callback rad_embree_visibility(rad_embree *e);
 
 /* Same semantics as rad_scene_intersect: closest hit with t in [0, tmax) (tmax NULL =

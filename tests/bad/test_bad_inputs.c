@@ -1,4 +1,4 @@
-/* test_bad_inputs.c - the bad-input catalogue of the library (docs/robustness-bad-inputs.md).
+/* test_bad_inputs.c - the bad-input catalogue of the library (docs/robustness.md).
  *
  * Every case feeds one malformed input to the library and asserts the EXACT rad_result it
  * returns, that nothing is handed back on failure, and that no allocation made through the
@@ -22,7 +22,10 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <signal.h>
 #include <sys/stat.h>
+#include <sys/types.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 /* ------------------------------------------------------------ counting allocator */
@@ -60,20 +63,88 @@ static void hooks_init(void)
     g_hooks.allocator.user = &g_count;
 }
 
-/* ------------------------------------------------------------ case reporting */
+/* ------------------------------------------------------------ cases, each in a child process */
+/* A case runs in a forked child with a watchdog, so a crash or a hang in the library is
+ * reported as a failed case (and does not stop the catalogue). The child sends back the
+ * code and the number of hook allocations still alive after the call. */
+#define OUT_NOT_NULL 1000  /* pseudo-code: an error was returned but *out was not NULL */
+#define FILE_LEFT 1001     /* pseudo-code: a failed save left a file behind */
+#define CASE_TIMEOUT_S 10
+
 static int g_cases = 0;
 static char g_name[256];
 
-static void report(const char *name, rad_result got, rad_result expected, long live_before)
+static pid_t case_fork(int fd[2])
 {
+    pid_t pid;
+    fflush(stdout);
+    if (pipe(fd) != 0) return -1;
+    pid = fork();
+    if (pid == 0) {
+        close(fd[0]);
+        alarm(CASE_TIMEOUT_S);
+    }
+    return pid;
+}
+
+static void case_child_end(int fd[2], rad_result r, long leaked)
+{
+    long msg[2];
+    ssize_t w;
+    msg[0] = r;
+    msg[1] = leaked;
+    fflush(stdout);
+    w = write(fd[1], msg, sizeof msg);
+    _exit(w == (ssize_t)sizeof msg ? 0 : 3);
+}
+
+static void case_parent_end(const char *name, rad_result expected, pid_t pid, int fd[2])
+{
+    long msg[2] = {0, 0};
+    size_t got = 0;
+    int status = 0;
     snprintf(g_name, sizeof g_name, "bad: %s", name);
     TEST_BEGIN(g_name);
-    printf("case %-58s -> %4d (%s)\n", name, (int)got, rad_result_string(got));
-    CHECK_RESULT(got, expected);
-    CHECK(g_count.live == live_before, "%ld allocation(s) leaked", g_count.live - live_before);
+    if (pid < 0) {
+        CHECK(0, "fork failed: %s", strerror(errno));
+        TEST_END();
+        return;
+    }
+    close(fd[1]);
+    while (got < sizeof msg) {
+        ssize_t n = read(fd[0], (char *)msg + got, sizeof msg - got);
+        if (n <= 0) break;
+        got += (size_t)n;
+    }
+    close(fd[0]);
+    waitpid(pid, &status, 0);
+    if (got != sizeof msg || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+        int sig = WIFSIGNALED(status) ? WTERMSIG(status) : 0;
+        printf("case %-58s -> %s\n", name, sig == SIGALRM ? "HANG (killed after the watchdog)" : "CRASH");
+        CHECK(0, "the call did not return: %s (signal %d)", sig == SIGALRM ? "hang" : "crash", sig);
+    } else {
+        rad_result r = (rad_result)msg[0];
+        printf("case %-58s -> %4d (%s)\n", name, (int)r,
+               r == OUT_NOT_NULL ? "error but *out not NULL" : r == FILE_LEFT ? "file left behind" : rad_result_string(r));
+        CHECK_RESULT(r, expected);
+        CHECK(msg[1] == 0, "%ld allocation(s) leaked", msg[1]);
+    }
     TEST_END();
     g_cases++;
 }
+
+/* Runs expr (a rad_result) in a child and checks it against expected. */
+#define CASE(name, expected, expr)                                                          \
+    do {                                                                                    \
+        int fd_[2];                                                                         \
+        pid_t pid_ = case_fork(fd_);                                                        \
+        if (pid_ == 0) {                                                                    \
+            long live_ = g_count.live;                                                      \
+            rad_result r_ = (expr);                                                         \
+            case_child_end(fd_, r_, g_count.live - live_);                                  \
+        }                                                                                   \
+        case_parent_end((name), (expected), pid_, fd_);                                     \
+    } while (0)
 
 /* ------------------------------------------------------------ CRC-32 (IEEE, reflected), independent */
 static uint32_t crc_table[256];
@@ -182,17 +253,18 @@ static unsigned char *dup_buf(const file *f)
     return c;
 }
 
-static void load_case(const char *name, const unsigned char *buf, size_t size, rad_result expected)
+static rad_result load_once(const unsigned char *buf, size_t size)
 {
     rad_bake *b = (rad_bake *)&g_count; /* must be overwritten */
-    long live = g_count.live;
     rad_result r = rad_bake_load_memory(buf, size, &g_hooks, &b);
-    if (r != RAD_OK && b != NULL) {
-        printf("  %s: error %d but *out_bake = %p (not NULL)\n", name, (int)r, (void *)b);
-        r = 12345; /* fail the case */
-    }
     if (r == RAD_OK) rad_bake_destroy(b);
-    report(name, r, expected, live);
+    else if (b != NULL) r = OUT_NOT_NULL;
+    return r;
+}
+
+static void load_case(const char *name, const unsigned char *buf, size_t size, rad_result expected)
+{
+    CASE(name, expected, load_once(buf, size));
 }
 
 /* Mutation of one 32-bit word at byte offset `at` inside section `type`, CRCs recomputed. */
@@ -243,30 +315,54 @@ static rad_result obj_scene(const char *obj, const char *mtl, char *err, size_t 
     d.hooks = g_hooks;
     r = rad_scene_create(&d, &s);
     if (r == RAD_OK) rad_scene_destroy(s);
-    else if (s) r = 12345;
+    else if (s) r = OUT_NOT_NULL;
     rad_obj_free(&o);
+    return r;
+}
+
+static rad_result obj_once(const char *obj, const char *mtl)
+{
+    char err[512];
+    rad_result r = obj_scene(obj, mtl, err, sizeof err);
+    if (err[0]) printf("  message: %s\n", err);
     return r;
 }
 
 static void obj_case(const char *name, const char *obj, const char *mtl, rad_result expected)
 {
-    char err[512];
-    long live = g_count.live;
-    rad_result r = obj_scene(obj, mtl, err, sizeof err);
-    if (err[0]) printf("  message: %s\n", err);
-    report(name, r, expected, live);
+    CASE(name, expected, obj_once(obj, mtl));
 }
 
 #define TRI "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+
+static rad_result obj_mem_once(const char *buf, size_t len)
+{
+    rad_obj o;
+    char err[512];
+    rad_result r;
+    memset(&o, 0, sizeof o);
+    r = rad_obj_load_memory(buf, len, NULL, 0, &o, err, sizeof err);
+    if (r) printf("  message: %s\n", err);
+    rad_obj_free(&o);
+    return r;
+}
+
+static rad_result obj_file_once(const char *path)
+{
+    rad_obj o;
+    char err[512];
+    rad_result r;
+    memset(&o, 0, sizeof o);
+    r = rad_obj_load_file(path, &o, err, sizeof err);
+    if (r) printf("  message: %s\n", err);
+    rad_obj_free(&o);
+    return r;
+}
 
 static void obj_cases(void)
 {
     static const char garbage[] = "\x7f" "ELF\x02\x01\x01\x00\x00\x00\x00\x00\x00\x00\x00\x00\x03\x00>\x00";
     char bin[sizeof garbage + 16];
-    rad_obj o;
-    char err[512];
-    rad_result r;
-    long live;
     obj_case("obj: NaN coordinate", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n", NULL, RAD_ERROR_NONFINITE);
     obj_case("obj: Inf coordinate", "v 0 0 0\nv inf 0 0\nv 0 1 0\nf 1 2 3\n", NULL, RAD_ERROR_NONFINITE);
     obj_case("obj: -Inf coordinate", "v 0 0 0\nv 1 0 0\nv 0 -inf 0\nf 1 2 3\n", NULL, RAD_ERROR_NONFINITE);
@@ -300,22 +396,14 @@ static void obj_cases(void)
 
     /* Binary data: an ELF-like header (NUL bytes), through the length-aware entry point. */
     memcpy(bin, garbage, sizeof garbage);
-    live = g_count.live;
-    memset(&o, 0, sizeof o);
-    r = rad_obj_load_memory(bin, sizeof garbage - 1, NULL, 0, &o, err, sizeof err);
-    printf("  message: %s\n", r ? err : "");
-    rad_obj_free(&o);
-    report("obj: binary garbage (ELF header)", r, RAD_ERROR_FORMAT, live);
+    CASE("obj: binary garbage (ELF header)", RAD_ERROR_FORMAT, obj_mem_once(bin, sizeof garbage - 1));
 }
 
-/* Files: a missing mtllib, an unreadable path. */
+/* Files: a missing mtllib, a missing OBJ. */
 static void obj_file_cases(const char *dir)
 {
-    char path[1024], err[512];
-    rad_obj o;
-    rad_result r;
+    char path[1024];
     FILE *f;
-    long live = g_count.live;
     snprintf(path, sizeof path, "%s/missing_mtl.obj", dir);
     f = fopen(path, "w");
     if (!f) {
@@ -324,28 +412,18 @@ static void obj_file_cases(const char *dir)
     }
     fputs("mtllib does_not_exist.mtl\nusemtl m\n" TRI "f 1 2 3\n", f);
     fclose(f);
-    memset(&o, 0, sizeof o);
-    r = rad_obj_load_file(path, &o, err, sizeof err);
-    printf("  message: %s\n", r ? err : "");
-    rad_obj_free(&o);
-    report("obj: missing MTL file", r, RAD_ERROR_IO, live);
+    CASE("obj: missing MTL file", RAD_ERROR_IO, obj_file_once(path));
     remove(path);
-
     snprintf(path, sizeof path, "%s/no_such.obj", dir);
-    memset(&o, 0, sizeof o);
-    r = rad_obj_load_file(path, &o, err, sizeof err);
-    printf("  message: %s\n", r ? err : "");
-    rad_obj_free(&o);
-    report("obj: missing OBJ file", r, RAD_ERROR_IO, live);
+    CASE("obj: missing OBJ file", RAD_ERROR_IO, obj_file_once(path));
 }
 
 /* ------------------------------------------------------------ scene arrays given directly */
-static void desc_case(const char *name, const float *pos, size_t nv, const uint32_t *idx, size_t nt,
-                      const uint32_t *tm, const rad_material *mat, size_t nm, rad_result expected)
+static rad_result desc_once(const float *pos, size_t nv, const uint32_t *idx, size_t nt, const uint32_t *tm,
+                            const rad_material *mat, size_t nm)
 {
     rad_scene_desc d;
     rad_scene *s = (rad_scene *)&g_count;
-    long live = g_count.live;
     rad_result r;
     memset(&d, 0, sizeof d);
     d.positions = pos;
@@ -358,8 +436,14 @@ static void desc_case(const char *name, const float *pos, size_t nv, const uint3
     d.hooks = g_hooks;
     r = rad_scene_create(&d, &s);
     if (r == RAD_OK) rad_scene_destroy(s);
-    else if (s != NULL) r = 12345;
-    report(name, r, expected, live);
+    else if (s != NULL) r = OUT_NOT_NULL;
+    return r;
+}
+
+static void desc_case(const char *name, const float *pos, size_t nv, const uint32_t *idx, size_t nt,
+                      const uint32_t *tm, const rad_material *mat, size_t nm, rad_result expected)
+{
+    CASE(name, expected, desc_once(pos, nv, idx, nt, tm, mat, nm));
 }
 
 static void scene_desc_cases(void)
@@ -369,7 +453,6 @@ static void scene_desc_cases(void)
     rad_material good = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}}, m;
     float p2[9];
     rad_scene *s = NULL;
-    long live = g_count.live;
     memcpy(p2, pos, sizeof p2);
     p2[4] = (float)strtod("nan", NULL);
     desc_case("scene: NaN position", p2, 3, idx, 1, NULL, &good, 1, RAD_ERROR_NONFINITE);
@@ -401,19 +484,28 @@ static void scene_desc_cases(void)
     p2[6] = 0.0f;
     p2[7] = 0.0f;
     desc_case("scene: only a zero-area triangle", p2, 3, idx, 1, NULL, &good, 1, RAD_ERROR_EMPTY_SCENE);
-    report("scene: NULL desc", rad_scene_create(NULL, &s), RAD_ERROR_INVALID_ARGUMENT, live);
+    CASE("scene: NULL desc", RAD_ERROR_INVALID_ARGUMENT, rad_scene_create(NULL, &s));
 }
 
 /* ------------------------------------------------------------ .radb cases */
+/* RAD_ERROR_TRUNCATED when every proper prefix of the file gives it, else the first other code. */
+static rad_result all_prefixes_once(const file *f)
+{
+    size_t len;
+    for (len = 0; len < f->size; ++len) {
+        rad_result r = load_once(f->d, len);
+        if (r != RAD_ERROR_TRUNCATED) {
+            printf("  prefix of %lu bytes: %d\n", (unsigned long)len, (int)r);
+            return r;
+        }
+    }
+    return RAD_ERROR_TRUNCATED;
+}
+
 static void truncation_cases(const file *f, const char *tag)
 {
     char name[160];
     uint32_t i;
-    size_t len;
-    int all_ok = 1;
-    long live = g_count.live;
-    size_t worst = 0;
-    rad_result worst_r = RAD_OK;
     /* At every boundary: inside the magic, the header, the end of the header, the end of
      * the table, and the start, middle and last byte of every section. */
     {
@@ -434,21 +526,8 @@ static void truncation_cases(const file *f, const char *tag)
         load_case(name, f->d, (size_t)(f->off[i] + f->len[i] - 1), RAD_ERROR_TRUNCATED);
     }
     /* Every other length too (one aggregate case). */
-    for (len = 0; len < f->size; ++len) {
-        rad_bake *b = NULL;
-        rad_result r = rad_bake_load_memory(f->d, len, &g_hooks, &b);
-        if (r != RAD_ERROR_TRUNCATED || b) {
-            if (all_ok) {
-                worst = len;
-                worst_r = r;
-            }
-            all_ok = 0;
-            if (b) rad_bake_destroy(b);
-        }
-    }
     snprintf(name, sizeof name, "radb %s: every prefix 0..%lu bytes is TRUNCATED", tag, (unsigned long)f->size - 1);
-    if (!all_ok) printf("  first wrong length %lu: %d\n", (unsigned long)worst, (int)worst_r);
-    report(name, all_ok ? RAD_ERROR_TRUNCATED : worst_r, RAD_ERROR_TRUNCATED, live);
+    CASE(name, RAD_ERROR_TRUNCATED, all_prefixes_once(f));
 
     /* Truncated inside each section with the header's file size (and CRC) made consistent:
      * the section bounds check must catch it. */
@@ -607,12 +686,13 @@ static void table_cases(const file *f, const char *tag)
 static void field_cases(const file *f, const char *tag, int bc1)
 {
     char name[160];
-    int ip = find(f, S_PATCHES);
     uint32_t n = rd32(f->d + f->off[find(f, S_INFO)]);
 #define NAME(label) (snprintf(name, sizeof name, "radb %s: %s", tag, label), name)
     /* INFO */
     word_case(f, NAME("INFO patch count n = 2^31 (CRCs fixed)"), S_INFO, 0, 0x80000000u, RAD_ERROR_FORMAT);
-    word_case(f, NAME("INFO patch count n = 2^31 - 1 (CRCs fixed)"), S_INFO, 0, 0x7FFFFFFFu, RAD_ERROR_FORMAT);
+    /* radb.c refuses n > 2^30 with RAD_ERROR_LIMIT before looking further (n*n*12 < 2^64). */
+    word_case(f, NAME("INFO patch count n = 2^30 + 1 (above the reader's limit)"), S_INFO, 0, 0x40000001u,
+              RAD_ERROR_LIMIT);
     word_case(f, NAME("INFO patch count n = 0xFFFFFFFF (CRCs fixed)"), S_INFO, 0, 0xFFFFFFFFu, RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO patch count n = 0"), S_INFO, 0, 0, RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO patch count n + 1"), S_INFO, 0, n + 1, RAD_ERROR_FORMAT);
@@ -622,6 +702,7 @@ static void field_cases(const file *f, const char *tag, int bc1)
     word_case(f, NAME("INFO grid 2^31 cells per axis"), S_INFO, 12, 0x80000000u, RAD_ERROR_FORMAT);
     float_case(f, NAME("INFO grid origin Inf"), S_INFO, 20, (float)strtod("inf", NULL), RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO bounces 0"), S_INFO, 32, 0, RAD_ERROR_FORMAT);
+    word_case(f, NAME("INFO bounces 2000000 (above the CLI's bound)"), S_INFO, 32, 2000000u, RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO sample count + 1"), S_INFO, 36, rd32(f->d + f->off[0] + 36) + 1, RAD_ERROR_FORMAT);
     float_case(f, NAME("INFO camera NaN"), S_INFO, 56, (float)strtod("nan", NULL), RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO has_camera 2"), S_INFO, 84, 2, RAD_ERROR_FORMAT);
@@ -651,7 +732,6 @@ static void field_cases(const file *f, const char *tag, int bc1)
         }
     }
     /* PATCHES: u32 n, pos 3n, nrm 3n, area n, albedo 3n, emission 3n, cell n, axis n. */
-    (void)ip;
     word_case(f, NAME("PATCHES count differs from INFO"), S_PATCHES, 0, n - 1, RAD_ERROR_FORMAT);
     float_case(f, NAME("PATCHES position NaN"), S_PATCHES, 4, (float)strtod("nan", NULL), RAD_ERROR_FORMAT);
     float_case(f, NAME("PATCHES area 0"), S_PATCHES, 4 + 24 * (size_t)n, 0.0f, RAD_ERROR_FORMAT);
@@ -688,7 +768,7 @@ static void field_cases(const file *f, const char *tag, int bc1)
                   rd32(f->d + f->off[ip2]), RAD_ERROR_FORMAT);
         word_case(f, NAME("BC1 permutation entry = n"), S_PERM, 0, n, RAD_ERROR_FORMAT);
     }
-    float_case(f, NAME("ROW_SCALE 0"), S_ROW_SCALE, 0, 0.0f, RAD_ERROR_FORMAT);
+    float_case(f, NAME("ROW_SCALE -1"), S_ROW_SCALE, 0, -1.0f, RAD_ERROR_FORMAT); /* 0 is valid: an all-zero row */
     float_case(f, NAME("ROW_SCALE Inf"), S_ROW_SCALE, 4, (float)strtod("inf", NULL), RAD_ERROR_FORMAT);
     {
         int io = find(f, S_OUTLIERS);
@@ -703,12 +783,11 @@ static void field_cases(const file *f, const char *tag, int bc1)
 }
 
 /* ------------------------------------------------------------ lights and parameters */
-static void light_case(const rad_bake *b, const char *name, const rad_light *l, size_t count, rad_result expected)
+static rad_result light_once(const rad_bake *b, const rad_light *l, size_t count)
 {
     rad_direct_desc dd;
     rad_bake_info info;
     float *direct;
-    long live;
     rad_result r;
     rad_bake_get_info(b, &info);
     direct = (float *)calloc((size_t)info.patch_count * 3, sizeof(float));
@@ -716,10 +795,14 @@ static void light_case(const rad_bake *b, const char *name, const rad_light *l, 
     dd.lights = l;
     dd.light_count = count;
     dd.skip_emitters = 1;
-    live = g_count.live;
     r = rad_bake_direct(b, &dd, direct);
-    report(name, r, expected, live);
     free(direct);
+    return r;
+}
+
+static void light_case(const rad_bake *b, const char *name, const rad_light *l, size_t count, rad_result expected)
+{
+    CASE(name, expected, light_once(b, l, count));
 }
 
 static void light_cases(const rad_bake *b)
@@ -763,17 +846,57 @@ static void light_cases(const rad_bake *b)
     }
 }
 
+static rad_result bake_once(const rad_bake_desc *bd)
+{
+    rad_bake *o = (rad_bake *)&g_count;
+    rad_result r = rad_bake_create(bd, &o);
+    if (r == RAD_OK) rad_bake_destroy(o);
+    else if (o) r = OUT_NOT_NULL;
+    return r;
+}
+
+static rad_result compress_once(const rad_bake *b, const rad_compress_desc *cd)
+{
+    rad_bake *o = (rad_bake *)&g_count;
+    rad_result r = rad_bake_compress(b, cd, &o);
+    if (r == RAD_OK) rad_bake_destroy(o);
+    else if (o) r = OUT_NOT_NULL;
+    return r;
+}
+
+/* rad_bake_save to path; on failure neither path (when it was absent) nor path.tmp may exist. */
+static rad_result save_once(const rad_bake *b, const char *path)
+{
+    char tmp[1200];
+    struct stat st;
+    int existed = stat(path, &st) == 0;
+    rad_result r = rad_bake_save(b, path);
+    snprintf(tmp, sizeof tmp, "%s.tmp", path);
+    if (r != RAD_OK && ((!existed && stat(path, &st) == 0) || stat(tmp, &st) == 0)) {
+        printf("  %s or its .tmp left behind\n", path);
+        remove(tmp);
+        return FILE_LEFT;
+    }
+    return r;
+}
+
+static rad_result file_load_once(const char *path)
+{
+    rad_bake *o = (rad_bake *)&g_count;
+    rad_result r = rad_bake_load(path, &g_hooks, &o);
+    if (r == RAD_OK) rad_bake_destroy(o);
+    else if (o) r = OUT_NOT_NULL;
+    return r;
+}
+
 static void param_cases(rad_bake *b, const rad_scene *scene, const char *dir)
 {
     rad_bake_desc bd;
-    rad_bake *o = NULL;
-    long live = g_count.live;
     rad_compress_desc cd;
-    char path[1024], tmp[1100];
+    rad_bake *o = NULL;
+    char path[1024];
     size_t size = 0;
     unsigned char small[16];
-    struct stat st;
-    rad_result r;
 #define BAKE_CASE(label, stmt, expected)                                                     \
     do {                                                                                     \
         memset(&bd, 0, sizeof bd);                                                           \
@@ -781,14 +904,11 @@ static void param_cases(rad_bake *b, const rad_scene *scene, const char *dir)
         bd.target_patches = 40;                                                              \
         bd.hooks = g_hooks;                                                                  \
         stmt;                                                                                \
-        o = NULL;                                                                            \
-        r = rad_bake_create(&bd, &o);                                                        \
-        if (r == RAD_OK) rad_bake_destroy(o);                                                \
-        else if (o) r = 12345;                                                               \
-        report(label, r, expected, live);                                                    \
+        CASE(label, expected, bake_once(&bd));                                               \
     } while (0)
     BAKE_CASE("bake: voxel size -1", bd.voxel_size = -1.0f, RAD_ERROR_INVALID_ARGUMENT);
     BAKE_CASE("bake: voxel size NaN", bd.voxel_size = (float)strtod("nan", NULL), RAD_ERROR_INVALID_ARGUMENT);
+    BAKE_CASE("bake: voxel size Inf", bd.voxel_size = (float)strtod("inf", NULL), RAD_ERROR_INVALID_ARGUMENT);
     BAKE_CASE("bake: visibility 9", bd.visibility = 9, RAD_ERROR_INVALID_ARGUMENT);
     BAKE_CASE("bake: custom visibility without a callback", bd.visibility = RAD_VISIBILITY_CUSTOM,
               RAD_ERROR_INVALID_ARGUMENT);
@@ -803,11 +923,7 @@ static void param_cases(rad_bake *b, const rad_scene *scene, const char *dir)
         cd.format = RAD_FORMAT_BC1;                                                          \
         cd.reorder = RAD_REORDER_CURVE;                                                      \
         stmt;                                                                                \
-        o = NULL;                                                                            \
-        r = rad_bake_compress(b, &cd, &o);                                                   \
-        if (r == RAD_OK) rad_bake_destroy(o);                                                \
-        else if (o) r = 12345;                                                               \
-        report(label, r, expected, live);                                                    \
+        CASE(label, expected, compress_once(b, &cd));                                        \
     } while (0)
     COMP_CASE("compress: shift -1", cd.shift = -1.0f, RAD_ERROR_INVALID_ARGUMENT);
     COMP_CASE("compress: shift 81", cd.shift = 81.0f, RAD_ERROR_INVALID_ARGUMENT);
@@ -820,35 +936,17 @@ static void param_cases(rad_bake *b, const rad_scene *scene, const char *dir)
     COMP_CASE("compress: format 5", cd.format = 5, RAD_ERROR_INVALID_ARGUMENT);
 #undef COMP_CASE
     /* Save targets. */
-    report("save: memory buffer too small", rad_bake_save_memory(b, small, sizeof small, &size),
-           RAD_ERROR_SIZE_MISMATCH, live);
+    CASE("save: memory buffer too small", RAD_ERROR_SIZE_MISMATCH, rad_bake_save_memory(b, small, sizeof small, &size));
     snprintf(path, sizeof path, "%s/no_such_dir/x.radb", dir);
-    snprintf(tmp, sizeof tmp, "%s.tmp", path);
-    r = rad_bake_save(b, path);
-    if (stat(path, &st) == 0 || stat(tmp, &st) == 0) r = 12345;
-    report("save: into a directory that does not exist (no file, no .tmp)", r, RAD_ERROR_IO, live);
-    snprintf(path, sizeof path, "%s", dir);
-    r = rad_bake_save(b, path); /* path is a directory: the rename must fail, the .tmp go */
-    snprintf(tmp, sizeof tmp, "%s.tmp", dir);
-    if (stat(tmp, &st) == 0) {
-        printf("  %s left behind\n", tmp);
-        remove(tmp);
-        r = 12345;
-    }
-    report("save: onto an existing directory (no .tmp left)", r, RAD_ERROR_IO, live);
-    report("save: empty path", rad_bake_save(b, ""), RAD_ERROR_INVALID_ARGUMENT, live);
+    CASE("save: into a directory that does not exist (no file, no .tmp)", RAD_ERROR_IO, save_once(b, path));
+    CASE("save: onto an existing directory (rename fails, no .tmp left)", RAD_ERROR_IO, save_once(b, dir));
+    CASE("save: empty path", RAD_ERROR_INVALID_ARGUMENT, save_once(b, ""));
     /* Loading paths. */
     snprintf(path, sizeof path, "%s/nope.radb", dir);
-    o = NULL;
-    r = rad_bake_load(path, &g_hooks, &o);
-    report("load: file does not exist", r, RAD_ERROR_IO, live);
-    o = NULL;
-    r = rad_bake_load(dir, &g_hooks, &o);
-    if (r == RAD_OK) rad_bake_destroy(o);
-    report("load: path is a directory", r, RAD_ERROR_IO, live);
-    report("load_memory: NULL data with size 5", rad_bake_load_memory(NULL, 5, &g_hooks, &o),
-           RAD_ERROR_INVALID_ARGUMENT, live);
-    report("load_memory: empty buffer", rad_bake_load_memory(small, 0, &g_hooks, &o), RAD_ERROR_TRUNCATED, live);
+    CASE("load: file does not exist", RAD_ERROR_IO, file_load_once(path));
+    CASE("load: path is a directory", RAD_ERROR_IO, file_load_once(dir));
+    CASE("load_memory: NULL data with size 5", RAD_ERROR_INVALID_ARGUMENT, rad_bake_load_memory(NULL, 5, &g_hooks, &o));
+    CASE("load_memory: empty buffer", RAD_ERROR_TRUNCATED, rad_bake_load_memory(small, 0, &g_hooks, &o));
 }
 
 /* ------------------------------------------------------------ main */
@@ -901,6 +999,8 @@ int main(void)
     uint32_t i;
     crc_init();
     hooks_init();
+    memset(&ff, 0, sizeof ff);
+    memset(&cf, 0, sizeof cf);
     if (!mkdtemp(dir)) {
         printf("FAIL bad: cannot create a temporary directory: %s\n", strerror(errno));
         return 1;
@@ -918,7 +1018,9 @@ int main(void)
     if (fb) CHECK_RESULT(make_bake(cs.scene, 1, &cb), RAD_OK);
     CHECK(fb && cb && to_file(fb, &ff) && to_file(cb, &cf), "saving to memory / parsing the table failed");
     TEST_END();
-    if (!fb || !cb) {
+    if (!fb || !cb || !ff.d || !cf.d) {
+        rad_bake_destroy(fb);
+        rad_bake_destroy(cb);
         rad_cli_scene_free(&cs);
         return TEST_EXIT();
     }
@@ -957,7 +1059,7 @@ int main(void)
     rad_cli_scene_free(&cs);
     free(ff.d);
     free(cf.d);
-    TEST_BEGIN("bad: no allocation alive at the end");
+    TEST_BEGIN("bad: no allocation alive at the end of the setup");
     CHECK(g_count.live == 0, "%ld live allocations", g_count.live);
     TEST_END();
     rmdir(dir);

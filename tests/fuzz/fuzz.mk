@@ -6,6 +6,9 @@
 #   make fuzz-build                       only build build/fuzz/fuzz_{radb,obj,bc1}
 #   make fuzz-seeds                       regenerate the seeds in tests/fuzz/corpus/
 #   make -f tests/fuzz/fuzz.mk fuzz-quick (the same without the include)
+#   FUZZ_ARGS=...                         extra libFuzzer flags (-jobs=4, -dict=FILE, ...)
+#   FUZZ_HARNESS_DEFS=-DFUZZ_RADB_AVOID_KNOWN  step around the known .radb failures
+#                                         (docs/robustness.md) to look for new ones
 #
 # Everything is built with clang -fsanitize=fuzzer,address,undefined into build/fuzz/ (own
 # objects of the library: never build/librad.a). Each harness runs on a copy of its seed
@@ -33,6 +36,8 @@ endif
 FUZZ_DIR ?= build/fuzz
 # Extra libFuzzer flags for every run (e.g. FUZZ_ARGS=-jobs=2, -dict=...).
 FUZZ_ARGS ?=
+# Extra defines for the harnesses only (e.g. FUZZ_HARNESS_DEFS=-DFUZZ_RADB_AVOID_KNOWN).
+FUZZ_HARNESS_DEFS ?=
 
 FUZZ_SAN := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_LIBSAN := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
@@ -95,8 +100,14 @@ $(FUZZ_LIB): $(FUZZ_LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(FUZZ_DIR)/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIB) $(FUZZ_HDRS)
-	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_SAN) $(FUZZ_DEFS) $(FUZZ_INC) $< $(FUZZ_LIB) -lm -lpthread -o $@
+# The harnesses are rebuilt when FUZZ_HARNESS_DEFS changes (a stamp holds the last value).
+ifneq ($(fuzz__standalone)$(filter fuzz%,$(MAKECMDGOALS)),)
+fuzz__stamp := $(shell mkdir -p $(FUZZ_DIR) && echo '$(FUZZ_HARNESS_DEFS)' | cmp -s - $(FUZZ_DIR)/harness-defs || \
+    echo '$(FUZZ_HARNESS_DEFS)' > $(FUZZ_DIR)/harness-defs)
+endif
+
+$(FUZZ_DIR)/fuzz_%: tests/fuzz/fuzz_%.c $(FUZZ_LIB) $(FUZZ_HDRS) $(FUZZ_DIR)/harness-defs
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_SAN) $(FUZZ_DEFS) $(FUZZ_HARNESS_DEFS) $(FUZZ_INC) $< $(FUZZ_LIB) -lm -lpthread -o $@
 
 # Seed generator: the library sources compiled into it directly (ASan + UBSan, no libFuzzer);
 # writes tests/fuzz/corpus/{radb,obj,bc1}/.
@@ -104,6 +115,10 @@ $(FUZZ_DIR)/make_seeds: tests/fuzz/make_seeds.c $(FUZZ_LIB_SRC) $(FUZZ_HDRS)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) -fsanitize=address,undefined -fno-sanitize-recover=all -D_POSIX_C_SOURCE=200809L \
 	    $(FUZZ_DEFS) $(FUZZ_INC) $< $(FUZZ_LIB_SRC) -lm -lpthread -o $@
+
+$(FUZZ_DIR)/harness-defs:
+	@mkdir -p $(dir $@)
+	@echo '$(FUZZ_HARNESS_DEFS)' > $@
 
 fuzz-seeds: $(FUZZ_DIR)/make_seeds
 	@mkdir -p $(FUZZ_NAMES:%=tests/fuzz/corpus/%)

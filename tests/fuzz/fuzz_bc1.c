@@ -1,7 +1,8 @@
 /* fuzz_bc1.c - libFuzzer harness for the BC1 codec (rad/bc1.c).
  *
  * Input: bytes 0..7 a BC1 block (missing bytes are zero); optional byte 8 = flags
- * (bits 0-1: an extra encoder level, bit 2: make texels whose first byte is < 64 whole zeros);
+ * (bits 0-1: an extra encoder level, bit 2: make texels whose first byte is < 64 whole zeros,
+ * bit 3: also check that level 99 is clamped to the top level);
  * optional bytes 9..56 = 16 RGB texels for a second encode of arbitrary data.
  *
  * Invariants checked (a failure aborts, which libFuzzer reports as a crash):
@@ -15,8 +16,8 @@
  *  - zero texels agree: a texel is (0,0,0) under one decoder iff under all;
  *  - rad__bc1_block_sse agrees with the decoded values;
  *  encoding the decoded EXACT texels (rounded), and the raw texels when present:
- *  - level 0 (and the flagged level, and 1 and 2 for the raw texels): deterministic, equal to
- *    rad__bc1_encode_image on a 4x4 image; every (0,0,0) input texel decodes to exactly
+ *  - level 0 (and the flagged level, and 1 and 2 for the raw texels): deterministic (a second
+ *    encode through rad__bc1_encode_image on a 4x4 image gives the same block); every (0,0,0) input texel decodes to exactly
  *    (0,0,0) under every decoder; an all-zero input gives 8 zero bytes;
  *  - the exact-decoder error never grows with the level, and on zero-free input level 0 is
  *    no worse than the baseline encoder. */
@@ -116,16 +117,16 @@ static double sse_exact(const uint8_t block[8], const uint8_t rgb[48])
 /* Encodes rgb at level, checks determinism, the image path and the zero guarantee. */
 static void encode_checked(const uint8_t rgb[48], int level, uint8_t out[8])
 {
-    uint8_t again[8], img[8];
+    uint8_t img[8];
     float dec[48];
     int t, d, all_zero = 1;
     rad_result r;
     rad__bc1_encode_block(rgb, level, out);
-    rad__bc1_encode_block(rgb, level, again);
-    FUZZ_CHECK(memcmp(out, again, 8) == 0, "level %d: encoder not deterministic", level);
+    /* a second encode, through the image path: deterministic and the same block */
     r = rad__bc1_encode_image(NULL, rgb, 4, 4, level, img);
     FUZZ_CHECK(r == RAD_OK, "encode_image %d", (int)r);
-    FUZZ_CHECK(memcmp(out, img, 8) == 0, "level %d: encode_image differs from encode_block", level);
+    FUZZ_CHECK(memcmp(out, img, 8) == 0, "level %d: encode_image (a second encode) differs from encode_block",
+               level);
     for (t = 0; t < 48; ++t)
         if (rgb[t]) all_zero = 0;
     if (all_zero) {
@@ -175,7 +176,7 @@ static void check_encode(const uint8_t rgb[48], int all_levels, int extra_level)
         uint8_t lo[8], hi[8], top[8];
         rad__bc1_encode_block(rgb, -5, lo);
         FUZZ_CHECK(memcmp(lo, blk[0], 8) == 0, "level -5 is not level 0");
-        if (all_levels) {
+        if (all_levels == 2) {
             rad__bc1_encode_block(rgb, 99, hi);
             memcpy(top, blk[RAD_BC1_LEVEL_MAX], 8);
             FUZZ_CHECK(memcmp(hi, top, 8) == 0, "level 99 is not level MAX");
@@ -205,7 +206,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         if (flags & 4)
             for (t = 0; t < 16; ++t)
                 if (rgb[3 * t] < 64) rgb[3 * t] = rgb[3 * t + 1] = rgb[3 * t + 2] = 0;
-        check_encode(rgb, 1, 0);
+        check_encode(rgb, flags & 8 ? 2 : 1, 0);
     }
     return 0;
 }

@@ -111,18 +111,20 @@ typedef struct bake_case {
 static void radb_seeds(void)
 {
     static const bake_case cases[] = {
-        {"float-inf-2quads.radb", 0, 0.5f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
+        {"float-inf-2quads.radb", 0, 1.0f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
         {"float-k2-ff-camera.radb", 0, 0.5f, 2, 1, RAD_VISIBILITY_BVH, 1, 1, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
-        {"float-k1-big-voxel.radb", 0, 1.0f, 1, 2, RAD_VISIBILITY_NONE, 1, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
-        {"float-inf-3quads-voxel.radb", 1, 0.5f, 0, 1, RAD_VISIBILITY_VOXEL, 1, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
+        {"float-k1-samples2.radb", 0, 1.0f, 1, 2, RAD_VISIBILITY_NONE, 1, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
+        {"float-inf-3quads-voxel.radb", 1, 1.0f, 0, 1, RAD_VISIBILITY_VOXEL, 1, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
         {"bc1-chain-q0.radb", 0, 0.5f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_CHAIN, 0,
          RAD_OUTLIERS_DEFAULT, 0, 0},
-        {"bc1-curve-q2-float-ff.radb", 1, 0.5f, 0, 1, RAD_VISIBILITY_BVH, 1, 1, RAD_FORMAT_BC1, RAD_REORDER_CURVE,
+        {"bc1-curve-q2-float-ff.radb", 1, 1.0f, 0, 1, RAD_VISIBILITY_BVH, 1, 1, RAD_FORMAT_BC1, RAD_REORDER_CURVE,
          2, RAD_OUTLIERS_ENTRIES, 0.05f, 1},
-        {"bc1-none-q1-n3.radb", 1, 1.0f, 3, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_NONE, 1,
+        {"bc1-none-q1-k3.radb", 1, 1.0f, 3, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_NONE, 1,
          RAD_OUTLIERS_NONE, 0, 0},
-        {"bc1-sketch-abs.radb", 1, 0.4f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_SKETCH, 1,
+        {"bc1-sketch-abs.radb", 1, 0.6f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_SKETCH, 1,
          RAD_OUTLIERS_ABSOLUTE, 0.01f, 0},
+        {"bc1-energy-n6.radb", 0, 0.75f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_CHAIN, 0,
+         RAD_OUTLIERS_ENERGY, 0.2f, 0},
     };
     rad_scene *scenes[2];
     size_t c;
@@ -163,8 +165,8 @@ static void radb_seeds(void)
         }
         buf = malloc(size);
         if (buf && rad_bake_save_memory(b, buf, size, &size) == RAD_OK) {
-            if (size > 16384) {
-                fprintf(stderr, "make_seeds: %s is %zu bytes (> -max_len 16384)\n", k->name, size);
+            if (size > 8192) {
+                fprintf(stderr, "make_seeds: %s is %zu bytes (keep radb seeds under 8 KB)\n", k->name, size);
                 g_failed = 1;
             }
             rad_bake_info bi;
