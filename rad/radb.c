@@ -524,6 +524,15 @@ static rad_result rad__get_words(const rad_hooks *hooks, rad__cursor *c, uint64_
     return RAD_OK;
 }
 
+/* Finite and >= 0: transfer and form-factor entries are energies. */
+static int rad__all_nonneg(const float *v, uint64_t count)
+{
+    uint64_t i;
+    for (i = 0; i < count; ++i)
+        if (!(v[i] >= 0.0f) || !rad__isfinite(v[i])) return 0;
+    return 1;
+}
+
 static int rad__all_finite(const float *v, uint64_t count)
 {
     uint64_t i;
@@ -777,14 +786,14 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
             c.left = secsize[RAD__SEC_S_F32];
             for (k = 0; k < 3; ++k) {
                 if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->S[k]))) goto fail;
-                if (!rad__all_finite(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+                if (!rad__all_nonneg(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
             }
         }
         if (has_f) {
             c.p = sec[RAD__SEC_F_F32];
             c.left = secsize[RAD__SEC_F_F32];
             if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->F))) goto fail;
-            if (!rad__all_finite(b->F, nn)) { r = RAD_ERROR_FORMAT; goto fail; }
+            if (!rad__all_nonneg(b->F, nn)) { r = RAD_ERROR_FORMAT; goto fail; }
         }
         b->info.patch_count = n;
         b->info.voxel_size = b->patches.h;
