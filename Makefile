@@ -105,9 +105,15 @@ $(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) $(DEFS) -c $< -o $@
 
-$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h)
+$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h backends/*/*.h)
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) -Ibackends $(DEFS) -c $< -o $@
+
+# The AVX2 kernel is built for AVX2 + FMA and only called when the CPU has them.
+SIMD_FLAGS ?= $(shell echo | $(CC) -mavx2 -mfma -E - >/dev/null 2>&1 && echo -mavx2 -mfma)
+$(BUILD)/obj/backends/cpu/cpu_avx2.o: backends/cpu/cpu_avx2.c backends/cpu/cpu_kernels.h
+	@mkdir -p $(dir $@)
+	$(CC) $(CORE_CFLAGS) $(SIMD_FLAGS) -Ibackends $(DEFS) -c $< -o $@
 
 # Embree's headers are not -pedantic clean; the extension is C99 otherwise.
 $(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h)

@@ -394,8 +394,10 @@ int rad_backend_compiled(int backend);
 const char *rad_backend_name(int backend);   /* "cpu", "gl", ... or "unknown" */
 int rad_backend_from_name(const char *name); /* -1 when unknown */
 
+enum { RAD_DEVICE_PORTABLE = 1 }; /* flags: CPU backend without SIMD paths (tests, comparisons) */
 typedef struct rad_device_desc {
     int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts, else CPU */
+    uint32_t flags;/* RAD_DEVICE_* */
     rad_hooks hooks;
 } rad_device_desc;
 

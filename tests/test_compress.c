@@ -59,17 +59,23 @@ static rad_bake *bake(const rad_scene *s, uint32_t patches)
     return b;
 }
 
-static void relight(const rad_bake *b, uint32_t kind, const float *direct, float *y, int *ok)
+static void relight_flags(const rad_bake *b, uint32_t kind, uint32_t flags, const float *direct, float *y, int *ok)
 {
     rad_device_desc dv;
     rad_device *dev = NULL;
     rad_matrix m;
     memset(&dv, 0, sizeof dv);
     dv.backend = RAD_BACKEND_CPU;
+    dv.flags = flags;
     dv.hooks = g_hooks;
     *ok = rad_device_create(&dv, &dev) == RAD_OK && rad_bake_get_matrix(b, kind, &m) == RAD_OK &&
           rad_device_upload_matrix(dev, &m) == RAD_OK && rad_device_relight(dev, direct, y) == RAD_OK;
     rad_device_destroy(dev);
+}
+
+static void relight(const rad_bake *b, uint32_t kind, const float *direct, float *y, int *ok)
+{
+    relight_flags(b, kind, 0, direct, y, ok);
 }
 
 static void test_cornell(void)
@@ -180,6 +186,19 @@ static void test_cornell(void)
             CHECK(e_exact < 0.5 * ci.shift / 247.0, "CPU BC1 vs exact decoder %.3g", e_exact);
             free(yi);
             free(ye);
+        }
+        {
+            /* The SIMD kernel (when this CPU has it) and the portable loop agree to float rounding. */
+            float *yp2 = calloc((size_t)n * 3, sizeof(float));
+            double *a = calloc((size_t)n * 3, sizeof(double)), e_simd;
+            int ok2;
+            relight_flags(cb, RAD_MATRIX_BC1, RAD_DEVICE_PORTABLE, direct, yp2, &ok2);
+            for (i = 0; i < 3 * n; ++i) a[i] = yp2[i];
+            e_simd = rel_rms(tmp, a, (size_t)3 * n);
+            printf("  default (SIMD when available) vs portable CPU path: rel RMS %.2e\n", e_simd);
+            CHECK(ok2 && e_simd < 1e-6, "SIMD vs portable %.3g", e_simd);
+            free(yp2);
+            free(a);
         }
         e_bc1 = rel_rms(tmp, ref, (size_t)3 * n);
         printf("  %u patches: bc1 %.3f bytes/element (float S 12), %lu outliers, log RMSE %.3f levels, "

@@ -1381,7 +1381,7 @@ static int cmd_sweep(int argc, char **argv)
         fputs(sweep_help, stdout);
         return 0;
     }
-    strcpy(shifts[0], "12");
+    strcpy(shifts[0], "8");
     strcpy(thresholds[0], "entries:0.005");
     strcpy(reorders[0], "chain");
     strcpy(qualities[0], "1");

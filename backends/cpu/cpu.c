@@ -5,6 +5,7 @@
  * float rounding error is then bounded by about (BLOCK/8) * eps * sum |S_ij x_j| per block
  * instead of n * eps for a plain running sum, independent of n. */
 #include "backend.h"
+#include "cpu_kernels.h"
 #include "internal.h"
 
 #include <string.h>
@@ -27,6 +28,7 @@ typedef struct rad__cpu {
     float table[3][256]; /* 8-bit decoded level -> linear value, per channel */
     float *xp[3];        /* permuted, padded input */
     float *yp;           /* permuted output, 3 * n4 interleaved */
+    int use_avx2;        /* AVX2 + FMA kernel (compiled in and supported by this CPU) */
     float *m[3];      /* RGB planes, or m[0] = F */
     float *rho;       /* 3n (naive) */
     float *x[3];      /* planar input */
@@ -146,7 +148,7 @@ static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m)
 
 /* Integer palette of one block, rounded to the nearest level (the Intel/AMD-style decode:
  * tests check it against rad__bc1_palette(RAD_BC1_DECODE_INTEL)). Returns the selectors. */
-static uint32_t rad__cpu_bc1_palette(const uint8_t *blk, uint8_t pal[4][3])
+uint32_t rad__cpu_bc1_palette(const uint8_t *blk, uint8_t pal[4][3])
 {
     uint32_t c0 = (uint32_t)blk[0] | ((uint32_t)blk[1] << 8), c1 = (uint32_t)blk[2] | ((uint32_t)blk[3] << 8);
     uint32_t e0[3], e1[3];
@@ -175,6 +177,18 @@ static void rad__cpu_bc1_rows(void *vc, size_t begin, size_t end)
 {
     rad__cpu *c = (rad__cpu *)vc;
     size_t nb = c->n4 / 4, by, bx;
+    if (c->use_avx2) {
+        rad__cpu_bc1_view v;
+        v.n4 = c->n4;
+        v.blocks = c->blocks;
+        v.table = (const float(*)[256])c->table;
+        v.xp[0] = c->xp[0];
+        v.xp[1] = c->xp[1];
+        v.xp[2] = c->xp[2];
+        v.yp = c->yp;
+        rad__cpu_bc1_rows_avx2(&v, begin, end);
+        return;
+    }
     for (by = begin; by < end; ++by) {
         const uint8_t *blk = c->blocks + 8 * by * nb;
         double acc[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
@@ -213,11 +227,23 @@ static void rad__cpu_bc1_rows(void *vc, size_t begin, size_t end)
     }
 }
 
+/* Run-time CPU check for the AVX2 kernel (GCC/clang builtin; elsewhere the portable path). */
+static int rad__cpu_has_avx2(void)
+{
+#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
+    __builtin_cpu_init();
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#else
+    return 0;
+#endif
+}
+
 static rad_result rad__cpu_create(const rad_device_desc *desc, void **impl)
 {
     rad__cpu *c = (rad__cpu *)rad__calloc(&desc->hooks, 1, sizeof *c);
     if (!c) return RAD_ERROR_OUT_OF_MEMORY;
     c->hooks = desc->hooks;
+    c->use_avx2 = !(desc->flags & RAD_DEVICE_PORTABLE) && rad__cpu_avx2_compiled() && rad__cpu_has_avx2();
     *impl = c;
     return RAD_OK;
 }
