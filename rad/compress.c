@@ -55,20 +55,28 @@ static float rad__hkey_floor(uint32_t key)
     return f;
 }
 
-static float rad__entry(const rad_bake *b, size_t e)
+static float rad__entry_max(const float *const S[3], size_t e)
 {
-    float m = b->S[0][e];
-    if (b->S[1][e] > m) m = b->S[1][e];
-    if (b->S[2][e] > m) m = b->S[2][e];
+    float m = S[0][e];
+    if (S[1][e] > m) m = S[1][e];
+    if (S[2][e] > m) m = S[2][e];
     return m;
 }
 
-/* Threshold on the entry magnitude (largest channel): entries strictly above are outliers. */
-static rad_result rad__outlier_threshold(const rad_bake *b, uint32_t mode, float value, float *t)
+static float rad__entry(const rad_bake *b, size_t e)
 {
-    size_t nn = (size_t)b->patches.n * b->patches.n, e;
+    return rad__entry_max((const float *const *)b->S, e);
+}
+
+/* Threshold on the entry magnitude (largest channel): entries strictly above are outliers.
+ * Works on three n x n planes so the BC4 evaluation (luma.c) shares it. */
+rad_result rad__outlier_threshold(const rad_hooks *hooks, uint32_t n, const float *const S[3], uint32_t mode,
+                                  float value, float *t)
+{
+    size_t nn = (size_t)n * n, e;
     double *hist, total = 0.0, target, acc = 0.0;
     uint32_t k;
+    if (!t || (n && (!S || !S[0] || !S[1] || !S[2]))) return RAD_ERROR_INVALID_ARGUMENT;
     if (mode == RAD_OUTLIERS_NONE) {
         *t = 3.4e38f;
         return RAD_OK;
@@ -84,35 +92,31 @@ static rad_result rad__outlier_threshold(const rad_bake *b, uint32_t mode, float
     }
     if (mode != RAD_OUTLIERS_ENTRIES && mode != RAD_OUTLIERS_ENERGY) return RAD_ERROR_INVALID_ARGUMENT;
     if (!(value >= 0.0f && value <= 1.0f)) return RAD_ERROR_INVALID_ARGUMENT;
-    if (value == 0.0f) {
-        *t = 3.4e38f;
-        return RAD_OK;
-    }
-    hist = (double *)rad__calloc(&b->hooks, RAD__HIST_BINS, sizeof(double));
+    *t = 3.4e38f;
+    if (value == 0.0f) return RAD_OK;
+    hist = (double *)rad__calloc(hooks, RAD__HIST_BINS, sizeof(double));
     if (!hist) return RAD_ERROR_OUT_OF_MEMORY;
     for (e = 0; e < nn; ++e) {
-        float m = rad__entry(b, e);
+        float m = rad__entry_max(S, e);
         double w;
         if (!(m > 0.0f)) continue;
-        w = mode == RAD_OUTLIERS_ENTRIES ? 1.0 : (double)b->S[0][e] + b->S[1][e] + b->S[2][e];
+        w = mode == RAD_OUTLIERS_ENTRIES ? 1.0 : (double)S[0][e] + S[1][e] + S[2][e];
         hist[rad__hkey(m)] += w;
         total += w;
     }
     /* ENTRIES counts against all n^2 entries (zeros included), ENERGY against the sum. */
     target = value * (mode == RAD_OUTLIERS_ENTRIES ? (double)nn : total);
-    *t = 3.4e38f;
-    /* Walk down from the largest bin until the kept mass reaches the target. */
+    /* Walk down from the largest bin until the kept mass reaches the target; the bin's lower
+     * edge makes the count slightly >= target. */
     for (k = RAD__HIST_BINS; k-- > 0;) {
         if (hist[k] == 0.0) continue;
         acc += hist[k];
         if (acc >= target) {
-            *t = k ? rad__hkey_floor(k) : 0.0f;
-            /* entries > t are kept; the bin's lower edge makes the count slightly >= target */
-            *t = nextafterf(*t, 0.0f);
+            *t = nextafterf(k ? rad__hkey_floor(k) : 0.0f, 0.0f);
             break;
         }
     }
-    rad__free(&b->hooks, hist);
+    rad__free(hooks, hist);
     return RAD_OK;
 }
 
@@ -165,7 +169,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     if (!rad__mul_size((size_t)n4 * n4, 3, &tex_bytes)) return RAD_ERROR_LIMIT;
     nblocks = (size_t)(n4 / 4) * (n4 / 4);
 
-    r = rad__outlier_threshold(b, d->outlier_mode, d->outlier_value, &t);
+    r = rad__outlier_threshold(&b->hooks, n, (const float *const *)b->S, d->outlier_mode, d->outlier_value, &t);
     if (r) return r;
     for (e = 0; e < nn; ++e)
         if (rad__entry(b, e) > t) nout++;

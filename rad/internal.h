@@ -202,6 +202,10 @@ struct rad_bake {
 rad_result rad__compress(rad_bake *b, const rad_compress_desc *desc, rad_progress_fn progress,
                          void *progress_user);
 void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c);
+/* Outlier threshold t on max-over-channels entry magnitude for three n x n planes
+ * (entries > t are outliers) per an RAD_OUTLIERS_* rule. */
+rad_result rad__outlier_threshold(const rad_hooks *hooks, uint32_t n, const float *const S[3], uint32_t mode,
+                                  float value, float *t);
 /* Reference y = S x for a RAD_MATRIX_BC1 view (exact decoder, double sums). */
 rad_result rad__bc1_multiply_reference(const rad_matrix *m, const float *x, double *y);
 /* The same under any RAD_BC1_DECODE_* decoder (rad/bc1.h). */

@@ -6,8 +6,6 @@
 #include <math.h>
 #include <string.h>
 
-#define RAD__LUMA_HIST_BINS 65536u   /* as compress.c: positive float bits >> 15 */
-#define RAD__LUMA_OUTLIER_FRACTION 0.005f
 #define RAD__LUMA_TABLE 8926u        /* 35 * 255 + 1: the 1/35-level grid of BC4 palettes */
 
 /* ------------------------------------------------------------ helpers */
@@ -19,67 +17,10 @@ static float rad__luma_entry(const float *const S[3], size_t e)
     return m;
 }
 
-static uint32_t rad__luma_hkey(float v)
-{
-    uint32_t u;
-    memcpy(&u, &v, 4);
-    return u >> 15;
-}
-
-static float rad__luma_hkey_floor(uint32_t key)
-{
-    uint32_t u = key << 15;
-    float f;
-    memcpy(&f, &u, 4);
-    return f;
-}
-
 rad_result rad__luma_outlier_threshold(const rad_hooks *hooks, uint32_t n, const float *const S[3],
                                        uint32_t mode, float value, float *t)
 {
-    size_t nn = (size_t)n * n, e;
-    double *hist, total = 0.0, target, acc = 0.0;
-    uint32_t k;
-    if (!t || (n && (!S || !S[0] || !S[1] || !S[2]))) return RAD_ERROR_INVALID_ARGUMENT;
-    if (mode == RAD_OUTLIERS_NONE) {
-        *t = 3.4e38f;
-        return RAD_OK;
-    }
-    if (mode == RAD_OUTLIERS_ABSOLUTE) {
-        if (!(value >= 0.0f)) return RAD_ERROR_INVALID_ARGUMENT;
-        *t = value;
-        return RAD_OK;
-    }
-    if (mode == RAD_OUTLIERS_DEFAULT) {
-        mode = RAD_OUTLIERS_ENTRIES;
-        value = RAD__LUMA_OUTLIER_FRACTION;
-    }
-    if (mode != RAD_OUTLIERS_ENTRIES && mode != RAD_OUTLIERS_ENERGY) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!(value >= 0.0f && value <= 1.0f)) return RAD_ERROR_INVALID_ARGUMENT;
-    *t = 3.4e38f;
-    if (value == 0.0f) return RAD_OK;
-    hist = (double *)rad__calloc(hooks, RAD__LUMA_HIST_BINS, sizeof(double));
-    if (!hist) return RAD_ERROR_OUT_OF_MEMORY;
-    for (e = 0; e < nn; ++e) {
-        float m = rad__luma_entry(S, e);
-        double w;
-        if (!(m > 0.0f)) continue;
-        w = mode == RAD_OUTLIERS_ENTRIES ? 1.0 : (double)S[0][e] + S[1][e] + S[2][e];
-        hist[rad__luma_hkey(m)] += w;
-        total += w;
-    }
-    target = value * (mode == RAD_OUTLIERS_ENTRIES ? (double)nn : total);
-    for (k = RAD__LUMA_HIST_BINS; k-- > 0;) {
-        if (hist[k] == 0.0) continue;
-        acc += hist[k];
-        if (acc >= target) {
-            *t = k ? rad__luma_hkey_floor(k) : 0.0f;
-            *t = nextafterf(*t, 0.0f);
-            break;
-        }
-    }
-    rad__free(hooks, hist);
-    return RAD_OK;
+    return rad__outlier_threshold(hooks, n, S, mode, value, t); /* the same rule as compress.c */
 }
 
 void rad__luma_free(const rad_hooks *hooks, rad__luma *m)
