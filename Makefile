@@ -6,7 +6,9 @@
 #   make test SAN=1 the same with AddressSanitizer + UndefinedBehaviorSanitizer
 #
 # Optional dependencies are detected with pkg-config (or a header check) and can be forced:
-#   HAVE_EMBREE=0|1  HAVE_BLAS=0|1  HAVE_STB=0|1  BACKENDS="cpu"
+#   HAVE_EMBREE=0|1  HAVE_BLAS=0|1  HAVE_STB=0|1
+#   HAVE_GL=0|1 (OSMesa/EGL)  HAVE_VK=0|1 (Vulkan + glslangValidator)  HAVE_CL=0|1 (OpenCL ICD)
+#   or the whole list at once: BACKENDS="cpu gl vk cl"
 
 CC ?= cc
 SAN ?= 0
@@ -23,7 +25,10 @@ endif
 HAVE_EMBREE ?= $(shell (pkg-config --exists embree3 2>/dev/null || test -f /usr/include/embree3/rtcore.h) && echo 1 || echo 0)
 HAVE_BLAS ?= $(shell pkg-config --exists openblas lapacke 2>/dev/null && echo 1 || echo 0)
 HAVE_STB ?= $(shell test -f /usr/include/stb/stb_image_write.h && echo 1 || echo 0)
-BACKENDS ?= cpu
+HAVE_GL ?= $(shell pkg-config --exists osmesa 2>/dev/null && test -f /usr/include/GL/glcorearb.h && echo 1 || echo 0)
+HAVE_VK ?= $(shell pkg-config --exists vulkan 2>/dev/null && command -v glslangValidator >/dev/null 2>&1 && echo 1 || echo 0)
+HAVE_CL ?= $(shell pkg-config --exists OpenCL 2>/dev/null && test -f /usr/include/CL/cl.h && echo 1 || echo 0)
+BACKENDS ?= cpu $(if $(filter 1,$(HAVE_GL)),gl) $(if $(filter 1,$(HAVE_VK)),vk) $(if $(filter 1,$(HAVE_CL)),cl)
 
 EMBREE_LIBS := $(shell pkg-config --libs embree3 2>/dev/null || echo -lembree3)
 BLAS_CFLAGS := $(shell pkg-config --cflags openblas lapacke 2>/dev/null)
@@ -49,6 +54,13 @@ ifeq ($(HAVE_STB),1)
 DEFS += -DRAD_HAVE_STB=1
 endif
 DEFS += $(foreach b,$(BACKENDS),-DRAD_WITH_$(shell echo $(b) | tr a-z A-Z)=1)
+
+# Each GPU backend brings its own flags, libraries and generated sources in
+# backends/<name>/backend.mk (read only when the backend is in BACKENDS).
+BACKEND_LIBS :=
+BACKEND_GEN :=
+include $(foreach b,$(filter-out cpu,$(BACKENDS)),$(wildcard backends/$(b)/backend.mk))
+LDLIBS += $(BACKEND_LIBS)
 
 # ---------------------------------------------------------------- sources
 CORE_SRC := $(wildcard rad/*.c)
@@ -78,7 +90,7 @@ all: build-all
 build-all: config $(LIB) $(CLI) $(TEST_BIN)
 
 config:
-	@echo "rad build: CC=$(CC) SAN=$(SAN) BACKENDS=\"$(BACKENDS)\" HAVE_EMBREE=$(HAVE_EMBREE) HAVE_BLAS=$(HAVE_BLAS) HAVE_STB=$(HAVE_STB)"
+	@echo "rad build: CC=$(CC) SAN=$(SAN) BACKENDS=\"$(strip $(BACKENDS))\" HAVE_EMBREE=$(HAVE_EMBREE) HAVE_BLAS=$(HAVE_BLAS) HAVE_STB=$(HAVE_STB)"
 
 deps:
 	@bash scripts/install-deps.sh
@@ -105,9 +117,9 @@ $(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) $(DEFS) -c $< -o $@
 
-$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h backends/*/*.h)
+$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h backends/*/*.h) $(BACKEND_GEN)
 	@mkdir -p $(dir $@)
-	$(CC) $(CORE_CFLAGS) -Ibackends $(DEFS) -c $< -o $@
+	$(CC) $(CORE_CFLAGS) -Ibackends -I$(BUILD)/gen $(BACKEND_CFLAGS_$(firstword $(subst /, ,$*))) $(DEFS) -c $< -o $@
 
 # The AVX2 kernel is built for AVX2 + FMA and only called when the CPU has them.
 SIMD_FLAGS ?= $(shell echo | $(CC) -mavx2 -mfma -E - >/dev/null 2>&1 && echo -mavx2 -mfma)

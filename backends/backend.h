@@ -1,6 +1,17 @@
 /* backend.h - the interface every backend implements (one table of function pointers).
  * Backends are compiled in by the Makefile (BACKENDS="cpu gl vk cl") and chosen at run time
- * through rad_device_create. The matrix view (rad_matrix) is the only thing that crosses. */
+ * through rad_device_create. The matrix view (rad_matrix) is the only thing that crosses.
+ *
+ * Contract for every backend (tests/conformance/ checks it against the CPU reference):
+ *  - upload_matrix accepts RAD_MATRIX_RGB_F32, RAD_MATRIX_FORM_FACTORS_F32 (naive k-bounce:
+ *    y = sum_{i=1..bounces} t_i, t_1 = F (rho o x), t_{i+1} = F (rho o t_i)) and RAD_MATRIX_BC1
+ *    (perm, row_scale, outliers, log table as documented in rad.h); it validates the view
+ *    (RAD_ERROR_INVALID_ARGUMENT / RAD_ERROR_BAD_INDEX) and copies everything it needs, so
+ *    the view may be freed after the call. A second upload replaces the first.
+ *  - upload_vector takes 3n floats interleaved RGB in original patch order; read_back
+ *    writes 3n floats the same way. multiply may be asynchronous; read_back waits.
+ *  - create returns RAD_ERROR_UNAVAILABLE (and logs why) when there is no driver or device.
+ *  - Exact zeros of S stay exact: a BC1 texel that decodes to level 0 contributes 0. */
 #ifndef RAD_BACKEND_H
 #define RAD_BACKEND_H
 
@@ -17,6 +28,8 @@ typedef struct rad__backend {
     rad_result (*upload_vector)(void *impl, const float *x);
     rad_result (*multiply)(void *impl);
     rad_result (*read_back)(void *impl, float *y);
+    /* Fills name, max_tile, tiles and device_bytes (backend is set by the caller). */
+    void (*get_info)(void *impl, rad_device_info *info);
 } rad__backend;
 
 #ifdef RAD_WITH_CPU

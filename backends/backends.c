@@ -115,6 +115,16 @@ int rad_device_backend(const rad_device *dev)
     return dev ? dev->backend->kind : RAD_BACKEND_AUTO;
 }
 
+rad_result rad_device_get_info(const rad_device *dev, rad_device_info *info)
+{
+    if (!dev || !info) return RAD_ERROR_INVALID_ARGUMENT;
+    memset(info, 0, sizeof *info);
+    if (dev->backend->get_info) dev->backend->get_info(dev->impl, info);
+    info->backend = dev->backend->kind;
+    info->name[sizeof info->name - 1] = 0;
+    return RAD_OK;
+}
+
 rad_result rad_device_upload_matrix(rad_device *dev, const rad_matrix *m)
 {
     rad_result r;

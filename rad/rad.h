@@ -398,14 +398,31 @@ enum { RAD_DEVICE_PORTABLE = 1 }; /* flags: CPU backend without SIMD paths (test
 typedef struct rad_device_desc {
     int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts, else CPU */
     uint32_t flags;/* RAD_DEVICE_* */
+    /* Largest matrix tile side in texels (a multiple of 4) a GPU backend may put in one
+     * texture/buffer; 0 = the device's own limit (GL_MAX_TEXTURE_SIZE, maxImageDimension2D,
+     * CL_DEVICE_MAX_MEM_ALLOC_SIZE). Larger matrices are split over several tiles. Tests set
+     * it small to exercise the tiling on any device. Ignored by the CPU backend. */
+    uint32_t max_tile;
     rad_hooks hooks;
 } rad_device_desc;
 
 typedef struct rad_device rad_device;
 
+/* What a device runs on (filled by rad_device_get_info). */
+typedef struct rad_device_info {
+    int backend;          /* RAD_BACKEND_* */
+    char name[128];       /* driver / device, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)" */
+    uint32_t max_tile;    /* tile side in texels the backend uses (0: not tiled) */
+    uint32_t tiles;       /* tiles of the uploaded matrix (0 before an upload) */
+    uint64_t device_bytes;/* bytes the uploaded matrix occupies on the device */
+} rad_device_info;
+
+/* RAD_ERROR_UNAVAILABLE when the backend is not compiled in or cannot start (no driver, no
+ * device); the log callback says why. */
 rad_result rad_device_create(const rad_device_desc *desc, rad_device **out_device);
 void rad_device_destroy(rad_device *device);
 int rad_device_backend(const rad_device *device);
+rad_result rad_device_get_info(const rad_device *device, rad_device_info *info);
 /* Copies the matrix to the device (once). */
 rad_result rad_device_upload_matrix(rad_device *device, const rad_matrix *matrix);
 rad_result rad_device_upload_vector(rad_device *device, const float *x);  /* 3*n */

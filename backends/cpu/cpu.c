@@ -412,7 +412,20 @@ static rad_result rad__cpu_read_back(void *impl, float *y)
     return RAD_OK;
 }
 
+static void rad__cpu_get_info(void *impl, rad_device_info *info)
+{
+    const rad__cpu *c = (const rad__cpu *)impl;
+    size_t bytes = 0;
+    int k;
+    strcpy(info->name, c->use_avx2 ? "cpu (AVX2+FMA kernels)" : "cpu (portable C)");
+    if (c->kind == RAD_MATRIX_BC1) bytes = (size_t)(c->n4 / 4) * (c->n4 / 4) * 8 + c->outlier_count * sizeof(rad_outlier);
+    else
+        for (k = 0; k < 3; ++k)
+            if (c->m[k]) bytes += (size_t)c->n * c->n * sizeof(float);
+    info->device_bytes = bytes;
+}
+
 const rad__backend rad__backend_cpu = {
     RAD_BACKEND_CPU, "cpu", rad__cpu_create, rad__cpu_destroy, rad__cpu_upload_matrix,
-    rad__cpu_upload_vector, rad__cpu_multiply, rad__cpu_read_back
+    rad__cpu_upload_vector, rad__cpu_multiply, rad__cpu_read_back, rad__cpu_get_info
 };
