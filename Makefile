@@ -182,3 +182,7 @@ $(BUILD)/tests/test_%.sh: test_%.sh
 # ---------------------------------------------------------------- fuzzing (clang libFuzzer)
 #   make fuzz FUZZ_SECONDS=N   (tests/fuzz/fuzz.mk; make fuzz-quick is the CI variant)
 include tests/fuzz/fuzz.mk
+
+# ---------------------------------------------------------------- benchmarks
+#   make bench (full, < 15 min), make bench-quick (CI smoke test, < 2 min): scripts/bench.mk
+-include scripts/bench.mk

@@ -394,7 +394,12 @@ int rad_backend_compiled(int backend);
 const char *rad_backend_name(int backend);   /* "cpu", "gl", ... or "unknown" */
 int rad_backend_from_name(const char *name); /* -1 when unknown */
 
-enum { RAD_DEVICE_PORTABLE = 1 }; /* flags: CPU backend without SIMD paths (tests, comparisons) */
+enum {
+    RAD_DEVICE_PORTABLE = 1, /* CPU backend without SIMD paths (tests, comparisons) */
+    RAD_DEVICE_DEBUG = 2     /* GPU backends: turn on the API's validation (Vulkan validation
+                                layer, GL debug output, CL build log) and send every message it
+                                reports to the log callback (errors as RAD_LOG_ERROR) */
+};
 typedef struct rad_device_desc {
     int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts, else CPU */
     uint32_t flags;/* RAD_DEVICE_* */
