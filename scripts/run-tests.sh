@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every test program in build/tests (and the CLI tests), counts PASS/FAIL/SKIP lines,
-# prints the summary line "N passed, N failed" that CI reads, exits non-zero on failure.
+# prints the summary line "N passed, N failed" that CI reads (last line; skips on the line before), exits non-zero on failure.
 set -u
 dir=${1:-build/tests}
 pass=0; fail=0; skip=0
@@ -21,5 +21,6 @@ for t in "$dir"/test_*; do
     fi
 done
 rm -f "$log"
-echo "$pass passed, $fail failed, $skip skipped"
+echo "($skip skipped)"
+echo "$pass passed, $fail failed"
 [ "$fail" -eq 0 ]
