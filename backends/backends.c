@@ -75,14 +75,28 @@ rad_result rad_device_create(const rad_device_desc *desc, rad_device **out)
     if (!dev) return RAD_ERROR_OUT_OF_MEMORY;
     dev->hooks = desc->hooks;
     if (desc->backend == RAD_BACKEND_AUTO) {
-        for (i = 0; rad__backends[i]; ++i) {
-            r = rad__backends[i]->create(desc, &dev->impl);
-            if (r == RAD_OK) {
+        /* Pass 0: GPU APIs on hardware, then the CPU backend; pass 1: software GPU devices
+         * (llvmpipe, lavapipe, PoCL), only when no CPU backend was compiled in. */
+        int pass;
+        for (pass = 0; pass < 2 && !dev->backend && r != RAD_ERROR_OUT_OF_MEMORY; ++pass)
+            for (i = 0; rad__backends[i]; ++i) {
+                rad_device_info info;
+                r = rad__backends[i]->create(desc, &dev->impl);
+                if (r == RAD_ERROR_OUT_OF_MEMORY) break;
+                if (r != RAD_OK) continue;
+                memset(&info, 0, sizeof info);
+                if (rad__backends[i]->get_info) rad__backends[i]->get_info(dev->impl, &info);
+                if (pass == 0 && info.software) {
+                    rad__log(&desc->hooks, RAD_LOG_INFO, "auto: passing over %s on %s (a software device)",
+                             rad__backends[i]->name, info.name);
+                    rad__backends[i]->destroy(dev->impl);
+                    dev->impl = NULL;
+                    r = RAD_ERROR_UNAVAILABLE;
+                    continue;
+                }
                 dev->backend = rad__backends[i];
                 break;
             }
-            if (r == RAD_ERROR_OUT_OF_MEMORY) break;
-        }
     } else {
         const rad__backend *b = rad__find_backend(desc->backend);
         if (b) {

@@ -401,7 +401,8 @@ enum {
                                 reports to the log callback (errors as RAD_LOG_ERROR) */
 };
 typedef struct rad_device_desc {
-    int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts, else CPU */
+    int backend;   /* RAD_BACKEND_*; AUTO = first compiled GPU backend that starts on a hardware
+                      device (GL, Vulkan, OpenCL), else CPU, else a software GPU device */
     uint32_t flags;/* RAD_DEVICE_* */
     /* Largest matrix tile side in texels (a multiple of 4) a GPU backend may put in one
      * texture/buffer; 0 = the device's own limit (GL_MAX_TEXTURE_SIZE, maxImageDimension2D,
@@ -420,6 +421,8 @@ typedef struct rad_device_info {
     uint32_t max_tile;    /* tile side in texels the backend uses (0: not tiled) */
     uint32_t tiles;       /* tiles of the uploaded matrix (0 before an upload) */
     uint64_t device_bytes;/* bytes the uploaded matrix occupies on the device */
+    int software;         /* 1: a GPU API implemented on the CPU (llvmpipe, lavapipe, PoCL's CPU
+                             device); AUTO passes over these for the native CPU backend */
 } rad_device_info;
 
 /* RAD_ERROR_UNAVAILABLE when the backend is not compiled in or cannot start (no driver, no

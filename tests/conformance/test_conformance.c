@@ -438,6 +438,28 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
     free(zero);
 }
 
+/* The AUTO device must give the reference result too (within the decoding-rule bound). */
+static int run_auto_case(rad_device *dev, const conf_case *c)
+{
+    size_t i, len = 3 * (size_t)c->m.n;
+    float *x = (float *)malloc(len * sizeof(float)), *y = (float *)malloc(len * sizeof(float));
+    double *lo = (double *)malloc(len * sizeof(double)), *hi = (double *)malloc(len * sizeof(double));
+    double *a = (double *)malloc(len * sizeof(double));
+    int *zero = (int *)malloc(len * sizeof(int)), ok = 1;
+    make_vector(0, c->m.n, x);
+    ok = rad_device_upload_matrix(dev, &c->m) == RAD_OK && rad_device_relight(dev, x, y) == RAD_OK;
+    ref_bc1_bounds(&c->m, x, lo, hi, a, zero);
+    for (i = 0; ok && i < len; ++i)
+        ok = zero[i] ? y[i] == 0.0f : (y[i] >= lo[i] - 1e-5 * a[i] && y[i] <= hi[i] + 1e-5 * a[i]);
+    free(x);
+    free(y);
+    free(lo);
+    free(hi);
+    free(a);
+    free(zero);
+    return ok;
+}
+
 /* Bad views are refused the same way by every backend. */
 static void run_bad_views(backend_slot *s, rad_device *dev)
 {
@@ -621,6 +643,25 @@ int main(void)
             TEST_END();
         }
         rad_device_destroy(s.dev);
+    }
+    { /* AUTO: a GPU API on hardware if one starts, else the native CPU backend, never a
+       * software GPU device while the CPU backend is compiled in */
+        rad_device_desc d;
+        rad_device *dev = NULL;
+        rad_device_info info;
+        TEST_BEGIN("conformance: auto picks hardware or the CPU backend");
+        memset(&d, 0, sizeof d);
+        d.backend = RAD_BACKEND_AUTO;
+        d.hooks = g_hooks;
+        CHECK_RESULT(rad_device_create(&d, &dev), RAD_OK);
+        if (dev) {
+            CHECK_RESULT(rad_device_get_info(dev, &info), RAD_OK);
+            printf("  auto chose %s (%s)\n", rad_backend_name(info.backend), info.name);
+            CHECK(!info.software || !rad_backend_compiled(RAD_BACKEND_CPU), "auto chose software device %s", info.name);
+            CHECK(run_auto_case(dev, &cases[9]), "auto device result differs from the reference");
+            rad_device_destroy(dev);
+        }
+        TEST_END();
     }
     for (i = 0; i < nc; ++i) case_free(&cases[i]);
     return TEST_EXIT();
