@@ -84,7 +84,7 @@ LIB := $(BUILD)/librad.a
 TOOLLIB := $(BUILD)/libradtools.a
 CLI := $(BUILD)/rad
 
-.PHONY: all build-all deps demo test test-run bench clean config
+.PHONY: all build-all deps demo test test-run bench clean config valgrind
 all: build-all
 
 build-all: config $(LIB) $(CLI) $(TEST_BIN)
@@ -108,6 +108,13 @@ test: deps
 
 test-run:
 	@RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) bash scripts/run-tests.sh $(BUILD)/tests
+
+# One run of the demo (small) under valgrind memcheck: any error or leaked block fails it.
+valgrind: deps
+	@$(MAKE) --no-print-directory build-all
+	@mkdir -p $(BUILD)/valgrind
+	valgrind --leak-check=full --show-leak-kinds=definite,indirect --errors-for-leak-kinds=definite,indirect \
+	    --error-exitcode=3 $(CLI) demo --patches 300 --spp 1 --out $(BUILD)/valgrind --quiet
 
 clean:
 	rm -rf build
