@@ -1,0 +1,844 @@
+/* reference.c - see reference.h: the path tracer and the `rad reference` command. */
+#include "reference.h"
+
+#include "image.h"
+#include "sceneio.h"
+#include "threads.h"
+#ifdef RAD_HAVE_EMBREE
+#include "rad_embree.h"
+#endif
+
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define REF_PI 3.14159265358979323846
+#define REF_INF_T 3.4e38f
+/* A path that survives this many bounces has probability < 0.95^1000 under the roulette:
+ * the cap only guards against endless loops, it biases nothing measurable. */
+#define REF_HARD_BOUNCES 1000u
+
+/* ------------------------------------------------------------ scene data */
+typedef struct ref_tri {
+    float v[9];        /* vertices */
+    float n[3];        /* geometric unit normal (front side) */
+    float albedo[3], emission[3];
+    double area;
+    double emit_pdf;   /* probability of picking this triangle for emitter sampling / area */
+} ref_tri;
+
+typedef struct ref_ctx {
+    const rad_reference_desc *d;
+    const ref_tri *tris;
+    uint32_t ntris;
+    const uint32_t *emit;   /* emissive triangles (empty when skip_emitters) */
+    const double *emit_cdf; /* running sum of the pick probabilities, last = 1 */
+    uint32_t nemit;
+    const rad_light *lights;
+    size_t nlights;
+    double eps;             /* origin offset along the normal, scene units */
+    float eye[3], fwd[3], right[3], up[3], tanh_, aspect;
+    uint32_t min_b, max_b, rr_start;
+    float *rgb, *var;
+    rad_result *row_err;
+    uint64_t *row_rays, *row_verts;
+} ref_ctx;
+
+/* ------------------------------------------------------------ random numbers */
+/* PCG32 (O'Neill): small state, good statistics, one stream per (pixel, sample) so the image
+ * does not depend on how rows are spread over threads. */
+typedef struct ref_rng {
+    uint64_t s, inc;
+} ref_rng;
+
+static uint64_t ref_mix64(uint64_t x)
+{
+    x += 0x9e3779b97f4a7c15ULL;
+    x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+    return x ^ (x >> 31);
+}
+
+static uint32_t ref_u32(ref_rng *r)
+{
+    uint64_t old = r->s;
+    uint32_t xs, rot;
+    r->s = old * 6364136223846793005ULL + r->inc;
+    xs = (uint32_t)(((old >> 18) ^ old) >> 27);
+    rot = (uint32_t)(old >> 59);
+    return (xs >> rot) | (xs << ((32u - rot) & 31u));
+}
+
+/* Uniform in [0, 1). */
+static double ref_u01(ref_rng *r)
+{
+    return ref_u32(r) * (1.0 / 4294967296.0);
+}
+
+static void ref_rng_init(ref_rng *r, uint64_t seed, uint64_t pixel, uint64_t sample)
+{
+    uint64_t k = ref_mix64(ref_mix64(seed) ^ ref_mix64(pixel * 0x632be59bd9b4e019ULL + sample));
+    r->s = ref_mix64(k);
+    r->inc = ref_mix64(k ^ 0xda942042e4dd58b5ULL) | 1u;
+    (void)ref_u32(r);
+}
+
+/* ------------------------------------------------------------ small vector helpers */
+static double dot3d(const double *a, const double *b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+static void ref_cross_f(float *o, const float *a, const float *b)
+{
+    o[0] = a[1] * b[2] - a[2] * b[1];
+    o[1] = a[2] * b[0] - a[0] * b[2];
+    o[2] = a[0] * b[1] - a[1] * b[0];
+}
+
+static int ref_norm_f(float *a)
+{
+    float l = sqrtf(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+    if (!(l > 0.0f) || !(l < 3.4e38f)) return 0;
+    a[0] /= l; a[1] /= l; a[2] /= l;
+    return 1;
+}
+
+static rad_result ref_cast(const ref_ctx *c, const float o[3], const float dir[3], float tmax, rad_hit *h)
+{
+    if (c->d->intersect) return c->d->intersect(c->d->intersect_user, 1, o, dir, &tmax, h);
+    return rad_scene_intersect(c->d->scene, 1, o, dir, &tmax, h);
+}
+
+/* Spot cone falloff, the rule of rad/direct.c (kept identical so both renders agree). */
+static double ref_spot(const rad_light *l, const double dir_from_light[3])
+{
+    double ax[3], len, cosa, ci, co, t;
+    ax[0] = l->direction[0];
+    ax[1] = l->direction[1];
+    ax[2] = l->direction[2];
+    len = sqrt(dot3d(ax, ax));
+    cosa = dot3d(ax, dir_from_light) / len;
+    ci = cos(l->inner_angle_deg * REF_PI / 180.0);
+    co = cos(l->outer_angle_deg * REF_PI / 180.0);
+    if (cosa >= ci) return 1.0;
+    if (cosa <= co) return 0.0;
+    t = (cosa - co) / (ci - co);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+/* Index of the emitter whose CDF interval holds u. */
+static uint32_t ref_pick(const ref_ctx *c, double u)
+{
+    uint32_t lo = 0, hi = c->nemit - 1;
+    while (lo < hi) {
+        uint32_t mid = lo + (hi - lo) / 2;
+        if (u < c->emit_cdf[mid]) hi = mid;
+        else lo = mid + 1;
+    }
+    return lo;
+}
+
+/* Power heuristic weight of strategy a against b. */
+static double ref_mis(double pa, double pb)
+{
+    double a2 = pa * pa, b2 = pb * pb;
+    return a2 + b2 > 0.0 ? a2 / (a2 + b2) : 0.0;
+}
+
+/* Light arriving at p (shading normal ns, offset origin xo) straight from the lights and one
+ * emitter sample: the irradiance estimate E, to be scaled by albedo/pi * throughput. */
+static rad_result ref_nee(const ref_ctx *c, ref_rng *rng, const double p[3], const double ns[3],
+                          const float xo[3], double E[3], uint64_t *rays)
+{
+    size_t l;
+    int k;
+    rad_result r;
+    E[0] = E[1] = E[2] = 0.0;
+    for (l = 0; l < c->nlights; ++l) {
+        const rad_light *L = &c->lights[l];
+        double v[3], r2, rr, cosx, w;
+        float sd[3];
+        rad_hit h;
+        for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - p[k];
+        r2 = dot3d(v, v);
+        if (!(r2 > 0.0)) continue;
+        rr = sqrt(r2);
+        cosx = dot3d(ns, v) / rr;
+        if (cosx <= 0.0) continue;
+        w = cosx / r2;
+        if (L->type == RAD_LIGHT_SPOT) {
+            double back[3];
+            for (k = 0; k < 3; ++k) back[k] = -v[k] / rr;
+            w *= ref_spot(L, back);
+        }
+        if (!(w > 0.0)) continue;
+        for (k = 0; k < 3; ++k) sd[k] = L->position[k] - xo[k];
+        r = ref_cast(c, xo, sd, 1.0f, &h);
+        (*rays)++;
+        if (r) return r;
+        if (h.triangle != UINT32_MAX) continue;
+        for (k = 0; k < 3; ++k) E[k] += w * L->intensity[k];
+    }
+    if (c->nemit) {
+        double u = ref_u01(rng), u1 = ref_u01(rng), u2 = ref_u01(rng);
+        uint32_t e = ref_pick(c, u);
+        const ref_tri *T = &c->tris[c->emit[e]];
+        double su = sqrt(u1), b0 = 1.0 - su, b1 = u2 * su, b2 = 1.0 - b0 - b1;
+        double y[3], wv[3], rel[3], r2, rr, cosx, cosy, pl, pb, n[3];
+        float tgt[3], sd[3];
+        rad_hit h;
+        for (k = 0; k < 3; ++k) {
+            n[k] = T->n[k];
+            y[k] = b0 * T->v[k] + b1 * T->v[3 + k] + b2 * T->v[6 + k];
+            wv[k] = y[k] - p[k];
+            rel[k] = p[k] - (double)T->v[k];
+        }
+        r2 = dot3d(wv, wv);
+        /* One-sided emitters: p must lie in front of the emitter's plane. */
+        if (r2 > 0.0 && dot3d(rel, n) > 0.0) {
+            rr = sqrt(r2);
+            cosx = dot3d(ns, wv) / rr;
+            cosy = -dot3d(n, wv) / rr;
+            if (cosx > 0.0 && cosy > 0.0) {
+                /* The target sits eps in front of the emitter so that the emitter itself lies
+                 * beyond t = 1 and only true blockers stop the ray. */
+                for (k = 0; k < 3; ++k) {
+                    tgt[k] = (float)(y[k] + c->eps * n[k]);
+                    sd[k] = tgt[k] - xo[k];
+                }
+                r = ref_cast(c, xo, sd, 1.0f, &h);
+                (*rays)++;
+                if (r) return r;
+                if (h.triangle == UINT32_MAX) {
+                    pl = T->emit_pdf * r2 / cosy;  /* solid-angle pdf of this sample */
+                    pb = cosx / REF_PI;            /* cosine bounce pdf of the same direction */
+                    for (k = 0; k < 3; ++k) E[k] += T->emission[k] * cosx / pl * ref_mis(pl, pb);
+                }
+            }
+        }
+    }
+    return RAD_OK;
+}
+
+/* One path from the camera: its radiance estimate in L. */
+static rad_result ref_path(const ref_ctx *c, ref_rng *rng, const float o0[3], const float d0[3],
+                           double L[3], uint64_t *rays, uint64_t *verts)
+{
+    float o[3], dir[3];
+    double beta[3] = {1.0, 1.0, 1.0}, prev_p[3] = {0, 0, 0}, prev_pdf = 0.0;
+    uint32_t b = 0;
+    int k;
+    rad_result r;
+    L[0] = L[1] = L[2] = 0.0;
+    memcpy(o, o0, sizeof o);
+    memcpy(dir, d0, sizeof dir);
+    for (;;) {
+        rad_hit h;
+        const ref_tri *T;
+        double n[3], dd[3], p[3], ns[3], dn, amax, tx[3], ty[3], u1, u2, rr, phi, lx, ly, lz, q;
+        float xo[3];
+        int front;
+        r = ref_cast(c, o, dir, REF_INF_T, &h);
+        (*rays)++;
+        if (r) return r;
+        if (h.triangle == UINT32_MAX || h.triangle >= c->ntris) break;
+        (*verts)++;
+        T = &c->tris[h.triangle];
+        for (k = 0; k < 3; ++k) {
+            n[k] = T->n[k];
+            dd[k] = dir[k];
+            /* From the barycentrics: on the triangle's plane to rounding, unlike o + t d. */
+            p[k] = T->v[k] + h.u * ((double)T->v[3 + k] - T->v[k]) + h.v * ((double)T->v[6 + k] - T->v[k]);
+        }
+        dn = dot3d(dd, n);
+        front = dn < 0.0;
+        if (front && b >= c->min_b && (T->emission[0] > 0.0f || T->emission[1] > 0.0f || T->emission[2] > 0.0f)) {
+            double w = 1.0;
+            /* Camera rays see emitters even with skip_emitters, as rad_render draws them. */
+            if (b > 0) {
+                if (!c->nemit) w = 0.0;
+                else if (T->emit_pdf > 0.0) {
+                    double rel[3], d2, cosy;
+                    for (k = 0; k < 3; ++k) rel[k] = p[k] - prev_p[k];
+                    d2 = dot3d(rel, rel);
+                    cosy = -dn / sqrt(dot3d(dd, dd));
+                    w = cosy > 0.0 ? ref_mis(prev_pdf, T->emit_pdf * d2 / cosy) : 0.0;
+                }
+            }
+            for (k = 0; k < 3; ++k) L[k] += beta[k] * T->emission[k] * w;
+        }
+        if (b >= c->max_b) break;
+        amax = T->albedo[0] > T->albedo[1] ? T->albedo[0] : T->albedo[1];
+        if (T->albedo[2] > amax) amax = T->albedo[2];
+        if (!(amax > 0.0)) break;
+        /* Both sides reflect: shade the side the ray arrived on. */
+        for (k = 0; k < 3; ++k) {
+            ns[k] = front ? n[k] : -n[k];
+            xo[k] = (float)(p[k] + c->eps * ns[k]);
+        }
+        if (b + 1 >= c->min_b && (c->nlights || c->nemit)) {
+            double E[3];
+            r = ref_nee(c, rng, p, ns, xo, E, rays);
+            if (r) return r;
+            for (k = 0; k < 3; ++k) L[k] += beta[k] * T->albedo[k] / REF_PI * E[k];
+        }
+        /* Cosine-weighted bounce: throughput times albedo/pi cos / (cos/pi) = albedo. */
+        if (fabs(ns[0]) > 0.5) { tx[0] = ns[1]; tx[1] = -ns[0]; tx[2] = 0.0; }
+        else { tx[0] = 0.0; tx[1] = ns[2]; tx[2] = -ns[1]; }
+        rr = sqrt(dot3d(tx, tx));
+        for (k = 0; k < 3; ++k) tx[k] /= rr;
+        ty[0] = ns[1] * tx[2] - ns[2] * tx[1];
+        ty[1] = ns[2] * tx[0] - ns[0] * tx[2];
+        ty[2] = ns[0] * tx[1] - ns[1] * tx[0];
+        u1 = ref_u01(rng);
+        u2 = ref_u01(rng);
+        rr = sqrt(u1);
+        phi = 2.0 * REF_PI * u2;
+        lx = rr * cos(phi);
+        ly = rr * sin(phi);
+        lz = sqrt(1.0 - u1);
+        if (!(lz > 0.0)) break; /* tangent direction: probability 0 */
+        for (k = 0; k < 3; ++k) {
+            dir[k] = (float)(lx * tx[k] + ly * ty[k] + lz * ns[k]);
+            o[k] = xo[k];
+            prev_p[k] = p[k];
+            beta[k] *= T->albedo[k];
+        }
+        prev_pdf = lz / REF_PI;
+        b++;
+        if (b >= c->rr_start) {
+            q = beta[0] > beta[1] ? beta[0] : beta[1];
+            if (beta[2] > q) q = beta[2];
+            if (q > 0.95) q = 0.95;
+            if (!(q > 0.0) || ref_u01(rng) >= q) break;
+            for (k = 0; k < 3; ++k) beta[k] /= q;
+        }
+    }
+    return RAD_OK;
+}
+
+static void ref_rows(void *vctx, size_t begin, size_t end)
+{
+    const ref_ctx *c = (const ref_ctx *)vctx;
+    const rad_reference_desc *d = c->d;
+    int W = d->width, H = d->height;
+    uint32_t spp = d->spp, side = 1, nstrat, s;
+    size_t y;
+    while ((side + 1) * (side + 1) <= spp) side++;
+    /* Whole sets of side*side strata, the rest uniform: every set and every extra sample is
+     * an unbiased estimate of the pixel average. */
+    nstrat = (spp / (side * side)) * side * side;
+    for (y = begin; y < end; ++y) {
+        rad_result r = RAD_OK;
+        uint64_t rays = 0, verts = 0;
+        int x, k;
+        for (x = 0; x < W && !r; ++x) {
+            double sum[3] = {0, 0, 0}, sq[3] = {0, 0, 0};
+            size_t pix = y * (size_t)W + (size_t)x;
+            for (s = 0; s < spp; ++s) {
+                ref_rng rng;
+                float jx, jy, px, py, dir[3];
+                double L[3];
+                ref_rng_init(&rng, d->seed, pix, s);
+                if (s < nstrat) {
+                    uint32_t st = s % (side * side);
+                    jx = (float)(((st % side) + ref_u01(&rng)) / side);
+                    jy = (float)(((st / side) + ref_u01(&rng)) / side);
+                } else {
+                    jx = (float)ref_u01(&rng);
+                    jy = (float)ref_u01(&rng);
+                }
+                /* The pixel mapping of rad_render. */
+                px = (2.0f * (x + jx) / W - 1.0f) * c->tanh_ * c->aspect;
+                py = (1.0f - 2.0f * ((float)y + jy) / H) * c->tanh_;
+                for (k = 0; k < 3; ++k) dir[k] = c->fwd[k] + px * c->right[k] + py * c->up[k];
+                r = ref_path(c, &rng, c->eye, dir, L, &rays, &verts);
+                if (r) break;
+                for (k = 0; k < 3; ++k) {
+                    sum[k] += L[k];
+                    sq[k] += L[k] * L[k];
+                }
+            }
+            for (k = 0; k < 3; ++k) {
+                double m = sum[k] / spp;
+                c->rgb[3 * pix + k] = (float)m;
+                if (c->var) {
+                    double v = spp > 1 ? (sq[k] - spp * m * m) / ((double)spp - 1.0) / spp : 0.0;
+                    c->var[3 * pix + k] = (float)(v > 0.0 ? v : 0.0);
+                }
+            }
+        }
+        c->row_err[y] = r;
+        c->row_rays[y] = rays;
+        c->row_verts[y] = verts;
+    }
+}
+
+static double ref_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *variance,
+                                rad_reference_stats *stats)
+{
+    ref_ctx c;
+    rad_scene_info info;
+    rad_direct_desc check;
+    ref_tri *tris = NULL;
+    uint32_t *emit = NULL;
+    double *cdf = NULL, total = 0.0, scale = 0.0, diag2 = 0.0, t0 = ref_now();
+    rad_result r;
+    uint32_t i, ne = 0;
+    size_t y, npix;
+    int k, skip;
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!d || !rgb || !d->scene || d->width <= 0 || d->height <= 0 || d->width > 16384 ||
+        d->height > 16384 || d->spp < 1 || d->spp > 1048576u || d->mode < RAD_REFERENCE_FULL ||
+        d->mode > RAD_REFERENCE_INDIRECT)
+        return RAD_ERROR_INVALID_ARGUMENT;
+    if (!(d->camera.fov_deg > 0.0f && d->camera.fov_deg < 180.0f)) return RAD_ERROR_INVALID_ARGUMENT;
+    memset(&c, 0, sizeof c);
+    /* Camera basis exactly as rad_render computes it. */
+    for (k = 0; k < 3; ++k) {
+        c.eye[k] = d->camera.eye[k];
+        c.fwd[k] = d->camera.target[k] - d->camera.eye[k];
+    }
+    if (!ref_norm_f(c.fwd)) return RAD_ERROR_INVALID_ARGUMENT;
+    ref_cross_f(c.right, c.fwd, d->camera.up);
+    if (!ref_norm_f(c.right)) return RAD_ERROR_INVALID_ARGUMENT;
+    ref_cross_f(c.up, c.right, c.fwd);
+    c.tanh_ = tanf(0.5f * d->camera.fov_deg * (float)REF_PI / 180.0f);
+    c.aspect = (float)d->width / d->height;
+    /* Light validation is the library's own (RAD_ERROR_BAD_LIGHT for the same lights). */
+    memset(&check, 0, sizeof check);
+    if (d->direct) {
+        check.lights = d->direct->lights;
+        check.light_count = d->direct->light_count;
+    }
+    check.visibility = RAD_VISIBILITY_NONE;
+    r = rad_scene_direct_at(d->scene, &check, 0, NULL, NULL, 0, NULL);
+    if (r) return r;
+    r = rad_scene_get_info(d->scene, &info);
+    if (r) return r;
+    if (info.triangle_count > UINT32_MAX - 1) return RAD_ERROR_LIMIT;
+    skip = d->direct && d->direct->skip_emitters;
+    tris = (ref_tri *)malloc((info.triangle_count ? info.triangle_count : 1) * sizeof *tris);
+    if (!tris) return RAD_ERROR_OUT_OF_MEMORY;
+    for (i = 0; i < (uint32_t)info.triangle_count; ++i) {
+        ref_tri *T = &tris[i];
+        rad_material m;
+        double e1[3], e2[3], cr[3];
+        rad_scene_get_triangle(d->scene, i, T->v, T->n, &m);
+        for (k = 0; k < 3; ++k) {
+            T->albedo[k] = m.albedo[k];
+            T->emission[k] = m.emission[k];
+            e1[k] = (double)T->v[3 + k] - T->v[k];
+            e2[k] = (double)T->v[6 + k] - T->v[k];
+        }
+        cr[0] = e1[1] * e2[2] - e1[2] * e2[1];
+        cr[1] = e1[2] * e2[0] - e1[0] * e2[2];
+        cr[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        T->area = 0.5 * sqrt(dot3d(cr, cr));
+        T->emit_pdf = 0.0;
+        if (!skip && T->area > 0.0 && m.emission[0] + m.emission[1] + m.emission[2] > 0.0f) ne++;
+    }
+    if (ne) {
+        emit = (uint32_t *)malloc(ne * sizeof *emit);
+        cdf = (double *)malloc(ne * sizeof *cdf);
+        if (!emit || !cdf) {
+            r = RAD_ERROR_OUT_OF_MEMORY;
+            goto done;
+        }
+        ne = 0;
+        for (i = 0; i < (uint32_t)info.triangle_count; ++i) {
+            const ref_tri *T = &tris[i];
+            double pw = T->area * ((double)T->emission[0] + T->emission[1] + T->emission[2]);
+            if (skip || !(T->area > 0.0) || !(pw > 0.0)) continue;
+            /* Picked in proportion to emitted power (summed over channels). */
+            total += pw;
+            emit[ne] = i;
+            cdf[ne++] = total;
+        }
+        for (i = 0; i < ne; ++i) {
+            ref_tri *T = &tris[emit[i]];
+            double pw = T->area * ((double)T->emission[0] + T->emission[1] + T->emission[2]);
+            cdf[i] /= total;
+            T->emit_pdf = pw / total / T->area;
+        }
+        cdf[ne - 1] = 1.0;
+    }
+    /* Offsets in the scale of the coordinates, as the ray queries' own tolerances. */
+    for (k = 0; k < 3; ++k) {
+        double ext = (double)info.bounds_max[k] - info.bounds_min[k];
+        double m = fabs(info.bounds_min[k]) > fabs(info.bounds_max[k]) ? fabs(info.bounds_min[k]) : fabs(info.bounds_max[k]);
+        diag2 += ext * ext;
+        if (m > scale) scale = m;
+    }
+    if (sqrt(diag2) > scale) scale = sqrt(diag2);
+    c.eps = scale > 0.0 ? 1e-5 * scale : 1e-6;
+    c.d = d;
+    c.tris = tris;
+    c.ntris = (uint32_t)info.triangle_count;
+    c.emit = emit;
+    c.emit_cdf = cdf;
+    c.nemit = ne;
+    c.lights = d->direct ? d->direct->lights : NULL;
+    c.nlights = d->direct ? d->direct->light_count : 0;
+    c.min_b = d->mode == RAD_REFERENCE_INDIRECT ? 2u : 0u;
+    c.max_b = d->mode == RAD_REFERENCE_DIRECT ? 1u : REF_HARD_BOUNCES;
+    if (d->max_bounces && d->max_bounces < c.max_b) c.max_b = d->max_bounces;
+    c.rr_start = d->rr_start ? d->rr_start : 3u;
+    c.rgb = rgb;
+    c.var = variance;
+    c.row_err = (rad_result *)calloc((size_t)d->height, sizeof *c.row_err);
+    c.row_rays = (uint64_t *)calloc((size_t)d->height, sizeof *c.row_rays);
+    c.row_verts = (uint64_t *)calloc((size_t)d->height, sizeof *c.row_verts);
+    if (!c.row_err || !c.row_rays || !c.row_verts) {
+        r = RAD_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    if (d->parallel_for) d->parallel_for(ref_rows, &c, (size_t)d->height, d->parallel_user);
+    else ref_rows(&c, 0, (size_t)d->height);
+    for (y = 0; y < (size_t)d->height && !r; ++y) r = c.row_err[y];
+    if (!r && stats) {
+        double sv = 0.0, s2 = 0.0;
+        npix = (size_t)d->width * d->height;
+        stats->paths = (uint64_t)npix * d->spp;
+        for (y = 0; y < (size_t)d->height; ++y) {
+            stats->rays += c.row_rays[y];
+            stats->mean_vertices += (double)c.row_verts[y];
+        }
+        stats->mean_vertices /= (double)stats->paths;
+        for (y = 0; y < 3 * npix; ++y) {
+            s2 += (double)rgb[y] * rgb[y];
+            if (variance) sv += variance[y];
+        }
+        stats->noise_rel = variance && s2 > 0.0 ? sqrt(sv / s2) : 0.0;
+        stats->seconds = ref_now() - t0;
+    }
+done:
+    free(c.row_err);
+    free(c.row_rays);
+    free(c.row_verts);
+    free(tris);
+    free(emit);
+    free(cdf);
+    return r;
+}
+
+/* ------------------------------------------------------------ rad reference */
+static const char *reference_help =
+    "usage: rad reference SCENE.obj|cornell|BAKE.radb --image OUT.hdr [options]\n"
+    "  Unbiased path-traced ground truth of the image `rad relight --image` renders: same\n"
+    "  scene, lights, camera, size and radiance units, so `rad compare` can measure the\n"
+    "  radiosity error. Lambertian surfaces, next-event estimation with multiple importance\n"
+    "  sampling, Russian roulette. Without --light the scene's own emitters light it.\n"
+    "  --spp N                 paths per pixel (default 64; noise falls as 1/sqrt(N))\n"
+    "  --image OUT.hdr|OUT.png the image (repeatable); --png OUT.png the same as PNG\n"
+    "  --variance OUT.hdr      per-pixel variance of the estimate (for rad compare --variance-b)\n"
+    "  --indirect-only         only light reflected twice or more (rad_render's indirect term)\n"
+    "  --direct-only           only emission and light reflected once\n"
+    "  --max-depth D           at most D reflections (biased; default 0 = unlimited)\n"
+    "  --seed S                random seed (default 1); the image is deterministic per seed\n"
+    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
+    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    "  --no-emitters           the scene's emitters light nothing (still drawn, as by relight)\n"
+    "  --emitter-samples N     accepted for relight compatibility (emitters are sampled per path)\n"
+    "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's, or the scene's)\n"
+    "  --width W --height H    image size (default 256x256)\n"
+    "  --exposure E            PNG exposure (default automatic)\n"
+    "  --visibility V          bvh|embree ray engine (default: embree when built)\n"
+    "  --threads N             worker threads (default: all cores)\n"
+    "  --json                  machine-readable summary on stdout\n";
+
+static int ref_usage(const char *fmt, const char *arg)
+{
+    fprintf(stderr, "rad reference: ");
+    fprintf(stderr, fmt, arg);
+    fprintf(stderr, " (see 'rad reference --help')\n");
+    return 2;
+}
+
+static int ref_fail(const char *what, const char *why)
+{
+    fprintf(stderr, "rad: error: %s: %s\n", what, why);
+    return 1;
+}
+
+static int ref_ends_with(const char *s, const char *suffix)
+{
+    size_t a = strlen(s), b = strlen(suffix);
+    return a >= b && strcmp(s + a - b, suffix) == 0;
+}
+
+static int ref_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
+{
+    char *end;
+    unsigned long long v;
+    if (!s || !*s || *s == '-') return 0;
+    errno = 0;
+    v = strtoull(s, &end, 10);
+    if (errno || *end || v < lo || v > hi) return 0;
+    *out = (uint64_t)v;
+    return 1;
+}
+
+static void ref_json_string(const char *s)
+{
+    putchar('"');
+    for (; *s; ++s) {
+        unsigned char ch = (unsigned char)*s;
+        if (ch == '"' || ch == '\\') printf("\\%c", ch);
+        else if (ch < 32) printf("\\u%04x", ch);
+        else putchar(ch);
+    }
+    putchar('"');
+}
+
+#ifdef RAD_HAVE_EMBREE
+static rad_result ref_embree_cb(void *user, size_t count, const float *o, const float *d,
+                                const float *tmax, rad_hit *hits)
+{
+    return rad_embree_intersect((rad_embree *)user, count, o, d, tmax, hits);
+}
+#endif
+
+#define REF_MAX_LIGHTS 64
+#define REF_MAX_IMAGES 4
+
+int rad_cli_reference(int argc, char **argv, rad_cli_light_parser parse_light,
+                      rad_cli_camera_parser parse_camera)
+{
+    const char *scene_arg = NULL, *images[REF_MAX_IMAGES], *var_path = NULL;
+    const char *vis = NULL, *mode_name;
+    rad_light lights[REF_MAX_LIGHTS];
+    rad_camera cam;
+    rad_reference_desc rd;
+    rad_reference_stats st;
+    rad_direct_desc dd;
+    rad_cli_scene cs;
+    rad_bake *bake = NULL;
+    const rad_scene *scene = NULL;
+    rad_hooks hooks;
+    uint64_t u, seed = 1, spp = 64, maxd = 0;
+    int nimages = 0, nlights = 0, no_emit = 0, json = 0, has_cam = 0, mode = RAD_REFERENCE_FULL;
+    int width = 256, height = 256, threads = rad_threads_count(), i, rc = 0, written = 0;
+    float exposure = 0.0f, *rgb = NULL, *var = NULL;
+    rad_result r;
+#ifdef RAD_HAVE_EMBREE
+    rad_embree *emb = NULL;
+    vis = "embree";
+#else
+    vis = "bvh";
+#endif
+    memset(&cs, 0, sizeof cs);
+    memset(&cam, 0, sizeof cam);
+    for (i = 0; i < argc; ++i)
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
+            fputs(reference_help, stdout);
+            return 0;
+        }
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--light") == 0) {
+            if (!v || nlights >= REF_MAX_LIGHTS || !parse_light || !parse_light(v, &lights[nlights]))
+                return ref_usage("%s", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+            nlights++; i++;
+        } else if (strcmp(a, "--camera") == 0) {
+            if (!v || !parse_camera || !parse_camera(v, &cam)) return ref_usage("%s", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            has_cam = 1; i++;
+        } else if (strcmp(a, "--image") == 0 || strcmp(a, "--png") == 0) {
+            if (!v || nimages >= REF_MAX_IMAGES) return ref_usage("%s needs a path (at most 4 images)", a);
+            if (a[2] == 'p' ? !ref_ends_with(v, ".png") : !ref_ends_with(v, ".png") && !ref_ends_with(v, ".hdr"))
+                return ref_usage("%s: the image must end in .png or .hdr (--png: .png)", v);
+            images[nimages++] = v; i++;
+        } else if (strcmp(a, "--variance") == 0) {
+            if (!v || !ref_ends_with(v, ".hdr")) return ref_usage("%s", "--variance needs a .hdr path");
+            var_path = v; i++;
+        } else if (strcmp(a, "--spp") == 0) {
+            if (!ref_parse_u64(v, 1, 1048576, &spp)) return ref_usage("%s", "--spp needs 1..1048576");
+            i++;
+        } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
+            if (!ref_parse_u64(v, 1, 8192, &u)) return ref_usage("%s needs 1..8192", a);
+            if (a[2] == 'w') width = (int)u; else height = (int)u;
+            i++;
+        } else if (strcmp(a, "--max-depth") == 0) {
+            if (!ref_parse_u64(v, 0, 1000, &maxd)) return ref_usage("%s", "--max-depth needs 0..1000 (0 = unlimited)");
+            i++;
+        } else if (strcmp(a, "--seed") == 0) {
+            if (!ref_parse_u64(v, 0, UINT64_MAX, &seed)) return ref_usage("%s", "--seed needs a non-negative integer");
+            i++;
+        } else if (strcmp(a, "--emitter-samples") == 0) {
+            if (!ref_parse_u64(v, 1, 4096, &u)) return ref_usage("%s", "--emitter-samples needs 1..4096");
+            i++;
+        } else if (strcmp(a, "--exposure") == 0) {
+            char *end;
+            double e = v ? strtod(v, &end) : 0.0;
+            if (!v || *end || !(e > 0.0) || !(e < 3e38)) return ref_usage("%s", "--exposure needs a positive number");
+            exposure = (float)e; i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0))
+                return ref_usage("%s", "--visibility must be bvh or embree (a path tracer needs shadows)");
+            vis = v; i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (!ref_parse_u64(v, 1, 64, &u)) return ref_usage("%s", "--threads needs 1..64");
+            threads = (int)u; i++;
+        } else if (strcmp(a, "--indirect-only") == 0 || strcmp(a, "--direct-only") == 0) {
+            int m = a[2] == 'i' ? RAD_REFERENCE_INDIRECT : RAD_REFERENCE_DIRECT;
+            if (mode != RAD_REFERENCE_FULL && mode != m) return ref_usage("%s", "--indirect-only and --direct-only exclude each other");
+            mode = m;
+        } else if (strcmp(a, "--no-emitters") == 0) {
+            no_emit = 1;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return ref_usage("unknown option '%s'", a);
+        } else if (!scene_arg) {
+            scene_arg = a;
+        } else {
+            return ref_usage("unexpected argument '%s'", a);
+        }
+    }
+    if (!scene_arg) return ref_usage("%s", "missing SCENE.obj|cornell|BAKE.radb");
+    if (!nimages && !var_path) return ref_usage("%s", "nothing to write: give --image (or --png, --variance)");
+    memset(&hooks, 0, sizeof hooks);
+    rad_threads_hooks(&hooks, &threads);
+    if (ref_ends_with(scene_arg, ".radb")) {
+        rad_bake_info info;
+        r = rad_bake_load(scene_arg, &hooks, &bake);
+        if (r) return ref_fail(scene_arg, rad_result_string(r));
+        scene = rad_bake_scene(bake);
+        rad_bake_get_info(bake, &info);
+        /* The default camera of rad relight. */
+        if (!has_cam) {
+            if (info.has_camera) {
+                memcpy(cam.eye, info.camera, sizeof cam.eye);
+                memcpy(cam.target, info.camera + 3, sizeof cam.target);
+                cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
+                cam.fov_deg = info.camera[6];
+            } else {
+                rad_scene_info si;
+                rad_scene_get_info(scene, &si);
+                cam = rad_camera_frame(si.bounds_min, si.bounds_max);
+            }
+        }
+    } else {
+        char err[512];
+        r = rad_cli_scene_load(scene_arg, &hooks, &cs, err, sizeof err);
+        if (r) {
+            fprintf(stderr, "rad: error: %s\n", err);
+            return 1;
+        }
+        scene = cs.scene;
+        /* rad bake stores this camera, so relight of that bake uses the same one. */
+        if (!has_cam) cam = cs.camera;
+    }
+    memset(&dd, 0, sizeof dd);
+    dd.lights = lights;
+    dd.light_count = (size_t)nlights;
+    dd.skip_emitters = no_emit;
+    memset(&rd, 0, sizeof rd);
+    rd.scene = scene;
+    rd.direct = &dd;
+    rd.mode = mode;
+    rd.camera = cam;
+    rd.width = width;
+    rd.height = height;
+    rd.spp = (uint32_t)spp;
+    rd.max_bounces = (uint32_t)maxd;
+    rd.seed = seed;
+    rd.parallel_for = hooks.parallel_for;
+    rd.parallel_user = hooks.parallel_user;
+    if (strcmp(vis, "embree") == 0) {
+#ifdef RAD_HAVE_EMBREE
+        r = rad_embree_create(scene, &emb);
+        if (r) {
+            rc = ref_fail("embree", rad_result_string(r));
+            goto done;
+        }
+        rd.intersect = ref_embree_cb;
+        rd.intersect_user = emb;
+#else
+        rc = ref_fail("--visibility embree", "this build has no Embree (install libembree-dev and rebuild, or use bvh)");
+        goto done;
+#endif
+    }
+    rgb = (float *)malloc((size_t)width * height * 3 * sizeof *rgb);
+    var = (float *)malloc((size_t)width * height * 3 * sizeof *var);
+    if (!rgb || !var) {
+        rc = ref_fail("reference", "out of memory for the image");
+        goto done;
+    }
+    r = rad_reference_render(&rd, rgb, var, &st);
+    if (r) {
+        rc = ref_fail("reference", rad_result_string(r));
+        goto done;
+    }
+    for (i = 0; i <= nimages && !rc; ++i) {
+        const char *path = i < nimages ? images[i] : var_path;
+        if (!path) break;
+        if (i == nimages) r = rad_image_write_hdr(path, width, height, var);
+        else if (ref_ends_with(path, ".hdr")) r = rad_image_write_hdr(path, width, height, rgb);
+        else r = rad_image_write_png(path, width, height, rgb, exposure > 0.0f ? exposure : rad_image_auto_exposure(width, height, rgb));
+        if (r) {
+            fprintf(stderr, "rad: error: %s: %s (%s)\n", path, rad_result_string(r), rad_image_last_error());
+            rc = 1;
+        } else {
+            written++;
+        }
+    }
+    if (rc) {
+        /* All or nothing: a failed command removes the outputs it wrote itself. */
+        for (i = 0; i < written; ++i) remove(i < nimages ? images[i] : var_path);
+        goto done;
+    }
+    mode_name = mode == RAD_REFERENCE_FULL ? "full" : mode == RAD_REFERENCE_DIRECT ? "direct" : "indirect";
+    {
+        double mean[3] = {0, 0, 0};
+        size_t p, npix = (size_t)width * height;
+        int k;
+        for (p = 0; p < npix; ++p)
+            for (k = 0; k < 3; ++k) mean[k] += rgb[3 * p + k];
+        for (k = 0; k < 3; ++k) mean[k] /= (double)npix;
+        if (json) {
+            printf("{\"command\":\"reference\",\"scene\":");
+            ref_json_string(scene_arg);
+            printf(",\"mode\":\"%s\",\"width\":%d,\"height\":%d,\"spp\":%llu,\"seed\":%llu,\"max_depth\":%llu,"
+                   "\"lights\":%d,\"emitters\":%s,\"engine\":\"%s\",\"threads\":%d,\"paths\":%llu,\"rays\":%llu,"
+                   "\"mean_vertices\":%.6g,\"mean\":[%.9g,%.9g,%.9g],\"noise_rel\":%.6g,\"seconds\":%.6f,"
+                   "\"mrays_per_s\":%.6g,\"images\":[",
+                   mode_name, width, height, (unsigned long long)spp, (unsigned long long)seed,
+                   (unsigned long long)maxd, nlights, no_emit ? "false" : "true", vis, threads,
+                   (unsigned long long)st.paths, (unsigned long long)st.rays, st.mean_vertices, mean[0],
+                   mean[1], mean[2], st.noise_rel, st.seconds,
+                   st.seconds > 0.0 ? (double)st.rays / st.seconds * 1e-6 : 0.0);
+            for (i = 0; i < nimages; ++i) {
+                if (i) putchar(',');
+                ref_json_string(images[i]);
+            }
+            printf("],\"variance\":");
+            if (var_path) ref_json_string(var_path);
+            else printf("null");
+            printf("}\n");
+        } else {
+            printf("reference %s: %dx%d, %llu spp, %s, %.2fs (%.2f Mrays/s, %.2f vertices/path), "
+                   "noise %.3g%% relative RMS\n",
+                   scene_arg, width, height, (unsigned long long)spp, mode_name, st.seconds,
+                   st.seconds > 0.0 ? (double)st.rays / st.seconds * 1e-6 : 0.0, st.mean_vertices,
+                   100.0 * st.noise_rel);
+        }
+    }
+done:
+    free(rgb);
+    free(var);
+#ifdef RAD_HAVE_EMBREE
+    rad_embree_destroy(emb);
+#endif
+    rad_bake_destroy(bake);
+    rad_cli_scene_free(&cs);
+    return rc;
+}
