@@ -64,6 +64,60 @@ static void rad__push(const rad_visibility_callback *vis, rad__seg_batch *b, con
     if (b->count == RAD__SEG_BATCH) rad__flush(vis, b, acc);
 }
 
+/* Sutherland-Hodgman: the part of triangle tri in front of the plane through x with normal
+ * n ((p - x) . n > 0). Returns the vertex count (0, 3 or 4) written to out (12 doubles). */
+static int rad__clip_front(const double tri[9], const double x[3], const double n[3], double out[12])
+{
+    double d[3];
+    int i, k, m = 0;
+    for (i = 0; i < 3; ++i)
+        d[i] = (tri[3 * i] - x[0]) * n[0] + (tri[3 * i + 1] - x[1]) * n[1] + (tri[3 * i + 2] - x[2]) * n[2];
+    if (d[0] > 0 && d[1] > 0 && d[2] > 0) {
+        memcpy(out, tri, 9 * sizeof(double));
+        return 3;
+    }
+    for (i = 0; i < 3; ++i) {
+        int j = (i + 1) % 3;
+        if (d[i] > 0 && m < 4) {
+            for (k = 0; k < 3; ++k) out[3 * m + k] = tri[3 * i + k];
+            m++;
+        }
+        if ((d[i] > 0) != (d[j] > 0) && m < 4) {
+            double t = d[i] / (d[i] - d[j]);
+            for (k = 0; k < 3; ++k) out[3 * m + k] = tri[3 * i + k] + t * (tri[3 * j + k] - tri[3 * i + k]);
+            m++;
+        }
+    }
+    return m;
+}
+
+/* Sample m of count on the triangle: a Hammersley point, Cranley-Patterson rotated by (ru, rv),
+ * warped uniformly onto the triangle. Returns 1 when it lies in front of x's tangent plane. */
+static int rad__emitter_sample(const double verts[9], uint32_t m, uint32_t count, double ru, double rv,
+                               const double x[3], const double nx[3], float y[3])
+{
+    double u1 = (m + 0.5) / count + ru, u2, b0, b1, su, dd = 0.0;
+    uint32_t bits = m;
+    int k;
+    bits = (bits << 16) | (bits >> 16);
+    bits = ((bits & 0x55555555u) << 1) | ((bits & 0xAAAAAAAAu) >> 1);
+    bits = ((bits & 0x33333333u) << 2) | ((bits & 0xCCCCCCCCu) >> 2);
+    bits = ((bits & 0x0F0F0F0Fu) << 4) | ((bits & 0xF0F0F0F0u) >> 4);
+    bits = ((bits & 0x00FF00FFu) << 8) | ((bits & 0xFF00FF00u) >> 8);
+    u2 = bits * 2.3283064365386963e-10 + rv;
+    if (u1 >= 1.0) u1 -= 1.0;
+    if (u2 >= 1.0) u2 -= 1.0;
+    su = sqrt(u1);
+    b0 = 1.0 - su;
+    b1 = u2 * su;
+    for (k = 0; k < 3; ++k) {
+        double p = b0 * verts[k] + b1 * verts[3 + k] + (1.0 - b0 - b1) * verts[6 + k];
+        y[k] = (float)p;
+        dd += (p - x[k]) * nx[k];
+    }
+    return dd > 0.0;
+}
+
 /* Spot falloff: 1 inside the inner cone, 0 outside the outer, smoothstep between. */
 static double rad__spot(const rad_light *l, const double dir_from_light[3])
 {
@@ -131,33 +185,43 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
             /* One-sided emitters: light leaves the front (normal) side only. */
             side = (x[0] - verts[0]) * tn[0] + (x[1] - verts[1]) * tn[1] + (x[2] - verts[2]) * tn[2];
             if (side <= 0.0) continue;
-            /* Exact unoccluded irradiance, E = pi L F(point -> triangle), times the visible
-             * fraction from stratified shadow rays: no noise when nothing occludes. */
-            F = fabs(rad__ff_point_polygon(x, nx, verts, 3));
-            if (!(F > 0.0)) continue;
-            rot = rad__hash(ctx->seed * 0x9e3779b9U ^ rad__hash((uint32_t)i * 2654435761U + t));
-            ru = (rot & 0xffffu) / 65536.0;
-            rv = (rot >> 16) / 65536.0;
-            for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F / ctx->samples;
-            for (m = 0; m < ctx->samples; ++m) {
-                /* Hammersley point, Cranley-Patterson rotated, warped onto the triangle. */
-                double u1 = (m + 0.5) / ctx->samples + ru, u2, b0, b1, su;
-                uint32_t bits = m;
-                float y[3];
-                bits = (bits << 16) | (bits >> 16);
-                bits = ((bits & 0x55555555u) << 1) | ((bits & 0xAAAAAAAAu) >> 1);
-                bits = ((bits & 0x33333333u) << 2) | ((bits & 0xCCCCCCCCu) >> 2);
-                bits = ((bits & 0x0F0F0F0Fu) << 4) | ((bits & 0xF0F0F0F0u) >> 4);
-                bits = ((bits & 0x00FF00FFu) << 8) | ((bits & 0xFF00FF00u) >> 8);
-                u2 = bits * 2.3283064365386963e-10 + rv;
-                if (u1 >= 1.0) u1 -= 1.0;
-                if (u2 >= 1.0) u2 -= 1.0;
-                su = sqrt(u1);
-                b0 = 1.0 - su;
-                b1 = u2 * su;
-                for (k = 0; k < 3; ++k)
-                    y[k] = (float)(b0 * verts[k] + b1 * verts[3 + k] + (1.0 - b0 - b1) * verts[6 + k]);
-                rad__push(&ctx->vis, &batch, xf, y, c, acc);
+            /* Exact unoccluded irradiance, E = pi L F(point -> visible part of the triangle),
+             * times the visible fraction from stratified shadow rays: no noise when nothing
+             * occludes. The triangle is clipped to the half-space in front of x first: an
+             * emitter that straddles x's tangent plane lights x only from its front part, and
+             * shadow samples behind the plane are not "blocked", they do not count at all. */
+            {
+                double poly[12];
+                int nv = rad__clip_front(verts, x, nx, poly);
+                uint32_t front = 0;
+                if (nv < 3) continue;
+                F = fabs(rad__ff_point_polygon(x, nx, poly, (uint32_t)nv));
+                if (!(F > 0.0)) continue;
+                rot = rad__hash(ctx->seed * 0x9e3779b9U ^ rad__hash((uint32_t)i * 2654435761U + t));
+                ru = (rot & 0xffffu) / 65536.0;
+                rv = (rot >> 16) / 65536.0;
+                for (m = 0; m < ctx->samples; ++m) {
+                    float y[3];
+                    if (rad__emitter_sample(verts, m, ctx->samples, ru, rv, x, nx, y)) front++;
+                }
+                if (front == 0) { /* only a sliver is in front: one ray to its centroid */
+                    float y[3];
+                    int q;
+                    for (k = 0; k < 3; ++k) {
+                        double sum = 0.0;
+                        for (q = 0; q < nv; ++q) sum += poly[3 * q + k];
+                        y[k] = (float)(sum / nv);
+                    }
+                    for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F;
+                    rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                    continue;
+                }
+                for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F / front;
+                for (m = 0; m < ctx->samples; ++m) {
+                    float y[3];
+                    if (rad__emitter_sample(verts, m, ctx->samples, ru, rv, x, nx, y))
+                        rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                }
             }
         }
         rad__flush(&ctx->vis, &batch, acc);

@@ -353,6 +353,63 @@ static void test_point_and_spot(void)
     TEST_END();
 }
 
+/* An emitter that straddles the receiver's tangent plane lights it only from its front part:
+ * the full rectangle (half below the horizon) must give exactly what its upper half alone
+ * gives (exact form factor of the clipped polygon; samples behind the plane do not count as
+ * blocked). A floor the receiver lies on makes the back half really invisible. Regression:
+ * the Cornell tall block's front face got 13.5 % too little light (found by rad reference). */
+static void test_emitter_across_horizon(void)
+{
+    /* receiver: the top face (z = 0) of a closed box below it; rays to the back half of the
+     * emitter run through the box and are blocked */
+    const float cube_c[3] = {0, 0, -0.5f};
+    float box[6][12];
+    const float full[12] = {-0.5f, 1, -1, 0.5f, 1, -1, 0.5f, 1, 1, -0.5f, 1, 1};
+    const float upper[12] = {-0.5f, 1, 0, 0.5f, 1, 0, 0.5f, 1, 1, -0.5f, 1, 1};
+    const float origin[3] = {0, 0, 0};
+    rad_material mats[2] = {{{0.5f, 0.5f, 0.5f}, {0, 0, 0}}, {{0, 0, 0}, {3, 2, 1}}};
+    float E[2][3 * 3];
+    float pts[9] = {0, 0, 0, 0.2f, 0.1f, 0, -0.3f, 0.4f, 0}, nrm[9] = {0, 0, 1, 0, 0, 1, 0, 0, 1};
+    int v, k, f;
+    for (f = 0; f < 6; ++f) { /* the faces of [-0.5,0.5]^2 x [-1,0] */
+        int axis = f / 2, c;
+        float side = f % 2 ? 0.5f : -0.5f;
+        for (c = 0; c < 4; ++c) {
+            float uv[2] = {c == 1 || c == 2 ? 0.5f : -0.5f, c >= 2 ? 0.5f : -0.5f}, p[3];
+            p[axis] = side;
+            p[(axis + 1) % 3] = uv[0];
+            p[(axis + 2) % 3] = uv[1];
+            box[f][3 * c] = p[0];
+            box[f][3 * c + 1] = p[1];
+            box[f][3 * c + 2] = p[2] * (axis == 2 ? 1.0f : 1.0f) - 0.5f; /* shift z by -0.5 */
+        }
+    }
+    TEST_BEGIN("direct: emitter across the receiver's horizon counts only its front part");
+    for (v = 0; v < 2; ++v) {
+        float pos[28 * 3], away[3];
+        uint32_t idx[14 * 3], tmat[14], nv = 0, nt = 0;
+        rad_scene *s;
+        rad_direct_desc dd;
+        for (f = 0; f < 6; ++f) {
+            /* outward: face the point mirrored through the face, away from the centre */
+            for (k = 0; k < 3; ++k) away[k] = 2.0f * box[f][k] - cube_c[k] + (box[f][6 + k] - box[f][k]) * 0.5f;
+            add_quad_facing(pos, idx, &nv, &nt, box[f], away);
+        }
+        add_quad_facing(pos, idx, &nv, &nt, v ? upper : full, origin);
+        for (k = 0; k < 14; ++k) tmat[k] = k < 12 ? 0 : 1;
+        s = make_scene(pos, nv, idx, nt, tmat, mats, 2);
+        CHECK(s != NULL, "scene");
+        if (!s) break;
+        memset(&dd, 0, sizeof dd);
+        dd.emitter_samples = 64;
+        CHECK_RESULT(rad_scene_direct_at(s, &dd, 3, pts, nrm, 0, E[v]), RAD_OK);
+        rad_scene_destroy(s);
+    }
+    for (k = 0; k < 9; ++k) CHECK_REL(E[0][k], E[1][k], 1e-5);
+    CHECK(E[1][0] > 0.1f, "lit: %g", E[1][0]);
+    TEST_END();
+}
+
 int main(void)
 {
     memset(&g_hooks, 0, sizeof g_hooks);
@@ -363,5 +420,6 @@ int main(void)
     furnace(0.9, 0.005);
     test_not_convergent();
     test_point_and_spot();
+    test_emitter_across_horizon();
     return TEST_EXIT();
 }
