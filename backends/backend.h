@@ -32,6 +32,9 @@ typedef struct rad__backend {
     void (*get_info)(void *impl, rad_device_info *info);
 } rad__backend;
 
+/* The impl pointer of a device (NULL for NULL), for backend-specific public APIs. */
+void *rad__device_impl(rad_device *device);
+
 #ifdef RAD_WITH_CPU
 extern const rad__backend rad__backend_cpu;
 #endif

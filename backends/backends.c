@@ -129,6 +129,12 @@ int rad_device_backend(const rad_device *dev)
     return dev ? dev->backend->kind : RAD_BACKEND_AUTO;
 }
 
+/* The backend's state behind a device, for backend-specific APIs (backends/gl/rad_gl.h). */
+void *rad__device_impl(rad_device *dev)
+{
+    return dev ? dev->impl : NULL;
+}
+
 rad_result rad_device_get_info(const rad_device *dev, rad_device_info *info)
 {
     if (!dev || !info) return RAD_ERROR_INVALID_ARGUMENT;

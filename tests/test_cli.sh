@@ -73,7 +73,8 @@ if [ ${#images[@]} -gt 0 ]; then
 fi
 expect_exit "cli: bad light spec is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light point:1,2:3
 expect_exit "cli: negative light intensity is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light point:1,2,3:-1,1,1
-expect_exit "cli: unavailable backend is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --backend vk
+# no Vulkan driver (an ICD list that does not exist): the vk backend must refuse, not fall back
+expect_exit "cli: unavailable backend is an error (1)" 1 env VK_ICD_FILENAMES=/nonexistent.json VK_DRIVER_FILES=/nonexistent.json "$RAD" relight "$tmp/c.radb" --backend vk
 one_line_error "cli: unavailable backend gives a one-line message"
 expect_exit "cli: info --json" 0 "$RAD" info "$tmp/c.radb" --json
 check "cli: info --json valid" python3 -c "import json; d=json.load(open('$tmp/out')); assert d['patches']>0"
