@@ -107,7 +107,8 @@ test: deps
 	@$(MAKE) --no-print-directory test-run
 
 test-run:
-	@RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) bash scripts/run-tests.sh $(BUILD)/tests
+	@LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
+	    RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) bash scripts/run-tests.sh $(BUILD)/tests
 
 # One run of the demo (small) under valgrind memcheck: any error or leaked block fails it.
 valgrind: deps

@@ -196,7 +196,13 @@ static void rad__gl_free_matrix(rad__gl *g)
  * or zeros. The size is checked against GL_MAX_SHADER_STORAGE_BLOCK_SIZE. */
 static rad_result rad__gl_buffer(rad__gl *g, GLuint *b, size_t size, const void *data, GLenum usage)
 {
-    if (size < 16) size = 16;
+    unsigned char pad[16];
+    if (size < 16) { /* the caller's data is only size bytes: pad a copy */
+        memset(pad, 0, sizeof pad);
+        if (data) memcpy(pad, data, size);
+        data = data ? pad : NULL;
+        size = 16;
+    }
     if ((uint64_t)size > (uint64_t)g->max_ssbo || size > (size_t)0x7fffffff) {
         rad__log(&g->hooks, RAD_LOG_ERROR,
                  "gl: a %llu-byte storage buffer exceeds GL_MAX_SHADER_STORAGE_BLOCK_SIZE (%lld)",
