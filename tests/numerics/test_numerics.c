@@ -578,8 +578,35 @@ static void test_scale_invariance(void)
     }
     printf("  scale invariance: %.1f s\n", num_now() - t0);
     TEST_END();
+
+    /* The issue's case exactly: the same scene in millimetres and in kilometres (a factor
+     * 1e6 between them), with BVH visibility, compared with each other: everything to 1e-5. */
+    TEST_BEGIN("scale invariance: the scene in millimetres and in kilometres, BVH visibility: every patch result agrees to 1e-5");
+    {
+        scaled_run km, mmr;
+        rad_result r1, r2;
+        memset(&km, 0, sizeof km);
+        memset(&mmr, 0, sizeof mmr);
+        r1 = scaled_bake(base, mm, mats, nt, 1e-3, 0, RAD_VISIBILITY_BVH, TARGET, &km);
+        r2 = scaled_bake(base, mm, mats, nt, 1e3, 0, RAD_VISIBILITY_BVH, TARGET, &mmr);
+        CHECK(r1 == RAD_OK && r2 == RAD_OK, "bakes: %s / %s", rad_result_string(r1), rad_result_string(r2));
+        if (!r1 && !r2 && scale_compare(&mmr, &km, 1e6, &c)) {
+            scale_print("mm vs km (BVH)", &c);
+            CHECK(c.same_voxels, "voxels differ");
+            CHECK(c.area_h2 < 1e-5, "|dA|/h^2 %.3g", c.area_h2);
+            CHECK(c.sr < 1e-5, "spectral radius rel err %.3g", c.sr);
+            CHECK(c.dpt < 1e-5 && c.ipt < 1e-5 && c.dem < 1e-5 && c.iem < 1e-5 && c.mismatches == 0,
+                  "rel errors: point direct %.3g indirect %.3g, emitters direct %.3g indirect %.3g, %zu zero mismatches",
+                  c.dpt, c.ipt, c.dem, c.iem, c.mismatches);
+        } else if (!r1 && !r2) {
+            CHECK(0, "%u patches vs %u", mmr.n, km.n);
+        }
+        scaled_free(&km);
+        scaled_free(&mmr);
+    }
+    TEST_END();
     if (known)
-        TEST_SKIP("scale invariance, decimal factors, with visibility: indirect and shadowed emitters agree to 1e-5",
+        TEST_SKIP("scale invariance, decimal factors up to 1e6 (thousands of km), with visibility: indirect and shadowed emitters agree to 1e-5",
                   "KNOWN library weakness: visibility sampling in F and grazing emitter shadow rays depend on the float "
                   "rounding of the coordinates (see docs/robustness.md); -DRAD_NUMERICS_STRICT=1 makes it a failure");
 done:
