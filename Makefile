@@ -82,6 +82,14 @@ TEST_BIN := $(foreach t,$(TEST_SRC),$(BUILD)/tests/$(basename $(notdir $(t)))) \
 
 LIB := $(BUILD)/librad.a
 TOOLLIB := $(BUILD)/libradtools.a
+
+# Objects depend on the configuration: after `make deps` installs Embree or a GPU package
+# (or after HAVE_x=0), everything is rebuilt rather than linked from stale objects.
+CONFIG_STAMP := $(BUILD)/config.flags
+CONFIG_LINE := $(CC) SAN=$(SAN) $(OPT) $(strip $(BACKENDS)) E$(HAVE_EMBREE) B$(HAVE_BLAS) S$(HAVE_STB)
+ifeq ($(filter clean deps,$(MAKECMDGOALS)),)
+$(shell mkdir -p $(BUILD) && { test "`cat $(CONFIG_STAMP) 2>/dev/null`" = "$(CONFIG_LINE)" || echo "$(CONFIG_LINE)" > $(CONFIG_STAMP); })
+endif
 CLI := $(BUILD)/rad
 
 .PHONY: all build-all deps demo test test-run bench clean config valgrind
@@ -121,31 +129,31 @@ clean:
 	rm -rf build
 
 # ---------------------------------------------------------------- rules
-$(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h
+$(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) $(DEFS) -c $< -o $@
 
-$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(wildcard backends/*.h backends/*/*.h) $(BACKEND_GEN)
+$(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(CONFIG_STAMP) $(wildcard backends/*.h backends/*/*.h) $(BACKEND_GEN)
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) -Ibackends -I$(BUILD)/gen $(BACKEND_CFLAGS_$(firstword $(subst /, ,$*))) $(DEFS) -c $< -o $@
 
 # The AVX2 kernel is built for AVX2 + FMA and only called when the CPU has them.
 SIMD_FLAGS ?= $(shell echo | $(CC) -mavx2 -mfma -E - >/dev/null 2>&1 && echo -mavx2 -mfma)
-$(BUILD)/obj/backends/cpu/cpu_avx2.o: backends/cpu/cpu_avx2.c backends/cpu/cpu_kernels.h
+$(BUILD)/obj/backends/cpu/cpu_avx2.o: backends/cpu/cpu_avx2.c backends/cpu/cpu_kernels.h $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) $(SIMD_FLAGS) -Ibackends $(DEFS) -c $< -o $@
 
 # Embree's headers are not -pedantic clean; the extension is C99 otherwise.
-$(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h)
+$(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -Irad $(DEFS) -c $< -o $@
 
 # stb_image_write is third-party: compiled on its own, warnings off.
-$(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c
+$(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEFS) -w -c $< -o $@
 
-$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h)
+$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -c $< -o $@
 
@@ -178,7 +186,7 @@ $(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
 # each builds to build/tests/<name>. Scripts are copied there and run from the repo root.
 vpath test_%.c tests $(wildcard tests/*/)
 vpath test_%.sh tests $(wildcard tests/*/)
-$(BUILD)/tests/test_%: test_%.c tests/test.h $(TOOLLIB) $(LIB)
+$(BUILD)/tests/test_%: test_%.c tests/test.h $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
 

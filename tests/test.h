@@ -18,7 +18,8 @@ static const char *rad_test_current = "";
     if (rad_test_current_failed) { rad_test_failed_total++; printf("FAIL %s\n", rad_test_current); } \
     else { printf("PASS %s\n", rad_test_current); } \
     fflush(stdout); } while (0)
-#define TEST_SKIP(name, why) do { printf("SKIP %s: %s\n", (name), (why)); fflush(stdout); } while (0)
+/* Touches the state so that a binary that only SKIPs (backend not compiled in) still builds. */
+#define TEST_SKIP(name, why) do { (void)rad_test_failed_total; (void)rad_test_current_failed; (void)rad_test_current; printf("SKIP %s: %s\n", (name), (why)); fflush(stdout); } while (0)
 
 #define CHECK(cond, ...) do { if (!(cond)) { rad_test_current_failed = 1; \
     printf("  check failed %s:%d: %s: ", __FILE__, __LINE__, #cond); printf(__VA_ARGS__); printf("\n"); } } while (0)

@@ -1,8 +1,14 @@
 /* main.c - the `rad` command-line tool.
  * Exit status: 0 success, 1 error (one line on stderr), 2 bad usage. */
+#include "bench.h"
+#ifdef RAD_WITH_GL
+#include "gl/rad_gl.h"
+#endif
+#include "compare.h"
 #include "image.h"
 #include "obj.h"
 #include "rad.h"
+#include "reference.h"
 #include "render.h"
 #include "sceneio.h"
 #include "threads.h"
@@ -278,6 +284,8 @@ typedef struct relight_result {
     double t_direct, t_upload, t_multiply_median, t_multiply_min, t_multiply_max, t_render;
     int backend;
     int matrix_kind;
+    char device[128]; /* rad_device_info.name, JSON-safe */
+    rad_device *dev;  /* kept for the GL frame (shadow maps, raster image) */
 } relight_result;
 
 static const char *matrix_name(int kind)
@@ -296,8 +304,10 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
-                           uint32_t naive_k, int repeat, const rad_hooks *hooks, relight_result *rr)
+static void relight_result_free(relight_result *rr);
+
+static int compute_relight_impl(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
+                                uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks, relight_result *rr)
 {
     rad_device_desc dev_desc;
     rad_device *dev = NULL;
@@ -312,21 +322,49 @@ static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int 
     rr->direct = calloc((size_t)rr->n * 3, sizeof(float));
     rr->indirect = calloc((size_t)rr->n * 3, sizeof(float));
     if (!rr->direct || !rr->indirect) return fail("out of memory");
-    t = now_s();
-    r = rad_bake_direct(bake, dd, rr->direct);
-    if (r) return fail("direct light: %s", rad_result_string(r));
-    rr->t_direct = now_s() - t;
     memset(&dev_desc, 0, sizeof dev_desc);
     dev_desc.backend = backend;
     dev_desc.hooks = *hooks;
     r = rad_device_create(&dev_desc, &dev);
     if (r) return fail("backend '%s': %s", rad_backend_name(backend), rad_result_string(r));
+    rr->dev = dev;
     rr->backend = rad_device_backend(dev);
+    t = now_s();
+    if (direct_gl) {
+#ifdef RAD_WITH_GL
+        /* The paper's frame: lights through GL shadow maps; emitters do not change with the
+         * lights, so their part comes from the CPU path (rad_gl.h). */
+        rad_direct_desc emit = *dd;
+        float *e = calloc((size_t)rr->n * 3, sizeof(float));
+        size_t k;
+        if (!e) return fail("out of memory");
+        emit.lights = NULL;
+        emit.light_count = 0;
+        r = rad_gl_direct(dev, bake, dd, rr->direct);
+        if (!r && !dd->skip_emitters) r = rad_bake_direct(bake, &emit, e);
+        for (k = 0; !r && k < (size_t)rr->n * 3; ++k) rr->direct[k] += e[k];
+        free(e);
+#else
+        r = RAD_ERROR_UNAVAILABLE;
+#endif
+    } else {
+        r = rad_bake_direct(bake, dd, rr->direct);
+    }
+    if (r) return fail("direct light%s: %s", direct_gl ? " (GL shadow maps)" : "", rad_result_string(r));
+    rr->t_direct = now_s() - t;
+    {
+        rad_device_info di;
+        size_t k;
+        if (rad_device_get_info(dev, &di) == RAD_OK) {
+            for (k = 0; di.name[k] && k + 1 < sizeof rr->device; ++k)
+                rr->device[k] = di.name[k] == '"' || di.name[k] == '\\' || (unsigned char)di.name[k] < 32 ? '_' : di.name[k];
+            rr->device[k] = 0;
+        }
+    }
     /* The stored form: BC1 when the bake is compressed (unless asked otherwise), else float. */
     if (matrix_kind == 0) matrix_kind = info.format == RAD_FORMAT_BC1 ? RAD_MATRIX_BC1 : RAD_MATRIX_RGB_F32;
     r = rad_bake_get_matrix(bake, (uint32_t)matrix_kind, &m);
     if (r) {
-        rad_device_destroy(dev);
         return fail("matrix: %s", rad_result_string(r));
     }
     if (matrix_kind == RAD_MATRIX_FORM_FACTORS_F32) m.bounces = naive_k;
@@ -335,7 +373,6 @@ static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int 
     r = rad_device_upload_matrix(dev, &m);
     rr->t_upload = now_s() - t;
     if (r) {
-        rad_device_destroy(dev);
         return fail("upload matrix: %s", rad_result_string(r));
     }
     if (repeat < 1) repeat = 1;
@@ -345,7 +382,6 @@ static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int 
         r = rad_device_relight(dev, rr->direct, rr->indirect);
         times[i] = now_s() - t;
         if (r) {
-            rad_device_destroy(dev);
             return fail("relight: %s", rad_result_string(r));
         }
     }
@@ -353,12 +389,21 @@ static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int 
     rr->t_multiply_median = times[repeat / 2];
     rr->t_multiply_min = times[0];
     rr->t_multiply_max = times[repeat - 1];
-    rad_device_destroy(dev);
     return 0;
+}
+
+/* On failure nothing is left to free: the device and the buffers go with the error. */
+static int compute_relight(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
+                           uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks, relight_result *rr)
+{
+    int rc = compute_relight_impl(bake, dd, backend, matrix_kind, naive_k, repeat, direct_gl, hooks, rr);
+    if (rc) relight_result_free(rr);
+    return rc;
 }
 
 static void relight_result_free(relight_result *rr)
 {
+    rad_device_destroy(rr->dev);
     free(rr->direct);
     free(rr->indirect);
     memset(rr, 0, sizeof *rr);
@@ -379,7 +424,8 @@ static int write_image(const char *path, int w, int h, const float *rgb, float e
 }
 
 static int render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
-                        const rad_camera *cam, int w, int h, int spp, cli_rays *cr, float **out, double *secs)
+                        const rad_camera *cam, int w, int h, int spp, cli_rays *cr, int include_direct,
+                        float **out, double *secs)
 {
     rad_render_desc rd;
     rad_result r;
@@ -390,7 +436,7 @@ static int render_image(const rad_bake *bake, const rad_direct_desc *dd, const f
     rd.bake = bake;
     rd.direct = dd;
     rd.patch_indirect = indirect;
-    rd.include_direct = 1;
+    rd.include_direct = include_direct;
     rd.camera = *cam;
     rd.width = w;
     rd.height = h;
@@ -762,6 +808,12 @@ static const char *relight_help =
     "  --repeat N              time N multiplies (median reported)\n"
     "  --visibility V          bvh|embree for shadows (default: embree when built)\n"
     "  --threads N             worker threads\n"
+    "  --direct rays|shadowmap direct light on the patches: shadow rays (default) or, with\n"
+    "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
+    "  --render rays|gl        image: ray-traced on the CPU, or rasterised with GL (default gl\n"
+    "                          with --backend gl, else rays)\n"
+    "  --indirect-only         image of the indirect light only (L = albedo/pi E_indirect)\n"
+    "  --direct-only           image without the indirect light\n"
     "  --json                  machine-readable summary on stdout\n";
 
 static int cmd_relight(int argc, char **argv)
@@ -769,7 +821,8 @@ static int cmd_relight(int argc, char **argv)
     const char *bake_path = NULL, *images[4], *csv = NULL, *vis = default_visibility();
     int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
     int width = 256, height = 256, has_cam = 0, matrix_kind = 0;
-    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8;
+    int direct_gl = 0, render_gl = -1, indirect_only = 0, direct_only = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0;
     float exposure = 0.0f;
     rad_light lights[MAX_LIGHTS];
     rad_camera cam;
@@ -829,8 +882,22 @@ static int cmd_relight(int argc, char **argv)
                 return usage_error("relight", "--visibility must be bvh, embree or none");
             vis = v; i++;
         } else if (strcmp(a, "--threads") == 0) {
-            if (!parse_u32(v, 1, 64, &u)) return usage_error("relight", "--threads needs 1..64");
+            if (!parse_u32(v, 1, 64, &nthreads)) return usage_error("relight", "--threads needs 1..64");
             i++;
+        } else if (strcmp(a, "--direct") == 0) {
+            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "shadowmap") != 0))
+                return usage_error("relight", "--direct must be rays or shadowmap");
+            direct_gl = strcmp(v, "shadowmap") == 0;
+            i++;
+        } else if (strcmp(a, "--render") == 0) {
+            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "gl") != 0))
+                return usage_error("relight", "--render must be rays or gl");
+            render_gl = strcmp(v, "gl") == 0;
+            i++;
+        } else if (strcmp(a, "--indirect-only") == 0) {
+            indirect_only = 1;
+        } else if (strcmp(a, "--direct-only") == 0) {
+            direct_only = 1;
         } else if (strcmp(a, "--matrix") == 0) {
             if (v && strcmp(v, "float") == 0) matrix_kind = RAD_MATRIX_RGB_F32;
             else if (v && strcmp(v, "bc1") == 0) matrix_kind = RAD_MATRIX_BC1;
@@ -853,8 +920,16 @@ static int cmd_relight(int argc, char **argv)
         }
     }
     if (!bake_path) return usage_error("relight", "missing BAKE.radb");
+    if (indirect_only && direct_only) return usage_error("relight", "--indirect-only and --direct-only exclude each other");
+    if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
+    if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
+        return usage_error("relight", "--direct shadowmap and --render gl need --backend gl");
+#ifndef RAD_WITH_GL
+    if (direct_gl || (render_gl && nimages))
+        return fail("--direct shadowmap / --render gl: the gl backend is not compiled into this build");
+#endif
     memset(&hooks, 0, sizeof hooks);
-    threads = rad_threads_count();
+    threads = nthreads ? (int)nthreads : rad_threads_count();
     rad_threads_hooks(&hooks, &threads);
     t = now_s();
     r = rad_bake_load(bake_path, &hooks, &bake);
@@ -884,15 +959,53 @@ static int cmd_relight(int argc, char **argv)
         return 1;
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
-    rc = compute_relight(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, &hooks, &rr);
+    rc = compute_relight(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, &hooks, &rr);
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = write_patch_csv(csv, bake, rr.direct, rr.indirect));
-        if (!rc && nimages) {
-            rc = render_image(bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, &rgb, &t_render);
-            for (i = 0; !rc && i < nimages; ++i)
-                if (!(rc = write_image(images[i], width, height, rgb, exposure))) images_written++;
+        if (!rc && nimages && render_gl) {
+#ifdef RAD_WITH_GL
+            rad_gl_render_desc gd;
+            double t0 = now_s();
+            float *patch_light = calloc((size_t)rr.n * 3, sizeof(float));
+            size_t k;
+            memset(&gd, 0, sizeof gd);
+            /* GL draws the lights' direct light per pixel from shadow maps; the emitters' direct
+             * light (constant under relighting) is interpolated from the patches with the
+             * indirect light (rad_gl.h). */
+            if (!patch_light) rc = fail("out of memory");
+            if (!rc && !direct_only) memcpy(patch_light, rr.indirect, (size_t)rr.n * 3 * sizeof(float));
+            if (!indirect_only && !no_emit) {
+                rad_direct_desc emit = dd;
+                float *e = calloc((size_t)rr.n * 3, sizeof(float));
+                emit.lights = NULL;
+                emit.light_count = 0;
+                if (!e || (r = rad_bake_direct(bake, &emit, e)) != RAD_OK) rc = fail("emitter direct light failed");
+                for (k = 0; !rc && k < (size_t)rr.n * 3; ++k) patch_light[k] += e[k];
+                free(e);
+            }
+            gd.bake = bake;
+            gd.direct = &dd;
+            gd.patch_indirect = patch_light;
+            gd.include_direct = !indirect_only;
+            memcpy(gd.camera.eye, cam.eye, sizeof cam.eye);
+            memcpy(gd.camera.target, cam.target, sizeof cam.target);
+            memcpy(gd.camera.up, cam.up, sizeof cam.up);
+            gd.camera.fov_deg = cam.fov_deg;
+            gd.width = width;
+            gd.height = height;
+            rgb = calloc((size_t)width * height * 3, sizeof(float));
+            if (!rgb) rc = fail("out of memory for a %dx%d image", width, height);
+            else if (!rc && (r = rad_gl_render(rr.dev, &gd, rgb)) != RAD_OK) rc = fail("GL render: %s", rad_result_string(r));
+            free(patch_light);
+            t_render = now_s() - t0;
+#endif
+        } else if (!rc && nimages) {
+            rc = render_image(bake, &dd, direct_only ? NULL : rr.indirect, &cam, width, height, (int)spp, &cr,
+                              !indirect_only, &rgb, &t_render);
         }
+        for (i = 0; !rc && rgb && i < nimages; ++i)
+            if (!(rc = write_image(images[i], width, height, rgb, exposure))) images_written++;
         if (rc) {
             /* All or nothing: a failed command removes the outputs it wrote itself. */
             if (csv_written) remove(csv);
@@ -909,11 +1022,11 @@ static int cmd_relight(int argc, char **argv)
                 si_[c] += rr.indirect[3 * p + c];
             }
         if (json) {
-            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"matrix\":\"%s\",\"lights\":%d,"
+            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"device\":\"%s\",\"matrix\":\"%s\",\"lights\":%d,"
                    "\"emitters\":%s,\"bytes_matrix\":%llu,\"bytes_s\":%llu,\"direct_mean\":[%.9g,%.9g,%.9g],\"indirect_mean\":[%.9g,%.9g,%.9g],"
                    "\"timings\":{\"load\":%.6f,\"direct\":%.6f,\"upload\":%.6f,\"multiply\":%.6f,"
                    "\"multiply_min\":%.6f,\"multiply_max\":%.6f,\"render\":%.6f},\"repeat\":%u",
-                   bake_path, rr.n, rad_backend_name(rr.backend), matrix_name(rr.matrix_kind), nlights,
+                   bake_path, rr.n, rad_backend_name(rr.backend), rr.device, matrix_name(rr.matrix_kind), nlights,
                    no_emit ? "false" : "true", (unsigned long long)info.bytes_matrix, (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
                    si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
                    rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
@@ -1229,7 +1342,7 @@ static int cmd_demo(int argc, char **argv)
         goto out;
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
-    rc = compute_relight(loaded, &dd, backend, RAD_MATRIX_RGB_F32, 8, 21, &hooks, &rr);
+    rc = compute_relight(loaded, &dd, backend, RAD_MATRIX_RGB_F32, 8, 21, 0, &hooks, &rr);
     if (rc) goto out;
     exact = calloc((size_t)rr.n * 3, sizeof(double));
     naive = calloc((size_t)rr.n * 3, sizeof(double));
@@ -1255,7 +1368,7 @@ static int cmd_demo(int argc, char **argv)
     free(exact);
     free(naive);
     rc = write_patch_csv(path_csv, loaded, rr.direct, rr.indirect);
-    if (!rc) rc = render_image(loaded, &dd, rr.indirect, &cs.camera, 256, 256, spp, &cr, &rgb, &t_render);
+    if (!rc) rc = render_image(loaded, &dd, rr.indirect, &cs.camera, 256, 256, spp, &cr, 1, &rgb, &t_render);
     if (!rc) rc = write_image(path_png, 256, 256, rgb, 0.0f);
     if (!rc) rc = write_image(path_hdr, 256, 256, rgb, 0.0f);
     if (!rc) {
@@ -1431,7 +1544,7 @@ static int cmd_sweep(int argc, char **argv)
     dd.lights = lights;
     dd.light_count = (size_t)nlights;
     dd.skip_emitters = nlights > 0;
-    rc = compute_relight(bake, &dd, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, 8, (int)repeat, &hooks, &base);
+    rc = compute_relight(bake, &dd, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, 8, (int)repeat, 0, &hooks, &base);
     if (rc) {
         rad_bake_destroy(bake);
         return rc;
@@ -1480,7 +1593,7 @@ static int cmd_sweep(int argc, char **argv)
                     tcomp = now_s() - t;
                     if (r) { rc = fail("compress: %s", rad_result_string(r)); goto done; }
                     rad_bake_get_info(cb, &ci);
-                    rc = compute_relight(cb, &dd, RAD_BACKEND_CPU, RAD_MATRIX_BC1, 8, (int)repeat, &hooks, &rr);
+                    rc = compute_relight(cb, &dd, RAD_BACKEND_CPU, RAD_MATRIX_BC1, 8, (int)repeat, 0, &hooks, &rr);
                     if (rc) { rad_bake_destroy(cb); goto done; }
                     {
                         double num = 0, den = 0, ne = 0, de = 0;
@@ -1647,7 +1760,10 @@ static const char *main_help =
     "  viewfactor  form factor between two groups of an OBJ\n"
     "  info        what a .radb holds\n"
     "  sweep       compress a float bake many ways and measure bytes, time and error\n"
-    "  export      the compressed matrix as DDS (BC1) or PNG (log-scaled levels)\n";
+    "  export      the compressed matrix as DDS (BC1) or PNG (log-scaled levels)\n"
+    "  bench       time, memory and error of naive, float S and BC1 relights (paper Fig. 5, 6)\n"
+    "  reference   path-traced ground truth of a relight image (same scene, lights, camera)\n"
+    "  compare     error of one .hdr image against a reference .hdr, false-colour diff\n";
 
 int main(int argc, char **argv)
 {
@@ -1686,6 +1802,9 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "demo") == 0) return cmd_demo(argc - 2, argv + 2);
     if (strcmp(cmd, "sweep") == 0) return cmd_sweep(argc - 2, argv + 2);
     if (strcmp(cmd, "export") == 0) return cmd_export(argc - 2, argv + 2);
+    if (strcmp(cmd, "bench") == 0) return rad_cli_bench(argc - 2, argv + 2);
+    if (strcmp(cmd, "reference") == 0) return rad_cli_reference(argc - 2, argv + 2, parse_light, parse_camera);
+    if (strcmp(cmd, "compare") == 0) return rad_cli_compare(argc - 2, argv + 2);
     fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);
     return EXIT_USAGE;
 }
