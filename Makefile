@@ -64,7 +64,7 @@ LDLIBS += $(BACKEND_LIBS)
 
 # ---------------------------------------------------------------- sources
 CORE_SRC := $(wildcard rad/*.c)
-BACKEND_SRC := backends/backends.c $(foreach b,$(BACKENDS),$(wildcard backends/$(b)/*.c))
+BACKEND_SRC := backends/backends.c backends/tiles.c $(foreach b,$(BACKENDS),$(wildcard backends/$(b)/*.c))
 EXT_SRC :=
 ifeq ($(HAVE_EMBREE),1)
 EXT_SRC += $(wildcard ext/embree/*.c)

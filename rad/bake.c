@@ -107,8 +107,12 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     vd.samples_per_patch = d->samples_per_patch ? d->samples_per_patch : 16;
     vd.progress = d->progress;
     vd.progress_user = d->progress_user;
+    vd.cull = !d->no_cull;
     r = rad__voxelize(b->scene, &vd, &b->patches);
     if (r) goto fail;
+    b->info.culled_patches = b->patches.culled_patches;
+    b->info.culled_partial = b->patches.culled_partial;
+    b->info.culled_area = b->patches.culled_area;
     n = b->patches.n;
     if (n == 0) { r = RAD_ERROR_EMPTY_SCENE; goto fail; }
     if (!rad__estimate_memory(n, d->bounces == 0 ? RAD_BOUNCES_INFINITE : d->bounces,
@@ -287,6 +291,12 @@ rad_result rad_bake_get_matrix(const rad_bake *b, uint32_t kind, rad_matrix *m)
         m->row_scale = b->comp.row_scale;
         m->outliers = b->comp.outliers;
         m->outlier_count = b->comp.outlier_count;
+        if (b->comp.tile_row_start) { /* block-sparse: only the non-empty tiles are stored */
+            m->tile_size = b->comp.tile_size;
+            m->tile_count = b->comp.tile_count;
+            m->tile_row_start = b->comp.tile_row_start;
+            m->tile_col = b->comp.tile_col;
+        }
         return RAD_OK;
     default:
         return RAD_ERROR_NO_MATRIX;

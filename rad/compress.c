@@ -36,7 +36,158 @@ void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c)
     rad__free(hooks, c->row_scale);
     rad__free(hooks, c->blocks);
     rad__free(hooks, c->outliers);
+    rad__free(hooks, c->tile_row_start);
+    rad__free(hooks, c->tile_col);
     memset(c, 0, sizeof *c);
+}
+
+/* ------------------------------------------------------------ block-sparse storage */
+uint32_t rad__tiles_side(uint32_t n4, uint32_t tile_size)
+{
+    return tile_size ? (uint32_t)(((uint64_t)n4 + tile_size - 1u) / tile_size) : 0u;
+}
+
+rad_result rad__tiles_check(uint32_t n4, uint32_t ts, uint32_t count, const uint32_t *rs, const uint32_t *col,
+                            size_t block_bytes)
+{
+    uint32_t T, t, k;
+    size_t per, need;
+    if (ts < 4u || ts % 4u || ts > RAD__TILE_MAX || n4 % 4u || !rs || (count && !col))
+        return RAD_ERROR_INVALID_ARGUMENT;
+    T = rad__tiles_side(n4, ts);
+    if ((uint64_t)count > (uint64_t)T * T) return RAD_ERROR_INVALID_ARGUMENT;
+    per = (size_t)(ts / 4u) * (ts / 4u) * 8u;
+    if (!rad__mul_size(count, per, &need) || need != block_bytes) return RAD_ERROR_INVALID_ARGUMENT;
+    if (rs[0] != 0 || rs[T] != count) return RAD_ERROR_INVALID_ARGUMENT;
+    for (t = 0; t < T; ++t) {
+        /* bound before use: every k below indexes col[] within tile_count */
+        if (rs[t + 1] < rs[t] || rs[t + 1] > count) return RAD_ERROR_INVALID_ARGUMENT;
+        for (k = rs[t]; k < rs[t + 1]; ++k)
+            if (col[k] >= T || (k > rs[t] && col[k] <= col[k - 1])) return RAD_ERROR_INVALID_ARGUMENT;
+    }
+    return RAD_OK;
+}
+
+size_t rad__bc1_row_runs(const rad_matrix *m, size_t by)
+{
+    size_t t;
+    if (!m->tile_row_start) return 1;
+    t = by / (m->tile_size / 4u);
+    return m->tile_row_start[t + 1] - m->tile_row_start[t];
+}
+
+const uint8_t *rad__bc1_row_run(const rad_matrix *m, size_t by, size_t s, size_t *bx0, size_t *len)
+{
+    const uint8_t *blocks = (const uint8_t *)m->blocks;
+    size_t nb = m->n4 / 4u, tb, k;
+    if (!m->tile_row_start) {
+        *bx0 = 0;
+        *len = nb;
+        return blocks + 8 * by * nb;
+    }
+    tb = m->tile_size / 4u;
+    k = m->tile_row_start[by / tb] + s;
+    *bx0 = (size_t)m->tile_col[k] * tb;
+    *len = tb;
+    return blocks + 8 * ((k * tb + by % tb) * tb);
+}
+
+int rad__bc1_block_is_zero(const uint8_t b[8])
+{
+    uint32_t c0 = (uint32_t)b[0] | ((uint32_t)b[1] << 8), c1 = (uint32_t)b[2] | ((uint32_t)b[3] << 8);
+    uint32_t sel = (uint32_t)b[4] | ((uint32_t)b[5] << 8) | ((uint32_t)b[6] << 16) | ((uint32_t)b[7] << 24);
+    int t;
+    if (c0 == 0 && c1 == 0) return 1; /* what the encoder writes for all-zero input */
+    for (t = 0; t < 16; ++t, sel >>= 2) {
+        uint32_t q = sel & 3u;
+        if (q == 0 && c0 != 0) return 0;
+        if (q == 1 && c1 != 0) return 0;
+        if (q == 2) return 0;          /* an interpolant of two endpoints that are not both 0 */
+        if (q == 3 && c0 > c1) return 0; /* 4-colour: the second interpolant */
+    }
+    return 1;
+}
+
+uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c)
+{
+    uint64_t bytes = (uint64_t)c->block_bytes + (uint64_t)c->outlier_count * sizeof(rad_outlier) +
+                     (uint64_t)n * (sizeof(uint32_t) + 3 * sizeof(float));
+    if (c->tile_row_start)
+        bytes += 4u * ((uint64_t)rad__tiles_side(c->n4, c->tile_size) + 1u) + 4u * (uint64_t)c->tile_count;
+    return bytes;
+}
+
+/* A BC1 view of the compressed storage (blocks and tiles only: what the block walkers need). */
+static void rad__compressed_view(const rad__compressed *c, uint32_t n, rad_matrix *m)
+{
+    memset(m, 0, sizeof *m);
+    m->kind = RAD_MATRIX_BC1;
+    m->n = n;
+    m->n4 = c->n4;
+    m->blocks = c->blocks;
+    m->block_bytes = c->block_bytes;
+    m->perm = c->perm;
+    m->tile_size = c->tile_size;
+    m->tile_count = c->tile_count;
+    m->tile_row_start = c->tile_row_start;
+    m->tile_col = c->tile_col;
+}
+
+/* Keeps only the tiles with a texel that decodes to non-zero, when that stores fewer bytes
+ * (blocks + index) than the dense blocks. The dropped tiles are exact zeros: level 0 decodes
+ * to 0 and the encoder writes all-zero input as zero blocks, so no result changes. */
+static rad_result rad__compress_sparsify(const rad_hooks *hooks, rad__compressed *c, uint32_t tile)
+{
+    size_t nb = c->n4 / 4u, tb = tile / 4u, T = rad__tiles_side(c->n4, tile), tt, by, bx, count = 0, k, per;
+    size_t bytes;
+    uint64_t sparse;
+    uint8_t *keep, *blocks;
+    uint32_t *rs, *col;
+    if (!rad__mul_size(T, T, &tt)) return RAD_ERROR_LIMIT;
+    keep = (uint8_t *)rad__calloc(hooks, tt, 1);
+    if (!keep) return RAD_ERROR_OUT_OF_MEMORY;
+    for (by = 0; by < nb; ++by)
+        for (bx = 0; bx < nb; ++bx)
+            if (!rad__bc1_block_is_zero(c->blocks + 8 * (by * nb + bx))) keep[(by / tb) * T + bx / tb] = 1;
+    for (k = 0; k < tt; ++k) count += keep[k];
+    per = tb * tb * 8u;
+    sparse = (uint64_t)count * per + 4u * (uint64_t)count + 4u * ((uint64_t)T + 1u);
+    if (sparse >= (uint64_t)c->block_bytes || count > 0xffffffffu || !rad__mul_size(count, per, &bytes)) {
+        rad__free(hooks, keep); /* dense stays (the Cornell box: every tile has light) */
+        return RAD_OK;
+    }
+    blocks = (uint8_t *)rad__calloc(hooks, bytes ? bytes : 1u, 1); /* padding blocks are zero */
+    rs = (uint32_t *)rad__calloc(hooks, T + 1u, sizeof(uint32_t));
+    col = (uint32_t *)rad__calloc(hooks, count ? count : 1u, sizeof(uint32_t));
+    if (!blocks || !rs || !col) {
+        rad__free(hooks, keep);
+        rad__free(hooks, blocks);
+        rad__free(hooks, rs);
+        rad__free(hooks, col);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    k = 0;
+    for (by = 0; by < T; ++by) {
+        rs[by] = (uint32_t)k;
+        for (bx = 0; bx < T; ++bx) {
+            size_t r, len = nb - bx * tb < tb ? nb - bx * tb : tb;
+            if (!keep[by * T + bx]) continue;
+            col[k] = (uint32_t)bx;
+            for (r = 0; r < tb && by * tb + r < nb; ++r)
+                memcpy(blocks + 8 * ((k * tb + r) * tb), c->blocks + 8 * ((by * tb + r) * nb + bx * tb), 8 * len);
+            ++k;
+        }
+    }
+    rs[T] = (uint32_t)k;
+    rad__free(hooks, keep);
+    rad__free(hooks, c->blocks);
+    c->blocks = blocks;
+    c->block_bytes = bytes;
+    c->tile_size = tile;
+    c->tile_count = (uint32_t)count;
+    c->tile_row_start = rs;
+    c->tile_col = col;
+    return RAD_OK;
 }
 
 /* Histogram key of a positive float: its bits are monotone in its value. */
@@ -144,6 +295,36 @@ static void rad__quantise_rows(void *vctx, size_t begin, size_t end)
         }
 }
 
+/* "Zero after log scaling" for a whole tile (tile x tile texels of the permuted n4 x n4 level
+ * image): a tile whose every texel is at or below the smallest level z in every channel holds only
+ * entries below the log range ref e^-shift (or exact zeros), which each entry-level clamp would
+ * round up to the floor anyway; it is set to level 0 (exact zero in every decoder). The per-entry
+ * error is bounded by the floor value either way, and the row scales still restore each row's sum.
+ * Done for dense and block-sparse storage alike, so both hold the same matrix; a tile with any
+ * entry above the floor keeps the usual clamp (no 0 next to non-zero entries in its blocks). In a
+ * single room (the Cornell box) no tile is that dark; between rooms that see each other only
+ * through several doors most are. */
+static void rad__zero_floor_tiles(uint8_t *tex, uint32_t n4, uint32_t tile, uint32_t z)
+{
+    size_t ty, tx, y, x, y1, x1;
+    for (ty = 0; ty < n4; ty += tile)
+        for (tx = 0; tx < n4; tx += tile) {
+            int dark = 1;
+            y1 = ty + tile < n4 ? ty + tile : n4;
+            x1 = tx + tile < n4 ? tx + tile : n4;
+            for (y = ty; y < y1 && dark; ++y) {
+                const uint8_t *row = tex + (y * n4 + tx) * 3;
+                for (x = 0; x < 3 * (x1 - tx); ++x)
+                    if (row[x] > z) {
+                        dark = 0;
+                        break;
+                    }
+            }
+            if (dark)
+                for (y = ty; y < y1; ++y) memset(tex + (y * n4 + tx) * 3, 0, 3 * (x1 - tx));
+        }
+}
+
 rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_fn progress,
                          void *progress_user)
 {
@@ -155,7 +336,10 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     rad_result r;
     rad__qctx qc;
     int k, reorder;
+    uint32_t tile;
     if (!d || d->format != RAD_FORMAT_BC1) return RAD_ERROR_INVALID_ARGUMENT;
+    tile = d->tile_size ? d->tile_size : RAD__TILE_DEFAULT;
+    if (tile < 4u || tile % 4u || tile > RAD__TILE_MAX) return RAD_ERROR_INVALID_ARGUMENT;
     if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
     shift = d->shift == 0.0f ? RAD__DEFAULT_SHIFT : d->shift;
     if (!(shift > 0.0f && shift <= 80.0f)) return RAD_ERROR_INVALID_ARGUMENT;
@@ -233,6 +417,8 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
         uint8_t *dst = tex + (size_t)i * n4 * 3;
         for (j = 0; j < n; ++j) memcpy(dst + 3 * j, src + 3 * (size_t)c->perm[j], 3);
     }
+    rad__zero_floor_tiles(tex, n4, tile, RAD__ZERO_LEVEL);
+    c->floor_tile = tile;
     r = rad__bc1_encode_image(&b->hooks, tex, n4, n4, (int)d->quality, c->blocks);
     if (r) goto fail;
     if (progress && progress("compress", 0.9, progress_user)) { r = RAD_ERROR_CANCELLED; goto fail; }
@@ -295,7 +481,13 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
         b->info.s_rel_rmse = den > 0.0 ? sqrt(num / den) : 0.0;
     }
     rad__free(&b->hooks, tex);
+    tex = NULL;
     rad__free(&b->hooks, q);
+    q = NULL;
+    if (!d->dense) {
+        r = rad__compress_sparsify(&b->hooks, c, tile);
+        if (r) goto fail;
+    }
     c->format = RAD_FORMAT_BC1;
     b->info.format = RAD_FORMAT_BC1;
     b->info.outlier_count = c->outlier_count;
@@ -303,8 +495,15 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     for (k = 0; k < 3; ++k) b->info.log_ref[k] = qc.ref[k];
     b->info.reorder = (uint32_t)reorder;
     b->info.quality = d->quality;
-    b->info.bytes_matrix = (uint64_t)c->block_bytes + (uint64_t)c->outlier_count * sizeof(rad_outlier) +
-                           (uint64_t)n * (sizeof(uint32_t) + 3 * sizeof(float));
+    b->info.bytes_matrix = rad__compressed_bytes(n, c);
+    b->info.tile_size = c->tile_row_start ? c->tile_size : 0u;
+    b->info.tiles_stored = c->tile_row_start ? c->tile_count : 0u;
+    if (c->tile_row_start) {
+        uint64_t T = rad__tiles_side(n4, c->tile_size);
+        b->info.tiles_total = T * T > 0xffffffffu ? 0xffffffffu : (uint32_t)(T * T); /* info only: saturates */
+    } else {
+        b->info.tiles_total = 0u;
+    }
     if (!d->keep_float) {
         for (k = 0; k < 3; ++k) {
             rad__free(&b->hooks, b->S[k]);
@@ -324,49 +523,72 @@ fail:
 rad_result rad__compressed_decode(const rad_hooks *hooks, uint32_t n, const rad__compressed *c,
                                   const float ref[3], float shift, float *planes[3])
 {
-    size_t nb = c->n4 / 4, bx, by;
+    size_t nb = c->n4 / 4, by, s, j, runs, bx0, len;
+    rad_matrix m;
+    int k;
     (void)hooks;
-    for (by = 0; by < nb; ++by)
-        for (bx = 0; bx < nb; ++bx) {
-            float px[48];
-            int tt, k;
-            rad__bc1_decode_block(c->blocks + 8 * (by * nb + bx), RAD_BC1_DECODE_EXACT, px);
-            for (tt = 0; tt < 16; ++tt) {
-                size_t row = 4 * by + (size_t)(tt / 4), col = 4 * bx + (size_t)(tt % 4);
-                if (row >= n || col >= n) continue;
-                for (k = 0; k < 3; ++k)
-                    planes[k][(size_t)c->perm[row] * n + c->perm[col]] =
-                        rad_log_decode(px[3 * tt + k], ref[k], shift, c->zero_level) *
-                        c->row_scale[3 * (size_t)c->perm[row] + (size_t)k];
+    rad__compressed_view(c, n, &m);
+    /* missing tiles decode to 0 */
+    for (k = 0; k < 3; ++k) memset(planes[k], 0, (size_t)n * n * sizeof(float));
+    for (by = 0; by < nb; ++by) {
+        runs = rad__bc1_row_runs(&m, by);
+        for (s = 0; s < runs; ++s) {
+            const uint8_t *run = rad__bc1_row_run(&m, by, s, &bx0, &len);
+            for (j = 0; j < len && bx0 + j < nb; ++j) {
+                float px[48];
+                size_t bx = bx0 + j;
+                int tt;
+                rad__bc1_decode_block(run + 8 * j, RAD_BC1_DECODE_EXACT, px);
+                for (tt = 0; tt < 16; ++tt) {
+                    size_t row = 4 * by + (size_t)(tt / 4), col = 4 * bx + (size_t)(tt % 4);
+                    if (row >= n || col >= n) continue;
+                    for (k = 0; k < 3; ++k)
+                        planes[k][(size_t)c->perm[row] * n + c->perm[col]] =
+                            rad_log_decode(px[3 * tt + k], ref[k], shift, c->zero_level) *
+                            c->row_scale[3 * (size_t)c->perm[row] + (size_t)k];
+                }
             }
         }
+    }
     return RAD_OK;
 }
 
 /* Reference y = S x for a BC1 matrix view under a given decoder, exp per texel, double sums. */
 rad_result rad__bc1_multiply_reference_ex(const rad_matrix *m, int decoder, const float *x, double *y)
 {
-    size_t n = m->n, nb, bx, by, o;
+    size_t n = m->n, nb, by, o, s, j, runs, bx0, len;
     if (!m->blocks || !m->perm || m->n4 < n || m->n4 % 4 || (m->outlier_count && !m->outliers))
         return RAD_ERROR_INVALID_ARGUMENT;
     nb = m->n4 / 4;
-    if (m->block_bytes != nb * nb * 8) return RAD_ERROR_SIZE_MISMATCH;
+    if (m->tile_row_start) {
+        rad_result r = rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start, m->tile_col,
+                                        m->block_bytes);
+        if (r) return r;
+    } else if (m->block_bytes != nb * nb * 8) {
+        return RAD_ERROR_SIZE_MISMATCH;
+    }
     memset(y, 0, n * 3 * sizeof(double));
-    for (by = 0; by < nb; ++by)
-        for (bx = 0; bx < nb; ++bx) {
-            float px[48];
-            int tt, k;
-            rad__bc1_decode_block((const uint8_t *)m->blocks + 8 * (by * nb + bx), decoder, px);
-            for (tt = 0; tt < 16; ++tt) {
-                size_t row = 4 * by + (size_t)(tt / 4), col = 4 * bx + (size_t)(tt % 4), oi, oj;
-                if (row >= n || col >= n) continue;
-                oi = m->perm[row];
-                oj = m->perm[col];
-                for (k = 0; k < 3; ++k)
-                    y[3 * oi + k] += (double)rad_log_decode(px[3 * tt + k], m->log_ref[k], m->shift, m->zero_level) *
-                                     x[3 * oj + k] * (m->row_scale ? m->row_scale[3 * oi + k] : 1.0f);
+    for (by = 0; by < nb; ++by) {
+        runs = rad__bc1_row_runs(m, by);
+        for (s = 0; s < runs; ++s) { /* block-sparse: only the stored tiles of this tile row */
+            const uint8_t *run = rad__bc1_row_run(m, by, s, &bx0, &len);
+            for (j = 0; j < len && bx0 + j < nb; ++j) {
+                float px[48];
+                size_t bx = bx0 + j;
+                int tt, k;
+                rad__bc1_decode_block(run + 8 * j, decoder, px);
+                for (tt = 0; tt < 16; ++tt) {
+                    size_t row = 4 * by + (size_t)(tt / 4), col = 4 * bx + (size_t)(tt % 4), oi, oj;
+                    if (row >= n || col >= n) continue;
+                    oi = m->perm[row];
+                    oj = m->perm[col];
+                    for (k = 0; k < 3; ++k)
+                        y[3 * oi + k] += (double)rad_log_decode(px[3 * tt + k], m->log_ref[k], m->shift, m->zero_level) *
+                                         x[3 * oj + k] * (m->row_scale ? m->row_scale[3 * oi + k] : 1.0f);
+                }
             }
         }
+    }
     for (o = 0; o < m->outlier_count; ++o) {
         const rad_outlier *ol = &m->outliers[o];
         int k;
@@ -423,17 +645,25 @@ rad_result rad_bake_log_image(const rad_bake *b, int decoded, uint8_t *rgb, size
     if (capacity < need) return RAD_ERROR_SIZE_MISMATCH;
     memset(rgb, 0, need);
     if (decoded) {
-        size_t nb = n4 / 4, bx, by;
-        for (by = 0; by < nb; ++by)
-            for (bx = 0; bx < nb; ++bx) {
-                float px[48];
-                int tt, k;
-                rad__bc1_decode_block(c->blocks + 8 * (by * nb + bx), RAD_BC1_DECODE_EXACT, px);
-                for (tt = 0; tt < 16; ++tt)
-                    for (k = 0; k < 3; ++k)
-                        rgb[((4 * by + (size_t)(tt / 4)) * n4 + 4 * bx + (size_t)(tt % 4)) * 3 + (size_t)k] =
-                            (uint8_t)(px[3 * tt + k] + 0.5f);
+        size_t nb = n4 / 4, bx, by, s, j, runs, bx0, len;
+        rad_matrix m;
+        rad__compressed_view(c, (uint32_t)n, &m);
+        for (by = 0; by < nb; ++by) {
+            runs = rad__bc1_row_runs(&m, by);
+            for (s = 0; s < runs; ++s) { /* missing tiles stay 0 (memset above) */
+                const uint8_t *run = rad__bc1_row_run(&m, by, s, &bx0, &len);
+                for (j = 0; j < len && bx0 + j < nb; ++j) {
+                    float px[48];
+                    int tt, k;
+                    bx = bx0 + j;
+                    rad__bc1_decode_block(run + 8 * j, RAD_BC1_DECODE_EXACT, px);
+                    for (tt = 0; tt < 16; ++tt)
+                        for (k = 0; k < 3; ++k)
+                            rgb[((4 * by + (size_t)(tt / 4)) * n4 + 4 * bx + (size_t)(tt % 4)) * 3 + (size_t)k] =
+                                (uint8_t)(px[3 * tt + k] + 0.5f);
+                }
             }
+        }
         return RAD_OK;
     }
     if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
@@ -456,6 +686,7 @@ rad_result rad_bake_log_image(const rad_bake *b, int decoded, uint8_t *rgb, size
                 }
             }
         rad__free(&b->hooks, mark);
+        if (c->floor_tile) rad__zero_floor_tiles(rgb, (uint32_t)n4, c->floor_tile, c->zero_level); /* as encoded */
     }
     return RAD_OK;
 }

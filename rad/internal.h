@@ -94,6 +94,10 @@ typedef struct rad__patches {
     uint32_t *key_patch;
     /* occupancy bitset over cells (any patch), for the DDA */
     uint8_t *occupied;        /* (dims[0]*dims[1]*dims[2] + 7) / 8 bytes */
+    /* hidden-surface culling at voxelization (0 when off or after loading a file) */
+    uint32_t culled_patches;  /* (cell, class) pairs whose surface was all hidden */
+    uint32_t culled_partial;  /* patches that lost part of their surface */
+    double culled_area;       /* hidden area removed */
 } rad__patches;
 
 typedef struct rad__voxelize_desc {
@@ -102,6 +106,7 @@ typedef struct rad__voxelize_desc {
     uint32_t samples_per_patch;/* target sample points per patch (>= 1) */
     rad_progress_fn progress;  /* optional, stage "voxelize" */
     void *progress_user;
+    int cull;                  /* 1: no patches for hidden surface (voxel.c, "culling") */
 } rad__voxelize_desc;
 
 rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
@@ -184,6 +189,14 @@ typedef struct rad__compressed {
     size_t block_bytes;
     rad_outlier *outliers;
     size_t outlier_count;
+    /* Block-sparse storage (tile_row_start == NULL: dense), the layout of rad_matrix in rad.h:
+     * blocks then holds only the non-empty tiles, tile_count (tile_size/4)^2 blocks. */
+    uint32_t floor_tile;      /* tiles below the log range were zeroed at this edge (0: files
+                                 from before that rule) */
+    uint32_t tile_size;
+    uint32_t tile_count;
+    uint32_t *tile_row_start; /* T + 1 */
+    uint32_t *tile_col;       /* tile_count */
 } rad__compressed;
 
 /* ------------------------------------------------------------ bake (rad/bake.c) */
@@ -213,6 +226,30 @@ rad_result rad__bc1_multiply_reference_ex(const rad_matrix *m, int decoder, cons
 /* Reference decode of the compressed dense part into three n x n float planes (original order). */
 rad_result rad__compressed_decode(const rad_hooks *hooks, uint32_t n, const rad__compressed *c,
                                   const float ref[3], float shift, float *planes[3]);
+
+/* Block-sparse BC1 (rad/compress.c). Tile edges allowed: multiples of 4 in [4, 65536]. */
+#define RAD__TILE_MAX 65536u
+#define RAD__TILE_DEFAULT 64u
+/* Tiles per side T = ceil(n4 / tile_size) (tile_size a valid edge). */
+uint32_t rad__tiles_side(uint32_t n4, uint32_t tile_size);
+/* Checks a block-sparse index against a texture side n4 and the block bytes it claims:
+ * tile_size valid, row starts from 0, non-decreasing, ending at tile_count, columns strictly
+ * ascending within a tile row and < T, block_bytes = tile_count (tile_size/4)^2 8 (overflow-
+ * checked). RAD_OK, or RAD_ERROR_INVALID_ARGUMENT. */
+rad_result rad__tiles_check(uint32_t n4, uint32_t tile_size, uint32_t tile_count, const uint32_t *row_start,
+                            const uint32_t *col, size_t block_bytes);
+/* Block row by of a BC1 view as runs of consecutive blocks: dense has one run (the nb blocks of
+ * the row), block-sparse one per stored tile of its tile row (tile_size/4 blocks; the last may
+ * reach past nb into the zero padding). Returns the run count; rad__bc1_row_run gives run s:
+ * its first block column and its blocks (count in *len). */
+size_t rad__bc1_row_runs(const rad_matrix *m, size_t by);
+const uint8_t *rad__bc1_row_run(const rad_matrix *m, size_t by, size_t s, size_t *bx0, size_t *len);
+/* 1 when every texel of the block decodes to exactly 0 under every RAD_BC1_DECODE_* decoder
+ * (each selector picks an entry that is 0 in all of them: an endpoint equal to 0, the 3-colour
+ * midpoint of two zero endpoints, or 3-colour black). */
+int rad__bc1_block_is_zero(const uint8_t block[8]);
+/* Bytes of the stored compressed S: blocks, tile index, outliers, permutation, row scales. */
+uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c);
 
 rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_scene **out);
 

@@ -201,6 +201,9 @@ typedef struct rad_compress_desc {
     uint32_t reorder;       /* RAD_REORDER_*; 0 = NONE, use RAD_REORDER_DEFAULT for the default */
     uint32_t quality;       /* BC1 encoder level 0..2; 0 = fastest */
     int keep_float;         /* also keep the float S (for comparisons) */
+    uint32_t tile_size;     /* block-sparse BC1: tile edge in texels, a multiple of 4; 0 = 64.
+                               Tiles whose every texel is 0 after log scaling are not stored. */
+    int dense;              /* 1: always store every block (no tile index) */
 } rad_compress_desc;
 
 /* One exact entry of S kept out of the dense part (original, unpermuted indices). */
@@ -221,6 +224,8 @@ typedef struct rad_bake_desc {
     rad_visibility_callback custom_visibility; /* used with RAD_VISIBILITY_CUSTOM */
     uint32_t samples_per_patch;/* form-factor sample points per patch; 0 = 16 */
     int keep_form_factors;     /* keep F (needed for the naive k-bounce variant) */
+    int no_cull;               /* 1: keep hidden surface (default 0: surface no ray from the open
+                                  scene reaches gets no patch; see rad_bake_info.culled_*) */
     uint64_t max_memory;       /* refuse when the estimate exceeds this many bytes; 0 = no limit */
     float camera[7];           /* optional metadata saved with the bake: eye xyz, target xyz, fov deg */
     rad_compress_desc compress;/* storage of S (default float RGB) */
@@ -254,6 +259,14 @@ typedef struct rad_bake_info {
     uint32_t reorder, quality;
     double log_rmse;             /* BC1 error in 8-bit log levels (dense texels) */
     double s_rel_rmse;           /* ||S_decoded - S||_F / ||S||_F */
+    /* hidden-surface culling (0 when no_cull, and in a bake loaded from a file) */
+    uint32_t culled_patches;     /* patches that would exist without culling but hold only hidden surface */
+    uint32_t culled_partial;     /* patches that kept part of their surface */
+    double culled_area;          /* hidden area removed, scene units^2 */
+    /* block-sparse BC1 (all 0 when the blocks are stored dense) */
+    uint32_t tile_size;          /* tile edge in texels */
+    uint32_t tiles_stored;       /* non-empty tiles kept */
+    uint32_t tiles_total;        /* T^2, T = ceil(n4 / tile_size) */
 } rad_bake_info;
 
 /* The whole preprocess: voxelize, form factors, transfer matrix. */
@@ -307,6 +320,17 @@ typedef struct rad_matrix {
                                     row_scale[3i+c] (restores each row's sum; NULL = 1) */
     const rad_outlier *outliers;
     size_t outlier_count;
+    /* Block-sparse BC1 (tile_row_start == NULL: dense, the layout above). The n4 x n4 texture
+     * is cut into T x T tiles of tile_size texels (T = ceil(n4 / tile_size); edge tiles are
+     * padded with zero blocks to the full size). Only tiles with a non-zero texel are stored:
+     * those of tile row t are k = tile_row_start[t] .. tile_row_start[t + 1] - 1, at tile column
+     * tile_col[k] (ascending within a row), their (tile_size/4)^2 blocks at
+     * blocks + k (tile_size/4)^2 8 bytes, block rows top to bottom within the tile.
+     * Missing tiles decode to 0. block_bytes = tile_count (tile_size/4)^2 8. */
+    uint32_t tile_size;
+    uint32_t tile_count;
+    const uint32_t *tile_row_start; /* T + 1 entries */
+    const uint32_t *tile_col;       /* tile_count entries */
 } rad_matrix;
 
 /* The log scaling of the compressed matrix (documented in docs/compression.md):

@@ -35,9 +35,14 @@ enum {
     RAD__SEC_PERM = 8,     /* n u32: perm[a] = original patch */
     RAD__SEC_BC1 = 9,      /* (n4/4)^2 BC1 blocks, 8 bytes each */
     RAD__SEC_OUTLIERS = 10,/* count x (u32 row, u32 col, 3 f32) */
-    RAD__SEC_ROW_SCALE = 11/* 3n f32: dense row sum corrections */
+    RAD__SEC_ROW_SCALE = 11,/* 3n f32: dense row sum corrections */
+    RAD__SEC_TILES = 12    /* block-sparse BC1: u32 tile_size, T, tile_count, 0, then the
+                              T + 1 row starts and tile_count columns (u32); BC1 then holds only
+                              the stored tiles. Absent: dense blocks (files before it). A reader
+                              without it skips the section and refuses the block count. */
 };
-#define RAD__SEC_MAX 11
+#define RAD__SEC_MAX 12
+#define RAD__TILES_HEAD 16u
 #define RAD__COMP_WORDS 24u
 
 static const unsigned char rad__magic[8] = {'R', 'A', 'D', 'B', '\r', '\n', 0x1a, '\n'};
@@ -261,7 +266,8 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         e |= rad__put_f32(s, (float)in->s_rel_rmse);
         e |= rad__put_u64(s, c->outlier_count);
         e |= rad__put_u64(s, c->block_bytes);
-        e |= rad__put_zeros(s, 4 * (RAD__COMP_WORDS - 17)); /* 17 words written above */
+        e |= rad__put_u32(s, c->floor_tile); /* 0 in files from before the rule; readers ignored it */
+        e |= rad__put_zeros(s, 4 * (RAD__COMP_WORDS - 18)); /* 18 words written above */
         return e;
     }
     case RAD__SEC_PERM:
@@ -270,6 +276,18 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         return rad__put_words(s, b->comp.row_scale, 3 * n);
     case RAD__SEC_BC1:
         return s->write(s, b->comp.blocks, b->comp.block_bytes);
+    case RAD__SEC_TILES: {
+        const rad__compressed *c = &b->comp;
+        uint32_t T = rad__tiles_side(c->n4, c->tile_size);
+        int e = 0;
+        e |= rad__put_u32(s, c->tile_size);
+        e |= rad__put_u32(s, T);
+        e |= rad__put_u32(s, c->tile_count);
+        e |= rad__put_u32(s, 0);
+        e |= rad__put_words(s, c->tile_row_start, (size_t)T + 1u);
+        e |= rad__put_words(s, c->tile_col, c->tile_count);
+        return e;
+    }
     case RAD__SEC_OUTLIERS: {
         size_t o;
         for (o = 0; o < b->comp.outlier_count; ++o) {
@@ -339,6 +357,9 @@ static uint64_t rad__section_size(const rad_bake *b, int type)
     case RAD__SEC_ROW_SCALE: return 12u * n;
     case RAD__SEC_BC1: return b->comp.block_bytes;
     case RAD__SEC_OUTLIERS: return 20u * (uint64_t)b->comp.outlier_count;
+    case RAD__SEC_TILES:
+        return RAD__TILES_HEAD + 4u * ((uint64_t)rad__tiles_side(b->comp.n4, b->comp.tile_size) + 1u) +
+               4u * (uint64_t)b->comp.tile_count;
     default: return 0;
     }
 }
@@ -355,7 +376,7 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
 {
     static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_PATCHES, RAD__SEC_SAMPLES,
                                 RAD__SEC_S_F32, RAD__SEC_F_F32, RAD__SEC_COMP, RAD__SEC_PERM,
-                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS};
+                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS, RAD__SEC_TILES};
     uint64_t off;
     int i;
     memset(L, 0, sizeof *L);
@@ -363,6 +384,7 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
         if (order[i] == RAD__SEC_F_F32 && !b->F) continue;
         if (order[i] == RAD__SEC_S_F32 && !b->S[0]) continue;
         if (order[i] >= RAD__SEC_COMP && b->comp.format == RAD_FORMAT_FLOAT) continue;
+        if (order[i] == RAD__SEC_TILES && !b->comp.tile_row_start) continue; /* dense blocks */
         L->type[L->count++] = order[i];
     }
     if (!b->S[0] && b->comp.format == RAD_FORMAT_FLOAT) return RAD_ERROR_NO_MATRIX;
@@ -673,7 +695,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
             goto bad;
         if (!has_s && !sec[RAD__SEC_COMP]) goto bad; /* no matrix at all */
         if (!sec[RAD__SEC_COMP] && (sec[RAD__SEC_PERM] || sec[RAD__SEC_BC1] || sec[RAD__SEC_OUTLIERS] ||
-                                    sec[RAD__SEC_ROW_SCALE]))
+                                    sec[RAD__SEC_ROW_SCALE] || sec[RAD__SEC_TILES]))
             goto bad;
         if (has_f ? (!sec[RAD__SEC_F_F32] || (uint64_t)n * n * 4u != secsize[RAD__SEC_F_F32])
                   : sec[RAD__SEC_F_F32] != NULL)
@@ -810,7 +832,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     if (sec[RAD__SEC_COMP]) {
         rad__compressed *cp = &b->comp;
         rad_bake_info *in = &b->info;
-        uint32_t fmt = 0, n4 = 0, zl = 0, om = 0, reo = 0, qual = 0, lo, hi;
+        uint32_t fmt = 0, n4 = 0, zl = 0, om = 0, reo = 0, qual = 0, lo, hi, floor_tile = 0;
         float ov = 0, sh = 0, lr = 0, sr = 0;
         uint64_t ocount, bbytes;
         size_t o;
@@ -834,13 +856,41 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         rad__get_u32(&c, &lo);
         rad__get_u32(&c, &hi);
         bbytes = (uint64_t)lo | ((uint64_t)hi << 32);
+        rad__get_u32(&c, &floor_tile);
+        if (floor_tile && (floor_tile < 4u || floor_tile % 4u || floor_tile > RAD__TILE_MAX)) goto bad;
         if (fmt != RAD_FORMAT_BC1 || n4 != ((n + 3u) & ~3u) || zl == 0 || zl >= 255u || om > RAD_OUTLIERS_NONE ||
             !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD_REORDER_SKETCH ||
             qual > RAD_BC1_LEVEL_MAX || !rad__isfinite(lr) || !rad__isfinite(sr))
             goto bad;
         for (k = 0; k < 3; ++k)
             if (!(in->log_ref[k] > 0.0f) || !rad__isfinite(in->log_ref[k])) goto bad;
-        if (bbytes != (uint64_t)(n4 / 4) * (n4 / 4) * 8u) goto bad;
+        if (sec[RAD__SEC_TILES]) {
+            /* Block-sparse: the index's sizes first (64-bit, each bounded before the next product),
+             * then its values through the same check the backends use. */
+            uint32_t ts = 0, T = 0, tc = 0, zero = 1;
+            uint64_t per;
+            c.p = sec[RAD__SEC_TILES];
+            c.left = secsize[RAD__SEC_TILES];
+            if (!rad__get_u32(&c, &ts) || !rad__get_u32(&c, &T) || !rad__get_u32(&c, &tc) || !rad__get_u32(&c, &zero))
+                goto bad;
+            if (zero != 0 || ts < 4u || ts % 4u || ts > RAD__TILE_MAX || T != rad__tiles_side(n4, ts)) goto bad;
+            if ((uint64_t)tc > (uint64_t)T * T) goto bad;
+            if (secsize[RAD__SEC_TILES] != RAD__TILES_HEAD + 4u * ((uint64_t)T + 1u) + 4u * (uint64_t)tc) goto bad;
+            per = (uint64_t)(ts / 4u) * (ts / 4u) * 8u; /* <= 2^31; tc < 2^32: the product fits */
+            if (bbytes != per * tc) goto bad;
+            if (bbytes > (uint64_t)(size_t)-1) { r = RAD_ERROR_LIMIT; goto fail; }
+            if ((r = rad__get_words(&hooks, &c, (uint64_t)T + 1u, (void **)&cp->tile_row_start))) goto fail;
+            if ((r = rad__get_words(&hooks, &c, tc, (void **)&cp->tile_col))) goto fail;
+            r = RAD_ERROR_FORMAT;
+            if (rad__tiles_check(n4, ts, tc, cp->tile_row_start, cp->tile_col, (size_t)bbytes) != RAD_OK) goto bad;
+            cp->tile_size = ts;
+            cp->tile_count = tc;
+            in->tile_size = ts;
+            in->tiles_stored = tc;
+            in->tiles_total = (uint64_t)T * T > 0xffffffffu ? 0xffffffffu : T * T; /* info only: saturates */
+        } else if (bbytes != (uint64_t)(n4 / 4) * (n4 / 4) * 8u) {
+            goto bad;
+        }
         if (!sec[RAD__SEC_PERM] || secsize[RAD__SEC_PERM] != 4u * (uint64_t)n) goto bad;
         if (!sec[RAD__SEC_BC1] || secsize[RAD__SEC_BC1] != bbytes) goto bad;
         if (!sec[RAD__SEC_OUTLIERS] || ocount > (uint64_t)n * n || secsize[RAD__SEC_OUTLIERS] != 20u * ocount) goto bad;
@@ -856,7 +906,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         r = RAD_ERROR_FORMAT;
         for (o = 0; o < 3u * (size_t)n; ++o)
             if (!(cp->row_scale[o] >= 0.0f) || !rad__isfinite(cp->row_scale[o])) goto bad; /* 0: an all-zero row */
-        cp->blocks = (uint8_t *)rad__alloc(&hooks, (size_t)bbytes);
+        cp->blocks = (uint8_t *)rad__alloc(&hooks, bbytes ? (size_t)bbytes : 1u); /* 0: no tile stored */
         cp->outliers = (rad_outlier *)rad__calloc(&hooks, ocount ? (size_t)ocount : 1u, sizeof(rad_outlier));
         if (!cp->blocks || !cp->outliers) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
         memcpy(cp->blocks, sec[RAD__SEC_BC1], (size_t)bbytes);
@@ -873,6 +923,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
                 if (!rad__isfinite(ol->rgb[k]) || ol->rgb[k] < 0.0f) goto bad;
         }
         cp->outlier_count = (size_t)ocount;
+        cp->floor_tile = floor_tile;
         cp->format = fmt;
         cp->n4 = n4;
         cp->zero_level = zl;
@@ -885,7 +936,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         in->log_rmse = lr;
         in->s_rel_rmse = sr;
         in->outlier_count = ocount;
-        in->bytes_matrix = bbytes + ocount * sizeof(rad_outlier) + 16u * (uint64_t)n;
+        in->bytes_matrix = rad__compressed_bytes(n, cp);
     }
     *out = b;
     return RAD_OK;

@@ -1309,6 +1309,7 @@ static void setting_desc(const bench_setting *s, rad_compress_desc *cd)
     cd->outlier_value = s->outlier_value;
     cd->reorder = s->reorder;
     cd->quality = s->quality;
+    cd->dense = 1; /* the bench's BC1 cache files and views hold the dense block layout */
 }
 
 typedef struct compress_job {

@@ -11,6 +11,8 @@
 #include "reference.h"
 #include "render.h"
 #include "sceneio.h"
+#include "scenegen.h"
+#include "target.h"
 #include "threads.h"
 #ifdef RAD_HAVE_EMBREE
 #include "rad_embree.h"
@@ -527,6 +529,12 @@ static const char *bake_help =
     "  --reorder R             bc1: none|curve|chain|sketch|default (default: chain, sketch for large n)\n"
     "  --quality Q             bc1: encoder level 0..2 (default 1; 2 is ~20x slower for ~4% less error)\n"
     "  --keep-float            bc1: also keep the float S in the file\n"
+    "  --tile-size N           bc1: block-sparse tile edge in texels, a multiple of 4 (default 64)\n"
+    "  --dense                 bc1: store every block (no tile index, never block-sparse)\n"
+    "  --target-error E        choose the voxel size for a relative image error E (0 < E <= 1)\n"
+    "                          from three coarse probe bakes (error ~ C h^p; docs/accuracy.md)\n"
+    "  --no-cull               keep hidden surface (default: no patches for surface that no ray\n"
+    "                          from the open scene reaches, e.g. under objects, inside closed ones)\n"
     "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
     "  --threads N             worker threads (default: all cores)\n"
     "  --quiet                 no progress bar\n"
@@ -540,6 +548,8 @@ typedef struct bake_opts {
     int keep_f, json, quiet, threads;
     double max_memory_mb;
     rad_compress_desc comp;
+    int no_cull;          /* rad bake --no-cull */
+    double target_error;  /* rad bake --target-error E; 0 = off */
 } bake_opts;
 
 static const char *reorder_name(uint32_t r)
@@ -647,6 +657,12 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
         } else if (strcmp(a, "--quality") == 0) {
             if (!parse_u32(v, 0, 2, &o->comp.quality)) return usage_error(cmd, "--quality needs 0, 1 or 2");
             i++;
+        } else if (strcmp(a, "--dense") == 0) {
+            o->comp.dense = 1;
+        } else if (strcmp(a, "--tile-size") == 0) {
+            if (!parse_u32(v, 4, 65536, &o->comp.tile_size) || o->comp.tile_size % 4)
+                return usage_error(cmd, "--tile-size needs a multiple of 4 in 4..65536");
+            i++;
         } else if (strcmp(a, "--keep-float") == 0) {
             o->comp.keep_float = 1;
         } else if (strcmp(a, "--no-form-factors") == 0) {
@@ -669,8 +685,9 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
     return 0;
 }
 
+/* tr: filled when o->target_error > 0 (the voxel size is then chosen by rad_target_choose). */
 static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_bake **out_bake,
-                   stage_clock *sc, cli_rays *cr, double *t_load)
+                   stage_clock *sc, cli_rays *cr, double *t_load, rad_target_result *tr)
 {
     rad_bake_desc bd;
     rad_result r;
@@ -687,6 +704,7 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
     bd.visibility = visibility_from_name(o->visibility);
     bd.samples_per_patch = o->samples;
     bd.keep_form_factors = o->keep_f;
+    bd.no_cull = o->no_cull;
     bd.max_memory = o->max_memory_mb > 0 ? (uint64_t)(o->max_memory_mb * 1e6) : physical_memory();
     bd.camera[0] = cs->camera.eye[0];
     bd.camera[1] = cs->camera.eye[1];
@@ -702,6 +720,11 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
     if (bd.visibility == RAD_VISIBILITY_CUSTOM) {
         if (rays_open(cr, cs->scene, 1, &bd.custom_visibility)) return 1;
     }
+    if (o->target_error > 0.0) {
+        r = rad_target_choose(&bd, &cs->camera, o->target_error, bd.max_memory, tr, err, sizeof err);
+        if (r) return fail("%s", err);
+        bd.voxel_size = (float)tr->voxel;
+    }
     memset(sc, 0, sizeof *sc);
     sc->bar = !o->quiet && isatty(2);
     sc->t0 = now_s();
@@ -711,6 +734,32 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
         return fail("bake: %s (the matrices would exceed --max-memory %.0f MB; use fewer --patches)",
                     rad_result_string(r), (double)bd.max_memory / 1e6);
     if (r) return fail("bake: %s", rad_result_string(r));
+    return 0;
+}
+
+/* rad bake's own options, taken out of argv before parse_bake_opts (which other commands
+ * share): --no-cull and --target-error E. Returns 0, or the usage exit status. */
+static int bake_own_opts(int argc, char **argv, char **rest, int *nrest, int *no_cull, double *target)
+{
+    int i;
+    *nrest = 0;
+    *no_cull = 0;
+    *target = 0.0;
+    for (i = 0; i < argc; ++i) {
+        if (strcmp(argv[i], "--no-cull") == 0) {
+            *no_cull = 1;
+        } else if (strcmp(argv[i], "--target-error") == 0) {
+            const char *v = i + 1 < argc ? argv[i + 1] : NULL;
+            char *end = NULL;
+            double e = v ? strtod(v, &end) : 0.0;
+            if (!v || end == v || *end || !(e > 0.0 && e <= 1.0))
+                return usage_error("bake", "--target-error needs a relative error E with 0 < E <= 1 (e.g. 0.05)");
+            *target = e;
+            i++;
+        } else {
+            rest[(*nrest)++] = argv[i];
+        }
+    }
     return 0;
 }
 
@@ -724,19 +773,32 @@ static int cmd_bake(int argc, char **argv)
     cli_rays cr;
     rad_bake_info info;
     rad_scene_info si;
-    double t_load = 0, t_save, t;
-    int rc, threads;
+    rad_target_result tr;
+    char **rest;
+    double t_load = 0, t_save, t, target = 0.0;
+    int rc, threads, nrest, no_cull;
     rad_result r;
     if (wants_help(argc, argv)) {
         fputs(bake_help, stdout);
         return 0;
     }
-    if ((rc = parse_bake_opts("bake", argc, argv, &o, 1))) return rc;
+    rest = (char **)malloc(((size_t)argc + 1) * sizeof *rest);
+    if (!rest) return fail("out of memory");
+    rc = bake_own_opts(argc, argv, rest, &nrest, &no_cull, &target);
+    if (!rc) rc = parse_bake_opts("bake", nrest, rest, &o, 1);
+    free(rest);
+    if (rc) return rc;
+    if (target > 0.0 && (o.patches || o.voxel > 0.0f))
+        return usage_error("bake", "give one of --target-error, --patches and --voxel");
     memset(&hooks, 0, sizeof hooks);
+    memset(&tr, 0, sizeof tr);
     threads = o.threads ? o.threads : rad_threads_count();
     rad_threads_hooks(&hooks, &threads);
     memset(&cr, 0, sizeof cr);
-    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load);
+    memset(&cs, 0, sizeof cs);
+    o.no_cull = no_cull;
+    o.target_error = target;
+    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load, &tr);
     if (rc) {
         rad_cli_scene_free(&cs);
         rays_close(&cr);
@@ -748,8 +810,10 @@ static int cmd_bake(int argc, char **argv)
     if (r) {
         rc = fail("%s: cannot save: %s", o.out, rad_result_string(r));
     } else {
+        double area_frac;
         rad_bake_get_info(bake, &info);
         rad_scene_get_info(cs.scene, &si);
+        area_frac = si.total_area > 0.0 ? info.culled_area / si.total_area : 0.0;
         if (o.json) {
             char bounces[32];
             fmt_bounces(bounces, info.bounces);
@@ -759,8 +823,8 @@ static int cmd_bake(int argc, char **argv)
                    "\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
                    "\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,"
                    "\"shift\":%.6g,\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
-                   "\"timings\":{\"load\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,\"transfer\":%.6f,"
-                   "\"compress\":%.6f,\"save\":%.6f}}\n",
+                   "\"cull\":%s,\"culled_patches\":%u,\"culled_partial\":%u,\"culled_area\":%.9g,"
+                   "\"culled_area_fraction\":%.6g,",
                    o.scene, o.out, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
                    info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
                    bounces, o.visibility, info.samples_total, (unsigned long long)info.rays_traced,
@@ -769,10 +833,31 @@ static int cmd_bake(int argc, char **argv)
                    (unsigned long long)info.bytes_matrix,
                    (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
                    (unsigned long long)info.outlier_count, info.shift, reorder_name(info.reorder), info.quality,
-                   info.log_rmse, info.s_rel_rmse, t_load, stage_seconds(&sc, "voxelize"),
-                   stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"), stage_seconds(&sc, "compress"),
-                   t_save);
+                   info.log_rmse, info.s_rel_rmse, no_cull ? "false" : "true", info.culled_patches,
+                   info.culled_partial, info.culled_area, area_frac);
+            if (target > 0.0)
+                printf("\"target_error\":{\"target\":%.6g,\"estimated_error\":%.6g,\"voxel_size\":%.9g,"
+                       "\"patches_estimated\":%u,\"order\":%.4g,\"coeff\":%.6g,\"correlation\":%.3g,"
+                       "\"probe_patches\":[%u,%u,%u],\"probe_voxel\":[%.6g,%.6g,%.6g],"
+                       "\"probe_diff\":[%.6g,%.6g,%.6g],\"memory_clamped\":%s,"
+                       "\"coarse_clamped\":%s,\"seconds\":%.3f},",
+                       target, tr.error_est, tr.voxel, tr.patches_est, tr.order, tr.coeff, tr.correlation,
+                       tr.probe_patches[0], tr.probe_patches[1], tr.probe_patches[2], tr.probe_voxel[0],
+                       tr.probe_voxel[1], tr.probe_voxel[2], tr.probe_diff[0], tr.probe_diff[1], tr.probe_diff02,
+                       tr.memory_clamped ? "true" : "false",
+                       tr.coarse_clamped ? "true" : "false", tr.seconds);
+            printf("\"timings\":{\"load\":%.6f,\"target\":%.6f,\"voxelize\":%.6f,\"form_factors\":%.6f,"
+                   "\"transfer\":%.6f,\"compress\":%.6f,\"save\":%.6f}}\n",
+                   t_load, tr.seconds, stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"),
+                   stage_seconds(&sc, "transfer"), stage_seconds(&sc, "compress"), t_save);
         } else {
+            if (target > 0.0)
+                printf("target error %.3g: voxel %.4g (about %u patches), estimated error %.3g "
+                       "(error ~ %.3g h^%.2f, probe correlation %.2f, from probes of %u/%u/%u patches%s, %.1fs)\n",
+                       target, tr.voxel, tr.patches_est, tr.error_est, tr.coeff, tr.order, tr.correlation, tr.probe_patches[0],
+                       tr.probe_patches[1], tr.probe_patches[2],
+                       tr.memory_clamped ? "; clamped by --max-memory" : tr.coarse_clamped ? "; clamped to 2x the coarsest probe" : "",
+                       tr.seconds);
             printf("baked %s -> %s: %u patches (voxel %.4g, grid %ux%ux%u), %s bounces, S as %s %.2f MB "
                    "(%.3g bytes/element), voxelize %.2fs, form factors %.2fs, transfer %.2fs, compress %.2fs\n",
                    o.scene, o.out, info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
@@ -780,6 +865,11 @@ static int cmd_bake(int argc, char **argv)
                    (double)info.bytes_matrix / 1e6, (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
                    stage_seconds(&sc, "voxelize"), stage_seconds(&sc, "form_factors"), stage_seconds(&sc, "transfer"),
                    stage_seconds(&sc, "compress"));
+            if (no_cull)
+                printf("culling off (--no-cull): hidden surface kept\n");
+            else
+                printf("culled hidden surface: %u patches dropped, %u trimmed, %.4g of %.4g area (%.2f%%)\n",
+                       info.culled_patches, info.culled_partial, info.culled_area, si.total_area, 100.0 * area_frac);
         }
     }
     rad_bake_destroy(bake);
@@ -1205,13 +1295,15 @@ static int cmd_info(int argc, char **argv)
                "\"triangles\":%lu,\"samples\":%u,\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,"
                "\"spectral_radius\":%.9g,\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,"
                "\"bytes_per_element_float_f\":4,\"bytes_per_element_float_s\":12,\"outliers\":%llu,\"shift\":%.6g,"
-               "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g}\n",
+               "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
+               "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u}\n",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
                in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
-               in.shift, reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+               in.shift, reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse,
+               in.tile_size, in.tiles_stored, in.tiles_total);
     else {
         double nn = (double)in.patch_count * in.patch_count;
         printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, max row sum %.6f, "
@@ -1225,6 +1317,9 @@ static int cmd_info(int argc, char **argv)
                    "log RMSE %.3f levels, S rel RMSE %.3e\n",
                    in.shift, (unsigned long long)in.outlier_count, 100.0 * in.outlier_count / nn,
                    reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+        if (in.tiles_total)
+            printf("  block-sparse: %u of %u tiles of %u texels stored (%.1f%%)\n", in.tiles_stored,
+                   in.tiles_total, in.tile_size, 100.0 * in.tiles_stored / in.tiles_total);
         if (in.bytes_f) printf("  F kept: %.3f MB (naive radiosity and exact solves available)\n", in.bytes_f / 1e6);
         if (in.bytes_s && in.format == RAD_FORMAT_BC1) printf("  float S kept too: %.3f MB\n", in.bytes_s / 1e6);
     }
@@ -1319,7 +1414,7 @@ static int cmd_demo(int argc, char **argv)
     threads = o.threads ? o.threads : rad_threads_count();
     rad_threads_hooks(&hooks, &threads);
     memset(&cr, 0, sizeof cr);
-    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load);
+    rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load, NULL);
     if (rc) goto out;
     t = now_s();
     r = rad_bake_save(bake, path_radb);
@@ -1660,30 +1755,57 @@ static void put32(unsigned char *p, uint32_t v)
     p[3] = (unsigned char)(v >> 24);
 }
 
+/* A block-sparse BC1 view as dense (n4/4)^2 blocks (missing tiles are zero blocks), for the DDS. */
+static unsigned char *bc1_dense_blocks(const rad_matrix *m)
+{
+    size_t nb = m->n4 / 4, tb = m->tile_size / 4, T = (m->n4 + m->tile_size - 1) / m->tile_size, t, k, r, w;
+    unsigned char *d = (unsigned char *)calloc(nb ? nb * nb : 1, 8);
+    if (!d) return NULL;
+    for (t = 0; t < T; ++t)
+        for (k = m->tile_row_start[t]; k < m->tile_row_start[t + 1]; ++k)
+            for (r = 0; r < tb && t * tb + r < nb; ++r) {
+                size_t bx = (size_t)m->tile_col[k] * tb;
+                w = nb - bx < tb ? nb - bx : tb;
+                memcpy(d + 8 * ((t * tb + r) * nb + bx), (const unsigned char *)m->blocks + 8 * ((k * tb + r) * tb), 8 * w);
+            }
+    return d;
+}
+
 static int write_dds(const char *path, const rad_matrix *m)
 {
     unsigned char h[128];
     char tmp[4096];
     FILE *f;
     int bad;
+    unsigned char *dense = m->tile_row_start ? bc1_dense_blocks(m) : NULL;
+    const void *blocks = dense ? (const void *)dense : m->blocks;
+    size_t bytes = m->tile_row_start ? (size_t)(m->n4 / 4) * (m->n4 / 4) * 8 : m->block_bytes;
+    if (m->tile_row_start && !dense) return fail("out of memory");
     memset(h, 0, sizeof h);
     memcpy(h, "DDS ", 4);
     put32(h + 4, 124);                                   /* dwSize */
     put32(h + 8, 0x1u | 0x2u | 0x4u | 0x1000u | 0x80000u); /* CAPS|HEIGHT|WIDTH|PIXELFORMAT|LINEARSIZE */
     put32(h + 12, m->n4);                                /* height */
     put32(h + 16, m->n4);                                /* width */
-    put32(h + 20, (uint32_t)m->block_bytes);             /* linear size */
+    put32(h + 20, (uint32_t)bytes);                      /* linear size */
     put32(h + 76, 32);                                   /* pixel format size */
     put32(h + 80, 0x4u);                                 /* DDPF_FOURCC */
     memcpy(h + 84, "DXT1", 4);
     put32(h + 108, 0x1000u);                             /* DDSCAPS_TEXTURE */
-    if (strlen(path) + 8 > sizeof tmp) return fail("%s: path too long", path);
+    if (strlen(path) + 8 > sizeof tmp) {
+        free(dense);
+        return fail("%s: path too long", path);
+    }
     snprintf(tmp, sizeof tmp, "%s.tmp", path);
     f = fopen(tmp, "wb");
-    if (!f) return fail("%s: cannot write: %s", path, strerror(errno));
+    if (!f) {
+        free(dense);
+        return fail("%s: cannot write: %s", path, strerror(errno));
+    }
     bad = fwrite(h, 1, sizeof h, f) != sizeof h;
-    bad |= fwrite(m->blocks, 1, m->block_bytes, f) != m->block_bytes;
+    bad |= fwrite(blocks, 1, bytes, f) != bytes;
     bad |= fclose(f) != 0;
+    free(dense);
     if (bad || rename(tmp, path) != 0) {
         remove(tmp);
         return fail("%s: write failed", path);
@@ -1763,7 +1885,8 @@ static const char *main_help =
     "  export      the compressed matrix as DDS (BC1) or PNG (log-scaled levels)\n"
     "  bench       time, memory and error of naive, float S and BC1 relights (paper Fig. 5, 6)\n"
     "  reference   path-traced ground truth of a relight image (same scene, lights, camera)\n"
-    "  compare     error of one .hdr image against a reference .hdr, false-colour diff\n";
+    "  compare     error of one .hdr image against a reference .hdr, false-colour diff\n"
+    "  scene       generate a test scene: rooms joined by doors (OBJ + MTL)\n";
 
 int main(int argc, char **argv)
 {
@@ -1805,6 +1928,7 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "bench") == 0) return rad_cli_bench(argc - 2, argv + 2);
     if (strcmp(cmd, "reference") == 0) return rad_cli_reference(argc - 2, argv + 2, parse_light, parse_camera);
     if (strcmp(cmd, "compare") == 0) return rad_cli_compare(argc - 2, argv + 2);
+    if (strcmp(cmd, "scene") == 0) return rad_cli_scenegen(argc - 2, argv + 2);
     fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);
     return EXIT_USAGE;
 }

@@ -15,7 +15,12 @@
  * Tiling: no buffer may exceed CL_DEVICE_MAX_MEM_ALLOC_SIZE. The matrix is split into square
  * tiles of side T texels (T = largest multiple of 4 whose tile fits that limit, or the
  * caller's max_tile if smaller); each tile is its own buffer and kernel object, and the tiles
- * of a row are added in order on the in-order queue. */
+ * of a row are added in order on the in-order queue.
+ *
+ * Block-sparse BC1 (only the non-empty tiles stored, rad_matrix in rad.h): one kernel
+ * (rad_bc1_sparse) per chunk of consecutive tile rows whose stored tiles fit one buffer; each
+ * work group walks the stored tiles of its block row, so missing tiles cost neither memory nor
+ * time. The tile index (row starts, columns) is one buffer each. */
 #define CL_TARGET_OPENCL_VERSION 120
 #ifdef __APPLE__
 #include <OpenCL/opencl.h>
@@ -41,6 +46,7 @@
 typedef struct rad__cl_tile {
     cl_mem buf;
     cl_kernel kernel;
+    uint32_t rows;  /* block-sparse chunk: its block rows (one work group each) */
 } rad__cl_tile;
 
 typedef struct rad__cl {
@@ -58,6 +64,7 @@ typedef struct rad__cl {
     int software;          /* a CPU device (PoCL's pthread device, Intel's CPU runtime) */
     /* the uploaded matrix (kind 0: none) */
     uint32_t kind, n, n4, bounces;
+    uint32_t xs;          /* BC1: xp texels per channel (n4, or T tile_size when block-sparse) */
     uint32_t tile;        /* tile side in texels */
     uint32_t tiles_side;  /* tiles per side */
     size_t tile_count;
@@ -66,6 +73,8 @@ typedef struct rad__cl {
     cl_mem x, y;          /* 3n interleaved, original order */
     cl_mem xp, yp;        /* planar work vectors: BC1 3 n4 (permuted); float 3n (u and t) */
     cl_mem perm, inv, scale, orow, ocol, orgb, table, rho;
+    int sparse;           /* BC1 block-sparse: tiles[] are chunks of tile rows */
+    cl_mem trs, tcol;     /* block-sparse tile index */
     cl_kernel k_prep, k_finish, k_next; /* k_next: naive bounces after the first */
 } rad__cl;
 
@@ -188,6 +197,9 @@ static void rad__cl_free_matrix(rad__cl *c)
     rad__cl_release_mem(&c->orgb);
     rad__cl_release_mem(&c->table);
     rad__cl_release_mem(&c->rho);
+    rad__cl_release_mem(&c->trs);
+    rad__cl_release_mem(&c->tcol);
+    c->sparse = 0;
     c->kind = c->n = c->n4 = c->bounces = 0;
     c->device_bytes = 0;
 }
@@ -360,13 +372,13 @@ static rad_result rad__cl_build(rad__cl *c, size_t wg)
  * kernels' least in *rows, the element-wise kernels' least in *elems. */
 static rad_result rad__cl_kernel_wg(rad__cl *c, size_t *rows, size_t *elems)
 {
-    static const char *const names[6] = {"rad_bc1_tile",   "rad_f32_tile",   "rad_bc1_permute",
+    static const char *const names[7] = {"rad_bc1_tile",    "rad_f32_tile",   "rad_bc1_sparse", "rad_bc1_permute",
                                          "rad_bc1_finish", "rad_f32_planar", "rad_f32_output"};
     int i;
     *rows = *elems = (size_t)-1;
-    for (i = 0; i < 6; ++i) {
+    for (i = 0; i < 7; ++i) {
         cl_kernel k;
-        size_t v = 0, *least = i < 2 ? rows : elems;
+        size_t v = 0, *least = i < 3 ? rows : elems;
         rad_result r = rad__cl_kernel(c, names[i], &k);
         cl_int e;
         if (r) return r;
@@ -481,18 +493,80 @@ static rad_result rad__cl_alloc_tiles(rad__cl *c, uint32_t units, uint32_t unit_
     return RAD_OK;
 }
 
+/* Block-sparse BC1: chunks of consecutive tile rows, each chunk's stored tiles in one buffer (at
+ * most CL_DEVICE_MAX_MEM_ALLOC_SIZE, and at most max_tile / tile_size tile rows when the caller
+ * set max_tile, so tests can force several chunks), one rad_bc1_sparse kernel per chunk. */
+static rad_result rad__cl_upload_sparse(rad__cl *c, const rad_matrix *m, uint32_t xs)
+{
+    uint32_t T = rad__tiles_side(m->n4, m->tile_size), tb = m->tile_size / 4, nb = m->n4 / 4, t0, t1, chunks = 0;
+    uint32_t rows_cap = c->max_tile_req ? (c->max_tile_req / m->tile_size ? c->max_tile_req / m->tile_size : 1u) : T;
+    size_t per = (size_t)tb * tb * 8, k;
+    rad_result r;
+    /* count the chunks first (the same greedy split as below) */
+    for (t0 = 0; t0 < T; t0 = t1) {
+        for (t1 = t0 + 1; t1 < T && t1 - t0 < rows_cap &&
+                          (cl_ulong)(m->tile_row_start[t1 + 1] - m->tile_row_start[t0]) * per <= c->max_alloc;
+             ++t1) {
+        }
+        if ((cl_ulong)(m->tile_row_start[t1] - m->tile_row_start[t0]) * per > c->max_alloc) {
+            rad__log(&c->hooks, RAD_LOG_ERROR, "cl: one tile row of %lu bytes exceeds CL_DEVICE_MAX_MEM_ALLOC_SIZE",
+                     (unsigned long)((m->tile_row_start[t1] - m->tile_row_start[t0]) * per));
+            return RAD_ERROR_LIMIT;
+        }
+        ++chunks;
+    }
+    c->tiles = (rad__cl_tile *)rad__calloc(&c->hooks, chunks, sizeof *c->tiles);
+    if (!c->tiles) return RAD_ERROR_OUT_OF_MEMORY;
+    c->tile_count = chunks;
+    c->sparse = 1;
+    r = rad__cl_buffer(c, CL_MEM_READ_ONLY, ((size_t)T + 1) * sizeof(uint32_t), m->tile_row_start, &c->trs);
+    if (!r)
+        r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (m->tile_count ? m->tile_count : 1u) * sizeof(uint32_t),
+                           m->tile_count ? (const void *)m->tile_col : NULL, &c->tcol);
+    for (k = 0, t0 = 0; t0 < T && !r; t0 = t1, ++k) {
+        rad__cl_tile *ch = &c->tiles[k];
+        cl_uint k0, by0;
+        size_t bytes;
+        for (t1 = t0 + 1; t1 < T && t1 - t0 < rows_cap &&
+                          (cl_ulong)(m->tile_row_start[t1 + 1] - m->tile_row_start[t0]) * per <= c->max_alloc;
+             ++t1) {
+        }
+        k0 = m->tile_row_start[t0];
+        by0 = t0 * tb;
+        bytes = (size_t)(m->tile_row_start[t1] - k0) * per;
+        ch->rows = (t1 * tb < nb ? t1 * tb : nb) - by0;
+        r = rad__cl_buffer(c, CL_MEM_READ_ONLY, bytes, bytes ? (const uint8_t *)m->blocks + (size_t)k0 * per : NULL,
+                           &ch->buf);
+        if (!r) r = rad__cl_kernel(c, "rad_bc1_sparse", &ch->kernel);
+        if (!r) {
+            rad__cl_arg args[11] = {RAD__CL_MEM(ch->buf), RAD__CL_MEM(c->trs),   RAD__CL_MEM(c->tcol),
+                                    RAD__CL_UINT(k0),     RAD__CL_UINT(tb),      RAD__CL_UINT(by0),
+                                    RAD__CL_MEM(c->xp),   RAD__CL_UINT(xs),      RAD__CL_MEM(c->table),
+                                    RAD__CL_MEM(c->yp),   RAD__CL_UINT(c->n4)};
+            r = rad__cl_args(c, ch->kernel, args, 11);
+        }
+    }
+    return r;
+}
+
 static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
 {
     size_t nb, bytes, k, v, count = m->outlier_count;
     uint32_t *inv = NULL, *orow = NULL, *ocol = NULL, *fill = NULL, tb, ti, tj, n = m->n, n4 = m->n4;
     float *orgb = NULL, *ones = NULL, table[3 * 256];
     rad_result r = RAD_OK;
-    cl_uint acc;
+    cl_uint acc, xs = n4; /* xp stride per channel: n4, or T tile_size texels when block-sparse */
     if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (count && !m->outliers))
         return RAD_ERROR_INVALID_ARGUMENT;
     nb = m->n4 / 4;
-    if (!rad__mul_size(nb, nb, &bytes) || !rad__mul_size(bytes, 8, &bytes)) return RAD_ERROR_LIMIT;
-    if (m->block_bytes != bytes) return RAD_ERROR_INVALID_ARGUMENT;
+    if (m->tile_row_start) {
+        if (rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start, m->tile_col, m->block_bytes))
+            return RAD_ERROR_INVALID_ARGUMENT;
+        xs = rad__tiles_side(m->n4, m->tile_size) * m->tile_size;
+    } else {
+        if (!rad__mul_size(nb, nb, &bytes) || !rad__mul_size(bytes, 8, &bytes)) return RAD_ERROR_LIMIT;
+        if (m->block_bytes != bytes) return RAD_ERROR_INVALID_ARGUMENT;
+    }
     /* host-side validation and derived arrays first: nothing reaches the device if bad */
     inv = (uint32_t *)rad__calloc(&c->hooks, n, sizeof(uint32_t));
     orow = (uint32_t *)rad__calloc(&c->hooks, (size_t)n + 1, sizeof(uint32_t));
@@ -537,13 +611,14 @@ static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
     c->kind = RAD_MATRIX_BC1;
     c->n = n;
     c->n4 = n4;
-    c->tile = rad__cl_tile_side(c, 1, 2); /* T^2 / 2 bytes per tile */
+    c->xs = xs;
+    c->tile = m->tile_row_start ? m->tile_size : rad__cl_tile_side(c, 1, 2); /* T^2 / 2 bytes per tile */
     tb = c->tile / 4;
-    r = rad__cl_alloc_tiles(c, (uint32_t)nb, tb);
+    if (!m->tile_row_start) r = rad__cl_alloc_tiles(c, (uint32_t)nb, tb);
     if (r) goto done;
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, 3 * (size_t)n * sizeof(float), NULL, &c->x);
     if (!r) r = rad__cl_buffer(c, CL_MEM_WRITE_ONLY, 3 * (size_t)n * sizeof(float), NULL, &c->y);
-    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_WRITE, 3 * (size_t)n4 * sizeof(float), NULL, &c->xp);
+    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_WRITE, 3 * (size_t)xs * sizeof(float), NULL, &c->xp);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_WRITE, 3 * (size_t)n4 * sizeof(float), NULL, &c->yp);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (size_t)n * sizeof(uint32_t), m->perm, &c->perm);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (size_t)n * sizeof(uint32_t), inv, &c->inv);
@@ -554,6 +629,7 @@ static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (count ? count : 1) * sizeof(uint32_t), ocol, &c->ocol);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (count ? count : 1) * 3 * sizeof(float), orgb, &c->orgb);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, sizeof table, table, &c->table);
+    if (!r && m->tile_row_start) r = rad__cl_upload_sparse(c, m, xs);
     if (r) goto done;
     for (ti = 0; ti < c->tiles_side && !r; ++ti)
         for (tj = 0; tj < c->tiles_side && !r; ++tj) {
@@ -591,8 +667,9 @@ static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
     if (r) goto done;
     r = rad__cl_kernel(c, "rad_bc1_permute", &c->k_prep);
     if (!r) {
+        /* the permute writes xs texels per channel: zeros past n, so padded tiles read 0 */
         rad__cl_arg args[5] = {RAD__CL_MEM(c->x), RAD__CL_MEM(c->perm), RAD__CL_MEM(c->xp), RAD__CL_UINT(n),
-                               RAD__CL_UINT(n4)};
+                               RAD__CL_UINT(xs)};
         r = rad__cl_args(c, c->k_prep, args, 5);
     }
     if (!r) r = rad__cl_kernel(c, "rad_bc1_finish", &c->k_finish);
@@ -741,6 +818,12 @@ static rad_result rad__cl_run_tiles(rad__cl *c)
     uint32_t ti, tj, units = c->kind == RAD_MATRIX_BC1 ? c->n4 / 4 : c->n;
     uint32_t side = c->kind == RAD_MATRIX_BC1 ? c->tile / 4 : c->tile;
     rad_result r = RAD_OK;
+    if (c->sparse) {
+        size_t k;
+        for (k = 0; k < c->tile_count && !r; ++k)
+            r = rad__cl_run(c, c->tiles[k].kernel, (size_t)c->tiles[k].rows * c->wg, c->wg);
+        return r;
+    }
     for (ti = 0; ti < c->tiles_side && !r; ++ti) {
         uint32_t h = units - ti * side < side ? units - ti * side : side;
         for (tj = 0; tj < c->tiles_side && !r; ++tj)
@@ -756,7 +839,7 @@ static rad_result rad__cl_multiply(void *impl)
     uint32_t b;
     cl_int e;
     if (c->kind == RAD_MATRIX_BC1) {
-        r = rad__cl_run(c, c->k_prep, rad__cl_round_up(c->n4, c->we), c->we);
+        r = rad__cl_run(c, c->k_prep, rad__cl_round_up(c->xs, c->we), c->we);
         if (!r) r = rad__cl_run_tiles(c);
         if (!r) r = rad__cl_run(c, c->k_finish, rad__cl_round_up(c->n, c->we), c->we);
     } else {

@@ -20,6 +20,9 @@ typedef struct rad__cpu {
     /* RAD_MATRIX_BC1 */
     uint32_t n4;
     uint8_t *blocks;
+    size_t block_bytes;
+    uint32_t tile_size, tile_count; /* block-sparse (tile_row_start != NULL): rad_matrix in rad.h */
+    uint32_t *tile_row_start, *tile_col;
     uint32_t *perm;
     uint32_t *inv;       /* inv[perm[a]] = a */
     float *row_scale;    /* 3n original order, or NULL */
@@ -83,6 +86,11 @@ static void rad__cpu_free_all(rad__cpu *c)
     rad__free(&c->hooks, c->inv);
     rad__free(&c->hooks, c->row_scale);
     rad__free(&c->hooks, c->outliers);
+    rad__free(&c->hooks, c->tile_row_start);
+    rad__free(&c->hooks, c->tile_col);
+    c->tile_row_start = c->tile_col = NULL;
+    c->tile_size = c->tile_count = 0;
+    c->block_bytes = 0;
     c->inv = NULL;
     c->row_scale = NULL;
     c->yp = NULL;
@@ -97,17 +105,36 @@ static void rad__cpu_free_all(rad__cpu *c)
  * 256-entry table per channel so no exp() runs per element. */
 static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m)
 {
-    size_t nb = m->n4 / 4, k, v;
-    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || m->block_bytes != nb * nb * 8 ||
-        (m->outlier_count && !m->outliers))
+    size_t nb = m->n4 / 4, k, v, xlen = m->n4;
+    uint32_t T = 0;
+    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
         return RAD_ERROR_INVALID_ARGUMENT;
+    if (m->tile_row_start) {
+        if (rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start, m->tile_col, m->block_bytes))
+            return RAD_ERROR_INVALID_ARGUMENT;
+        T = rad__tiles_side(m->n4, m->tile_size);
+        xlen = (size_t)T * m->tile_size; /* edge tiles read their padding columns: zeros */
+        c->tile_row_start = (uint32_t *)rad__calloc(&c->hooks, (size_t)T + 1, sizeof(uint32_t));
+        c->tile_col = (uint32_t *)rad__calloc(&c->hooks, m->tile_count ? m->tile_count : 1, sizeof(uint32_t));
+        if (!c->tile_row_start || !c->tile_col) {
+            rad__cpu_free_all(c);
+            return RAD_ERROR_OUT_OF_MEMORY;
+        }
+        memcpy(c->tile_row_start, m->tile_row_start, ((size_t)T + 1) * sizeof(uint32_t));
+        memcpy(c->tile_col, m->tile_col, (size_t)m->tile_count * sizeof(uint32_t));
+        c->tile_size = m->tile_size;
+        c->tile_count = m->tile_count;
+    } else if (m->block_bytes != nb * nb * 8) {
+        return RAD_ERROR_INVALID_ARGUMENT;
+    }
+    c->block_bytes = m->block_bytes;
     c->blocks = (uint8_t *)rad__alloc(&c->hooks, m->block_bytes);
     c->perm = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
     c->inv = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
     c->outliers = (rad_outlier *)rad__calloc(&c->hooks, m->outlier_count ? m->outlier_count : 1, sizeof(rad_outlier));
     c->yp = (float *)rad__calloc(&c->hooks, m->n4, 3 * sizeof(float));
     c->y = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
-    for (k = 0; k < 3; ++k) c->xp[k] = (float *)rad__calloc(&c->hooks, m->n4, sizeof(float));
+    for (k = 0; k < 3; ++k) c->xp[k] = (float *)rad__calloc(&c->hooks, xlen, sizeof(float));
     if (!c->blocks || !c->perm || !c->inv || !c->outliers || !c->yp || !c->y || !c->xp[0] || !c->xp[1] || !c->xp[2]) {
         rad__cpu_free_all(c);
         return RAD_ERROR_OUT_OF_MEMORY;
@@ -176,54 +203,66 @@ uint32_t rad__cpu_bc1_palette(const uint8_t *blk, uint8_t pal[4][3])
 static void rad__cpu_bc1_rows(void *vc, size_t begin, size_t end)
 {
     rad__cpu *c = (rad__cpu *)vc;
-    size_t nb = c->n4 / 4, by, bx;
+    rad__cpu_bc1_view v;
+    size_t by;
+    v.n4 = c->n4;
+    v.blocks = c->blocks;
+    v.table = (const float(*)[256])c->table;
+    v.xp[0] = c->xp[0];
+    v.xp[1] = c->xp[1];
+    v.xp[2] = c->xp[2];
+    v.yp = c->yp;
+    v.tb = c->tile_size / 4;
+    v.tile_row_start = c->tile_row_start;
+    v.tile_col = c->tile_col;
     if (c->use_avx2) {
-        rad__cpu_bc1_view v;
-        v.n4 = c->n4;
-        v.blocks = c->blocks;
-        v.table = (const float(*)[256])c->table;
-        v.xp[0] = c->xp[0];
-        v.xp[1] = c->xp[1];
-        v.xp[2] = c->xp[2];
-        v.yp = c->yp;
         rad__cpu_bc1_rows_avx2(&v, begin, end);
         return;
     }
     for (by = begin; by < end; ++by) {
-        const uint8_t *blk = c->blocks + 8 * by * nb;
         double acc[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-        for (bx = 0; bx < nb;) {
-            /* float sums over a run of blocks, then double: bounded rounding, fast inner loop */
-            float fa[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-            size_t stop = bx + 64 < nb ? bx + 64 : nb;
-            int r, k;
-            for (; bx < stop; ++bx, blk += 8) {
+        /* float sums over a run of 64 blocks, then double: bounded rounding, fast inner loop; the
+         * run carries across the stored tiles of a block-sparse row */
+        float fa[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+        size_t run = 0, s, runs = rad__cpu_bc1_runs(&v, by);
+        int r, k;
+        for (s = 0; s < runs; ++s) {
+            size_t bx0, len, j;
+            const uint8_t *blk = rad__cpu_bc1_run(&v, by, s, &bx0, &len);
+            for (j = 0; j < len; ++j, blk += 8) {
                 uint8_t pal[4][3];
                 float lin[4][3];
                 uint32_t sel = rad__cpu_bc1_palette(blk, pal);
+                size_t bx = bx0 + j;
                 const float *x0 = c->xp[0] + 4 * bx, *x1 = c->xp[1] + 4 * bx, *x2 = c->xp[2] + 4 * bx;
-                int s;
-                for (s = 0; s < 4; ++s) {
-                    lin[s][0] = c->table[0][pal[s][0]];
-                    lin[s][1] = c->table[1][pal[s][1]];
-                    lin[s][2] = c->table[2][pal[s][2]];
+                int q;
+                for (q = 0; q < 4; ++q) {
+                    lin[q][0] = c->table[0][pal[q][0]];
+                    lin[q][1] = c->table[1][pal[q][1]];
+                    lin[q][2] = c->table[2][pal[q][2]];
                 }
                 for (r = 0; r < 4; ++r, sel >>= 8)
                     for (k = 0; k < 4; ++k) {
-                        uint32_t q = (sel >> (2 * k)) & 3u;
-                        fa[r][0] += lin[q][0] * x0[k];
-                        fa[r][1] += lin[q][1] * x1[k];
-                        fa[r][2] += lin[q][2] * x2[k];
+                        uint32_t e = (sel >> (2 * k)) & 3u;
+                        fa[r][0] += lin[e][0] * x0[k];
+                        fa[r][1] += lin[e][1] * x1[k];
+                        fa[r][2] += lin[e][2] * x2[k];
                     }
+                if (++run == 64) {
+                    for (r = 0; r < 4; ++r)
+                        for (k = 0; k < 3; ++k) {
+                            acc[r][k] += fa[r][k];
+                            fa[r][k] = 0.0f;
+                        }
+                    run = 0;
+                }
             }
-            for (r = 0; r < 4; ++r)
-                for (k = 0; k < 3; ++k) acc[r][k] += fa[r][k];
         }
-        {
-            int r, k;
-            for (r = 0; r < 4; ++r)
-                for (k = 0; k < 3; ++k) c->yp[3 * (4 * by + (size_t)r) + (size_t)k] = (float)acc[r][k];
-        }
+        for (r = 0; r < 4; ++r)
+            for (k = 0; k < 3; ++k) {
+                acc[r][k] += fa[r][k];
+                c->yp[3 * (4 * by + (size_t)r) + (size_t)k] = (float)acc[r][k];
+            }
     }
 }
 
@@ -418,7 +457,10 @@ static void rad__cpu_get_info(void *impl, rad_device_info *info)
     size_t bytes = 0;
     int k;
     strcpy(info->name, c->use_avx2 ? "cpu (AVX2+FMA kernels)" : "cpu (portable C)");
-    if (c->kind == RAD_MATRIX_BC1) bytes = (size_t)(c->n4 / 4) * (c->n4 / 4) * 8 + c->outlier_count * sizeof(rad_outlier);
+    if (c->kind == RAD_MATRIX_BC1) {
+        bytes = c->block_bytes + c->outlier_count * sizeof(rad_outlier);
+        if (c->tile_row_start) bytes += 4 * ((size_t)rad__tiles_side(c->n4, c->tile_size) + 1 + c->tile_count);
+    }
     else
         for (k = 0; k < 3; ++k)
             if (c->m[k]) bytes += (size_t)c->n * c->n * sizeof(float);

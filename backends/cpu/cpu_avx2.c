@@ -23,7 +23,10 @@
  *        the 4 blocks are one contiguous load and each row/channel is 1 vpermps + 1 FMA (6.5
  *        Gtexel/s per core with the factored look-up, 3.2 with gathers).
  * Rows are summed in float over runs of RAD__BC1_RUN blocks, the runs in double, as in cpu.c;
- * the results match the portable loop to ~1e-7 relative (tests/test_compress.c: < 1e-6). */
+ * the results match the portable loop to ~1e-7 relative (tests/test_compress.c: < 1e-6).
+ * Block-sparse matrices: a block row walks only the stored tiles of its tile row (cpu_kernels.h),
+ * tile_size/4 consecutive blocks each; the float accumulators carry over from one tile to the
+ * next, so the flushes stay one per RAD__BC1_RUN blocks (tests/test_sparse.c: = dense to 1e-6). */
 #include "cpu_kernels.h"
 
 #if defined(__AVX2__) && defined(__FMA__)
@@ -86,7 +89,6 @@ static void rad__cpu_bc1_reduce256(__m256 a01, __m256 a23, double acc[4][3], int
 
 static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, size_t begin, size_t end)
 {
-    const size_t nb = v->n4 / 4, npair = nb & ~(size_t)1;
     const __m256i shlo = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
     const __m256i shhi = _mm256_setr_epi32(16, 18, 20, 22, 24, 26, 28, 30);
     const __m256i pcol = _mm256_setr_epi32(0, 0, 0, 0, 2, 2, 2, 2);
@@ -96,13 +98,17 @@ static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, size_t begin, size
     const __m256i lo16 = _mm256_set1_epi32(0xFFFF), m6 = _mm256_set1_epi32(0x003F003F), m5 = _mm256_set1_epi32(0x001F001F);
     size_t by, bx;
     for (by = begin; by < end; ++by) {
-        const uint8_t *row = v->blocks + 8 * by * nb;
         double acc[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-        for (bx = 0; bx < npair;) {
-            /* accumulators per (row pair, channel), named so that they stay in registers */
-            __m256 a01r = _mm256_setzero_ps(), a01g = a01r, a01b = a01r, a23r = a01r, a23g = a01r, a23b = a01r;
-            size_t stop = bx + RAD__BC1_RUN < npair ? bx + RAD__BC1_RUN : npair;
-            for (; bx < stop; bx += 2) {
+        /* accumulators per (row pair, channel), named so that they stay in registers; they run
+         * across the runs of a block-sparse row and are flushed every RAD__BC1_RUN blocks */
+        __m256 a01r = _mm256_setzero_ps(), a01g = a01r, a01b = a01r, a23r = a01r, a23g = a01r, a23b = a01r;
+        size_t run = 0, s, runs = rad__cpu_bc1_runs(v, by);
+        for (s = 0; s < runs; ++s) {
+            size_t bx0, len, npair;
+            const uint8_t *row = rad__cpu_bc1_run(v, by, s, &bx0, &len);
+            const float *xr = v->xp[0] + 4 * bx0, *xg = v->xp[1] + 4 * bx0, *xb = v->xp[2] + 4 * bx0;
+            npair = len & ~(size_t)1;
+            for (bx = 0; bx < npair; bx += 2) {
                 const uint8_t *blk = row + 8 * bx;
                 __m256i raw = _mm256_castsi128_si256(_mm_loadu_si128((const __m128i *)(const void *)blk));
                 __m256i col = _mm256_permutevar8x32_epi32(raw, pcol);
@@ -127,26 +133,36 @@ static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, size_t begin, size
     i01 = _mm256_srlv_epi32(bs, shlo);                                                            \
     i23 = _mm256_srlv_epi32(bs, shhi);                                                            \
     p = _mm256_permute2f128_ps(pr, pr, half);                                                     \
-    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(v->xp[0] + 4 * (bx + (j))));           \
+    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(xr + 4 * (bx + (j))));                 \
     a01r = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i01), xv, a01r);                           \
     a23r = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i23), xv, a23r);                           \
     p = _mm256_permute2f128_ps(pg, pg, half);                                                     \
-    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(v->xp[1] + 4 * (bx + (j))));           \
+    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(xg + 4 * (bx + (j))));                 \
     a01g = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i01), xv, a01g);                           \
     a23g = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i23), xv, a23g);                           \
     p = _mm256_permute2f128_ps(pb, pb, half);                                                     \
-    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(v->xp[2] + 4 * (bx + (j))));           \
+    xv = _mm256_broadcast_ps((const __m128 *)(const void *)(xb + 4 * (bx + (j))));                 \
     a01b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i01), xv, a01b);                           \
     a23b = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(p, i23), xv, a23b)
                 RAD__BLOCK256(0, 0x00);
                 RAD__BLOCK256(1, 0x11);
 #undef RAD__BLOCK256
+                run += 2;
+                if (run == RAD__BC1_RUN) {
+                    rad__cpu_bc1_reduce256(a01r, a23r, acc, 0);
+                    rad__cpu_bc1_reduce256(a01g, a23g, acc, 1);
+                    rad__cpu_bc1_reduce256(a01b, a23b, acc, 2);
+                    a01r = a01g = a01b = a23r = a23g = a23b = _mm256_setzero_ps();
+                    run = 0;
+                }
             }
+            for (; bx < len; ++bx) rad__cpu_bc1_block_scalar(v, row + 8 * bx, bx0 + bx, acc);
+        }
+        if (run) {
             rad__cpu_bc1_reduce256(a01r, a23r, acc, 0);
             rad__cpu_bc1_reduce256(a01g, a23g, acc, 1);
             rad__cpu_bc1_reduce256(a01b, a23b, acc, 2);
         }
-        for (; bx < nb; ++bx) rad__cpu_bc1_block_scalar(v, row + 8 * bx, bx, acc);
         rad__cpu_bc1_store(v, by, acc);
     }
 }
@@ -199,7 +215,6 @@ RAD__AVX512_TARGET static inline __attribute__((always_inline)) void
 rad__cpu_bc1_rows_512_impl(const rad__cpu_bc1_view *v, size_t begin, size_t end, const rad__cpu_factors *fac,
                            int factored)
 {
-    const size_t nb = v->n4 / 4, nquad = nb & ~(size_t)3;
     const __m512i pcol = _mm512_setr_epi32(0, 0, 0, 0, 2, 2, 2, 2, 4, 4, 4, 4, 6, 6, 6, 6);
     const __m512i psel = _mm512_setr_epi32(1, 1, 1, 1, 3, 3, 3, 3, 5, 5, 5, 5, 7, 7, 7, 7);
     const __m512i w4 = _mm512_setr_epi32(256, 256 << 16, 171 | (85 << 16), 85 | (171 << 16),
@@ -232,15 +247,34 @@ rad__cpu_bc1_rows_512_impl(const rad__cpu_bc1_view *v, size_t begin, size_t end,
                                                    _mm512_permutexvar_ps((lev), fb)),                  \
                                      _mm512_permutexvar_ps((lev), fl))                                  \
               : _mm512_i32gather_ps((lev), v->table[c], 4))
+#define RAD__FLUSH512()                                                                                  \
+    do {                                                                                                \
+        acc[0][0] += (double)_mm512_reduce_add_ps(a0r);                                                 \
+        acc[0][1] += (double)_mm512_reduce_add_ps(a0g);                                                 \
+        acc[0][2] += (double)_mm512_reduce_add_ps(a0b);                                                 \
+        acc[1][0] += (double)_mm512_reduce_add_ps(a1r);                                                 \
+        acc[1][1] += (double)_mm512_reduce_add_ps(a1g);                                                 \
+        acc[1][2] += (double)_mm512_reduce_add_ps(a1b);                                                 \
+        acc[2][0] += (double)_mm512_reduce_add_ps(a2r);                                                 \
+        acc[2][1] += (double)_mm512_reduce_add_ps(a2g);                                                 \
+        acc[2][2] += (double)_mm512_reduce_add_ps(a2b);                                                 \
+        acc[3][0] += (double)_mm512_reduce_add_ps(a3r);                                                 \
+        acc[3][1] += (double)_mm512_reduce_add_ps(a3g);                                                 \
+        acc[3][2] += (double)_mm512_reduce_add_ps(a3b);                                                 \
+    } while (0)
     for (by = begin; by < end; ++by) {
-        const uint8_t *row = v->blocks + 8 * by * nb;
         double acc[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
-        for (bx = 0; bx < nquad;) {
-            /* 12 named accumulators (row r, channel c) so that they stay in registers */
-            __m512 a0r = _mm512_setzero_ps(), a0g = a0r, a0b = a0r, a1r = a0r, a1g = a0r, a1b = a0r;
-            __m512 a2r = a0r, a2g = a0r, a2b = a0r, a3r = a0r, a3g = a0r, a3b = a0r;
-            size_t stop = bx + RAD__BC1_RUN < nquad ? bx + RAD__BC1_RUN : nquad;
-            for (; bx < stop; bx += 4) {
+        /* 12 named accumulators (row r, channel c) so that they stay in registers; they run across
+         * the runs of a block-sparse row and are flushed every RAD__BC1_RUN blocks */
+        __m512 a0r = _mm512_setzero_ps(), a0g = a0r, a0b = a0r, a1r = a0r, a1g = a0r, a1b = a0r;
+        __m512 a2r = a0r, a2g = a0r, a2b = a0r, a3r = a0r, a3g = a0r, a3b = a0r;
+        size_t run = 0, s, runs = rad__cpu_bc1_runs(v, by);
+        for (s = 0; s < runs; ++s) {
+            size_t bx0, len, nquad;
+            const uint8_t *row = rad__cpu_bc1_run(v, by, s, &bx0, &len);
+            const float *xr0 = v->xp[0] + 4 * bx0, *xg0 = v->xp[1] + 4 * bx0, *xb0 = v->xp[2] + 4 * bx0;
+            nquad = len & ~(size_t)3;
+            for (bx = 0; bx < nquad; bx += 4) {
                 const uint8_t *blk = row + 8 * bx;
                 __m512i raw = _mm512_castsi256_si512(_mm256_loadu_si256((const __m256i *)(const void *)blk));
                 __m512i col = _mm512_permutexvar_epi32(pcol, raw), sel = _mm512_permutexvar_epi32(psel, raw);
@@ -259,9 +293,9 @@ rad__cpu_bc1_rows_512_impl(const rad__cpu_bc1_view *v, size_t begin, size_t end,
                 e = _mm512_or_si512(_mm512_slli_epi16(q, 3), _mm512_srli_epi16(q, 2));
                 lev = RAD__LEVELS512(e, w);
                 pb = RAD__LOOKUP512(lev, 2, fab, fbb, flb);
-                xr = _mm512_loadu_ps(v->xp[0] + 4 * bx);
-                xg = _mm512_loadu_ps(v->xp[1] + 4 * bx);
-                xb = _mm512_loadu_ps(v->xp[2] + 4 * bx);
+                xr = _mm512_loadu_ps(xr0 + 4 * bx);
+                xg = _mm512_loadu_ps(xg0 + 4 * bx);
+                xb = _mm512_loadu_ps(xb0 + 4 * bx);
                 /* (selector & 3) | 4j in one ternary-logic op, per texel row */
 #define RAD__ROW512(ar, ag, ab)                                                                      \
     idx = _mm512_ternarylogic_epi32(_mm512_srlv_epi32(sel, sh0), three, offs, 0xEA);                 \
@@ -274,23 +308,19 @@ rad__cpu_bc1_rows_512_impl(const rad__cpu_bc1_view *v, size_t begin, size_t end,
                 RAD__ROW512(a2r, a2g, a2b);
                 RAD__ROW512(a3r, a3g, a3b);
 #undef RAD__ROW512
+                run += 4;
+                if (run == RAD__BC1_RUN) {
+                    RAD__FLUSH512();
+                    a0r = a0g = a0b = a1r = a1g = a1b = a2r = a2g = a2b = a3r = a3g = a3b = _mm512_setzero_ps();
+                    run = 0;
+                }
             }
-            acc[0][0] += (double)_mm512_reduce_add_ps(a0r);
-            acc[0][1] += (double)_mm512_reduce_add_ps(a0g);
-            acc[0][2] += (double)_mm512_reduce_add_ps(a0b);
-            acc[1][0] += (double)_mm512_reduce_add_ps(a1r);
-            acc[1][1] += (double)_mm512_reduce_add_ps(a1g);
-            acc[1][2] += (double)_mm512_reduce_add_ps(a1b);
-            acc[2][0] += (double)_mm512_reduce_add_ps(a2r);
-            acc[2][1] += (double)_mm512_reduce_add_ps(a2g);
-            acc[2][2] += (double)_mm512_reduce_add_ps(a2b);
-            acc[3][0] += (double)_mm512_reduce_add_ps(a3r);
-            acc[3][1] += (double)_mm512_reduce_add_ps(a3g);
-            acc[3][2] += (double)_mm512_reduce_add_ps(a3b);
+            for (; bx < len; ++bx) rad__cpu_bc1_block_scalar(v, row + 8 * bx, bx0 + bx, acc);
         }
-        for (; bx < nb; ++bx) rad__cpu_bc1_block_scalar(v, row + 8 * bx, bx, acc);
+        if (run) RAD__FLUSH512();
         rad__cpu_bc1_store(v, by, acc);
     }
+#undef RAD__FLUSH512
 #undef RAD__LOOKUP512
 }
 

@@ -10,9 +10,12 @@
  * and need no atomics; one "finish" dispatch then adds the slices in a fixed order, applies
  * the row scales, undoes the permutation and adds the exact outliers (CSR by row).
  * Vectors live in SSBOs as vec4 (RGB + pad). multiply only enqueues (glFlush, no glFinish);
- * read_back waits in glGetBufferSubData. */
+ * read_back waits in glGetBufferSubData.
+ * A block-sparse BC1 view keeps only its stored tiles, as layers of a few 2D array textures,
+ * and its tile index in an SSBO; each block row walks its stored tiles (docs/backends.md). */
 #include "backend.h"
 #include "gl_ctx.h"
+#include "tiles.h"
 
 #include <math.h>
 #include <string.h>
@@ -22,7 +25,6 @@
 static const char rad__gl_src_tile_head[] =
     "#version 430 core\n"
     "layout(local_size_x = 64) in;\n"
-    "layout(binding = 0) uniform sampler2D u_tex;\n"
     "layout(location = 0) uniform ivec4 u_tile;\n" /* first row, first column, width, height */
     "layout(location = 1) uniform ivec4 u_part;\n" /* x: slice offset of this tile column */
     "layout(location = 2) uniform vec4 u_dec;\n"   /* BC1: kB, kC, kR, zero level */
@@ -40,17 +42,23 @@ static const char rad__gl_src_tile_head[] =
     "    part[u_part.x + u_tile.x + lr + int(t)] = vec4(red[t][0], 0.0);\n"
     "}\n";
 
-/* BC1: each thread takes whole 4x4 blocks (16 texelFetch, decoded by the texture unit),
- * adjacent threads adjacent blocks. d = 255 * texel; value / ref = 2^(kB d + kC) at and above
- * the zero level, the linear ramp kR d below it, exactly 0 for d = 0 (rad_log_decode; ref is
- * folded into the row scale). */
-static const char rad__gl_src_tile_bc1[] =
+/* The dense kinds read one 2D texture per tile. */
+static const char rad__gl_src_tex2d[] = "layout(binding = 0) uniform sampler2D u_tex;\n";
+
+/* BC1 texel to value. d = 255 * texel; value / ref = 2^(kB d + kC) at and above the zero level,
+ * the linear ramp kR d below it, exactly 0 for d = 0 (rad_log_decode; ref is folded into the
+ * row scale). */
+static const char rad__gl_src_dec[] =
     "vec3 dec(vec4 c) {\n"
     "  vec3 d = c.rgb * 255.0;\n"
     "  vec3 e = exp2(d * u_dec.x + u_dec.y);\n"
     "  vec3 v = mix(d * u_dec.z, e, greaterThanEqual(d, vec3(u_dec.w)));\n"
     "  return mix(vec3(0.0), v, greaterThan(d, vec3(0.0)));\n"
-    "}\n"
+    "}\n";
+
+/* BC1: each thread takes whole 4x4 blocks (16 texelFetch, decoded by the texture unit),
+ * adjacent threads adjacent blocks. */
+static const char rad__gl_src_tile_bc1[] =
     "#define TX(c, r) dec(texelFetch(u_tex, ivec2(c, r), 0))\n"
     "#define ROW(a, r) a += TX(cx, r) * x0 + TX(cx + 1, r) * x1 + TX(cx + 2, r) * x2 + TX(cx + 3, r) * x3\n"
     "void main() {\n"
@@ -62,6 +70,30 @@ static const char rad__gl_src_tile_bc1[] =
     "    ROW(a0, lr); ROW(a1, lr + 1); ROW(a2, lr + 2); ROW(a3, lr + 3);\n"
     "  }\n"
     "  store_rows(a0, a1, a2, a3, lr);\n"
+    "}\n";
+
+/* Block-sparse BC1: one dispatch per texture array of stored tiles (layers k0 = u_tile.y ..
+ * u_tile.z - 1, side s = u_part.y), a work group per block row (u_part.z + group id). The row's
+ * stored tiles come from the index tidx (row starts, then at u_part.w the tile columns); the
+ * 64 threads stride over the (tile, block column) pairs of those tiles that lie in this array,
+ * so the work follows the stored tiles and a missing tile costs nothing. */
+static const char rad__gl_src_tile_sparse[] =
+    "layout(binding = 0) uniform sampler2DArray u_arr;\n"
+    "layout(std430, binding = 2) readonly buffer Tb { uint tidx[]; };\n"
+    "#define TA(c, r) dec(texelFetch(u_arr, ivec3(c, r, lay), 0))\n"
+    "#define ROWA(a, r) a += TA(cx, r) * x0 + TA(cx + 1, r) * x1 + TA(cx + 2, r) * x2 + TA(cx + 3, r) * x3\n"
+    "void main() {\n"
+    "  int row = 4 * (u_part.z + int(gl_WorkGroupID.x)), s = u_part.y, bw = s / 4;\n"
+    "  int tr = row / s, lr = row - tr * s;\n"
+    "  int kb = max(int(tidx[tr]), u_tile.y), ke = min(int(tidx[tr + 1]), u_tile.z);\n"
+    "  vec3 a0 = vec3(0.0), a1 = a0, a2 = a0, a3 = a0;\n"
+    "  for (int q = int(gl_LocalInvocationID.x); q < (ke - kb) * bw; q += 64) {\n"
+    "    int t = q / bw, k = kb + t, lay = k - u_tile.y, cx = 4 * (q - t * bw);\n"
+    "    int j = int(tidx[u_part.w + k]) * s + cx;\n"
+    "    vec3 x0 = xv[j].rgb, x1 = xv[j + 1].rgb, x2 = xv[j + 2].rgb, x3 = xv[j + 3].rgb;\n"
+    "    ROWA(a0, lr); ROWA(a1, lr + 1); ROWA(a2, lr + 2); ROWA(a3, lr + 3);\n"
+    "  }\n"
+    "  store_rows(a0, a1, a2, a3, row);\n"
     "}\n";
 
 /* Float S (RGB32F) or F (R32F, the same scalar for all three channels). */
@@ -127,14 +159,24 @@ static const char rad__gl_src_finish_f[] =
     "  if ((u_dims.w & 2) != 0) uv[i] = vec4(rho[i].rgb * t, 0.0);\n"
     "}\n";
 
-static rad_result rad__gl_programs(rad__gl *g, uint32_t kind)
+static rad_result rad__gl_programs(rad__gl *g, uint32_t kind, int sparse)
 {
     uint32_t k = kind - 1;
-    if (!g->prog_tile[k]) {
+    if (sparse && !g->prog_sparse) {
         const char *src[3];
+        src[0] = rad__gl_src_tile_head;
+        src[1] = rad__gl_src_dec;
+        src[2] = rad__gl_src_tile_sparse;
+        g->prog_sparse = rad__gl_compute_program(g, src, 3);
+        if (!g->prog_sparse) return RAD_ERROR_BACKEND;
+    }
+    if (!sparse && !g->prog_tile[k]) {
+        const char *src[4];
         int count = 0;
         src[count++] = rad__gl_src_tile_head;
+        src[count++] = rad__gl_src_tex2d;
         if (kind == RAD_MATRIX_BC1) {
+            src[count++] = rad__gl_src_dec;
             src[count++] = rad__gl_src_tile_bc1;
         } else {
             src[count++] = kind == RAD_MATRIX_RGB_F32 ? rad__gl_src_fetch_rgb : rad__gl_src_fetch_f;
@@ -172,6 +214,16 @@ static void rad__gl_free_matrix(rad__gl *g)
     }
     g->tiles = NULL;
     g->tiles_x = g->tiles_y = 0;
+    if (g->arrays) {
+        for (k = 0; k < g->array_count; ++k)
+            if (g->arrays[k].tex) g->gl.DeleteTextures(1, &g->arrays[k].tex);
+        rad__free(&g->hooks, g->arrays);
+    }
+    g->arrays = NULL;
+    g->array_count = 0;
+    g->sparse = 0;
+    g->sp_side = g->sp_rows = g->sp_tiles = 0;
+    rad__gl_delete_buffer(g, &g->buf_tidx);
     rad__gl_delete_buffer(g, &g->buf_x);
     rad__gl_delete_buffer(g, &g->buf_u[0]);
     rad__gl_delete_buffer(g, &g->buf_u[1]);
@@ -188,7 +240,7 @@ static void rad__gl_free_matrix(rad__gl *g)
     g->perm = NULL;
     g->rho = NULL;
     g->stage = NULL;
-    g->kind = g->n = g->n4 = g->bounces = g->stride = 0;
+    g->kind = g->n = g->n4 = g->bounces = g->stride = g->rows_x = 0;
     g->device_bytes = 0;
 }
 
@@ -286,19 +338,132 @@ static rad_result rad__gl_check_groups(rad__gl *g, uint32_t n)
     return RAD_OK;
 }
 
+/* ---------------------------------------------------------------- block-sparse BC1 */
+/* The device's tile index and packing are backends/tiles.c's (shared with Vulkan). */
+typedef rad__tile_src rad__gl_src;
+
+static rad_result rad__gl_sparse_index(rad__gl *g, const rad_matrix *m, uint32_t **idx_out,
+                                       rad__gl_src **src_out)
+{
+    return rad__tiles_device_index(&g->hooks, m, g->tile, idx_out, src_out, &g->sp_side, &g->sp_rows,
+                                   &g->sp_tiles);
+}
+
+/* The arrays and their layers. With s = tile_size (the usual case) device tile d is the view's
+ * tile d and an array's layers are contiguous in the view: one copy per array; sub-tiles are
+ * gathered through a host scratch of a few MiB. */
+static rad_result rad__gl_upload_arrays(rad__gl *g, const rad_matrix *m, const rad__gl_src *src)
+{
+    uint32_t s = g->sp_side, qs = s / 4, qt = m->tile_size / 4, a, l, l0, by;
+    size_t layer = (size_t)qs * qs * 8, tile = (size_t)qt * qt * 8, batch = 1;
+    const uint8_t *blocks = (const uint8_t *)m->blocks;
+    uint8_t *stage = NULL;
+    if (s != m->tile_size) {
+        batch = ((size_t)4 << 20) / layer;
+        if (batch < 1) batch = 1;
+        stage = (uint8_t *)rad__calloc(&g->hooks, batch, layer);
+        if (!stage) return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    for (a = 0; a < g->array_count; ++a) {
+        rad__gl_array *ar = &g->arrays[a];
+        g->gl.GenTextures(1, &ar->tex);
+        g->gl.BindTexture(GL_TEXTURE_2D_ARRAY, ar->tex);
+        g->gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        g->gl.TexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        g->gl.TexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_COMPRESSED_RGB_S3TC_DXT1_EXT, (GLsizei)s, (GLsizei)s,
+                           (GLsizei)ar->count);
+        if (!stage) {
+            g->gl.CompressedTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, 0, (GLsizei)s, (GLsizei)s, (GLsizei)ar->count,
+                                          GL_COMPRESSED_RGB_S3TC_DXT1_EXT, (GLsizei)(ar->count * layer),
+                                          blocks + (size_t)ar->k0 * tile);
+            continue;
+        }
+        for (l0 = 0; l0 < ar->count; l0 += (uint32_t)batch) {
+            uint32_t nl = ar->count - l0 < batch ? ar->count - l0 : (uint32_t)batch;
+            for (l = 0; l < nl; ++l) {
+                const rad__gl_src *sr = &src[ar->k0 + l0 + l];
+                for (by = 0; by < qs; ++by)
+                    memcpy(stage + l * layer + (size_t)by * qs * 8,
+                           blocks + sr->k * tile + (((size_t)sr->sy * qs + by) * qt + (size_t)sr->sx * qs) * 8,
+                           (size_t)qs * 8);
+            }
+            g->gl.CompressedTexSubImage3D(GL_TEXTURE_2D_ARRAY, 0, 0, 0, (GLint)l0, (GLsizei)s, (GLsizei)s, (GLsizei)nl,
+                                          GL_COMPRESSED_RGB_S3TC_DXT1_EXT, (GLsizei)(nl * layer), stage);
+        }
+    }
+    g->gl.BindTexture(GL_TEXTURE_2D_ARRAY, 0);
+    rad__free(&g->hooks, stage);
+    return RAD_OK;
+}
+
+/* Index, arrays and slices of a validated sparse view; the textures come later. */
+static rad_result rad__gl_sparse_layout(rad__gl *g, const rad_matrix *m, uint32_t **idx, rad__gl_src **src)
+{
+    uint32_t s, L, n, a, *end;
+    rad__tile_range *runs;
+    size_t layer;
+    rad_result r = rad__gl_sparse_index(g, m, idx, src);
+    if (r) return r;
+    s = g->sp_side;
+    if ((uint64_t)g->sp_rows * s / 4 > (uint64_t)g->max_groups) {
+        rad__log(&g->hooks, RAD_LOG_ERROR, "gl: %u rows exceed GL_MAX_COMPUTE_WORK_GROUP_COUNT (%d)",
+                 (unsigned)(g->sp_rows * s), (int)g->max_groups);
+        return RAD_ERROR_LIMIT;
+    }
+    /* layers per array: the driver's limit, 1 GiB per texture, and under a forced max_tile no
+     * more texels than one dense tile holds (so tests reach several arrays and slices) */
+    layer = (size_t)s * s / 2;
+    L = (uint32_t)g->max_layers;
+    if ((size_t)L > ((size_t)1 << 30) / layer) L = (uint32_t)(((size_t)1 << 30) / layer);
+    if (g->tile_forced && L > (g->tile / s) * (g->tile / s)) L = (g->tile / s) * (g->tile / s);
+    if (L < 1) L = 1;
+    n = rad__tiles_pack(*idx, g->sp_rows, L, s, NULL, NULL, NULL);
+    g->arrays = (rad__gl_array *)rad__calloc(&g->hooks, n ? n : 1, sizeof *g->arrays);
+    end = (uint32_t *)rad__calloc(&g->hooks, n ? n : 1, sizeof *end);
+    runs = (rad__tile_range *)rad__calloc(&g->hooks, n ? n : 1, sizeof *runs);
+    if (!g->arrays || !end || !runs) {
+        rad__free(&g->hooks, end);
+        rad__free(&g->hooks, runs);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    g->array_count = n;
+    rad__tiles_pack(*idx, g->sp_rows, L, s, runs, end, &g->tiles_x);
+    for (a = 0; a < n; ++a) {
+        g->arrays[a].k0 = runs[a].k0;
+        g->arrays[a].count = runs[a].count;
+        g->arrays[a].row0 = runs[a].row0;
+        g->arrays[a].rows = runs[a].rows;
+        g->arrays[a].slice = runs[a].slice;
+    }
+    rad__free(&g->hooks, end);
+    rad__free(&g->hooks, runs);
+    g->tiles_y = 1;
+    g->sparse = 1;
+    return RAD_OK;
+}
+
 static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
 {
     size_t nb = m->n4 / 4, k, o, nn;
-    uint32_t *inv = NULL, *obeg = NULL, *ocol = NULL, *fill = NULL, n = m->n;
+    uint32_t *inv = NULL, *obeg = NULL, *ocol = NULL, *fill = NULL, *tidx = NULL, n = m->n;
+    rad__gl_src *tsrc = NULL;
     float *scale = NULL, *oent = NULL;
     double kb = 0.0, kc = 0.0, kr = 0.0, s = m->shift, z = m->zero_level;
     float factor[3];
     rad_result r = RAD_OK;
-    int c;
-    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
+    int c, sparse = m->tile_row_start != NULL;
+    if (!m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
         return RAD_ERROR_INVALID_ARGUMENT;
-    if (!rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn)) return RAD_ERROR_LIMIT;
-    if (m->block_bytes != nn) return RAD_ERROR_INVALID_ARGUMENT;
+    if (sparse) {
+        /* the index is checked on the host before anything reaches the driver */
+        if ((m->tile_count && !m->blocks) || rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start,
+                                                              m->tile_col, m->block_bytes))
+            return RAD_ERROR_INVALID_ARGUMENT;
+    } else {
+        if (!m->blocks) return RAD_ERROR_INVALID_ARGUMENT;
+        if (!rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn)) return RAD_ERROR_LIMIT;
+        if (m->block_bytes != nn) return RAD_ERROR_INVALID_ARGUMENT;
+    }
     if (!g->has_s3tc) {
         rad__log(&g->hooks, RAD_LOG_ERROR, "gl: the driver lacks GL_EXT_texture_compression_s3tc (needed for BC1)");
         return RAD_ERROR_UNAVAILABLE;
@@ -357,17 +522,35 @@ static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
         for (c = 0; c < 3; ++c)
             scale[4 * k + (size_t)c] = (m->row_scale ? m->row_scale[3 * k + (size_t)c] : 1.0f) * factor[c];
     /* device objects */
-    r = rad__gl_programs(g, RAD_MATRIX_BC1);
-    if (!r) r = rad__gl_tiles(g, m->n4);
-    if (!r) r = rad__gl_common_buffers(g, n, m->n4);
+    r = rad__gl_programs(g, RAD_MATRIX_BC1, sparse);
+    if (sparse) {
+        if (!r) r = rad__gl_sparse_layout(g, m, &tidx, &tsrc);
+        g->rows_x = g->sp_rows * g->sp_side; /* the columns of the padded edge tiles read x */
+        if (!r) r = rad__gl_common_buffers(g, n, g->rows_x);
+        if (!r) r = rad__gl_buffer(g, &g->buf_tidx, ((size_t)g->sp_rows + 1 + g->sp_tiles) * 4u, tidx, GL_STATIC_DRAW);
+    } else {
+        g->rows_x = m->n4;
+        if (!r) r = rad__gl_tiles(g, m->n4);
+        if (!r) r = rad__gl_common_buffers(g, n, m->n4);
+    }
     if (!r) r = rad__gl_buffer(g, &g->buf_scale, (size_t)n * 16u, scale, GL_STATIC_DRAW);
     if (!r) r = rad__gl_buffer(g, &g->buf_inv, (size_t)n * 4u, inv, GL_STATIC_DRAW);
     if (!r) r = rad__gl_buffer(g, &g->buf_obeg, ((size_t)n + 1) * 4u, obeg, GL_STATIC_DRAW);
     if (!r) r = rad__gl_buffer(g, &g->buf_oent, m->outlier_count * 16u, oent, GL_STATIC_DRAW);
     if (!r) r = rad__gl_buffer(g, &g->buf_ocol, m->outlier_count * 4u, ocol, GL_STATIC_DRAW);
     if (r) goto done;
-    g->device_bytes = (uint64_t)nn + (uint64_t)n * (16u + 4u + 4u) + 4u + (uint64_t)m->outlier_count * 20u;
-    for (k = 0; k < (size_t)g->tiles_x * g->tiles_y; ++k) {
+    g->device_bytes = (uint64_t)n * (16u + 4u + 4u) + 4u + (uint64_t)m->outlier_count * 20u;
+    if (sparse) {
+        /* stored layers and the index: tile_count, not T^2 */
+        g->device_bytes += (uint64_t)g->sp_tiles * g->sp_side * g->sp_side / 2 +
+                           ((uint64_t)g->sp_rows + 1 + g->sp_tiles) * 4u;
+        r = rad__gl_upload_arrays(g, m, tsrc);
+        if (!r) r = rad__gl_check(g, "sparse BC1 upload");
+        if (r) goto done;
+    } else {
+        g->device_bytes += (uint64_t)nn;
+    }
+    for (k = 0; !sparse && k < (size_t)g->tiles_x * g->tiles_y; ++k) {
         rad__gl_tile *tl = &g->tiles[k];
         const uint8_t *src = (const uint8_t *)m->blocks;
         size_t bw = tl->w / 4, by;
@@ -397,6 +580,8 @@ done:
     rad__free(&g->hooks, scale);
     rad__free(&g->hooks, ocol);
     rad__free(&g->hooks, oent);
+    rad__free(&g->hooks, tidx);
+    rad__free(&g->hooks, tsrc);
     if (r) rad__gl_free_matrix(g);
     return r;
 }
@@ -414,7 +599,8 @@ static rad_result rad__gl_upload_float(rad__gl *g, const rad_matrix *m)
     if (!rad__mul_size(n, n, &nn)) return RAD_ERROR_LIMIT;
     r = rad__gl_check_groups(g, n);
     if (r) return r;
-    r = rad__gl_programs(g, m->kind);
+    g->rows_x = n;
+    r = rad__gl_programs(g, m->kind, 0);
     if (!r) r = rad__gl_tiles(g, n);
     if (!r) r = rad__gl_common_buffers(g, n, n);
     if (r) goto done;
@@ -502,10 +688,12 @@ static void rad__gl_destroy(void *impl)
             if (g->prog_tile[k]) g->gl.DeleteProgram(g->prog_tile[k]);
             if (g->prog_finish[k]) g->gl.DeleteProgram(g->prog_finish[k]);
         }
+        if (g->prog_sparse) g->gl.DeleteProgram(g->prog_sparse);
         rad__gl_leave(g, &saved);
     } else {
         /* objects die with the context; host memory is ours to free */
         rad__free(&hooks, g->tiles);
+        rad__free(&hooks, g->arrays);
         rad__free(&hooks, g->perm);
         rad__free(&hooks, g->rho);
         rad__free(&hooks, g->stage);
@@ -532,6 +720,7 @@ static rad_result rad__gl_create(const rad_device_desc *desc, void **impl)
     if (desc->max_tile && desc->max_tile < T) T = desc->max_tile;
     T &= ~3u;
     g->tile = T < 4 ? 4 : T;
+    g->tile_forced = desc->max_tile != 0;
     *impl = g;
     return RAD_OK;
 }
@@ -554,7 +743,7 @@ static rad_result rad__gl_upload_vector(void *impl, const float *x)
 {
     rad__gl *g = (rad__gl *)impl;
     rad__gl_saved saved;
-    uint32_t j, rows = g->kind == RAD_MATRIX_BC1 ? g->n4 : g->n;
+    uint32_t j, rows = g->rows_x;
     rad_result r;
     if (!g->kind) return RAD_ERROR_NO_MATRIX;
     /* host-side permutation / rho product: O(n), no allocation (stage is sized at upload) */
@@ -586,12 +775,25 @@ static rad_result rad__gl_upload_vector(void *impl, const float *x)
 static void rad__gl_tile_pass(rad__gl *g, GLuint input)
 {
     uint32_t k;
-    g->gl.UseProgram(g->prog_tile[g->kind - 1]);
+    g->gl.UseProgram(g->sparse ? g->prog_sparse : g->prog_tile[g->kind - 1]);
     g->gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, input);
     g->gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, g->buf_part);
     g->gl.ActiveTexture(GL_TEXTURE0);
     if (g->kind == RAD_MATRIX_BC1) g->gl.Uniform4f(2, g->dec[0], g->dec[1], g->dec[2], g->dec[3]);
-    for (k = 0; k < g->tiles_x * g->tiles_y; ++k) {
+    if (g->sparse) {
+        /* binding 2 is y in the finish pass, which rebinds it */
+        g->gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, g->buf_tidx);
+        for (k = 0; k < g->array_count; ++k) {
+            const rad__gl_array *a = &g->arrays[k];
+            g->gl.BindTexture(GL_TEXTURE_2D_ARRAY, a->tex);
+            g->gl.Uniform4i(0, 0, (GLint)a->k0, (GLint)(a->k0 + a->count), (GLint)g->rows_x);
+            g->gl.Uniform4i(1, (GLint)(a->slice * g->stride), (GLint)g->sp_side, (GLint)a->row0,
+                            (GLint)(g->sp_rows + 1));
+            g->gl.DispatchCompute(a->rows, 1, 1);
+        }
+        g->gl.BindTexture(GL_TEXTURE_2D_ARRAY, 0);
+    }
+    for (k = 0; !g->sparse && k < g->tiles_x * g->tiles_y; ++k) {
         const rad__gl_tile *tl = &g->tiles[k];
         g->gl.BindTexture(GL_TEXTURE_2D, tl->tex);
         g->gl.Uniform4i(0, (GLint)tl->r0, (GLint)tl->c0, (GLint)tl->w, (GLint)tl->h);
@@ -678,7 +880,7 @@ static void rad__gl_get_info(void *impl, rad_device_info *info)
     memcpy(info->name, g->name, sizeof info->name);
     info->name[sizeof info->name - 1] = 0;
     info->max_tile = g->tile;
-    info->tiles = g->kind ? g->tiles_x * g->tiles_y : 0;
+    info->tiles = !g->kind ? 0 : g->sparse ? g->sp_tiles : g->tiles_x * g->tiles_y;
     info->device_bytes = g->kind ? g->device_bytes : 0;
     info->software = strstr(g->name, "llvmpipe") || strstr(g->name, "softpipe") || strstr(g->name, "swrast") ||
                      strstr(g->name, "SwiftShader");

@@ -180,7 +180,8 @@ static rad_result rad__gl_finish_setup(rad__gl *g, char *why, size_t why_size)
     g->gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &g->max_texture);
     g->gl.GetInteger64v(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &g->max_ssbo);
     g->gl.GetIntegeri_v(GL_MAX_COMPUTE_WORK_GROUP_COUNT, 0, &g->max_groups);
-    if (g->max_texture < 4 || g->max_ssbo < 16 || g->max_groups < 1) {
+    g->gl.GetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &g->max_layers);
+    if (g->max_texture < 4 || g->max_ssbo < 16 || g->max_groups < 1 || g->max_layers < 1) {
         snprintf(why, why_size, "implausible limits (texture %d, storage block %lld, groups %d)",
                  (int)g->max_texture, (long long)g->max_ssbo, (int)g->max_groups);
         return RAD_ERROR_UNAVAILABLE;

@@ -54,6 +54,7 @@
     X(PFNGLTEXSTORAGE3DPROC, TexStorage3D)                                                   \
     X(PFNGLTEXSUBIMAGE2DPROC, TexSubImage2D)                                                 \
     X(PFNGLCOMPRESSEDTEXSUBIMAGE2DPROC, CompressedTexSubImage2D)                             \
+    X(PFNGLCOMPRESSEDTEXSUBIMAGE3DPROC, CompressedTexSubImage3D)                             \
     X(PFNGLPIXELSTOREIPROC, PixelStorei)                                                     \
     X(PFNGLUNIFORM1IPROC, Uniform1i)                                                         \
     X(PFNGLUNIFORM1FPROC, Uniform1f)                                                         \
@@ -124,6 +125,13 @@ typedef struct rad__gl_tile {
     uint32_t r0, c0, w, h; /* rows r0.., columns c0.. of the (padded) matrix, w x h texels */
 } rad__gl_tile;
 
+/* Block-sparse BC1: one GL_TEXTURE_2D_ARRAY of stored tiles [k0, k0 + count), one layer each,
+ * dispatched over block rows row0 .. row0 + rows - 1, writing partial-sum slice 'slice'. */
+typedef struct rad__gl_array {
+    GLuint tex;
+    uint32_t k0, count, row0, rows, slice;
+} rad__gl_array;
+
 typedef struct rad__gl rad__gl;
 struct rad__gl {
     rad_hooks hooks;
@@ -136,15 +144,26 @@ struct rad__gl {
     GLint max_texture;
     GLint64 max_ssbo;
     GLint max_groups;   /* GL_MAX_COMPUTE_WORK_GROUP_COUNT[0] */
+    GLint max_layers;   /* GL_MAX_ARRAY_TEXTURE_LAYERS */
     uint32_t tile;      /* T: the tile side in texels */
+    int tile_forced;    /* desc->max_tile set: it also bounds the texels of one sparse array */
     unsigned long debug_errors; /* debug-output messages of error severity/type seen */
     /* the uploaded matrix (gl.c) */
     uint32_t kind, n, n4, bounces;
     rad__gl_tile *tiles;
     uint32_t tiles_x, tiles_y;
     uint32_t stride;        /* rows per tile column in the partial-sum buffer */
+    uint32_t rows_x;        /* rows of x on the device (the padded side) */
     GLuint prog_tile[3], prog_finish[3]; /* by matrix kind - 1, compiled on first use */
+    GLuint prog_sparse;     /* block-sparse BC1 tile kernel */
     GLuint buf_x, buf_u[2], buf_part, buf_y, buf_scale, buf_inv, buf_obeg, buf_oent, buf_ocol;
+    /* block-sparse BC1 (sparse = 1): the stored tiles in arrays, their index in buf_tidx;
+     * tiles_x is then the number of partial-sum slices */
+    int sparse;
+    rad__gl_array *arrays;
+    uint32_t array_count;
+    uint32_t sp_side, sp_rows, sp_tiles; /* layer side s, tile rows, stored device tiles */
+    GLuint buf_tidx;
     float dec[4];           /* BC1 decode constants: kB, kC, kR, zero level */
     uint32_t *perm;         /* BC1: host copy for permuting x */
     float *rho;             /* form factors: 3n, host copy (rho o x is formed on upload) */

@@ -9,8 +9,10 @@ VK_GEN_DIR := $(BUILD)/gen/vk
 VK_GEN_MAIN := $(VK_GEN_DIR)/prep.h $(VK_GEN_DIR)/finish.h
 VK_GEN_TILE := $(VK_GEN_DIR)/tile_bc1tex.h $(VK_GEN_DIR)/tile_bc1buf.h $(VK_GEN_DIR)/tile_rgb.h \
                $(VK_GEN_DIR)/tile_ff.h
+# block-sparse BC1 (tile.comp with RAD_SPARSE), image and buffer-decode paths
+VK_GEN_SPARSE := $(VK_GEN_DIR)/tile_sp_bc1tex.h $(VK_GEN_DIR)/tile_sp_bc1buf.h
 
-BACKEND_GEN += $(VK_GEN_MAIN) $(VK_GEN_TILE)
+BACKEND_GEN += $(VK_GEN_MAIN) $(VK_GEN_TILE) $(VK_GEN_SPARSE)
 BACKEND_LIBS += $(shell pkg-config --libs vulkan 2>/dev/null || echo -lvulkan)
 BACKEND_CFLAGS_vk := $(shell pkg-config --cflags vulkan 2>/dev/null)
 
@@ -23,3 +25,7 @@ $(VK_GEN_MAIN): $(VK_GEN_DIR)/%.h: $(VK_SHADERS)/%.comp $(VK_SHADERS)/rad_vk.gls
 $(VK_GEN_TILE): $(VK_GEN_DIR)/tile_%.h: $(VK_SHADERS)/tile.comp $(VK_SHADERS)/rad_vk.glsl
 	@mkdir -p $(dir $@)
 	$(GLSLANG) -V --target-env vulkan1.1 -DRAD_TILE_$* --vn rad__vk_spv_tile_$* -o $@ $<
+
+$(VK_GEN_SPARSE): $(VK_GEN_DIR)/tile_sp_%.h: $(VK_SHADERS)/tile.comp $(VK_SHADERS)/rad_vk.glsl
+	@mkdir -p $(dir $@)
+	$(GLSLANG) -V --target-env vulkan1.1 -DRAD_TILE_$* -DRAD_SPARSE --vn rad__vk_spv_tile_sp_$* -o $@ $<

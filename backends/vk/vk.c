@@ -11,6 +11,8 @@
  *   finish  y[perm[a]] = row_scale * sum_tj part[tj][a] + the row's outliers (CSR by row)
  * (tile + finish repeated per bounce for the naive kind), then y is copied to a host-visible
  * buffer. The command buffer is recorded once per upload; multiply only submits it.
+ * A block-sparse BC1 view keeps only its stored tiles (one layer each) and its tile index in a
+ * storage buffer; a work group per block row walks that row's stored tiles (docs/backends.md).
  *
  * x and y go through persistently mapped HOST_VISIBLE | HOST_COHERENT buffers (the spec
  * guarantees such a type for every buffer), so no flush/invalidate is needed. Driver host
@@ -18,6 +20,7 @@
  * only this backend's own allocations. */
 #include "backend.h"
 #include "internal.h"
+#include "tiles.h"
 
 #include <vulkan/vulkan.h>
 
@@ -30,6 +33,8 @@
 #include "vk/tile_bc1buf.h"
 #include "vk/tile_rgb.h"
 #include "vk/tile_ff.h"
+#include "vk/tile_sp_bc1tex.h"
+#include "vk/tile_sp_bc1buf.h"
 
 #define RAD__VK_WG_VEC 64u   /* local size of prep.comp and finish.comp */
 /* Largest chunk (one image or buffer, one allocation): well under the usual 2-4 GiB limits. */
@@ -53,18 +58,20 @@ enum {
     RAD__VK_PIPE_BC1BUF,
     RAD__VK_PIPE_RGB,
     RAD__VK_PIPE_FF,
+    RAD__VK_PIPE_SP_BC1TEX, /* block-sparse BC1 */
+    RAD__VK_PIPE_SP_BC1BUF,
     RAD__VK_PIPE_COUNT
 };
 
 /* Set 0 bindings (shaders/rad_vk.glsl). */
 enum {
     RAD__VK_B_X, RAD__VK_B_PERM, RAD__VK_B_RHO, RAD__VK_B_XP, RAD__VK_B_PART, RAD__VK_B_ROW_SCALE,
-    RAD__VK_B_ROWPTR, RAD__VK_B_OUTL, RAD__VK_B_Y, RAD__VK_B_COUNT
+    RAD__VK_B_ROWPTR, RAD__VK_B_OUTL, RAD__VK_B_Y, RAD__VK_B_TIDX, RAD__VK_B_COUNT
 };
 
-/* Mirrors the push-constant block RadPC (std430: 8 uints then vec4s). */
+/* Mirrors the push-constant block RadPC (std430: 12 uints then vec4s). */
 typedef struct rad__vk_pc {
-    uint32_t n, side, tside, nt, t0, flags, pad0, pad1;
+    uint32_t n, side, tside, nt, t0, flags, t1, row0, slice, colofs, pad0, pad1;
     float ref[4], slope[4], ramp[4], zl[4];
 } rad__vk_pc;
 
@@ -81,9 +88,11 @@ typedef struct rad__vk_outlier {
     float rgb[3];
 } rad__vk_outlier;
 
-/* A run of consecutive tiles [t0, t0 + count) in one image (a layer each) or one buffer. */
+/* A run of consecutive tiles [t0, t0 + count) in one image (a layer each) or one buffer.
+ * Block-sparse: its dispatch covers block rows row0 .. row0 + rows - 1 and writes partial-sum
+ * slice 'slice'. */
 typedef struct rad__vk_chunk {
-    uint32_t t0, count;
+    uint32_t t0, count, row0, rows, slice;
     VkImage image;
     VkImageView view;
     VkDeviceMemory image_mem;
@@ -119,11 +128,13 @@ typedef struct rad__vk {
     VkDeviceSize buffer_bytes;  /* largest storage buffer chunk */
     char name[128];
     /* the uploaded matrix (kind 0: none) */
-    uint32_t kind, n, side, bounces, tmax, te, nt;
+    uint32_t kind, n, side, bounces, tmax, te, nt; /* block-sparse: nt = partial-sum slices */
+    int sparse;                 /* block-sparse BC1: te = the stored tiles' side */
+    uint32_t sp_rows, sp_tiles; /* tile rows, stored device tiles */
     uint64_t device_bytes;
     rad__vk_chunk *chunks;
     uint32_t chunk_count;
-    rad__vk_buf x, y, xp, part, ydev, perm, rho, row_scale, rowptr, outl, dummy;
+    rad__vk_buf x, y, xp, part, ydev, perm, rho, row_scale, rowptr, outl, tidx, dummy;
     VkDeviceMemory group_mem[3]; /* the buffers above, one allocation per RAD__VK_MEM_* class */
     VkDescriptorPool dpool;
     VkDescriptorSet set0;
@@ -495,6 +506,8 @@ static rad_result rad__vk_pipeline(rad__vk *vk, int which)
         {rad__vk_spv_tile_bc1buf, sizeof rad__vk_spv_tile_bc1buf},
         {rad__vk_spv_tile_rgb, sizeof rad__vk_spv_tile_rgb},
         {rad__vk_spv_tile_ff, sizeof rad__vk_spv_tile_ff},
+        {rad__vk_spv_tile_sp_bc1tex, sizeof rad__vk_spv_tile_sp_bc1tex},
+        {rad__vk_spv_tile_sp_bc1buf, sizeof rad__vk_spv_tile_sp_bc1buf},
     };
     VkShaderModuleCreateInfo mi;
     VkComputePipelineCreateInfo pi;
@@ -528,7 +541,7 @@ static void rad__vk_free_matrix(rad__vk *vk)
 {
     uint32_t k;
     rad__vk_buf *bufs[] = {&vk->x, &vk->y, &vk->xp, &vk->part, &vk->ydev, &vk->perm, &vk->rho,
-                           &vk->row_scale, &vk->rowptr, &vk->outl, &vk->dummy};
+                           &vk->row_scale, &vk->rowptr, &vk->outl, &vk->tidx, &vk->dummy};
     if (!vk->device) return;
     for (k = 0; k < vk->chunk_count; ++k) {
         rad__vk_chunk *c = &vk->chunks[k];
@@ -550,6 +563,8 @@ static void rad__vk_free_matrix(rad__vk *vk)
     vk->dpool = VK_NULL_HANDLE;
     vk->set0 = VK_NULL_HANDLE;
     vk->kind = vk->n = vk->side = vk->nt = vk->te = vk->tmax = vk->bounces = 0;
+    vk->sparse = 0;
+    vk->sp_rows = vk->sp_tiles = 0;
     vk->device_bytes = 0;
 }
 
@@ -1006,6 +1021,52 @@ static uint32_t rad__vk_tile_limit(const rad__vk *vk, uint32_t kind)
     return side < 4 ? 4 : side;
 }
 
+/* The image (BC1: one layer per tile) or storage buffer of one chunk, counted in device_bytes. */
+static rad_result rad__vk_chunk_storage(rad__vk *vk, rad__vk_chunk *c, int image, VkDeviceSize tile_bytes)
+{
+    if (image) {
+        VkImageCreateInfo ii;
+        VkImageViewCreateInfo vi;
+        VkMemoryRequirements req;
+        rad_result r;
+        memset(&ii, 0, sizeof ii);
+        ii.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO;
+        ii.imageType = VK_IMAGE_TYPE_2D;
+        ii.format = VK_FORMAT_BC1_RGB_UNORM_BLOCK;
+        ii.extent.width = ii.extent.height = vk->te;
+        ii.extent.depth = 1;
+        ii.mipLevels = 1;
+        ii.arrayLayers = c->count;
+        ii.samples = VK_SAMPLE_COUNT_1_BIT;
+        ii.tiling = VK_IMAGE_TILING_OPTIMAL;
+        ii.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+        ii.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+        ii.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+        RAD__VK_CHECK(vk, vkCreateImage(vk->device, &ii, NULL, &c->image), "vkCreateImage");
+        vkGetImageMemoryRequirements(vk->device, c->image, &req);
+        r = rad__vk_alloc(vk, &req, RAD__VK_MEM_DEVICE, &c->image_mem);
+        if (r) return r;
+        RAD__VK_CHECK(vk, vkBindImageMemory(vk->device, c->image, c->image_mem, 0), "vkBindImageMemory");
+        vk->device_bytes += req.size;
+        memset(&vi, 0, sizeof vi);
+        vi.sType = VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO;
+        vi.image = c->image;
+        vi.viewType = VK_IMAGE_VIEW_TYPE_2D_ARRAY;
+        vi.format = ii.format;
+        vi.subresourceRange.aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
+        vi.subresourceRange.levelCount = 1;
+        vi.subresourceRange.layerCount = c->count;
+        RAD__VK_CHECK(vk, vkCreateImageView(vk->device, &vi, NULL, &c->view), "vkCreateImageView");
+    } else {
+        rad_result r = rad__vk_buf_create(vk, &c->buf, tile_bytes * c->count,
+                                          VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
+                                          RAD__VK_MEM_DEVICE);
+        if (r) return r;
+        vk->device_bytes += c->buf.size;
+    }
+    return RAD_OK;
+}
+
 static rad_result rad__vk_make_chunks(rad__vk *vk, int image, VkDeviceSize tile_bytes)
 {
     uint32_t tiles = vk->nt * vk->nt, per, k;
@@ -1022,47 +1083,95 @@ static rad_result rad__vk_make_chunks(rad__vk *vk, int image, VkDeviceSize tile_
     }
     for (k = 0; k < vk->chunk_count; ++k) {
         rad__vk_chunk *c = &vk->chunks[k];
+        rad_result r;
         c->t0 = k * per;
         c->count = tiles - c->t0 < per ? tiles - c->t0 : per;
-        if (image) {
-            VkImageCreateInfo ii;
-            VkImageViewCreateInfo vi;
-            VkMemoryRequirements req;
-            rad_result r;
-            memset(&ii, 0, sizeof ii);
-            ii.sType = VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO;
-            ii.imageType = VK_IMAGE_TYPE_2D;
-            ii.format = VK_FORMAT_BC1_RGB_UNORM_BLOCK;
-            ii.extent.width = ii.extent.height = vk->te;
-            ii.extent.depth = 1;
-            ii.mipLevels = 1;
-            ii.arrayLayers = c->count;
-            ii.samples = VK_SAMPLE_COUNT_1_BIT;
-            ii.tiling = VK_IMAGE_TILING_OPTIMAL;
-            ii.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
-            ii.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
-            ii.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
-            RAD__VK_CHECK(vk, vkCreateImage(vk->device, &ii, NULL, &c->image), "vkCreateImage");
-            vkGetImageMemoryRequirements(vk->device, c->image, &req);
-            r = rad__vk_alloc(vk, &req, RAD__VK_MEM_DEVICE, &c->image_mem);
-            if (r) return r;
-            RAD__VK_CHECK(vk, vkBindImageMemory(vk->device, c->image, c->image_mem, 0), "vkBindImageMemory");
-            vk->device_bytes += req.size;
-            memset(&vi, 0, sizeof vi);
-            vi.sType = VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO;
-            vi.image = c->image;
-            vi.viewType = VK_IMAGE_VIEW_TYPE_2D_ARRAY;
-            vi.format = ii.format;
-            vi.subresourceRange.aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
-            vi.subresourceRange.levelCount = 1;
-            vi.subresourceRange.layerCount = c->count;
-            RAD__VK_CHECK(vk, vkCreateImageView(vk->device, &vi, NULL, &c->view), "vkCreateImageView");
-        } else {
-            rad_result r = rad__vk_buf_create(vk, &c->buf, tile_bytes * c->count,
-                                              VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT,
-                                              RAD__VK_MEM_DEVICE);
-            if (r) return r;
-            vk->device_bytes += c->buf.size;
+        r = rad__vk_chunk_storage(vk, c, image, tile_bytes);
+        if (r) return r;
+    }
+    return RAD_OK;
+}
+
+/* ------------------------------------------------------------ block-sparse BC1 */
+
+/* The device's tile index and packing are backends/tiles.c's (shared with GL). */
+typedef rad__tile_src rad__vk_src;
+
+/* Sets te (the device tile side), sp_rows and sp_tiles. */
+static rad_result rad__vk_sparse_index(rad__vk *vk, const rad_matrix *m, uint32_t **idx_out, rad__vk_src **src_out)
+{
+    return rad__tiles_device_index(&vk->hooks, m, vk->tmax, idx_out, src_out, &vk->te, &vk->sp_rows, &vk->sp_tiles);
+}
+
+/* The chunks of a sparse view: layers per chunk bounded like the dense chunks and, under a
+ * forced max_tile, by the texels of one T x T tile (so tests reach several chunks and slices).
+ * Sets chunks and nt (the slice count). */
+static rad_result rad__vk_make_sparse_chunks(rad__vk *vk, int image, VkDeviceSize tile_bytes, const uint32_t *idx)
+{
+    VkDeviceSize cap = image ? vk->image_bytes : vk->buffer_bytes;
+    uint32_t L = cap / tile_bytes > 0xFFFFu ? 0xFFFFu : (uint32_t)(cap / tile_bytes), k, *end;
+    uint32_t s = vk->te;
+    rad__tile_range *runs;
+    rad_result r;
+    if (image && L > vk->image_layers) L = vk->image_layers;
+    if (vk->max_tile_req && L > (vk->tmax / s) * (vk->tmax / s)) L = (vk->tmax / s) * (vk->tmax / s);
+    if (L < 1) L = 1;
+    vk->chunk_count = rad__tiles_pack(idx, vk->sp_rows, L, s, NULL, NULL, NULL);
+    vk->nt = 0;
+    if (!vk->chunk_count) return RAD_OK;
+    vk->chunks = (rad__vk_chunk *)rad__calloc(&vk->hooks, vk->chunk_count, sizeof *vk->chunks);
+    end = (uint32_t *)rad__calloc(&vk->hooks, vk->chunk_count, sizeof *end);
+    runs = (rad__tile_range *)rad__calloc(&vk->hooks, vk->chunk_count, sizeof *runs);
+    if (!vk->chunks || !end || !runs) {
+        rad__free(&vk->hooks, end);
+        rad__free(&vk->hooks, runs);
+        vk->chunk_count = 0;
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    rad__tiles_pack(idx, vk->sp_rows, L, s, runs, end, &vk->nt);
+    for (k = 0; k < vk->chunk_count; ++k) {
+        vk->chunks[k].t0 = runs[k].k0;
+        vk->chunks[k].count = runs[k].count;
+        vk->chunks[k].row0 = runs[k].row0;
+        vk->chunks[k].rows = runs[k].rows;
+        vk->chunks[k].slice = runs[k].slice;
+    }
+    rad__free(&vk->hooks, end);
+    rad__free(&vk->hooks, runs);
+    for (k = 0; k < vk->chunk_count; ++k) {
+        r = rad__vk_chunk_storage(vk, &vk->chunks[k], image, tile_bytes);
+        if (r) return r;
+    }
+    return RAD_OK;
+}
+
+/* Streams the stored tiles to their layers (image) or places (buffer); a device tile is s x s
+ * blocks of one of the view's tiles, copied block row by block row. */
+static rad_result rad__vk_stage_sparse(rad__vk *vk, rad__vk_stage *st, const rad_matrix *m, const rad__vk_src *src)
+{
+    uint32_t qs = vk->te / 4, qt = m->tile_size / 4, k, lt, rows_per = qs;
+    VkDeviceSize row_bytes = (VkDeviceSize)qs * 8;
+    size_t tile = (size_t)qt * qt * 8;
+    const uint8_t *blocks = (const uint8_t *)m->blocks;
+    if ((VkDeviceSize)rows_per * row_bytes > st->cap) rows_per = (uint32_t)(st->cap / row_bytes);
+    for (k = 0; k < vk->chunk_count; ++k) {
+        const rad__vk_chunk *c = &vk->chunks[k];
+        for (lt = 0; lt < c->count; ++lt) {
+            const rad__vk_src *sr = &src[c->t0 + lt];
+            const uint8_t *base = blocks + sr->k * tile + ((size_t)sr->sy * qs * qt + (size_t)sr->sx * qs) * 8;
+            uint32_t by = 0;
+            while (by < qs) {
+                uint32_t rows = qs - by < rows_per ? qs - by : rows_per, rr;
+                uint8_t *p;
+                rad_result r = rad__vk_stage_reserve(st, rows * row_bytes, &p);
+                if (r) return r;
+                for (rr = 0; rr < rows; ++rr)
+                    memcpy(p + rr * row_bytes, base + (size_t)(by + rr) * qt * 8, (size_t)row_bytes);
+                if (c->image) rad__vk_stage_commit_image(st, c->image, vk->te, lt, by, rows);
+                else rad__vk_stage_commit_buffer(st, c->buf.buf, (VkDeviceSize)lt * qs * qs * 8 + by * row_bytes,
+                                                 rows * row_bytes);
+                by += rows;
+            }
         }
     }
     return RAD_OK;
@@ -1179,7 +1288,7 @@ static rad_result rad__vk_descriptors(rad__vk *vk)
     memset(&pi, 0, sizeof pi);
     pi.sType = VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO;
     pi.maxSets = 1 + vk->chunk_count;
-    pi.poolSizeCount = 2;
+    pi.poolSizeCount = vk->chunk_count ? 2 : 1; /* a pool size may not be 0 (sparse, no tile) */
     pi.pPoolSizes = sizes;
     RAD__VK_CHECK(vk, vkCreateDescriptorPool(vk->device, &pi, NULL, &vk->dpool), "vkCreateDescriptorPool");
     memset(&ai, 0, sizeof ai);
@@ -1198,6 +1307,7 @@ static rad_result rad__vk_descriptors(rad__vk *vk)
     set0[RAD__VK_B_ROWPTR] = vk->rowptr.buf ? vk->rowptr.buf : vk->dummy.buf;
     set0[RAD__VK_B_OUTL] = vk->outl.buf ? vk->outl.buf : vk->dummy.buf;
     set0[RAD__VK_B_Y] = vk->ydev.buf;
+    set0[RAD__VK_B_TIDX] = vk->tidx.buf ? vk->tidx.buf : vk->dummy.buf;
     for (k = 0; k < RAD__VK_B_COUNT; ++k) rad__vk_set_buffer(&w[k], &bi[k], vk->set0, k, set0[k]);
     vkUpdateDescriptorSets(vk->device, RAD__VK_B_COUNT, w, 0, NULL);
     for (k = 0; k < vk->chunk_count; ++k) {
@@ -1261,10 +1371,16 @@ static rad_result rad__vk_record(rad__vk *vk, int tile_pipe, uint32_t prep_flags
         rad__vk_compute_barrier(cb);
         vkCmdBindPipeline(cb, VK_PIPELINE_BIND_POINT_COMPUTE, vk->pipes[tile_pipe]);
         for (k = 0; k < vk->chunk_count; ++k) {
-            pc.t0 = vk->chunks[k].t0;
-            vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, vk->layout, 1, 1, &vk->chunks[k].set, 0, NULL);
+            const rad__vk_chunk *c = &vk->chunks[k];
+            pc.t0 = c->t0;
+            pc.t1 = c->t0 + c->count;
+            pc.row0 = c->row0;
+            pc.slice = c->slice;
+            vkCmdBindDescriptorSets(cb, VK_PIPELINE_BIND_POINT_COMPUTE, vk->layout, 1, 1, &c->set, 0, NULL);
             vkCmdPushConstants(cb, vk->layout, VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof pc, &pc);
-            vkCmdDispatch(cb, vk->te / 4, vk->chunks[k].count, 1);
+            /* chunks write disjoint parts of the partial sums: no barrier between them */
+            if (vk->sparse) vkCmdDispatch(cb, c->rows, 1, 1);
+            else vkCmdDispatch(cb, vk->te / 4, c->count, 1);
         }
         rad__vk_compute_barrier(cb);
         pc.flags = finish_flags;
@@ -1361,8 +1477,10 @@ static void rad__vk_decode_constants(rad_matrix const *m, rad__vk_pc *pc)
 static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
 {
     rad__vk_stage st;
-    uint32_t *rowptr = NULL, prep_flags = 0, finish_flags = 0, planes;
+    uint32_t *rowptr = NULL, *tidx = NULL, prep_flags = 0, finish_flags = 0, planes;
     rad__vk_outlier *outl = NULL;
+    rad__vk_src *tsrc = NULL;
+    VkDeviceSize tidx_bytes = 0, tile_total;
     VkDeviceSize tile_bytes, side_bytes;
     const VkBufferUsageFlags storage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT | VK_BUFFER_USAGE_TRANSFER_DST_BIT;
     const VkPhysicalDeviceLimits *lim = &vk->props.limits;
@@ -1378,7 +1496,9 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
         outl_count = m->outlier_count;
         vk->side = m->n4;
         image = vk->bc1_image;
-        tile_pipe = image ? RAD__VK_PIPE_BC1TEX : RAD__VK_PIPE_BC1BUF;
+        vk->sparse = m->tile_row_start != NULL;
+        tile_pipe = vk->sparse ? (image ? RAD__VK_PIPE_SP_BC1TEX : RAD__VK_PIPE_SP_BC1BUF)
+                               : (image ? RAD__VK_PIPE_BC1TEX : RAD__VK_PIPE_BC1BUF);
         prep_flags = RAD__VK_F_PERM;
         finish_flags = RAD__VK_F_PERM | (m->row_scale ? RAD__VK_F_ROW_SCALE : 0u) |
                        (outl_count ? RAD__VK_F_OUTLIERS : 0u);
@@ -1395,14 +1515,34 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     /* tiles: nt = ceil(side / T) per side, all of the same side te <= T (balanced, so the
      * padding is < 4 nt texels per side instead of up to T) */
     vk->tmax = rad__vk_tile_limit(vk, m->kind);
-    vk->nt = (vk->side + vk->tmax - 1) / vk->tmax;
-    vk->te = 4 * (((vk->side / 4) + vk->nt - 1) / vk->nt);
-    planes = m->kind == RAD_MATRIX_RGB_F32 ? 3u : 1u;
-    tile_bytes = m->kind == RAD_MATRIX_BC1 ? (VkDeviceSize)vk->te * vk->te / 2
-                                           : (VkDeviceSize)vk->te * vk->te * 4 * planes;
+    if (vk->sparse) {
+        /* stored tiles only: side te = s, the side padded to whole tiles (edge tiles read x
+         * there: zeros), nt = partial-sum slices */
+        r = rad__vk_sparse_index(vk, m, &tidx, &tsrc);
+        if (r) goto fail;
+        if ((uint64_t)vk->sp_rows * vk->te > 0x3FFFFFFFu) {
+            r = RAD_ERROR_LIMIT;
+            goto fail;
+        }
+        vk->side = vk->sp_rows * vk->te;
+        tidx_bytes = ((VkDeviceSize)vk->sp_rows + 1 + vk->sp_tiles) * 4;
+        tile_bytes = (VkDeviceSize)vk->te * vk->te / 2;
+        r = rad__vk_make_sparse_chunks(vk, image, tile_bytes, tidx);
+        if (r) goto fail;
+        tile_total = (VkDeviceSize)vk->sp_tiles * tile_bytes;
+    } else {
+        vk->nt = (vk->side + vk->tmax - 1) / vk->tmax;
+        vk->te = 4 * (((vk->side / 4) + vk->nt - 1) / vk->nt);
+        planes = m->kind == RAD_MATRIX_RGB_F32 ? 3u : 1u;
+        tile_bytes = m->kind == RAD_MATRIX_BC1 ? (VkDeviceSize)vk->te * vk->te / 2
+                                               : (VkDeviceSize)vk->te * vk->te * 4 * planes;
+        tile_total = (VkDeviceSize)vk->nt * vk->nt * tile_bytes;
+    }
     side_bytes = (VkDeviceSize)vk->side * 16;
     if ((uint64_t)vk->nt * vk->nt > 0xFFFFFFFFu || side_bytes * vk->nt > lim->maxStorageBufferRange ||
         (VkDeviceSize)outl_count * sizeof(rad__vk_outlier) > lim->maxStorageBufferRange ||
+        tidx_bytes > lim->maxStorageBufferRange ||
+        (vk->sparse && vk->side / 4 > lim->maxComputeWorkGroupCount[0]) ||
         (vk->side + RAD__VK_WG_VEC - 1) / RAD__VK_WG_VEC > lim->maxComputeWorkGroupCount[0]) {
         rad__log(&vk->hooks, RAD_LOG_ERROR, "vk: matrix of side %u with %u x %u tiles exceeds the device limits",
                  vk->side, vk->nt, vk->nt);
@@ -1411,7 +1551,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     }
     r = rad__vk_pipeline(vk, tile_pipe);
     if (r) goto fail;
-    r = rad__vk_make_chunks(vk, image, tile_bytes);
+    if (!vk->sparse) r = rad__vk_make_chunks(vk, image, tile_bytes);
     if (r) goto fail;
     /* vectors and per-row data */
     {
@@ -1431,6 +1571,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
                 RAD__VK_REQ(&vk->rowptr, ((VkDeviceSize)m->n + 1) * 4, storage, RAD__VK_MEM_DEVICE);
                 RAD__VK_REQ(&vk->outl, (VkDeviceSize)outl_count * sizeof *outl, storage, RAD__VK_MEM_DEVICE);
             }
+            if (vk->sparse) RAD__VK_REQ(&vk->tidx, tidx_bytes, storage, RAD__VK_MEM_DEVICE);
         }
         if (m->kind == RAD_MATRIX_FORM_FACTORS_F32) RAD__VK_REQ(&vk->rho, (VkDeviceSize)m->n * 12, storage, RAD__VK_MEM_DEVICE);
 #undef RAD__VK_REQ
@@ -1439,11 +1580,12 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     }
     memset(vk->x.map, 0, (size_t)m->n * 12);
     memset(vk->y.map, 0, (size_t)m->n * 12);
-    vk->device_bytes += vk->perm.size + vk->row_scale.size + vk->rowptr.size + vk->outl.size + vk->rho.size;
+    vk->device_bytes += vk->perm.size + vk->row_scale.size + vk->rowptr.size + vk->outl.size + vk->rho.size +
+                        vk->tidx.size;
 
     /* copy everything through one staging buffer */
     {
-        VkDeviceSize total = (VkDeviceSize)vk->nt * vk->nt * tile_bytes + (VkDeviceSize)m->n * 32 +
+        VkDeviceSize total = tile_total + tidx_bytes + (VkDeviceSize)m->n * 32 +
                              (VkDeviceSize)outl_count * sizeof *outl + side_bytes * (vk->nt + 1) + 1024;
         st.cap = total < RAD__VK_STAGING_CAP ? total : RAD__VK_STAGING_CAP;
         r = rad__vk_buf_create(vk, &st.buf, st.cap, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, RAD__VK_MEM_UPLOAD);
@@ -1452,7 +1594,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     r = rad__vk_stage_open(&st);
     if (r) goto fail;
     rad__vk_image_barriers(vk, 0);
-    r = rad__vk_stage_tiles(vk, &st, m);
+    r = vk->sparse ? rad__vk_stage_sparse(vk, &st, m, tsrc) : rad__vk_stage_tiles(vk, &st, m);
     /* the padding of xp and the partial sums start at zero */
     if (!r) r = rad__vk_stage_write(&st, vk->xp.buf, 0, NULL, side_bytes);
     if (!r) r = rad__vk_stage_write(&st, vk->part.buf, 0, NULL, side_bytes * vk->nt);
@@ -1463,6 +1605,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     if (!r && vk->rowptr.buf) r = rad__vk_stage_write(&st, vk->rowptr.buf, 0, rowptr, ((VkDeviceSize)m->n + 1) * 4);
     if (!r && vk->outl.buf) r = rad__vk_stage_write(&st, vk->outl.buf, 0, outl, (VkDeviceSize)outl_count * sizeof *outl);
     if (!r && vk->rho.buf) r = rad__vk_stage_write(&st, vk->rho.buf, 0, m->rho, (VkDeviceSize)m->n * 12);
+    if (!r && vk->tidx.buf) r = rad__vk_stage_write(&st, vk->tidx.buf, 0, tidx, tidx_bytes);
     if (!r) r = rad__vk_stage_open(&st);
     if (!r) {
         rad__vk_stage_emit(&st);
@@ -1482,11 +1625,14 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     vk->pc.side = vk->side;
     vk->pc.tside = vk->te;
     vk->pc.nt = vk->nt;
+    vk->pc.colofs = vk->sp_rows + 1;
     r = rad__vk_descriptors(vk);
     if (!r) r = rad__vk_record(vk, tile_pipe, prep_flags, finish_flags);
     if (r) goto fail;
     rad__free(&vk->hooks, rowptr);
     rad__free(&vk->hooks, outl);
+    rad__free(&vk->hooks, tidx);
+    rad__free(&vk->hooks, tsrc);
     return RAD_OK;
 fail:
     if (st.buf.buf) {
@@ -1498,6 +1644,8 @@ fail:
     }
     rad__free(&vk->hooks, rowptr);
     rad__free(&vk->hooks, outl);
+    rad__free(&vk->hooks, tidx);
+    rad__free(&vk->hooks, tsrc);
     rad__vk_free_matrix(vk);
     return r;
 }
@@ -1515,9 +1663,16 @@ static rad_result rad__vk_upload_matrix(void *impl, const rad_matrix *m)
     if (!m || m->n == 0) return RAD_ERROR_INVALID_ARGUMENT;
     if (m->kind == RAD_MATRIX_BC1) {
         size_t nb = m->n4 / 4;
-        if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers) ||
-            !rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn) || m->block_bytes != nn)
+        if (!m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
             return RAD_ERROR_INVALID_ARGUMENT;
+        if (m->tile_row_start) {
+            /* block-sparse: the whole index is checked here, before anything reaches the device */
+            if ((m->tile_count && !m->blocks) || rad__tiles_check(m->n4, m->tile_size, m->tile_count,
+                                                                  m->tile_row_start, m->tile_col, m->block_bytes))
+                return RAD_ERROR_INVALID_ARGUMENT;
+        } else if (!m->blocks || !rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn) || m->block_bytes != nn) {
+            return RAD_ERROR_INVALID_ARGUMENT;
+        }
         if (m->outlier_count > 0xFFFFFFFFu) return RAD_ERROR_LIMIT;
     } else if (m->kind == RAD_MATRIX_RGB_F32) {
         if (!m->rgb[0] || !m->rgb[1] || !m->rgb[2]) return RAD_ERROR_INVALID_ARGUMENT;
@@ -1580,7 +1735,7 @@ static void rad__vk_get_info(void *impl, rad_device_info *info)
     const rad__vk *vk = (const rad__vk *)impl;
     memcpy(info->name, vk->name, sizeof info->name);
     info->max_tile = vk->kind ? vk->tmax : rad__vk_tile_limit(vk, RAD_MATRIX_BC1);
-    info->tiles = vk->nt * vk->nt;
+    info->tiles = vk->sparse ? vk->sp_tiles : vk->nt * vk->nt;
     info->device_bytes = vk->device_bytes;
     info->software = vk->props.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU;
 }

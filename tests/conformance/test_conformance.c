@@ -65,6 +65,12 @@ typedef struct conf_case {
     uint32_t *perm;
     rad_outlier *outl;
     rad_bake *bake;
+    /* block-sparse BC1: m is the sparse view, dense the same matrix with every block (the
+     * dropped tiles' blocks decode to 0); references are computed on dense */
+    int sparse;
+    rad_matrix dense;
+    uint8_t *sblocks;
+    uint32_t *trs, *tcol;
 } conf_case;
 
 static void case_free(conf_case *c)
@@ -77,6 +83,9 @@ static void case_free(conf_case *c)
     free(c->blocks);
     free(c->perm);
     free(c->outl);
+    free(c->sblocks);
+    free(c->trs);
+    free(c->tcol);
     rad_bake_destroy(c->bake);
     memset(c, 0, sizeof *c);
 }
@@ -195,6 +204,98 @@ static void case_bc1_synthetic(conf_case *c, uint32_t n, int mode)
     c->m.zero_level = 8;
     c->m.row_scale = c->row_scale;
     c->m.outliers = c->outl;
+}
+
+/* ------------------------------------------------------------ block-sparse BC1 cases */
+/* Every texel of the block decodes to 0 in every channel under the exact rule: then under
+ * every decoder too (endpoints and 3-colour black are exact). */
+static int block_is_zero(const uint8_t *blk)
+{
+    float pal[12];
+    uint32_t sel = rad__bc1_palette(blk, RAD_BC1_DECODE_EXACT, pal);
+    int t, k;
+    for (t = 0; t < 16; ++t)
+        for (k = 0; k < 3; ++k)
+            if (pal[3 * ((sel >> (2 * t)) & 3u) + (uint32_t)k] != 0.0f) return 0;
+    return 1;
+}
+
+/* Turns the dense BC1 case c into a block-sparse one with tiles of ts texels: tiles with a
+ * texel that is not zero are stored (edge tiles padded with zero blocks), the others dropped;
+ * c->dense keeps the dense view. */
+static void make_sparse(conf_case *c, uint32_t ts)
+{
+    uint32_t nb = c->m.n4 / 4, q = ts / 4, T = (c->m.n4 + ts - 1) / ts, ti, tj, by, bx, k = 0;
+    size_t tb = (size_t)q * q * 8;
+    uint8_t *keep = (uint8_t *)calloc((size_t)T * T, 1);
+    for (by = 0; by < nb; ++by)
+        for (bx = 0; bx < nb; ++bx)
+            if (!block_is_zero(c->blocks + 8 * ((size_t)by * nb + bx))) keep[(size_t)(by / q) * T + bx / q] = 1;
+    for (ti = 0; ti < (size_t)T * T; ++ti) k += keep[ti];
+    c->dense = c->m;
+    c->sparse = 1;
+    c->sblocks = (uint8_t *)calloc(k ? k : 1, tb); /* zero tiles: no block, a valid pointer */
+    c->trs = (uint32_t *)calloc((size_t)T + 1, sizeof(uint32_t));
+    c->tcol = (uint32_t *)calloc(k ? k : 1, sizeof(uint32_t));
+    for (ti = 0, k = 0; ti < T; ++ti) {
+        c->trs[ti] = k;
+        for (tj = 0; tj < T; ++tj) {
+            if (!keep[(size_t)ti * T + tj]) continue;
+            c->tcol[k] = tj;
+            for (by = 0; by < q; ++by)
+                for (bx = 0; bx < q; ++bx) {
+                    uint32_t gy = ti * q + by, gx = tj * q + bx;
+                    if (gy < nb && gx < nb)
+                        memcpy(c->sblocks + k * tb + 8 * ((size_t)by * q + bx), c->blocks + 8 * ((size_t)gy * nb + gx), 8);
+                }
+            ++k;
+        }
+    }
+    c->trs[T] = k;
+    c->m.blocks = c->sblocks;
+    c->m.block_bytes = k * tb;
+    c->m.tile_size = ts;
+    c->m.tile_count = k;
+    c->m.tile_row_start = c->trs;
+    c->m.tile_col = c->tcol;
+    free(keep);
+}
+
+/* Dense BC1 matrices with zero tiles, made sparse: random blocks (mode 0) or an encoded smooth
+ * image (mode 1) kept where the pattern says, blocks elsewhere replaced by zero blocks with
+ * random selectors (zero in value, not in bytes). Patterns: */
+enum { PAT_BAND, PAT_DIAG_TILES, PAT_HALF_TILES, PAT_ONE_TILE, PAT_NO_TILE };
+static void case_bc1_sparse(conf_case *c, uint32_t n, int mode, uint32_t ts, int pattern, uint32_t arg)
+{
+    static const char *const pats[5] = {"band", "diagonal tiles", "half the tiles", "one tile", "no tile"};
+    uint32_t nb, q = ts / 4, T, by, bx;
+    uint8_t *coin;
+    case_bc1_synthetic(c, n, mode);
+    nb = c->m.n4 / 4;
+    T = (c->m.n4 + ts - 1) / ts;
+    coin = (uint8_t *)malloc((size_t)T * T);
+    for (by = 0; by < T * T; ++by) coin[by] = (uint8_t)(rnd_u32() & 1);
+    for (by = 0; by < nb; ++by)
+        for (bx = 0; bx < nb; ++bx) {
+            uint32_t ti = by / q, tj = bx / q, keep;
+            uint8_t *blk = c->blocks + 8 * ((size_t)by * nb + bx);
+            switch (pattern) {
+            case PAT_BAND: keep = (by > bx ? by - bx : bx - by) <= arg; break;
+            case PAT_DIAG_TILES: keep = ti == tj; break;
+            case PAT_HALF_TILES: keep = coin[ti * T + tj]; break;
+            case PAT_ONE_TILE: keep = ti * T + tj == arg; break;
+            default: keep = 0; break;
+            }
+            if (!keep) {
+                uint32_t sel = rnd_u32();
+                memset(blk, 0, 4);
+                memcpy(blk + 4, &sel, 4);
+            }
+        }
+    free(coin);
+    make_sparse(c, ts);
+    snprintf(c->name, sizeof c->name, "bc1 sparse %s %s n=%u tile %u (%u of %u tiles)", pats[pattern],
+             mode ? "encoded" : "random", n, ts, c->m.tile_count, T * T);
 }
 
 /* ------------------------------------------------------------ references */
@@ -321,9 +422,15 @@ typedef struct backend_slot {
     rad_device *dev;       /* default tiling */
     rad_device_info info;
     int known_decoder;     /* RAD_BC1_DECODE_* or -1 */
+    int sparse_ok;         /* accepts block-sparse BC1 views */
+    char sparse_why[200];  /* why not */
     log_count log;
     rad_hooks hooks;
 } backend_slot;
+
+/* Backends that implement block-sparse BC1 views: refusing one is a failure there, a SKIP
+ * elsewhere (the CPU and OpenCL backends until theirs land; add them here then). */
+static int must_sparse(const char *name) { return strcmp(name, "gl") == 0 || strcmp(name, "vk") == 0; }
 
 static int required(const char *name)
 {
@@ -348,32 +455,75 @@ static rad_result open_device(backend_slot *s, uint32_t max_tile, uint32_t flags
     return rad_device_create(&d, dev);
 }
 
+static uint32_t sparse_tiles(rad_device *dev)
+{
+    rad_device_info info;
+    return rad_device_get_info(dev, &info) == RAD_OK ? info.tiles : 0;
+}
+
 static int decoder_of(const rad_device_info *info)
 {
     if (info->backend == RAD_BACKEND_CPU || info->backend == RAD_BACKEND_CL) return RAD_BC1_DECODE_INTEL;
+    /* Vulkan's buffer fallback (no BC1 images, or RAD_VK_FORCE_BC1_BUFFER) decodes like the CPU */
+    if (strstr(info->name, "[BC1 decoded in the shader]")) return RAD_BC1_DECODE_INTEL;
     if (strstr(info->name, "llvmpipe") || strstr(info->name, "lavapipe")) return RAD_BC1_DECODE_LLVMPIPE;
     return -1;
 }
 
-/* Runs one case on one device for every input vector; returns the worst error / allowed. */
-static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const char *tile_note)
+/* Runs one case on one device for every input vector; prints the worst error / allowed.
+ * A sparse case runs the equivalent dense view first: the sparse result must match that to
+ * the float bound, and both the references of the dense view. check_bytes: the sparse view
+ * must take device memory by its stored tiles (default tiling only). */
+static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const char *tile_note, int check_bytes)
 {
+    const rad_matrix *ref = c->sparse ? &c->dense : &c->m;
     uint32_t n = c->m.n;
     size_t i, len = 3 * (size_t)n;
     float *x = (float *)malloc(len * sizeof(float)), *y = (float *)malloc(len * sizeof(float));
+    float *xs = NULL, *yd = NULL;
     double *r = (double *)malloc(len * sizeof(double)), *r2 = (double *)malloc(len * sizeof(double));
     double *a = (double *)malloc(len * sizeof(double)), *a2 = (double *)malloc(len * sizeof(double));
     int *zero = (int *)malloc(len * sizeof(int));
-    double worst = 0, worst_dec = 0;
+    double worst = 0, worst_dec = 0, worst_dense = 0;
+    uint64_t dense_bytes = 0, sparse_bytes = 0;
     char name[200];
     int v;
     rad_result res;
     snprintf(name, sizeof name, "conformance %s: %s%s", s->name, c->name, tile_note);
+    if (c->sparse && !s->sparse_ok) {
+        TEST_SKIP(name, s->sparse_why);
+        goto out;
+    }
     TEST_BEGIN(name);
+    if (c->sparse) {
+        rad_device_info info;
+        xs = (float *)malloc(NVEC * len * sizeof(float));
+        yd = (float *)malloc(NVEC * len * sizeof(float));
+        for (v = 0; v < NVEC; ++v) make_vector(v, n, xs + v * len);
+        res = rad_device_upload_matrix(dev, &c->dense);
+        CHECK_RESULT(res, RAD_OK);
+        for (v = 0; v < NVEC && res == RAD_OK; ++v)
+            CHECK_RESULT(rad_device_relight(dev, xs + v * len, yd + v * len), RAD_OK);
+        rad_device_get_info(dev, &info);
+        dense_bytes = info.device_bytes;
+    }
     res = rad_device_upload_matrix(dev, &c->m);
     CHECK_RESULT(res, RAD_OK);
+    if (c->sparse && res == RAD_OK) {
+        rad_device_info info;
+        uint32_t ts = c->m.tile_size, T = (c->m.n4 + ts - 1) / ts;
+        uint64_t limit = dense_bytes - (uint64_t)c->m.n4 * c->m.n4 / 2 + c->m.block_bytes +
+                         4 * ((uint64_t)T + 1 + c->m.tile_count) + 65536;
+        rad_device_get_info(dev, &info);
+        sparse_bytes = info.device_bytes;
+        if (check_bytes && must_sparse(s->name))
+            CHECK(sparse_bytes <= limit, "sparse view takes %llu device bytes, dense %llu: more than the stored tiles "
+                  "explain (%llu)", (unsigned long long)sparse_bytes, (unsigned long long)dense_bytes,
+                  (unsigned long long)limit);
+    }
     for (v = 0; v < NVEC && res == RAD_OK; ++v) {
-        make_vector(v, n, x);
+        if (c->sparse) memcpy(x, xs + v * len, len * sizeof(float));
+        else make_vector(v, n, x);
         for (i = 0; i < len; ++i) y[i] = -12345.0f;
         CHECK_RESULT(rad_device_relight(dev, x, y), RAD_OK);
         if (c->m.kind != RAD_MATRIX_BC1) {
@@ -390,7 +540,20 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
             }
             continue;
         }
-        ref_bc1_bounds(&c->m, x, r, r2, a, zero);
+        ref_bc1_bounds(ref, x, r, r2, a, zero);
+        if (c->sparse) {
+            /* the same backend on the dense view: float rounding apart, the same sums */
+            const float *d = yd + v * len;
+            for (i = 0; i < len; ++i) {
+                double e = fabs((double)y[i] - d[i]), tol = 1e-5 * a[i];
+                if (!(e <= tol)) {
+                    CHECK(e <= tol, "%s x: y[%zu] = %.9g, the dense view gave %.9g, |err| %.3g > %.3g", vector_names[v],
+                          i, (double)y[i], (double)d[i], e, tol);
+                    break;
+                }
+                if (tol > 0 && e / tol > worst_dense) worst_dense = e / tol;
+            }
+        }
         for (i = 0; i < len; ++i) {
             double slack = 1e-5 * a[i], err = 0;
             if (zero[i]) {
@@ -411,7 +574,7 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
         }
         if (s->known_decoder >= 0) {
             /* the exact result of this backend's decoder */
-            CHECK_RESULT(rad__bc1_multiply_reference_ex(&c->m, s->known_decoder, x, r), RAD_OK);
+            CHECK_RESULT(rad__bc1_multiply_reference_ex(ref, s->known_decoder, x, r), RAD_OK);
             for (i = 0; i < len; ++i) {
                 double e = fabs(y[i] - r[i]), tol = 1e-5 * a[i];
                 if (!(e <= tol)) {
@@ -428,9 +591,16 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
                name, worst, worst_dec, s->known_decoder >= 0 ? "" : " (decoder unknown: not checked)");
     else
         printf("  %s: worst error %.2g of the float bound\n", name, worst);
+    if (c->sparse)
+        printf("  %s: vs the dense view %.2g of the float bound; device bytes dense %llu, sparse %llu (%u tiles on the "
+               "device)\n", name, worst_dense, (unsigned long long)dense_bytes, (unsigned long long)sparse_bytes,
+               sparse_tiles(dev));
     TEST_END();
+out:
     free(x);
     free(y);
+    free(xs);
+    free(yd);
     free(r);
     free(r2);
     free(a);
@@ -491,12 +661,87 @@ static void run_bad_views(backend_slot *s, rad_device *dev)
     TEST_END();
 }
 
+/* Does the backend take block-sparse views? Tried on a small valid one: RAD_ERROR_UNAVAILABLE
+ * or RAD_ERROR_INVALID_ARGUMENT means no (its sparse cases SKIP with that reason, or FAIL where
+ * must_sparse); anything else means yes, and every sparse case must then pass. */
+static void probe_sparse(backend_slot *s)
+{
+    conf_case c;
+    rad_result r;
+    char name[160];
+    case_bc1_sparse(&c, 8, 0, 4, PAT_ONE_TILE, 1);
+    r = rad_device_upload_matrix(s->dev, &c.m);
+    s->sparse_ok = !(r == RAD_ERROR_UNAVAILABLE || r == RAD_ERROR_INVALID_ARGUMENT);
+    snprintf(s->sparse_why, sizeof s->sparse_why, "the backend refuses block-sparse BC1 views (%s)",
+             rad_result_string(r));
+    snprintf(name, sizeof name, "conformance %s: accepts block-sparse BC1 views", s->name);
+    if (s->sparse_ok || must_sparse(s->name)) {
+        TEST_BEGIN(name);
+        CHECK_RESULT(r, RAD_OK);
+        TEST_END();
+    } else {
+        TEST_SKIP(name, s->sparse_why);
+    }
+    case_free(&c);
+}
+
+/* Broken tile indexes are refused with RAD_ERROR_INVALID_ARGUMENT by every backend, before
+ * anything reaches a device (and without reading past the view's arrays). */
+static void run_bad_sparse(backend_slot *s, rad_device *dev)
+{
+    conf_case c;
+    char name[160];
+    uint32_t save, T, k;
+    size_t bytes;
+    snprintf(name, sizeof name, "conformance %s: bad block-sparse tile indexes are refused", s->name);
+    TEST_BEGIN(name);
+    case_bc1_sparse(&c, 37, 0, 8, PAT_BAND, 2); /* T = 5, rows of 2-3 tiles */
+    T = (c.m.n4 + 7) / 8;
+    bytes = c.m.block_bytes;
+    CHECK(c.m.tile_count > T && c.trs[2] > c.trs[1] + 1, "test matrix: %u tiles", c.m.tile_count);
+    save = c.trs[2];
+    c.trs[2] = c.trs[1] - 1; /* row starts not monotone */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.trs[2] = save;
+    save = c.tcol[1];
+    c.tcol[1] = T; /* column past the last tile */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.tcol[1] = c.tcol[0]; /* columns not ascending within the row */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.tcol[1] = save;
+    c.m.tile_count++; /* tile count disagrees with block_bytes and the last row start */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.m.tile_count--;
+    c.m.block_bytes -= 8; /* block bytes not tile_count whole tiles */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.m.block_bytes = bytes;
+    c.trs[T]--; /* last row start is not tile_count */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.trs[T]++;
+    c.trs[0] = 1; /* first row start is not 0 */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.trs[0] = 0;
+    c.m.tile_size = 6; /* not a multiple of 4 */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.m.tile_size = 0;
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.m.tile_size = 8;
+    k = c.m.tile_count;
+    c.m.tile_col = NULL; /* stored tiles without columns */
+    CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_ERROR_INVALID_ARGUMENT);
+    c.m.tile_col = c.tcol;
+    CHECK(k == c.trs[T], "restored");
+    if (s->sparse_ok) CHECK_RESULT(rad_device_upload_matrix(dev, &c.m), RAD_OK);
+    case_free(&c);
+    TEST_END();
+}
+
 int main(void)
 {
     static const int kinds[4] = {RAD_BACKEND_CPU, RAD_BACKEND_GL, RAD_BACKEND_VK, RAD_BACKEND_CL};
-    enum { NCASE = 18 };
+    enum { NCASE = 32 };
     conf_case cases[NCASE];
-    int nc = 0, b, i;
+    int nc = 0, nc_dense, first_sparse, b, i;
     rad_cli_scene cs;
     char err[256];
 
@@ -552,6 +797,19 @@ int main(void)
         }
         rad_cli_scene_free(&cs);
     }
+    nc_dense = nc;
+    /* block-sparse BC1: tiles of 4, 64 and 128 texels, n not a multiple of the tile, edge
+     * tiles padded; band and diagonal-tile matrices, half the tiles (tile 4: several thousand
+     * tiles, more than one texture array holds), one tile, none (outliers only) */
+    first_sparse = nc;
+    case_bc1_sparse(&cases[nc++], 301, 0, 64, PAT_BAND, 6);
+    case_bc1_sparse(&cases[nc++], 301, 0, 64, PAT_DIAG_TILES, 0);
+    case_bc1_sparse(&cases[nc++], 301, 0, 4, PAT_HALF_TILES, 0);
+    case_bc1_sparse(&cases[nc++], 301, 1, 128, PAT_BAND, 20);
+    case_bc1_sparse(&cases[nc++], 150, 1, 128, PAT_DIAG_TILES, 0);
+    case_bc1_sparse(&cases[nc++], 37, 0, 64, PAT_ONE_TILE, 0);
+    case_bc1_sparse(&cases[nc++], 150, 0, 4, PAT_ONE_TILE, 37 * 38);
+    case_bc1_sparse(&cases[nc++], 150, 3, 64, PAT_NO_TILE, 0);
 
     for (b = 0; b < 4; ++b) {
         backend_slot s;
@@ -590,8 +848,10 @@ int main(void)
         rad_device_get_info(s.dev, &s.info);
         s.known_decoder = decoder_of(&s.info);
         printf("  %s device: %s (max tile %u)\n", s.name, s.info.name, s.info.max_tile);
-        for (i = 0; i < nc; ++i) run_case(&s, s.dev, &cases[i], "");
+        probe_sparse(&s);
+        for (i = 0; i < nc; ++i) run_case(&s, s.dev, &cases[i], "", 1);
         run_bad_views(&s, s.dev);
+        run_bad_sparse(&s, s.dev);
         /* the matrix split over several tiles, forced small (a non-multiple of 4 rounds down) */
         if (s.kind != RAD_BACKEND_CPU) {
             static const uint32_t tiles[2] = {10, 64};
@@ -609,9 +869,9 @@ int main(void)
                 for (i = 0; i < nc; ++i)
                     if (cases[i].m.n >= 37) {
                         rad_device_info info;
-                        run_case(&s, dev, &cases[i], note);
+                        run_case(&s, dev, &cases[i], note, 0);
                         rad_device_get_info(dev, &info);
-                        if (i == nc - 1) {
+                        if (i == nc_dense - 1) {
                             char tn[200];
                             uint32_t n4 = (cases[i].m.n + 3) / 4 * 4, side = tiles[t] / 4 * 4, want;
                             want = (n4 + side - 1) / side;
@@ -633,8 +893,11 @@ int main(void)
             snprintf(name, sizeof name, "conformance %s: debug/validation run reports no errors", s.name);
             r = open_device(&s, 16, RAD_DEVICE_DEBUG, &dev);
             if (dev) {
-                run_case(&s, dev, &cases[8], " [debug]");
-                run_case(&s, dev, &cases[4], " [debug]");
+                run_case(&s, dev, &cases[8], " [debug]", 0);
+                run_case(&s, dev, &cases[4], " [debug]", 0);
+                run_case(&s, dev, &cases[first_sparse], " [debug]", 0);
+                run_case(&s, dev, &cases[first_sparse + 2], " [debug]", 0);
+                run_case(&s, dev, &cases[first_sparse + 7], " [debug]", 0); /* no tile: no array at all */
                 rad_device_destroy(dev);
             }
             TEST_BEGIN(name);

@@ -1,5 +1,5 @@
 // rad_vk.glsl - declarations shared by the Vulkan backend's compute shaders. The push-constant
-// block mirrors rad__vk_pc in vk.c (std430 offsets: 8 uints, then 16-byte aligned vec4s).
+// block mirrors rad__vk_pc in vk.c (std430 offsets: 12 uints, then 16-byte aligned vec4s).
 
 layout(push_constant, std430) uniform RadPC {
     uint n;      // patches
@@ -8,6 +8,10 @@ layout(push_constant, std430) uniform RadPC {
     uint nt;     // tiles per matrix side
     uint t0;     // first tile of the chunk bound at set 1
     uint flags;  // RAD_F_* (prep, finish)
+    uint t1;     // block-sparse: end of the chunk's tiles (t0 + count)
+    uint row0;   // block-sparse: first block row the chunk's dispatch covers
+    uint slice;  // block-sparse: the partial-sum slice the chunk writes
+    uint colofs; // block-sparse: where the tile columns start in tidx (tile rows + 1)
     uint pad0, pad1;
     vec4 ref;    // BC1 log decode per channel: ref (0 = channel is all zero)
     vec4 slope;  // d >= z: ref * exp2((d - 255) * slope), exact at the top level
@@ -36,3 +40,5 @@ layout(std430, set = 0, binding = 5) readonly buffer RadRowScale { float row_sca
 layout(std430, set = 0, binding = 6) readonly buffer RadRowPtr { uint rowptr[]; };       // n + 1
 layout(std430, set = 0, binding = 7) readonly buffer RadOutl { RadOutlier outl[]; };
 layout(std430, set = 0, binding = 8) buffer RadY { float y[]; };                // 3n, original order
+// Block-sparse BC1: tile rows + 1 row starts, then the column of each stored device tile.
+layout(std430, set = 0, binding = 9) readonly buffer RadTidx { uint tidx[]; };

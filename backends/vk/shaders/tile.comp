@@ -7,7 +7,8 @@
 //
 // Built four ways (glslangValidator -D): RAD_TILE_bc1tex (BC1 image, decoded by the sampler),
 // RAD_TILE_bc1buf (BC1 blocks in a buffer, decoded here with integer arithmetic),
-// RAD_TILE_rgb (three float planes per tile), RAD_TILE_ff (one float plane of F).
+// RAD_TILE_rgb (three float planes per tile), RAD_TILE_ff (one float plane of F); the BC1 two
+// also with RAD_SPARSE (block-sparse views, see main below).
 #extension GL_GOOGLE_include_directive : require
 #include "rad_vk.glsl"
 
@@ -101,25 +102,10 @@ void rad_block(uint lt, uint bx, uint r0, vec3 x0, vec3 x1, vec3 x2, vec3 x3, in
 #endif
 }
 
-void main()
+// The shared-memory tree over the invocations' 4 row sums (uniform control flow).
+void rad_tree(uint lx, vec3 acc[4])
 {
-    uint lt = gl_WorkGroupID.y, tile = pc.t0 + lt;
-    uint ti = tile / pc.nt, tj = tile - ti * pc.nt;
-    uint r0 = 4u * gl_WorkGroupID.x, row = ti * pc.tside + r0, col0 = tj * pc.tside;
-    uint lx = gl_LocalInvocationID.x, s;
-    vec3 acc[4];
-    acc[0] = vec3(0.0);
-    acc[1] = vec3(0.0);
-    acc[2] = vec3(0.0);
-    acc[3] = vec3(0.0);
-    // Uniform per work group: rows/columns of edge tiles past the padded side are skipped.
-    if (row < pc.side && col0 < pc.side) {
-        uint wb = min(pc.tside, pc.side - col0) >> 2u, bx;
-        for (bx = lx; bx < wb; bx += RAD_WG) {
-            uint c = col0 + 4u * bx;
-            rad_block(lt, bx, r0, xp[c].xyz, xp[c + 1u].xyz, xp[c + 2u].xyz, xp[c + 3u].xyz, acc);
-        }
-    }
+    uint s;
     rad_red[lx] = acc[0];
     rad_red[RAD_WG + lx] = acc[1];
     rad_red[2u * RAD_WG + lx] = acc[2];
@@ -136,5 +122,54 @@ void main()
         memoryBarrierShared();
         barrier();
     }
+}
+
+#if defined(RAD_SPARSE)
+// Block-sparse: the chunk's layers are the stored device tiles t0 .. t1 - 1 (side tside), one
+// work group per block row row0 + group id. The row's stored tiles come from tidx; the
+// invocations stride over the (tile, block column) pairs of those in this chunk, so the work
+// follows the stored tiles. A chunk writes its own partial-sum slice (chunks sharing a slice
+// cover disjoint rows: vk.c assigns them), so nothing is written twice.
+void main()
+{
+    uint row = 4u * (pc.row0 + gl_WorkGroupID.x), tb = pc.tside >> 2u;
+    uint tr = row / pc.tside, r0 = row - tr * pc.tside;
+    uint kb = max(tidx[tr], pc.t0), ke = min(tidx[tr + 1u], pc.t1);
+    uint items = ke > kb ? (ke - kb) * tb : 0u, lx = gl_LocalInvocationID.x, q;
+    vec3 acc[4];
+    acc[0] = vec3(0.0);
+    acc[1] = vec3(0.0);
+    acc[2] = vec3(0.0);
+    acc[3] = vec3(0.0);
+    for (q = lx; q < items; q += RAD_WG) {
+        uint t = q / tb, k = kb + t, bx = q - t * tb;
+        uint c = tidx[pc.colofs + k] * pc.tside + 4u * bx;
+        rad_block(k - pc.t0, bx, r0, xp[c].xyz, xp[c + 1u].xyz, xp[c + 2u].xyz, xp[c + 3u].xyz, acc);
+    }
+    rad_tree(lx, acc);
+    if (lx < 4u) part[pc.slice * pc.side + row + lx] = vec4(rad_red[lx * RAD_WG], 0.0);
+}
+#else
+void main()
+{
+    uint lt = gl_WorkGroupID.y, tile = pc.t0 + lt;
+    uint ti = tile / pc.nt, tj = tile - ti * pc.nt;
+    uint r0 = 4u * gl_WorkGroupID.x, row = ti * pc.tside + r0, col0 = tj * pc.tside;
+    uint lx = gl_LocalInvocationID.x;
+    vec3 acc[4];
+    acc[0] = vec3(0.0);
+    acc[1] = vec3(0.0);
+    acc[2] = vec3(0.0);
+    acc[3] = vec3(0.0);
+    // Uniform per work group: rows/columns of edge tiles past the padded side are skipped.
+    if (row < pc.side && col0 < pc.side) {
+        uint wb = min(pc.tside, pc.side - col0) >> 2u, bx;
+        for (bx = lx; bx < wb; bx += RAD_WG) {
+            uint c = col0 + 4u * bx;
+            rad_block(lt, bx, r0, xp[c].xyz, xp[c + 1u].xyz, xp[c + 2u].xyz, xp[c + 3u].xyz, acc);
+        }
+    }
+    rad_tree(lx, acc);
     if (lx < 4u && row < pc.side) part[tj * pc.side + row + lx] = vec4(rad_red[lx * RAD_WG], 0.0);
 }
+#endif
