@@ -169,9 +169,29 @@ static void test_cornell(void)
             vd.from_mask = mf;
             vd.to_mask = ml;
             CHECK_RESULT(rad_scene_view_factor(cs.scene, &vd, &Fvf), RAD_OK);
+            /* Compared as flux: hidden-surface culling leaves the floor under the blocks (which
+             * gets no light) out of the patches, so the patch mean is over the lit part only. */
+            double Afloor = 0.0;
+            for (q = 0; q < cs.obj.triangle_count; ++q) {
+                const float *a = cs.obj.positions + 3 * (size_t)cs.obj.indices[3 * q];
+                const float *b = cs.obj.positions + 3 * (size_t)cs.obj.indices[3 * q + 1];
+                const float *c = cs.obj.positions + 3 * (size_t)cs.obj.indices[3 * q + 2];
+                double e1[3], e2[3], cr[3];
+                int k;
+                if (!mf[q]) continue;
+                for (k = 0; k < 3; ++k) {
+                    e1[k] = (double)b[k] - a[k];
+                    e2[k] = (double)c[k] - a[k];
+                }
+                cr[0] = e1[1] * e2[2] - e1[2] * e2[1];
+                cr[1] = e1[2] * e2[0] - e1[0] * e2[2];
+                cr[2] = e1[0] * e2[1] - e1[1] * e2[0];
+                Afloor += 0.5 * sqrt(cr[0] * cr[0] + cr[1] * cr[1] + cr[2] * cr[2]);
+            }
             expect = 3.14159265358979 * 20.7467 * Fvf;
-            printf("  mean floor direct (R) %.5f; pi L F(floor->light) = %.5f (F = %.6f)\n", floor_e / floor_a, expect, Fvf);
-            CHECK_REL(floor_e / floor_a, expect, 0.02);
+            printf("  floor direct flux (R) / floor area %.5f; pi L F(floor->light) = %.5f (F = %.6f)\n",
+                   floor_e / Afloor, expect, Fvf);
+            CHECK_REL(floor_e / Afloor, expect, 0.02);
             free(mf);
             free(ml);
         }

@@ -961,6 +961,236 @@ static void test_speed(void)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ hidden-surface culling */
+/* Axis-aligned box lo..hi, faces split k x k, normals outward (out = 1) or inward; the face
+ * with normal -z is left out when open_bottom (a block standing on a floor, as in the
+ * Cornell box data). */
+static void mesh_aabb(mesh *M, const double lo[3], const double hi[3], int out, int open_bottom, int k)
+{
+    int a, side;
+    for (a = 0; a < 3; ++a)
+        for (side = 0; side < 2; ++side) {
+            int b = (a + 1) % 3, c = (a + 2) % 3, q;
+            double o[3], u[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+            int normal_plus = side == 1; /* the face at hi[a] faces +a when outward */
+            if (!out) normal_plus = !normal_plus;
+            if (open_bottom && a == 2 && side == 0) continue;
+            for (q = 0; q < 3; ++q) o[q] = lo[q];
+            o[a] = side ? hi[a] : lo[a];
+            /* u x v = +e_a for (u along b, v along c); swapped for -e_a */
+            if (normal_plus) {
+                u[b] = hi[b] - lo[b];
+                v[c] = hi[c] - lo[c];
+            } else {
+                u[c] = hi[c] - lo[c];
+                v[b] = hi[b] - lo[b];
+            }
+            mesh_quad(M, o, u, v, k, k, 0);
+        }
+}
+
+static void scene_bvh(struct rad_scene *s)
+{
+    if (rad__bvh_build(NULL, s->tri_verts, s->tri_count, &s->bvh) != RAD_OK) exit(2);
+}
+
+static void scene_bvh_free(struct rad_scene *s)
+{
+    rad__bvh_destroy(NULL, s->bvh);
+    s->bvh = NULL;
+}
+
+static rad_result vox_cull(const struct rad_scene *s, float h, int cull, rad__patches *p)
+{
+    rad__voxelize_desc d;
+    memset(&d, 0, sizeof d);
+    d.voxel_size = h;
+    d.samples_per_patch = 16;
+    d.cull = cull;
+    return rad__voxelize(s, &d, p);
+}
+
+static double patch_area_sum(const rad__patches *p)
+{
+    double a = 0.0;
+    uint32_t i;
+    for (i = 0; i < p->n; ++i) a += p->area[i];
+    return a;
+}
+
+/* Floor 0..1 x 0..1 (normal +z) with two open-bottomed blocks on it, one axis-aligned and
+ * one turned by 30 degrees (so its footprint edges cross the sub-cells at an angle). */
+static void mesh_floor_blocks(mesh *M)
+{
+    double o[3], u[3], v[3], lo[3], hi[3], ang = 30.0 * 3.14159265358979 / 180.0, c[2] = {0.7, 0.65};
+    double cx = cos(ang), sx = sin(ang), hw = 0.12, hz = 0.25, corner[4][3];
+    int i, k;
+    v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0);
+    mesh_quad(M, o, u, v, 4, 4, 0);
+    v3(lo, 0.15, 0.2, 0.0); v3(hi, 0.45, 0.5, 0.3); /* footprint 0.3 x 0.3 */
+    mesh_aabb(M, lo, hi, 1, 1, 2);
+    /* the turned block: a 0.24 x 0.24 square footprint, sides then top, normals outward */
+    for (i = 0; i < 4; ++i) {
+        double px = (i == 1 || i == 2) ? hw : -hw, py = (i >= 2) ? hw : -hw;
+        corner[i][0] = c[0] + cx * px - sx * py;
+        corner[i][1] = c[1] + sx * px + cx * py;
+        corner[i][2] = 0.0;
+    }
+    for (i = 0; i < 4; ++i) {
+        const double *a = corner[i], *b = corner[(i + 1) % 4];
+        double e[3];
+        for (k = 0; k < 3; ++k) e[k] = b[k] - a[k];
+        v3(v, 0, 0, hz);
+        mesh_quad(M, a, e, v, 2, 2, 0); /* e x z points outward for a CCW footprint */
+    }
+    {
+        double e1[3], e2[3];
+        v3(o, corner[0][0], corner[0][1], hz);
+        for (k = 0; k < 3; ++k) {
+            e1[k] = corner[1][k] - corner[0][k];
+            e2[k] = corner[3][k] - corner[0][k];
+        }
+        mesh_quad(M, o, e1, e2, 2, 2, 0);
+    }
+}
+
+static void test_cull(void)
+{
+    mesh M = {0};
+    struct rad_scene s;
+    rad__patches p, q;
+    double foot = 0.3 * 0.3 + 0.24 * 0.24, A;
+    uint32_t i, j, bad = 0;
+    static const float hs[] = {0.1f, 0.0737f, 0.23f};
+    int t;
+    TEST_BEGIN("voxel_cull");
+
+    /* floor under blocks: exactly the footprints go, to within the sub-cell resolution */
+    mesh_floor_blocks(&M);
+    scene_from_mesh(&s, &M);
+    scene_bvh(&s);
+    for (t = 0; t < 3; ++t) {
+        CHECK_RESULT(vox_cull(&s, hs[t], 1, &p), RAD_OK);
+        A = check_patches(&s, &p);
+        printf("  h %.4g: culled %.6f of footprint %.6f, %u patches gone, %u trimmed\n", hs[t], p.culled_area,
+               foot, p.culled_patches, p.culled_partial);
+        /* the boundary is resolved to a sub-cell (h / 8): at most half of one along the
+         * footprints' perimeter (4 * 0.3 + 4 * 0.24) */
+        CHECK_NEAR(p.culled_area, foot, 2.16 * hs[t] / 16.0);
+        CHECK_NEAR(A, s.total_area - foot, 2.16 * hs[t] / 16.0);
+        CHECK_REL(A + p.culled_area, s.total_area, 1e-6);
+        CHECK(p.culled_partial > 0, "no partly hidden patch at h %g", hs[t]);
+        if (t == 0) CHECK(p.culled_patches > 0, "no whole patch culled at h %g", hs[t]);
+        /* no floor sample inside a footprint (more than one sub-cell from its edge) */
+        for (i = 0; i < p.n; ++i) {
+            if (p.axis[i] != 4) continue;
+            for (j = p.sample_begin[i]; j < p.sample_begin[i + 1]; ++j) {
+                const float *x = p.sample_pos + 3 * j;
+                double m = hs[t] / 8.0, dx = x[0] - 0.7, dy = x[1] - 0.65;
+                double ux = cos(0.5236) * dx + sin(0.5236) * dy, uy = -sin(0.5236) * dx + cos(0.5236) * dy;
+                if (x[2] > 1e-4) continue; /* the block tops face +z too */
+                if ((x[0] > 0.15 + m && x[0] < 0.45 - m && x[1] > 0.2 + m && x[1] < 0.5 - m) ||
+                    (fabs(ux) < 0.12 - m && fabs(uy) < 0.12 - m))
+                    bad++;
+            }
+        }
+        CHECK(bad == 0, "%u floor samples under a block at h %g", bad, hs[t]);
+        /* off: everything stays, no counts */
+        CHECK_RESULT(vox_cull(&s, hs[t], 0, &q), RAD_OK);
+        CHECK_REL(patch_area_sum(&q), s.total_area, 1e-6);
+        CHECK(q.culled_patches == 0 && q.culled_partial == 0 && q.culled_area == 0.0, "counts without culling");
+        CHECK(q.n == p.n + p.culled_patches, "patches %u with culling + %u culled != %u without", p.n,
+              p.culled_patches, q.n);
+        rad__patches_free(NULL, &q);
+        /* deterministic */
+        CHECK_RESULT(vox_cull(&s, hs[t], 1, &q), RAD_OK);
+        CHECK(q.n == p.n && q.piece_count == p.piece_count && q.sample_count == p.sample_count &&
+                  memcmp(q.area, p.area, p.n * sizeof(float)) == 0 &&
+                  memcmp(q.sample_pos, p.sample_pos, 3 * (size_t)p.sample_count * sizeof(float)) == 0,
+              "two culled voxelizations differ");
+        rad__patches_free(NULL, &q);
+        rad__patches_free(NULL, &p);
+    }
+    scene_bvh_free(&s);
+    scene_free(&s);
+    mesh_free(&M);
+
+    /* an open plane: nothing culled, the same patches as without culling */
+    {
+        double o[3], u[3], v[3];
+        v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0.2);
+        mesh_quad(&M, o, u, v, 3, 3, 0);
+    }
+    scene_from_mesh(&s, &M);
+    scene_bvh(&s);
+    CHECK_RESULT(vox_cull(&s, 0.1f, 1, &p), RAD_OK);
+    CHECK_RESULT(vox_cull(&s, 0.1f, 0, &q), RAD_OK);
+    CHECK(p.culled_area == 0.0 && p.culled_patches == 0 && p.culled_partial == 0, "open plane culled: %g",
+          p.culled_area);
+    CHECK(p.n == q.n && p.sample_count == q.sample_count && memcmp(p.area, q.area, p.n * sizeof(float)) == 0,
+          "open plane: patches differ with culling");
+    rad__patches_free(NULL, &p);
+    rad__patches_free(NULL, &q);
+    scene_bvh_free(&s);
+    scene_free(&s);
+    mesh_free(&M);
+
+    /* a closed room (inward normals) with a floating cube: nothing may go (furnace scenes) */
+    {
+        double lo[3] = {0.4, 0.35, 0.3}, hi[3] = {0.6, 0.55, 0.5};
+        mesh_box(&M, 3);
+        mesh_aabb(&M, lo, hi, 1, 0, 1);
+    }
+    scene_from_mesh(&s, &M);
+    scene_bvh(&s);
+    CHECK_RESULT(vox_cull(&s, 0.09f, 1, &p), RAD_OK);
+    CHECK(p.culled_area == 0.0 && p.culled_patches == 0, "closed room lost %g of its area", p.culled_area);
+    CHECK_REL(check_patches(&s, &p), s.total_area, 1e-6);
+    rad__patches_free(NULL, &p);
+    scene_bvh_free(&s);
+    scene_free(&s);
+    mesh_free(&M);
+
+    /* a solid box (outward normals) holding a cube inside: the inner cube goes entirely, the
+     * outside of the box stays */
+    {
+        double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, lo2[3] = {0.4, 0.35, 0.3}, hi2[3] = {0.6, 0.55, 0.5};
+        mesh_aabb(&M, lo, hi, 1, 0, 2);
+        mesh_aabb(&M, lo2, hi2, 1, 0, 1);
+    }
+    scene_from_mesh(&s, &M);
+    scene_bvh(&s);
+    CHECK_RESULT(vox_cull(&s, 0.09f, 1, &p), RAD_OK);
+    CHECK_REL(p.culled_area, 6 * 0.04, 1e-5);
+    CHECK_REL(patch_area_sum(&p), 6.0, 1e-5);
+    for (i = 0, bad = 0; i < p.n; ++i) {
+        const float *x = p.pos + 3 * i;
+        if (x[0] > 0.3 && x[0] < 0.7 && x[1] > 0.3 && x[1] < 0.7 && x[2] > 0.2 && x[2] < 0.6) bad++;
+    }
+    CHECK(bad == 0, "%u patches of the enclosed cube left", bad);
+    rad__patches_free(NULL, &p);
+    scene_bvh_free(&s);
+    scene_free(&s);
+    mesh_free(&M);
+
+    /* two solid boxes side by side: the touching faces (one each, coincident) go */
+    {
+        double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, lo2[3] = {1, 0, 0}, hi2[3] = {2, 1, 1};
+        mesh_aabb(&M, lo, hi, 1, 0, 2);
+        mesh_aabb(&M, lo2, hi2, 1, 0, 2);
+    }
+    scene_from_mesh(&s, &M);
+    scene_bvh(&s);
+    CHECK_RESULT(vox_cull(&s, 0.13f, 1, &p), RAD_OK);
+    CHECK_REL(p.culled_area, 2.0, 1e-5);
+    CHECK_REL(patch_area_sum(&p), 10.0, 1e-5);
+    rad__patches_free(NULL, &p);
+    scene_bvh_free(&s);
+    scene_free(&s);
+    mesh_free(&M);
+    TEST_END();
+}
+
 int main(void)
 {
     test_box();
@@ -972,5 +1202,6 @@ int main(void)
     test_determinism_index();
     test_failures();
     test_speed();
+    test_cull();
     return TEST_EXIT();
 }

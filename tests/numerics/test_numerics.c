@@ -817,9 +817,10 @@ static void test_degenerate_geometry(void)
             CHECK(st.back_pairs > 0 && st.back_nonzero == 0, "back-to-back pairs %lu, %lu see each other",
                   (unsigned long)st.back_pairs, (unsigned long)st.back_nonzero);
             CHECK(st.max_recip < 1e-5, "reciprocity %.3g", st.max_recip);
+            /* kept + culled hidden surface (touching and back-to-back faces) = the scene */
             if (pass != 2)
-                CHECK(fabs(st.area_sum - si.total_area) / si.total_area < 1e-6, "patch areas %.9f vs %.9f",
-                      st.area_sum, si.total_area);
+                CHECK(fabs(st.area_sum + info.culled_area - si.total_area) / si.total_area < 1e-6,
+                      "patch areas %.9f + culled %.9f vs %.9f", st.area_sum, info.culled_area, si.total_area);
             d = (float *)calloc((size_t)3 * st.n, sizeof(float));
             y = (float *)calloc((size_t)3 * st.n, sizeof(float));
             memset(&L, 0, sizeof L);
