@@ -42,7 +42,7 @@ quick)
     exit $rc
     ;;
 full)
-    # 13 minutes for the measurements (rows not started by then are reported skipped), so
+    # 13 minutes for the measurements (non-CPU rows not started by then are reported skipped), so
     # that a first run with every bake to make still ends within 15.
     "$cli" bench --portable --budget "${BENCH_BUDGET:-780}" --cache "$cache" --out "$out" "$@" \
         >"$out/table.txt" 2> >(tee "$out/log.txt" >&2)

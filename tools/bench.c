@@ -296,7 +296,8 @@ static const char *bench_help =
     "  --backends LIST    cpu,gl,vk,cl (default: every compiled backend)\n"
     "  --portable         also time the CPU's portable BC1 loop (RAD_DEVICE_PORTABLE)\n"
     "  --repeat N         timed relights per row after warm-up (default 11; quick 5)\n"
-    "  --budget S         wall-clock budget: rows not started by then are reported skipped\n"
+    "  --budget S         wall-clock budget: rows of the non-CPU backends not started by then\n"
+    "                     are reported skipped (CPU rows, which carry the targets, always run)\n"
     "  --threads N        worker threads (default: all cores)\n"
     "  --cache DIR        bake cache (default build/bench/cache)\n"
     "  --out DIR          also write bench.json, bench.csv, results.md and plot data there\n"
@@ -1939,8 +1940,11 @@ static void run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_
     for (i = 0; i < ns; ++i) {
         slots[i].y = (float *)calloc((size_t)bc->n * 3, sizeof(float));
         slots[i].nt = 0;
-        slots[i].failed = !slots[i].y;
-        if (!slots[i].y) sfmt(slots[i].reason, sizeof slots[i].reason, "out of memory");
+        /* a slot that failed before (a setting not compressed) keeps its reason */
+        if (!slots[i].y && !slots[i].failed) {
+            slots[i].failed = 1;
+            sfmt(slots[i].reason, sizeof slots[i].reason, "out of memory");
+        }
     }
     if (backend == RAD_BACKEND_CPU) {
         double round_s = 0.0;
@@ -2213,7 +2217,9 @@ static int run_case(bench_ctx *cx, bench_case *bc, const int *backends, int nbk)
             }
             continue;
         }
-        if (over_budget(cx)) {
+        /* The CPU rows carry the targets: they are always timed (each case's timing is bounded
+         * by group_s anyway); the budget skips only the other backends' rows. */
+        if (backend != RAD_BACKEND_CPU && over_budget(cx)) {
             for (i = 0; i < ns; ++i) {
                 slots[i].failed = 1;
                 sfmt(slots[i].reason, sizeof slots[i].reason, "time budget (--budget %.0f s) used up", cx->o.budget_s);
