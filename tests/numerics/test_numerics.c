@@ -3,7 +3,7 @@
  *      rate spectral_radius^k; albedo 1 refused (material level and transfer level);
  *   2. scale invariance: the Cornell box in millimetres .. thousands of kilometres;
  *   3. tiny, touching, coplanar and back-to-back patches: F and S finite, rows <= 1;
- *   4. float accumulation in the CPU device against double, n = 1024 .. 8192, and a naive
+ *   4. float accumulation in the CPU device against double, n = 1024 .. 16384, and a naive
  *      float running sum for contrast;
  *   5. light intensities 1e-20 .. 1e20: linear, finite, no denormal slowdown;
  *   6. the memory guard (rad_bake_desc.max_memory).
@@ -935,12 +935,12 @@ static void test_crack_sweep(void)
 /* ================================================================ 4. accumulation */
 static void test_accumulation(void)
 {
-    enum { NN = 4, NTAB = 65536, SHIFT = 7919 }; /* SHIFT: a prime */
-    const uint32_t ns[NN] = {1024, 2048, 4096, 8192};
+    enum { NN = 5, NTAB = 65536, SHIFT = 7919 }; /* SHIFT: a prime */
+    const uint32_t ns[NN] = {1024, 2048, 4096, 8192, 16384}; /* 16384: 3.2 GB of planes + the device copy */
     double blk_max[NN], blk_rms[NN], nv_max[NN], nv_rms[NN];
     static float tab[NTAB];
     int q, k;
-    TEST_BEGIN("accumulation: CPU float multiply (blocks of 512, then double) vs double reference, n = 1024..8192");
+    TEST_BEGIN("accumulation: CPU float multiply (blocks of 512, then double) vs double reference, n = 1024..16384");
     /* S-like entries: log-uniform over 5 decades (a patch's neighbours vs the far side). */
     for (k = 0; k < NTAB; ++k) tab[k] = (float)exp(-log(1e5) * (k + 0.5) / NTAB);
     for (q = 0; q < NN; ++q) {
@@ -1028,13 +1028,13 @@ static void test_accumulation(void)
         free(yr);
     }
     if (blk_rms[0] > 0 && blk_rms[NN - 1] > 0 && nv_rms[0] > 0) {
-        printf("  growth 1024 -> 8192: blocked rms x%.2f, max x%.2f; naive rms x%.2f, max x%.2f (sqrt(8) = 2.83)\n",
+        printf("  growth 1024 -> 16384: blocked rms x%.2f, max x%.2f; naive rms x%.2f, max x%.2f (sqrt(16) = 4)\n",
                blk_rms[NN - 1] / blk_rms[0], blk_max[NN - 1] / blk_max[0], nv_rms[NN - 1] / nv_rms[0],
                nv_max[NN - 1] / nv_max[0]);
         /* the blocked error does not grow with n; the naive running sum's does */
         CHECK(blk_rms[NN - 1] < 1.5 * blk_rms[0], "blocked rms grows: %.3g -> %.3g", blk_rms[0], blk_rms[NN - 1]);
         CHECK(nv_rms[NN - 1] > 2.0 * nv_rms[0], "naive rms did not grow: %.3g -> %.3g", nv_rms[0], nv_rms[NN - 1]);
-        CHECK(nv_max[NN - 1] > 1e-6, "naive max at n=8192 %.3g is within the bound (contrast lost)", nv_max[NN - 1]);
+        CHECK(nv_max[NN - 1] > 1e-6, "naive max at n=16384 %.3g is within the bound (contrast lost)", nv_max[NN - 1]);
     }
     TEST_END();
 }
