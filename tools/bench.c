@@ -21,6 +21,7 @@
  * Synthetic S (--synthetic N) uses the library's internals (rad/internal.h) to wrap a matrix
  * in a bake for the compressor, because the public API builds bakes only from scenes. */
 #include "bench.h"
+#include "cliargs.h"
 #include "internal.h"
 #include "sceneio.h"
 #include "threads.h"
@@ -109,30 +110,6 @@ static void note(int quiet, const char *fmt, ...)
     fflush(stderr);
 }
 
-static int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
-{
-    char *end;
-    unsigned long v;
-    if (!s || !*s || *s == '-') return 0;
-    errno = 0;
-    v = strtoul(s, &end, 10);
-    if (errno || *end || v < lo || v > hi) return 0;
-    *out = (uint32_t)v;
-    return 1;
-}
-
-static int parse_double(const char *s, double *out)
-{
-    char *end;
-    double v;
-    if (!s || !*s) return 0;
-    errno = 0;
-    v = strtod(s, &end);
-    if (errno || *end || !isfinite(v)) return 0;
-    *out = v;
-    return 1;
-}
-
 /* "a,b,c" of integers in [lo, hi]; returns the count or -1. */
 static int parse_u32_list(const char *s, uint32_t lo, uint32_t hi, uint32_t *out, int max)
 {
@@ -141,7 +118,7 @@ static int parse_u32_list(const char *s, uint32_t lo, uint32_t hi, uint32_t *out
     if (!s || strlen(s) >= sizeof buf) return -1;
     strcpy(buf, s);
     for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        if (n >= max || !parse_u32(tok, lo, hi, &out[n])) return -1;
+        if (n >= max || !rad_cli_parse_u32(tok, lo, hi, &out[n])) return -1;
         n++;
     }
     return n > 0 ? n : -1;
@@ -359,7 +336,7 @@ static int parse_opts(int argc, char **argv, bench_opts *o)
             if (!v || !*v || strchr(v, '/')) return bench_usage("--scene needs a folder name under RAD_SCENES, or none");
             o->scene = v, o->scene_set = 1, i++;
         } else if (strcmp(a, "--scene-patches") == 0) {
-            if (!parse_u32(v, 16, 100000, &o->scene_patches)) return bench_usage("--scene-patches needs 16..100000");
+            if (!rad_cli_parse_u32(v, 16, 100000, &o->scene_patches)) return bench_usage("--scene-patches needs 16..100000");
             i++;
         } else if (strcmp(a, "--backends") == 0) {
             char buf[128], *tok, *save = NULL;
@@ -373,14 +350,14 @@ static int parse_opts(int argc, char **argv, bench_opts *o)
             }
             i++;
         } else if (strcmp(a, "--repeat") == 0) {
-            if (!parse_u32(v, 1, BENCH_MAX_REPEAT, &o->repeat)) return bench_usage("--repeat needs 1..%d", BENCH_MAX_REPEAT);
+            if (!rad_cli_parse_u32(v, 1, BENCH_MAX_REPEAT, &o->repeat)) return bench_usage("--repeat needs 1..%d", BENCH_MAX_REPEAT);
             i++;
         } else if (strcmp(a, "--budget") == 0) {
-            if (!parse_double(v, &o->budget_s) || o->budget_s < 0) return bench_usage("--budget needs seconds");
+            if (!rad_cli_parse_double(v, &o->budget_s) || o->budget_s < 0) return bench_usage("--budget needs seconds");
             i++;
         } else if (strcmp(a, "--threads") == 0) {
             uint32_t t;
-            if (!parse_u32(v, 1, 64, &t)) return bench_usage("--threads needs 1..64");
+            if (!rad_cli_parse_u32(v, 1, 64, &t)) return bench_usage("--threads needs 1..64");
             o->threads = (int)t, i++;
         } else {
             return bench_usage("unknown option '%s'", a);

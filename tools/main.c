@@ -1,6 +1,7 @@
 /* main.c - the `rad` command-line tool.
  * Exit status: 0 success, 1 error (one line on stderr), 2 bad usage. */
 #include "bench.h"
+#include "cliargs.h"
 #ifdef RAD_WITH_GL
 #include "gl/rad_gl.h"
 #endif
@@ -61,18 +62,6 @@ static int usage_error(const char *cmd, const char *fmt, ...)
 }
 
 /* ------------------------------------------------------------ argument helpers */
-static int parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
-{
-    char *end;
-    unsigned long v;
-    if (!s || !*s || *s == '-') return 0;
-    errno = 0;
-    v = strtoul(s, &end, 10);
-    if (errno || *end || v < lo || v > hi) return 0;
-    *out = (uint32_t)v;
-    return 1;
-}
-
 static int parse_float(const char *s, float *out)
 {
     char *end;
@@ -611,20 +600,20 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             if (!v) return usage_error(cmd, "%s needs a file", a);
             o->out = v; i++;
         } else if (strcmp(a, "--patches") == 0) {
-            if (!parse_u32(v, 1, 1000000, &o->patches)) return usage_error(cmd, "--patches needs an integer in 1..1000000");
+            if (!rad_cli_parse_u32(v, 1, 1000000, &o->patches)) return usage_error(cmd, "--patches needs an integer in 1..1000000");
             i++;
         } else if (strcmp(a, "--voxel") == 0) {
             if (!parse_float(v, &o->voxel) || !(o->voxel > 0.0f)) return usage_error(cmd, "--voxel needs a positive size");
             i++;
         } else if (strcmp(a, "--bounces") == 0) {
             if (v && strcmp(v, "inf") == 0) o->bounces = RAD_BOUNCES_INFINITE;
-            else if (!parse_u32(v, 1, 1000000, &o->bounces)) return usage_error(cmd, "--bounces needs K >= 1 or inf");
+            else if (!rad_cli_parse_u32(v, 1, 1000000, &o->bounces)) return usage_error(cmd, "--bounces needs K >= 1 or inf");
             i++;
         } else if (strcmp(a, "--visibility") == 0) {
             if (!v || visibility_from_name(v) < 0) return usage_error(cmd, "--visibility must be voxel, bvh, embree or none");
             o->visibility = v; i++;
         } else if (strcmp(a, "--samples") == 0) {
-            if (!parse_u32(v, 1, 4096, &o->samples)) return usage_error(cmd, "--samples needs an integer in 1..4096");
+            if (!rad_cli_parse_u32(v, 1, 4096, &o->samples)) return usage_error(cmd, "--samples needs an integer in 1..4096");
             i++;
         } else if (strcmp(a, "--max-memory") == 0) {
             float mb;
@@ -632,7 +621,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             o->max_memory_mb = mb; i++;
         } else if (strcmp(a, "--threads") == 0) {
             uint32_t t;
-            if (!parse_u32(v, 1, 64, &t)) return usage_error(cmd, "--threads needs 1..64");
+            if (!rad_cli_parse_u32(v, 1, 64, &t)) return usage_error(cmd, "--threads needs 1..64");
             o->threads = (int)t; i++;
         } else if (strcmp(a, "--format") == 0) {
             if (v && strcmp(v, "float") == 0) o->comp.format = RAD_FORMAT_FLOAT;
@@ -655,12 +644,12 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             else return usage_error(cmd, "--reorder must be none, curve, chain, sketch or default");
             i++;
         } else if (strcmp(a, "--quality") == 0) {
-            if (!parse_u32(v, 0, 2, &o->comp.quality)) return usage_error(cmd, "--quality needs 0, 1 or 2");
+            if (!rad_cli_parse_u32(v, 0, 2, &o->comp.quality)) return usage_error(cmd, "--quality needs 0, 1 or 2");
             i++;
         } else if (strcmp(a, "--dense") == 0) {
             o->comp.dense = 1;
         } else if (strcmp(a, "--tile-size") == 0) {
-            if (!parse_u32(v, 4, 65536, &o->comp.tile_size) || o->comp.tile_size % 4)
+            if (!rad_cli_parse_u32(v, 4, 65536, &o->comp.tile_size) || o->comp.tile_size % 4)
                 return usage_error(cmd, "--tile-size needs a multiple of 4 in 4..65536");
             i++;
         } else if (strcmp(a, "--keep-float") == 0) {
@@ -952,17 +941,17 @@ static int cmd_relight(int argc, char **argv)
             if (!v || !parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
             has_cam = 1; i++;
         } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
-            if (!parse_u32(v, 1, 8192, &u)) return usage_error("relight", "%s needs 1..8192", a);
+            if (!rad_cli_parse_u32(v, 1, 8192, &u)) return usage_error("relight", "%s needs 1..8192", a);
             if (a[2] == 'w') width = (int)u; else height = (int)u;
             i++;
         } else if (strcmp(a, "--spp") == 0) {
-            if (!parse_u32(v, 1, 1024, &spp)) return usage_error("relight", "--spp needs 1..1024");
+            if (!rad_cli_parse_u32(v, 1, 1024, &spp)) return usage_error("relight", "--spp needs 1..1024");
             i++;
         } else if (strcmp(a, "--emitter-samples") == 0) {
-            if (!parse_u32(v, 1, 4096, &esamples)) return usage_error("relight", "--emitter-samples needs 1..4096");
+            if (!rad_cli_parse_u32(v, 1, 4096, &esamples)) return usage_error("relight", "--emitter-samples needs 1..4096");
             i++;
         } else if (strcmp(a, "--repeat") == 0) {
-            if (!parse_u32(v, 1, 1000, &repeat)) return usage_error("relight", "--repeat needs 1..1000");
+            if (!rad_cli_parse_u32(v, 1, 1000, &repeat)) return usage_error("relight", "--repeat needs 1..1000");
             i++;
         } else if (strcmp(a, "--exposure") == 0) {
             if (!parse_float(v, &exposure) || !(exposure > 0.0f)) return usage_error("relight", "--exposure needs a positive number");
@@ -972,7 +961,7 @@ static int cmd_relight(int argc, char **argv)
                 return usage_error("relight", "--visibility must be bvh, embree or none");
             vis = v; i++;
         } else if (strcmp(a, "--threads") == 0) {
-            if (!parse_u32(v, 1, 64, &nthreads)) return usage_error("relight", "--threads needs 1..64");
+            if (!rad_cli_parse_u32(v, 1, 64, &nthreads)) return usage_error("relight", "--threads needs 1..64");
             i++;
         } else if (strcmp(a, "--direct") == 0) {
             if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "shadowmap") != 0))
@@ -993,7 +982,7 @@ static int cmd_relight(int argc, char **argv)
             else if (v && strcmp(v, "bc1") == 0) matrix_kind = RAD_MATRIX_BC1;
             else if (v && strncmp(v, "naive", 5) == 0) {
                 matrix_kind = RAD_MATRIX_FORM_FACTORS_F32;
-                if (v[5] == ':' && !parse_u32(v + 6, 1, 1000, &naive_k))
+                if (v[5] == ':' && !rad_cli_parse_u32(v + 6, 1, 1000, &naive_k))
                     return usage_error("relight", "--matrix naive:K needs K in 1..1000");
             } else return usage_error("relight", "--matrix must be float, bc1 or naive[:K]");
             i++;
@@ -1171,7 +1160,7 @@ static int cmd_viewfactor(int argc, char **argv)
             if (!v) return usage_error("viewfactor", "--to needs a group name");
             to = v; i++;
         } else if (strcmp(a, "--samples") == 0) {
-            if (!parse_u32(v, 1, 1u << 22, &samples)) return usage_error("viewfactor", "--samples needs 1..4194304");
+            if (!rad_cli_parse_u32(v, 1, 1u << 22, &samples)) return usage_error("viewfactor", "--samples needs 1..4194304");
             i++;
         } else if (strcmp(a, "--visibility") == 0) {
             if (!v || (strcmp(v, "bvh") && strcmp(v, "embree") && strcmp(v, "none")))
@@ -1395,7 +1384,7 @@ static int cmd_demo(int argc, char **argv)
             if (backend < 0) { free(rest); return usage_error("demo", "--backend must be cpu, gl, vk, cl or auto"); }
         } else if (strcmp(argv[i], "--spp") == 0 && i + 1 < argc) {
             uint32_t u;
-            if (!parse_u32(argv[++i], 1, 1024, &u)) { free(rest); return usage_error("demo", "--spp needs 1..1024"); }
+            if (!rad_cli_parse_u32(argv[++i], 1, 1024, &u)) { free(rest); return usage_error("demo", "--spp needs 1..1024"); }
             spp = (int)u;
         } else rest[nrest++] = argv[i];
     }
@@ -1612,7 +1601,7 @@ static int cmd_sweep(int argc, char **argv)
             nlights++;
             i++;
         } else if (strcmp(o, "--repeat") == 0) {
-            if (!parse_u32(v, 1, 1000, &repeat)) return usage_error("sweep", "--repeat needs 1..1000");
+            if (!rad_cli_parse_u32(v, 1, 1000, &repeat)) return usage_error("sweep", "--repeat needs 1..1000");
             i++;
         } else if (strcmp(o, "--csv") == 0) {
             if (!v) return usage_error("sweep", "--csv needs a path");
@@ -1681,7 +1670,7 @@ static int cmd_sweep(int argc, char **argv)
                     else if (strcmp(reorders[c2], "chain") == 0) cd.reorder = RAD_REORDER_CHAIN;
                     else if (strcmp(reorders[c2], "sketch") == 0) cd.reorder = RAD_REORDER_SKETCH;
                     else { rc = usage_error("sweep", "bad reorder '%s'", reorders[c2]); goto done; }
-                    if (!parse_u32(qualities[d2], 0, 2, &qv)) { rc = usage_error("sweep", "bad quality '%s'", qualities[d2]); goto done; }
+                    if (!rad_cli_parse_u32(qualities[d2], 0, 2, &qv)) { rc = usage_error("sweep", "bad quality '%s'", qualities[d2]); goto done; }
                     cd.quality = qv;
                     t = now_s();
                     r = rad_bake_compress(bake, &cd, &cb);

@@ -2,6 +2,7 @@
  * A scene whose light transport has structure: most room pairs exchange light only through a
  * few doors, so after reordering the transfer matrix is nearly block diagonal (docs/sparse.md). */
 #include "scenegen.h"
+#include "cliargs.h"
 
 #include <errno.h>
 #include <stdarg.h>
@@ -298,18 +299,6 @@ static int scene_usage(const char *fmt, const char *arg)
     return 2;
 }
 
-static int parse_u32_arg(const char *v, uint32_t lo, uint32_t hi, uint32_t *out)
-{
-    char *end;
-    unsigned long x;
-    if (!v || !*v || *v == '-') return 0;
-    errno = 0;
-    x = strtoul(v, &end, 10);
-    if (errno || *end || x < lo || x > hi) return 0;
-    *out = (uint32_t)x;
-    return 1;
-}
-
 /* Writes path.tmp then renames it: no partial file on failure. */
 static int write_file(const char *path, const char *data, size_t len)
 {
@@ -353,7 +342,7 @@ int rad_cli_scenegen(int argc, char **argv)
     for (i = 1; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--count") == 0) {
-            if (!parse_u32_arg(v, 1, MAX_ROOMS, &d.count)) return scene_usage("--count needs 1..4096%s", "");
+            if (!rad_cli_parse_u32(v, 1, MAX_ROOMS, &d.count)) return scene_usage("--count needs 1..4096%s", "");
             have_count = 1;
             i++;
         } else if (strcmp(a, "--out") == 0 || strcmp(a, "-o") == 0) {
@@ -361,7 +350,7 @@ int rad_cli_scenegen(int argc, char **argv)
             out = v;
             i++;
         } else if (strcmp(a, "--seed") == 0) {
-            if (!parse_u32_arg(v, 0, 0xffffffffu, &d.seed)) return scene_usage("--seed needs an unsigned integer%s", "");
+            if (!rad_cli_parse_u32(v, 0, 0xffffffffu, &d.seed)) return scene_usage("--seed needs an unsigned integer%s", "");
             i++;
         } else if (strcmp(a, "--grid") == 0) {
             d.grid = 1;
