@@ -646,17 +646,20 @@ static void test_compare(void)
             CHECK(rad_cli_compare(2, nofile) == 1, "missing file is an error");
         }
         {
-            /* the CLI: a tiny Cornell render with its variance; --light needs main.c's parser */
+            /* the CLI: a tiny Cornell render with its variance; --light has rad relight's syntax */
             char *args[] = {"cornell", "--spp", "2", "--width", "8", "--height", "6", "--image", pa, "--variance", pv,
                             "--threads", "1", "--visibility", "bvh"};
-            char *light[] = {"cornell", "--image", pa, "--light", "point:0,0,0:1,1,1"};
+            char *light[] = {"cornell", "--image", pa, "--light", "point:0,0:1,1,1"};
+            char *lit[] = {"cornell", "--spp", "1", "--width", "4", "--height", "4", "--image", pa,
+                           "--light", "point:278,400,279:1,1,1", "--no-emitters", "--visibility", "bvh"};
             char *noimg[] = {"cornell", "--spp", "2"};
             char *cmpv[] = {pa, pa, "--variance-b", pv};
             remove(pa);
-            CHECK(rad_cli_reference(15, args, NULL, NULL) == 0 && exists(pa) && exists(pv), "rad reference cornell");
+            CHECK(rad_cli_reference(15, args) == 0 && exists(pa) && exists(pv), "rad reference cornell");
             CHECK(rad_cli_compare(4, cmpv) == 0, "rad compare --variance-b");
-            CHECK(rad_cli_reference(5, light, NULL, NULL) == 2, "--light without a parser is a usage error");
-            CHECK(rad_cli_reference(3, noimg, NULL, NULL) == 2, "no output is a usage error");
+            CHECK(rad_cli_reference(5, light) == 2, "a malformed --light is a usage error");
+            CHECK(rad_cli_reference(14, lit) == 0, "rad reference with a point light");
+            CHECK(rad_cli_reference(3, noimg) == 2, "no output is a usage error");
         }
         remove(pa); remove(pb); remove(pc); remove(pd); remove(pv);
         rmdir(dir);

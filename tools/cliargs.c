@@ -4,6 +4,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdlib.h>
+#include <string.h>
 
 int rad_cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
 {
@@ -27,4 +28,83 @@ int rad_cli_parse_double(const char *s, double *out)
     if (errno || *end || !isfinite(v)) return 0;
     *out = v;
     return 1;
+}
+
+int rad_cli_parse_float(const char *s, float *out)
+{
+    char *end;
+    double v;
+    if (!s || !*s) return 0;
+    errno = 0;
+    v = strtod(s, &end);
+    if (errno || *end || !isfinite(v) || fabs(v) > 3.0e38) return 0;
+    *out = (float)v;
+    return 1;
+}
+
+/* Parses "a,b,c" into n floats. */
+int rad_cli_parse_vec(const char *s, int n, float *out)
+{
+    char buf[256];
+    char *tok, *save = NULL;
+    int i = 0;
+    if (!s || strlen(s) >= sizeof buf) return 0;
+    strcpy(buf, s);
+    for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (i >= n || !rad_cli_parse_float(tok, &out[i])) return 0;
+        i++;
+    }
+    return i == n;
+}
+
+/* Splits s at ':' into at most max fields (in place). */
+static int split_colon(char *s, char **fields, int max)
+{
+    int n = 0;
+    char *p = s;
+    while (n < max) {
+        fields[n++] = p;
+        p = strchr(p, ':');
+        if (!p) break;
+        *p++ = '\0';
+    }
+    return p ? -1 : n;
+}
+
+/* point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B */
+int rad_cli_parse_light(const char *arg, rad_light *l)
+{
+    char buf[512];
+    char *f[8];
+    int n;
+    if (strlen(arg) >= sizeof buf) return 0;
+    strcpy(buf, arg);
+    n = split_colon(buf, f, 8);
+    memset(l, 0, sizeof *l);
+    if (n == 3 && strcmp(f[0], "point") == 0) {
+        l->type = RAD_LIGHT_POINT;
+        return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->intensity);
+    }
+    if (n == 6 && strcmp(f[0], "spot") == 0) {
+        l->type = RAD_LIGHT_SPOT;
+        return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->direction) &&
+               rad_cli_parse_float(f[3], &l->inner_angle_deg) && rad_cli_parse_float(f[4], &l->outer_angle_deg) &&
+               rad_cli_parse_vec(f[5], 3, l->intensity);
+    }
+    return 0;
+}
+
+/* EX,EY,EZ:TX,TY,TZ:FOV */
+int rad_cli_parse_camera(const char *arg, rad_camera *c)
+{
+    char buf[512];
+    char *f[4];
+    if (strlen(arg) >= sizeof buf) return 0;
+    strcpy(buf, arg);
+    if (split_colon(buf, f, 4) != 3) return 0;
+    c->up[0] = 0.0f;
+    c->up[1] = 1.0f;
+    c->up[2] = 0.0f;
+    return rad_cli_parse_vec(f[0], 3, c->eye) && rad_cli_parse_vec(f[1], 3, c->target) && rad_cli_parse_float(f[2], &c->fov_deg) &&
+           c->fov_deg > 0.0f && c->fov_deg < 180.0f;
 }

@@ -1,7 +1,11 @@
-/* cliargs.h - number parsing shared by the CLI's commands (tools/main.c, bench.c, scenegen.c):
- * the whole string must be the number, nothing may overflow, no sign for unsigned values. */
+/* cliargs.h - argument parsing shared by the CLI's commands (tools/main.c, bench.c,
+ * scenegen.c, reference.c): the whole string must be the value, nothing may overflow, no sign
+ * for unsigned values. */
 #ifndef RAD_CLIARGS_H
 #define RAD_CLIARGS_H
+
+#include "rad.h"
+#include "render.h"
 
 #include <stdint.h>
 
@@ -9,5 +13,13 @@
 int rad_cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out);
 /* 1 and *out set when s is a finite number; 0 otherwise (*out untouched). */
 int rad_cli_parse_double(const char *s, double *out);
+/* A finite float (|v| <= 3e38). */
+int rad_cli_parse_float(const char *s, float *out);
+/* "a,b,c": exactly n floats. */
+int rad_cli_parse_vec(const char *s, int n, float *out);
+/* --light: point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B (1 ok, 0 malformed). */
+int rad_cli_parse_light(const char *arg, rad_light *light);
+/* --camera: EX,EY,EZ:TX,TY,TZ:FOV, up = +y, 0 < FOV < 180 (1 ok, 0 malformed). */
+int rad_cli_parse_camera(const char *arg, rad_camera *camera);
 
 #endif

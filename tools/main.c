@@ -62,85 +62,6 @@ static int usage_error(const char *cmd, const char *fmt, ...)
 }
 
 /* ------------------------------------------------------------ argument helpers */
-static int parse_float(const char *s, float *out)
-{
-    char *end;
-    double v;
-    if (!s || !*s) return 0;
-    errno = 0;
-    v = strtod(s, &end);
-    if (errno || *end || !isfinite(v) || fabs(v) > 3.0e38) return 0;
-    *out = (float)v;
-    return 1;
-}
-
-/* Parses "a,b,c" into n floats. */
-static int parse_vec(const char *s, int n, float *out)
-{
-    char buf[256];
-    char *tok, *save = NULL;
-    int i = 0;
-    if (!s || strlen(s) >= sizeof buf) return 0;
-    strcpy(buf, s);
-    for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
-        if (i >= n || !parse_float(tok, &out[i])) return 0;
-        i++;
-    }
-    return i == n;
-}
-
-/* Splits s at ':' into at most max fields (in place). */
-static int split_colon(char *s, char **fields, int max)
-{
-    int n = 0;
-    char *p = s;
-    while (n < max) {
-        fields[n++] = p;
-        p = strchr(p, ':');
-        if (!p) break;
-        *p++ = '\0';
-    }
-    return p ? -1 : n;
-}
-
-/* point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B */
-static int parse_light(const char *arg, rad_light *l)
-{
-    char buf[512];
-    char *f[8];
-    int n;
-    if (strlen(arg) >= sizeof buf) return 0;
-    strcpy(buf, arg);
-    n = split_colon(buf, f, 8);
-    memset(l, 0, sizeof *l);
-    if (n == 3 && strcmp(f[0], "point") == 0) {
-        l->type = RAD_LIGHT_POINT;
-        return parse_vec(f[1], 3, l->position) && parse_vec(f[2], 3, l->intensity);
-    }
-    if (n == 6 && strcmp(f[0], "spot") == 0) {
-        l->type = RAD_LIGHT_SPOT;
-        return parse_vec(f[1], 3, l->position) && parse_vec(f[2], 3, l->direction) &&
-               parse_float(f[3], &l->inner_angle_deg) && parse_float(f[4], &l->outer_angle_deg) &&
-               parse_vec(f[5], 3, l->intensity);
-    }
-    return 0;
-}
-
-/* EX,EY,EZ:TX,TY,TZ:FOV */
-static int parse_camera(const char *arg, rad_camera *c)
-{
-    char buf[512];
-    char *f[4];
-    if (strlen(arg) >= sizeof buf) return 0;
-    strcpy(buf, arg);
-    if (split_colon(buf, f, 4) != 3) return 0;
-    c->up[0] = 0.0f;
-    c->up[1] = 1.0f;
-    c->up[2] = 0.0f;
-    return parse_vec(f[0], 3, c->eye) && parse_vec(f[1], 3, c->target) && parse_float(f[2], &c->fov_deg) &&
-           c->fov_deg > 0.0f && c->fov_deg < 180.0f;
-}
-
 static int ends_with(const char *s, const char *suffix)
 {
     size_t a = strlen(s), b = strlen(suffix);
@@ -561,17 +482,17 @@ static int parse_threshold(const char *v, rad_compress_desc *c)
         c->outlier_mode = RAD_OUTLIERS_NONE;
         return 1;
     }
-    if (strncmp(v, "entries:", 8) == 0 && parse_float(v + 8, &f) && f >= 0.0f && f <= 1.0f) {
+    if (strncmp(v, "entries:", 8) == 0 && rad_cli_parse_float(v + 8, &f) && f >= 0.0f && f <= 1.0f) {
         c->outlier_mode = RAD_OUTLIERS_ENTRIES;
         c->outlier_value = f;
         return 1;
     }
-    if (strncmp(v, "energy:", 7) == 0 && parse_float(v + 7, &f) && f >= 0.0f && f <= 1.0f) {
+    if (strncmp(v, "energy:", 7) == 0 && rad_cli_parse_float(v + 7, &f) && f >= 0.0f && f <= 1.0f) {
         c->outlier_mode = RAD_OUTLIERS_ENERGY;
         c->outlier_value = f;
         return 1;
     }
-    if (parse_float(v, &f) && f >= 0.0f) {
+    if (rad_cli_parse_float(v, &f) && f >= 0.0f) {
         c->outlier_mode = RAD_OUTLIERS_ABSOLUTE;
         c->outlier_value = f;
         return 1;
@@ -603,7 +524,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             if (!rad_cli_parse_u32(v, 1, 1000000, &o->patches)) return usage_error(cmd, "--patches needs an integer in 1..1000000");
             i++;
         } else if (strcmp(a, "--voxel") == 0) {
-            if (!parse_float(v, &o->voxel) || !(o->voxel > 0.0f)) return usage_error(cmd, "--voxel needs a positive size");
+            if (!rad_cli_parse_float(v, &o->voxel) || !(o->voxel > 0.0f)) return usage_error(cmd, "--voxel needs a positive size");
             i++;
         } else if (strcmp(a, "--bounces") == 0) {
             if (v && strcmp(v, "inf") == 0) o->bounces = RAD_BOUNCES_INFINITE;
@@ -617,7 +538,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             i++;
         } else if (strcmp(a, "--max-memory") == 0) {
             float mb;
-            if (!parse_float(v, &mb) || !(mb > 0.0f)) return usage_error(cmd, "--max-memory needs a positive number of MB");
+            if (!rad_cli_parse_float(v, &mb) || !(mb > 0.0f)) return usage_error(cmd, "--max-memory needs a positive number of MB");
             o->max_memory_mb = mb; i++;
         } else if (strcmp(a, "--threads") == 0) {
             uint32_t t;
@@ -629,7 +550,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             else return usage_error(cmd, "--format must be float or bc1");
             i++;
         } else if (strcmp(a, "--shift") == 0) {
-            if (!parse_float(v, &o->comp.shift) || !(o->comp.shift > 0.0f && o->comp.shift <= 80.0f))
+            if (!rad_cli_parse_float(v, &o->comp.shift) || !(o->comp.shift > 0.0f && o->comp.shift <= 80.0f))
                 return usage_error(cmd, "--shift needs a number in (0, 80]");
             i++;
         } else if (strcmp(a, "--threshold") == 0) {
@@ -923,7 +844,7 @@ static int cmd_relight(int argc, char **argv)
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--light") == 0) {
-            if (!v || nlights >= MAX_LIGHTS || !parse_light(v, &lights[nlights]))
+            if (!v || nlights >= MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
                 return usage_error("relight", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
             nlights++; i++;
         } else if (strcmp(a, "--image") == 0) {
@@ -938,7 +859,7 @@ static int cmd_relight(int argc, char **argv)
             if (backend < 0) return usage_error("relight", "--backend must be cpu, gl, vk, cl or auto");
             i++;
         } else if (strcmp(a, "--camera") == 0) {
-            if (!v || !parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            if (!v || !rad_cli_parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
             has_cam = 1; i++;
         } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
             if (!rad_cli_parse_u32(v, 1, 8192, &u)) return usage_error("relight", "%s needs 1..8192", a);
@@ -954,7 +875,7 @@ static int cmd_relight(int argc, char **argv)
             if (!rad_cli_parse_u32(v, 1, 1000, &repeat)) return usage_error("relight", "--repeat needs 1..1000");
             i++;
         } else if (strcmp(a, "--exposure") == 0) {
-            if (!parse_float(v, &exposure) || !(exposure > 0.0f)) return usage_error("relight", "--exposure needs a positive number");
+            if (!rad_cli_parse_float(v, &exposure) || !(exposure > 0.0f)) return usage_error("relight", "--exposure needs a positive number");
             i++;
         } else if (strcmp(a, "--visibility") == 0) {
             if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0 && strcmp(v, "none") != 0))
@@ -1597,7 +1518,7 @@ static int cmd_sweep(int argc, char **argv)
             if (!v || (nq = split_list(v, qualities, 4)) < 1) return usage_error("sweep", "--quality needs a list");
             i++;
         } else if (strcmp(o, "--light") == 0) {
-            if (!v || nlights >= MAX_LIGHTS || !parse_light(v, &lights[nlights])) return usage_error("sweep", "bad --light");
+            if (!v || nlights >= MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights])) return usage_error("sweep", "bad --light");
             nlights++;
             i++;
         } else if (strcmp(o, "--repeat") == 0) {
@@ -1663,7 +1584,7 @@ static int cmd_sweep(int argc, char **argv)
                     uint32_t qv;
                     memset(&cd, 0, sizeof cd);
                     cd.format = RAD_FORMAT_BC1;
-                    if (!parse_float(shifts[a], &cd.shift) || !(cd.shift > 0)) { rc = usage_error("sweep", "bad shift '%s'", shifts[a]); goto done; }
+                    if (!rad_cli_parse_float(shifts[a], &cd.shift) || !(cd.shift > 0)) { rc = usage_error("sweep", "bad shift '%s'", shifts[a]); goto done; }
                     if (!parse_threshold(thresholds[b2], &cd)) { rc = usage_error("sweep", "bad threshold '%s'", thresholds[b2]); goto done; }
                     if (strcmp(reorders[c2], "none") == 0) cd.reorder = RAD_REORDER_NONE;
                     else if (strcmp(reorders[c2], "curve") == 0) cd.reorder = RAD_REORDER_CURVE;
@@ -1915,7 +1836,7 @@ int main(int argc, char **argv)
     if (strcmp(cmd, "sweep") == 0) return cmd_sweep(argc - 2, argv + 2);
     if (strcmp(cmd, "export") == 0) return cmd_export(argc - 2, argv + 2);
     if (strcmp(cmd, "bench") == 0) return rad_cli_bench(argc - 2, argv + 2);
-    if (strcmp(cmd, "reference") == 0) return rad_cli_reference(argc - 2, argv + 2, parse_light, parse_camera);
+    if (strcmp(cmd, "reference") == 0) return rad_cli_reference(argc - 2, argv + 2);
     if (strcmp(cmd, "compare") == 0) return rad_cli_compare(argc - 2, argv + 2);
     if (strcmp(cmd, "scene") == 0) return rad_cli_scenegen(argc - 2, argv + 2);
     fprintf(stderr, "rad: unknown command '%s'\n%s", cmd, main_help);

@@ -1,5 +1,6 @@
 /* reference.c - see reference.h: the path tracer and the `rad reference` command. */
 #include "reference.h"
+#include "cliargs.h"
 
 #include "image.h"
 #include "sceneio.h"
@@ -610,8 +611,7 @@ static rad_result ref_embree_cb(void *user, size_t count, const float *o, const 
 #define REF_MAX_LIGHTS 64
 #define REF_MAX_IMAGES 4
 
-int rad_cli_reference(int argc, char **argv, rad_cli_light_parser parse_light,
-                      rad_cli_camera_parser parse_camera)
+int rad_cli_reference(int argc, char **argv)
 {
     const char *scene_arg = NULL, *images[REF_MAX_IMAGES], *var_path = NULL;
     const char *vis = NULL, *mode_name;
@@ -645,11 +645,11 @@ int rad_cli_reference(int argc, char **argv, rad_cli_light_parser parse_light,
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--light") == 0) {
-            if (!v || nlights >= REF_MAX_LIGHTS || !parse_light || !parse_light(v, &lights[nlights]))
+            if (!v || nlights >= REF_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
                 return ref_usage("%s", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
             nlights++; i++;
         } else if (strcmp(a, "--camera") == 0) {
-            if (!v || !parse_camera || !parse_camera(v, &cam)) return ref_usage("%s", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            if (!v || !rad_cli_parse_camera(v, &cam)) return ref_usage("%s", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
             has_cam = 1; i++;
         } else if (strcmp(a, "--image") == 0 || strcmp(a, "--png") == 0) {
             if (!v || nimages >= REF_MAX_IMAGES) return ref_usage("%s needs a path (at most 4 images)", a);

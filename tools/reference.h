@@ -66,12 +66,6 @@ rad_result rad_reference_render(const rad_reference_desc *desc, float *rgb, floa
                                 rad_reference_stats *stats);
 
 /* `rad reference` (argc/argv without "rad reference"); exit status 0 ok, 1 error, 2 usage.
- * TODO(tools/main.c owner): parse_light and parse_camera are static in tools/main.c; main.c
- * passes them in so that `rad reference` reads exactly `rad relight`'s --light/--camera
- * syntax without a copy. Once they are public (e.g. tools/cliargs.h: rad_cli_parse_light,
- * rad_cli_parse_camera), drop these two parameters and call them directly. */
-typedef int (*rad_cli_light_parser)(const char *arg, rad_light *light);
-typedef int (*rad_cli_camera_parser)(const char *arg, rad_camera *camera);
-int rad_cli_reference(int argc, char **argv, rad_cli_light_parser parse_light,
-                      rad_cli_camera_parser parse_camera);
+ * --light and --camera take `rad relight`'s syntax (tools/cliargs.h). */
+int rad_cli_reference(int argc, char **argv);
 #endif
