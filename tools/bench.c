@@ -124,22 +124,6 @@ static int parse_u32_list(const char *s, uint32_t lo, uint32_t hi, uint32_t *out
     return n > 0 ? n : -1;
 }
 
-static int mkdir_p(const char *dir)
-{
-    char buf[BENCH_PATH];
-    size_t i, n = strlen(dir);
-    if (n == 0 || n >= sizeof buf) return -1;
-    strcpy(buf, dir);
-    for (i = 1; i <= n; ++i)
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
-            buf[i] = c;
-        }
-    return 0;
-}
-
 static int file_exists(const char *path)
 {
     struct stat st;
@@ -2898,11 +2882,11 @@ int rad_cli_bench(int argc, char **argv)
 #else
     strcpy(cx->visibility, "bvh");
 #endif
-    if (mkdir_p(cx->cache) != 0) {
+    if (rad_cli_mkdir_p(cx->cache) != 0) {
         rc = bench_fail("%s: cannot create: %s", cx->cache, strerror(errno));
         goto out;
     }
-    if (cx->o.out_dir && mkdir_p(cx->o.out_dir) != 0) {
+    if (cx->o.out_dir && rad_cli_mkdir_p(cx->o.out_dir) != 0) {
         rc = bench_fail("%s: cannot create: %s", cx->o.out_dir, strerror(errno));
         goto out;
     }

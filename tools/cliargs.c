@@ -5,6 +5,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 
 int rad_cli_parse_u32(const char *s, uint32_t lo, uint32_t hi, uint32_t *out)
 {
@@ -107,4 +108,20 @@ int rad_cli_parse_camera(const char *arg, rad_camera *c)
     c->up[2] = 0.0f;
     return rad_cli_parse_vec(f[0], 3, c->eye) && rad_cli_parse_vec(f[1], 3, c->target) && rad_cli_parse_float(f[2], &c->fov_deg) &&
            c->fov_deg > 0.0f && c->fov_deg < 180.0f;
+}
+
+int rad_cli_mkdir_p(const char *dir)
+{
+    char buf[4096];
+    size_t i, n = strlen(dir);
+    if (n == 0 || n >= sizeof buf) return -1;
+    strcpy(buf, dir);
+    for (i = 1; i <= n; ++i)
+        if (buf[i] == '/' || buf[i] == '\0') {
+            char c = buf[i];
+            buf[i] = '\0';
+            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
+            buf[i] = c;
+        }
+    return 0;
 }

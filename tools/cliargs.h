@@ -21,5 +21,7 @@ int rad_cli_parse_vec(const char *s, int n, float *out);
 int rad_cli_parse_light(const char *arg, rad_light *light);
 /* --camera: EX,EY,EZ:TX,TY,TZ:FOV, up = +y, 0 < FOV < 180 (1 ok, 0 malformed). */
 int rad_cli_parse_camera(const char *arg, rad_camera *camera);
+/* mkdir -p: creates dir and its parents (0 ok, -1 with errno set). */
+int rad_cli_mkdir_p(const char *dir);
 
 #endif

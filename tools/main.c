@@ -1238,22 +1238,6 @@ static int cmd_info(int argc, char **argv)
 }
 
 /* ------------------------------------------------------------ rad demo */
-static int mkdir_p(const char *dir)
-{
-    char buf[4096];
-    size_t i, n = strlen(dir);
-    if (n == 0 || n >= sizeof buf) return -1;
-    strcpy(buf, dir);
-    for (i = 1; i <= n; ++i)
-        if (buf[i] == '/' || buf[i] == '\0') {
-            char c = buf[i];
-            buf[i] = '\0';
-            if (mkdir(buf, 0777) != 0 && errno != EEXIST) return -1;
-            buf[i] = c;
-        }
-    return 0;
-}
-
 static double rel_rms(const float *a, const double *ref, size_t n)
 {
     double num = 0, den = 0;
@@ -1315,7 +1299,7 @@ static int cmd_demo(int argc, char **argv)
     if (rc) return rc;
     if (!o.patches && !(o.voxel > 0.0f)) o.patches = 1500;
     o.keep_f = 1;
-    if (mkdir_p(outdir) != 0) return fail("%s: cannot create directory: %s", outdir, strerror(errno));
+    if (rad_cli_mkdir_p(outdir) != 0) return fail("%s: cannot create directory: %s", outdir, strerror(errno));
     snprintf(path_radb, sizeof path_radb, "%s/cornell.radb", outdir);
     snprintf(path_png, sizeof path_png, "%s/cornell.png", outdir);
     snprintf(path_hdr, sizeof path_hdr, "%s/cornell.hdr", outdir);
