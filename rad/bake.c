@@ -80,6 +80,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     rad_bake *b;
     rad__voxelize_desc vd;
     rad__ff_desc fd;
+    rad__balance_stats bst;
     rad_result r;
     uint32_t n, i;
     size_t nn;
@@ -154,19 +155,29 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     fd.progress = d->progress;
     fd.progress_user = d->progress_user;
     fd.rays_traced = &b->info.rays_traced;
+    fd.balance = !d->no_balance;
+    fd.balance_stats = &bst;
+    memset(&bst, 0, sizeof bst);
     r = rad__form_factors(&b->hooks, &b->patches, &fd, b->F);
     if (r) goto fail;
+    b->info.closure_mean = bst.closure_mean;
+    b->info.row_sum_traced = bst.row_sum_before;
+    b->info.rows_raised = bst.rows_raised;
+    b->info.balance_sweeps = bst.sweeps;
 
     {
-        double mx = 0.0, lo, hi, sr = 0.0;
+        double mx = 0.0, lo, hi, sr = 0.0, asum = 0.0, wsum = 0.0;
         for (i = 0; i < n; ++i) {
             double s = 0.0;
             uint32_t j;
             const float *row = b->F + (size_t)i * n;
             for (j = 0; j < n; ++j) s += row[j];
             if (s > mx) mx = s;
+            asum += b->patches.area[i];
+            wsum += b->patches.area[i] * s;
         }
         b->info.max_row_sum = mx;
+        b->info.row_sum_mean = asum > 0.0 ? wsum / asum : 0.0;
         for (c = 0; c < 3; ++c) {
             r = rad__spectral_radius(&b->hooks, n, b->F, b->rho, c, &lo, &hi);
             if (r) goto fail;

@@ -24,6 +24,8 @@
  * thickness and normal spread) are skipped without tracing; that removes coplanar neighbours.
  * Rows whose sum exceeds 1 through discretisation are scaled: K_ij *= min(w_i, w_j) with
  * w = min(1, 1/rowsum), which keeps reciprocity and guarantees every row sum <= 1.
+ * Before that, with desc->balance, rows that lose light to blockers inside voxels are raised
+ * towards their measured hemisphere closure (rad/balance.c).
  *
  * Parallel structure: rows are processed in blocks; in each block rad__parallel_for runs
  * rows, and row i owns the pairs (i, i+d mod n) for d = 1..n/2, so each F entry has exactly
@@ -1072,12 +1074,17 @@ rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
             goto done;
         }
     }
+    for (i = 0; i < n; ++i) rays += D.rays_row[i];
+    if (desc && desc->balance && C.vis.occluded) {
+        res = rad__ff_balance(hooks, p, C.vis, F, progress, puser, 0.95, 0.995,
+                              desc->balance_stats, &rays);
+        if (res != RAD_OK) goto done;
+    }
     /* Rows above 1 (discretisation) are scaled down symmetrically. */
     rad__parallel_for(hooks, ff_rowsum_task, &C, n);
     for (i = 0; i < n; ++i)
         if (D.w[i] < 1.0) break;
     if (i < n) rad__parallel_for(hooks, ff_scale_task, &C, n);
-    for (i = 0; i < n; ++i) rays += D.rays_row[i];
     if (desc && desc->rays_traced) *desc->rays_traced = rays;
     /* The work is complete: a cancel request at 1.0 has nothing left to stop. */
     if (progress) (void)progress("form_factors", 1.0, puser);

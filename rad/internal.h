@@ -135,11 +135,28 @@ typedef struct rad__ff_desc {
     rad_progress_fn progress;           /* optional, stage "form_factors" */
     void *progress_user;
     uint64_t *rays_traced;              /* optional out: visibility segments tested */
+    int balance;                        /* raise rows to the measured closure (rad/balance.c) */
+    struct rad__balance_stats *balance_stats; /* optional out */
 } rad__ff_desc;
 /* F: n*n floats, row-major, F[i*n+j] = form factor from patch i to patch j.
  * Reciprocity A_i F_ij = A_j F_ji holds exactly; F_ii = 0. */
 rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
                              const rad__ff_desc *desc, float *F);
+/* Row balancing (rad/balance.c): each row's sum raised towards the fraction of its
+ * hemisphere that hits the scene (closure rays through vis), by symmetric scaling
+ * F_ij <- d_i d_j F_ij, so reciprocity holds. Progress reported as stage "form_factors"
+ * between f0 and f1. rays (optional) is incremented by the rays traced. */
+typedef struct rad__balance_stats {
+    double closure_mean;    /* area-weighted mean closure c_i */
+    double row_sum_before;  /* area-weighted mean row sum before */
+    double row_sum_after;   /* ... after (before rows above 1 are scaled down) */
+    uint32_t rows_raised;
+    uint32_t sweeps;        /* Sinkhorn sweeps used */
+} rad__balance_stats;
+rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
+                           rad_visibility_callback vis, float *F, rad_progress_fn progress,
+                           void *progress_user, double f0, double f1, rad__balance_stats *st,
+                           uint64_t *rays);
 /* Unoccluded form factor from a differential area at point x (unit normal nx) to a planar
  * polygon (verts, count, CCW seen from its front), clipped to the receiver's upper
  * half-space. Exact (Lambert's contour integral). */

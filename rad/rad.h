@@ -226,6 +226,10 @@ typedef struct rad_bake_desc {
     int keep_form_factors;     /* keep F (needed for the naive k-bounce variant) */
     int no_cull;               /* 1: keep hidden surface (default 0: surface no ray from the open
                                   scene reaches gets no patch; see rad_bake_info.culled_*) */
+    int no_balance;            /* 1: keep the form-factor rows as traced (default 0: rows that
+                                  lose light to clutter inside voxels are raised towards the
+                                  measured hemisphere closure, reciprocity kept; see
+                                  rad_bake_info.closure_mean; needs visibility, not NONE) */
     uint64_t max_memory;       /* refuse when the estimate exceeds this many bytes; 0 = no limit */
     float camera[7];           /* optional metadata saved with the bake: eye xyz, target xyz, fov deg */
     rad_compress_desc compress;/* storage of S (default float RGB) */
@@ -267,6 +271,12 @@ typedef struct rad_bake_info {
     uint32_t tile_size;          /* tile edge in texels */
     uint32_t tiles_stored;       /* non-empty tiles kept */
     uint32_t tiles_total;        /* T^2, T = ceil(n4 / tile_size) */
+    /* form-factor row balancing (0 when no_balance, without visibility, and in a loaded bake) */
+    double closure_mean;         /* area-weighted fraction of cosine rays that hit the scene */
+    double row_sum_traced;       /* area-weighted mean row sum of F as traced */
+    double row_sum_mean;         /* ... of F as used (after balancing and the cap at 1) */
+    uint32_t rows_raised;        /* rows whose sum was raised */
+    uint32_t balance_sweeps;     /* symmetric scaling sweeps used */
 } rad_bake_info;
 
 /* The whole preprocess: voxelize, form factors, transfer matrix. */

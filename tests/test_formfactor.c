@@ -1181,6 +1181,224 @@ static void test_hooks(void)
     b_free(&b);
 }
 
+/* ------------------------------------------------------------ row balancing (rad/balance.c) */
+/* A room [0,1]^3 (faces inward; lid optional) and, optionally, 27 small cubes (faces outward). */
+static rad_scene *bal_scene(int lid, int clutter)
+{
+    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    float P[3 * 8 * 28];
+    uint32_t I[3 * 12 * 28];
+    rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    rad_scene_desc sd;
+    rad_scene *sc = NULL;
+    uint32_t nb = clutter ? 28 : 1, nt = 0, b, k, f;
+    for (b = 0; b < nb; ++b) {
+        double c[3] = {0.5, 0.5, 0.5}, e = 0.5;
+        if (b) {
+            c[0] = 0.25 * (1 + (b - 1) % 3);
+            c[1] = 0.25 * (1 + (b - 1) / 3 % 3);
+            c[2] = 0.25 * (1 + (b - 1) / 9);
+            e = 0.045;
+        }
+        for (k = 0; k < 8; ++k) {
+            P[3 * (8 * b + k) + 0] = (float)(c[0] + ((k & 1) ? e : -e));
+            P[3 * (8 * b + k) + 1] = (float)(c[1] + ((k & 2) ? e : -e));
+            P[3 * (8 * b + k) + 2] = (float)(c[2] + ((k & 4) ? e : -e));
+        }
+        for (f = 0; f < 6; ++f) {
+            uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
+            uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
+            uint32_t *t = I + 3 * nt;
+            if (b == 0 && f == 1 && !lid) continue;
+            if (b) { /* the cubes face outward */
+                uint32_t tmp = q1;
+                q1 = q3;
+                q3 = tmp;
+            }
+            t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
+            nt += 2;
+        }
+    }
+    memset(&sd, 0, sizeof sd);
+    sd.positions = P;
+    sd.vertex_count = 8 * nb;
+    sd.indices = I;
+    sd.triangle_count = nt;
+    sd.materials = &mat;
+    sd.material_count = 1;
+    if (rad_scene_create(&sd, &sc) != RAD_OK) return NULL;
+    return sc;
+}
+
+typedef struct bal_rows {
+    double mean, min, max, recip;
+    int diag_ok, pattern_ok;
+} bal_rows;
+
+/* Area-weighted mean row sum, extremes, reciprocity; pattern: zeros of G where F is 0. */
+static bal_rows bal_measure(const rad__patches *p, const float *F, const float *G)
+{
+    bal_rows s;
+    uint32_t i, j, n = p->n;
+    double area = 0, acc = 0;
+    s.min = 2;
+    s.max = 0;
+    s.recip = 0;
+    s.diag_ok = s.pattern_ok = 1;
+    for (i = 0; i < n; ++i) {
+        double r = 0;
+        for (j = 0; j < n; ++j) {
+            double a = (double)p->area[i] * F[(size_t)i * n + j], c = (double)p->area[j] * F[(size_t)j * n + i];
+            r += F[(size_t)i * n + j];
+            if (a > 0 && fabs(a - c) / a > s.recip) s.recip = fabs(a - c) / a;
+            if (G && (F[(size_t)i * n + j] != 0.0f) != (G[(size_t)i * n + j] != 0.0f)) s.pattern_ok = 0;
+        }
+        if (F[(size_t)i * n + i] != 0.0f) s.diag_ok = 0;
+        if (r < s.min) s.min = r;
+        if (r > s.max) s.max = r;
+        acc += p->area[i] * r;
+        area += p->area[i];
+    }
+    s.mean = acc / area;
+    return s;
+}
+
+static void test_balance(void)
+{
+    int pass;
+    /* pass 0: a closed room whose patches know nothing of 27 cubes that block its rays (the
+     * light a voxel's clutter intercepts, lost to the rows); pass 1: an open box with nothing
+     * unmodelled, whose rows are right and must stay so. */
+    for (pass = 0; pass < 2; ++pass) {
+        rad_scene *room = bal_scene(pass == 0, 0), *vis_scene = pass == 0 ? bal_scene(1, 1) : NULL;
+        const rad_scene *blockers = pass == 0 ? vis_scene : room;
+        rad__patches p;
+        rad__voxelize_desc vd;
+        rad__ff_desc fd;
+        rad__balance_stats st;
+        float *F = NULL, *G = NULL;
+        uint64_t rays0 = 0, rays1 = 0;
+        uint32_t n = 0;
+        rad_result r;
+        TEST_BEGIN(pass == 0 ? "ff_balance_unmodelled_clutter" : "ff_balance_open_box_unchanged");
+        memset(&p, 0, sizeof p);
+        CHECK(room && blockers, "scene");
+        if (!room || !blockers) {
+            if (room) rad_scene_destroy(room);
+            if (vis_scene) rad_scene_destroy(vis_scene);
+            TEST_END();
+            continue;
+        }
+        memset(&vd, 0, sizeof vd);
+        vd.target_patches = 400;
+        vd.samples_per_patch = 16;
+        r = rad__voxelize(room, &vd, &p);
+        CHECK_RESULT(r, RAD_OK);
+        if (r == RAD_OK) {
+            bal_rows a, b;
+            n = p.n;
+            F = (float *)malloc(sizeof(float) * (size_t)n * n);
+            G = (float *)malloc(sizeof(float) * (size_t)n * n);
+            memset(&fd, 0, sizeof fd);
+            fd.visibility.occluded = rad__bvh_segments_occluded;
+            fd.visibility.user = blockers->bvh;
+            fd.rays_traced = &rays0;
+            CHECK_RESULT(rad__form_factors(NULL, &p, &fd, F), RAD_OK);
+            fd.balance = 1;
+            fd.balance_stats = &st;
+            fd.rays_traced = &rays1;
+            CHECK_RESULT(rad__form_factors(NULL, &p, &fd, G), RAD_OK);
+            a = bal_measure(&p, F, NULL);
+            b = bal_measure(&p, G, F);
+            printf("  %s, %u patches: mean row sum %.4f as traced -> %.4f balanced (rows %.4f..%.4f), closure %.4f,"
+                   " %u rows raised, %u sweeps, %llu closure rays, reciprocity %.1e\n",
+                   pass == 0 ? "closed room, unmodelled cubes" : "open box", n, a.mean, b.mean, b.min, b.max,
+                   st.closure_mean, st.rows_raised, st.sweeps, (unsigned long long)(rays1 - rays0), b.recip);
+            CHECK(rays1 - rays0 == (uint64_t)n * 128u, "closure rays %llu", (unsigned long long)(rays1 - rays0));
+            CHECK(b.max <= 1.0 + 1e-6, "row sum %g", b.max);
+            CHECK(b.recip <= 1e-6, "reciprocity %g", b.recip);
+            CHECK(b.diag_ok, "F_ii != 0");
+            CHECK(b.pattern_ok, "balancing created or removed couplings");
+            CHECK_NEAR(st.row_sum_before, a.mean, 1e-6);
+            if (pass == 0) {
+                /* the premise: the cubes take a visible share of the rays */
+                CHECK(a.mean < 0.95, "traced rows %g: no deficit to repair", a.mean);
+                CHECK(st.closure_mean > 0.999, "closed room closure %g", st.closure_mean);
+                CHECK(b.mean > 0.995 && b.min > 0.99, "balanced rows %g (min %g)", b.mean, b.min);
+            } else {
+                CHECK(st.closure_mean > 0.5 && st.closure_mean < 0.95, "open box closure %g", st.closure_mean);
+                CHECK_NEAR(st.closure_mean, a.mean, 0.02);
+                CHECK(fabs(b.mean - a.mean) < 0.01, "rows moved %g -> %g", a.mean, b.mean);
+            }
+        }
+        free(F);
+        free(G);
+        rad__patches_free(NULL, &p);
+        rad_scene_destroy(room);
+        if (vis_scene) rad_scene_destroy(vis_scene);
+        TEST_END();
+    }
+
+    TEST_BEGIN("ff_balance_hooks");
+    {
+        /* cancellation inside the balancing and every allocation failure, on the closed room */
+        rad_scene *room = bal_scene(1, 0), *vis_scene = bal_scene(1, 1);
+        rad__patches p;
+        rad__voxelize_desc vd;
+        memset(&p, 0, sizeof p);
+        memset(&vd, 0, sizeof vd);
+        vd.target_patches = 120;
+        CHECK(room && vis_scene, "scene");
+        if (room && vis_scene && rad__voxelize(room, &vd, &p) == RAD_OK) {
+            rad__ff_desc d;
+            prog_state ps = {0, -1, 0, 0.0};
+            rad_hooks h;
+            count_alloc ca;
+            float *F = (float *)malloc(sizeof(float) * p.n * p.n);
+            long k, failures = 0, base;
+            int leaks = 0, wrong = 0;
+            memset(&d, 0, sizeof d);
+            d.visibility.occluded = rad__bvh_segments_occluded;
+            d.visibility.user = vis_scene->bvh;
+            d.progress = prog_fn;
+            d.progress_user = &ps;
+            CHECK_RESULT(rad__form_factors(NULL, &p, &d, F), RAD_OK);
+            base = ps.calls; /* calls without balancing */
+            d.balance = 1;
+            ps.calls = 0;
+            ps.last = 0;
+            CHECK_RESULT(rad__form_factors(NULL, &p, &d, F), RAD_OK);
+            CHECK(ps.calls > base && !ps.bad && ps.last == 1.0, "calls %d (%ld) bad %d", ps.calls, base, ps.bad);
+            ps.cancel_at = (int)base - 1; /* the first report from the balancing */
+            ps.calls = 0;
+            ps.last = 0;
+            CHECK_RESULT(rad__form_factors(NULL, &p, &d, F), RAD_ERROR_CANCELLED);
+            d.progress = NULL;
+            memset(&h, 0, sizeof h);
+            h.allocator.alloc = ca_alloc;
+            h.allocator.free = ca_free;
+            h.allocator.user = &ca;
+            for (k = 0; k < 64; ++k) {
+                rad_result r;
+                ca.allocs = ca.frees = 0;
+                ca.fail_at = k;
+                r = rad__form_factors(&h, &p, &d, F);
+                if (ca.allocs != ca.frees) leaks = 1;
+                if (r == RAD_OK) break;
+                if (r != RAD_ERROR_OUT_OF_MEMORY) wrong = 1;
+                failures++;
+            }
+            CHECK(!leaks && !wrong && k < 64, "leaks %d wrong %d k %ld", leaks, wrong, k);
+            printf("  %ld allocation failure points with balancing, all freed\n", failures);
+            free(F);
+        }
+        rad__patches_free(NULL, &p);
+        if (room) rad_scene_destroy(room);
+        if (vis_scene) rad_scene_destroy(vis_scene);
+    }
+    TEST_END();
+}
+
 /* ------------------------------------------------------------ speed */
 static double wall_seconds(void)
 {
@@ -1254,6 +1472,7 @@ int main(void)
     test_visibility();
     test_voxelized();
     test_hooks();
+    test_balance();
     test_speed();
     return TEST_EXIT();
 }

@@ -445,6 +445,9 @@ static const char *bake_help =
     "                          from three coarse probe bakes (error ~ C h^p; docs/accuracy.md)\n"
     "  --no-cull               keep hidden surface (default: no patches for surface that no ray\n"
     "                          from the open scene reaches, e.g. under objects, inside closed ones)\n"
+    "  --no-balance            keep the form-factor rows as traced (default: rows that lose light\n"
+    "                          to clutter inside voxels are raised towards the measured fraction\n"
+    "                          of their hemisphere that hits the scene; docs/accuracy.md)\n"
     "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
     "  --threads N             worker threads (default: all cores)\n"
     "  --quiet                 no progress bar\n"
@@ -459,6 +462,7 @@ typedef struct bake_opts {
     double max_memory_mb;
     rad_compress_desc comp;
     int no_cull;          /* rad bake --no-cull */
+    int no_balance;       /* rad bake --no-balance */
     double target_error;  /* rad bake --target-error E; 0 = off */
 } bake_opts;
 
@@ -615,6 +619,7 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
     bd.samples_per_patch = o->samples;
     bd.keep_form_factors = o->keep_f;
     bd.no_cull = o->no_cull;
+    bd.no_balance = o->no_balance;
     bd.max_memory = o->max_memory_mb > 0 ? (uint64_t)(o->max_memory_mb * 1e6) : physical_memory();
     bd.camera[0] = cs->camera.eye[0];
     bd.camera[1] = cs->camera.eye[1];
@@ -648,16 +653,20 @@ static int do_bake(const bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_
 }
 
 /* rad bake's own options, taken out of argv before parse_bake_opts (which other commands
- * share): --no-cull and --target-error E. Returns 0, or the usage exit status. */
-static int bake_own_opts(int argc, char **argv, char **rest, int *nrest, int *no_cull, double *target)
+ * share): --no-cull, --no-balance and --target-error E. Returns 0, or the usage exit status. */
+static int bake_own_opts(int argc, char **argv, char **rest, int *nrest, int *no_cull,
+                         int *no_balance, double *target)
 {
     int i;
     *nrest = 0;
     *no_cull = 0;
+    *no_balance = 0;
     *target = 0.0;
     for (i = 0; i < argc; ++i) {
         if (strcmp(argv[i], "--no-cull") == 0) {
             *no_cull = 1;
+        } else if (strcmp(argv[i], "--no-balance") == 0) {
+            *no_balance = 1;
         } else if (strcmp(argv[i], "--target-error") == 0) {
             const char *v = i + 1 < argc ? argv[i + 1] : NULL;
             char *end = NULL;
@@ -686,7 +695,7 @@ static int cmd_bake(int argc, char **argv)
     rad_target_result tr;
     char **rest;
     double t_load = 0, t_save, t, target = 0.0;
-    int rc, threads, nrest, no_cull;
+    int rc, threads, nrest, no_cull, no_balance;
     rad_result r;
     if (wants_help(argc, argv)) {
         fputs(bake_help, stdout);
@@ -694,7 +703,7 @@ static int cmd_bake(int argc, char **argv)
     }
     rest = (char **)malloc(((size_t)argc + 1) * sizeof *rest);
     if (!rest) return fail("out of memory");
-    rc = bake_own_opts(argc, argv, rest, &nrest, &no_cull, &target);
+    rc = bake_own_opts(argc, argv, rest, &nrest, &no_cull, &no_balance, &target);
     if (!rc) rc = parse_bake_opts("bake", nrest, rest, &o, 1);
     free(rest);
     if (rc) return rc;
@@ -707,6 +716,7 @@ static int cmd_bake(int argc, char **argv)
     memset(&cr, 0, sizeof cr);
     memset(&cs, 0, sizeof cs);
     o.no_cull = no_cull;
+    o.no_balance = no_balance;
     o.target_error = target;
     rc = do_bake(&o, &hooks, &cs, &bake, &sc, &cr, &t_load, &tr);
     if (rc) {
@@ -734,7 +744,8 @@ static int cmd_bake(int argc, char **argv)
                    "\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,"
                    "\"shift\":%.6g,\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
                    "\"cull\":%s,\"culled_patches\":%u,\"culled_partial\":%u,\"culled_area\":%.9g,"
-                   "\"culled_area_fraction\":%.6g,",
+                   "\"culled_area_fraction\":%.6g,\"balance\":%s,\"closure\":%.6g,"
+                   "\"row_sum_traced\":%.6g,\"row_sum\":%.6g,\"rows_raised\":%u,\"balance_sweeps\":%u,",
                    o.scene, o.out, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
                    info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
                    bounces, o.visibility, info.samples_total, (unsigned long long)info.rays_traced,
@@ -744,7 +755,9 @@ static int cmd_bake(int argc, char **argv)
                    (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
                    (unsigned long long)info.outlier_count, info.shift, reorder_name(info.reorder), info.quality,
                    info.log_rmse, info.s_rel_rmse, no_cull ? "false" : "true", info.culled_patches,
-                   info.culled_partial, info.culled_area, area_frac);
+                   info.culled_partial, info.culled_area, area_frac,
+                   info.closure_mean > 0.0 ? "true" : "false", info.closure_mean, info.row_sum_traced,
+                   info.row_sum_mean, info.rows_raised, info.balance_sweeps);
             if (target > 0.0)
                 printf("\"target_error\":{\"target\":%.6g,\"estimated_error\":%.6g,\"voxel_size\":%.9g,"
                        "\"patches_estimated\":%u,\"order\":%.4g,\"coeff\":%.6g,\"correlation\":%.3g,"
@@ -780,6 +793,14 @@ static int cmd_bake(int argc, char **argv)
             else
                 printf("culled hidden surface: %u patches dropped, %u trimmed, %.4g of %.4g area (%.2f%%)\n",
                        info.culled_patches, info.culled_partial, info.culled_area, si.total_area, 100.0 * area_frac);
+            if (info.closure_mean > 0.0)
+                printf("row balancing: mean form-factor row sum %.3f as traced -> %.3f (hemisphere closure "
+                       "%.3f), %u rows raised, %u sweeps\n",
+                       info.row_sum_traced, info.row_sum_mean, info.closure_mean, info.rows_raised,
+                       info.balance_sweeps);
+            else
+                printf("row balancing off (%s): mean form-factor row sum %.3f\n",
+                       no_balance ? "--no-balance" : "no visibility", info.row_sum_mean);
         }
     }
     rad_bake_destroy(bake);
