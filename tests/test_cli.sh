@@ -48,6 +48,15 @@ for f in '"patches":' '"bytes_s":' '"timings":' '"form_factors":' '"bounces":"in
     check "cli: bake --json has $f" grep -q "$f" "$tmp/bake.json"
 done
 check "cli: bake --json is one valid JSON object" python3 -c "import json,sys; json.load(open('$tmp/bake.json'))"
+check "cli: bake --json reports row balancing (closure of the open-front box ~0.84, rows raised to it)" python3 -c "
+import json; d=json.load(open('$tmp/bake.json'))
+assert d['balance'] is True and 0.75 < d['closure'] < 0.92, d
+assert d['row_sum_traced'] <= d['row_sum'] + 1e-6 and abs(d['row_sum'] - d['closure']) < 0.02, d"
+expect_exit "cli: bake --no-balance" 0 "$RAD" bake cornell --patches 300 -o "$tmp/nb.radb" --json --quiet --no-balance
+check "cli: --no-balance keeps the traced rows (balance false, closure 0)" python3 -c "
+import json; d=json.load(open('$tmp/out')); b=json.load(open('$tmp/bake.json'))
+assert d['balance'] is False and d['closure'] == 0 and d['rows_raised'] == 0, d
+assert abs(d['row_sum'] - b['row_sum_traced']) < 1e-3, (d['row_sum'], b['row_sum_traced'])"
 if "$RAD" --version | grep -q ' images'; then
     images=(--image "$tmp/i.png" --image "$tmp/i.hdr")
 else
