@@ -16,7 +16,8 @@
  *   v_d = trilinear interpolation of the class-d patch values over the 8 cells whose
  *   centres surround x, using only patches that exist and are "usable" (x lies within
  *   RAD__GATHER_SLAB * h of the patch's plane: |(x - pos_j) . nrm_j| <= 0.5 h), with the
- *   weights renormalised;
+ *   weights renormalised; a corner without one, at a surface's end, takes the clamped linear
+ *   extrapolation from its neighbours along the surface (rad__edge_value);
  *   if none of the 8 is usable: the value of the nearest usable class-d patch in the 3x3x3,
  *   then 5x5x5 cells around x's cell; if there is none, class d is dropped from the sum.
  *   No usable class at all: the nearest patch in the 3x3x3 cells facing the way of x
@@ -1497,6 +1498,49 @@ static void rad__scan(const rad__patches *p, const int64_t c[3], int ring, unsig
     }
 }
 
+/* Edge extrapolation: a value for corner c of x's cell, which has no usable class-d patch (cj:
+ * the usable patch per corner or UINT32_MAX; a = the class's axis). Dropping c would hold the
+ * last patch's value flat past a surface's last patch centre (open edge, concave corner, base
+ * of a block): too bright where light falls off into a corner. When c's partner along a has no
+ * patch either (the surface ends, rather than a tilted one stepping into the other layer),
+ * each in-plane neighbour corner n with a patch gives 2 v_n - v_f, f the usable patch one cell
+ * beyond n, clamped per channel to [0.5, 1.5] v_n (a steep gradient must not run away); c takes
+ * their mean. Returns 0 (c stays out) when none does. */
+static int rad__edge_value(const rad__patches *p, const rad__gpt *g, const float *vals,
+                           const int64_t i0[3], int a, uint32_t d, const uint32_t cj[8], int c,
+                           double e[3])
+{
+    int b, k, m = 0;
+    e[0] = e[1] = e[2] = 0.0;
+    if (cj[c ^ (1 << a)] != UINT32_MAX) return 0;
+    for (b = 0; b < 3; ++b) {
+        int nb = c ^ (1 << b);
+        int64_t q[3];
+        uint32_t jn = cj[nb], jf;
+        if (b == a || jn == UINT32_MAX) continue;
+        /* n's cell (in the grid, since it holds a patch), then one step away from c */
+        for (k = 0; k < 3; ++k) q[k] = i0[k] + ((nb >> k) & 1);
+        q[b] += ((c >> b) & 1) ? -1 : 1;
+        if (q[b] < 0 || q[b] >= (int64_t)p->dims[b]) continue;
+        jf = rad__patches_find(p, (uint32_t)q[0], (uint32_t)q[1], (uint32_t)q[2], d);
+        if (jf == UINT32_MAX || !rad__usable(p, jf, g)) continue;
+        for (k = 0; k < 3; ++k) {
+            double vn = vals[3 * (size_t)jn + k], vf = vals[3 * (size_t)jf + k];
+            double t = 2.0 * vn - vf, lo = 0.5 * vn, hi = 1.5 * vn;
+            if (lo > hi) { /* a negative value: keep the interval ordered */
+                double sw = lo;
+                lo = hi;
+                hi = sw;
+            }
+            e[k] += t < lo ? lo : t > hi ? hi : t;
+        }
+        ++m;
+    }
+    if (!m) return 0;
+    for (k = 0; k < 3; ++k) e[k] /= m;
+    return 1;
+}
+
 void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
                          const float *normals, const float *patch_values, float *out)
 {
@@ -1576,21 +1620,28 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
 
         for (a = 0; a < 3; ++a) {
             double na = g.n[a], wd, num[3] = {0, 0, 0}, den = 0.0;
-            uint32_t d;
+            uint32_t d, cj[8];
             if (na == 0.0) continue;
             d = (uint32_t)(2 * a + (na < 0.0 ? 1 : 0));
             wd = na * na;
             for (c = 0; c < 8; ++c) {
                 uint32_t j = corner[c][d];
-                double w;
-                const float *v;
-                if (j == UINT32_MAX || !rad__usable(p, j, &g)) continue;
-                w = ((c & 1) ? f[0] : 1.0 - f[0]) * ((c & 2) ? f[1] : 1.0 - f[1]) *
-                    ((c & 4) ? f[2] : 1.0 - f[2]);
-                v = patch_values + 3 * (size_t)j;
-                num[0] += w * v[0];
-                num[1] += w * v[1];
-                num[2] += w * v[2];
+                cj[c] = (j != UINT32_MAX && rad__usable(p, j, &g)) ? j : UINT32_MAX;
+            }
+            for (c = 0; c < 8; ++c) {
+                double w = ((c & 1) ? f[0] : 1.0 - f[0]) * ((c & 2) ? f[1] : 1.0 - f[1]) *
+                           ((c & 4) ? f[2] : 1.0 - f[2]), e[3];
+                if (cj[c] != UINT32_MAX) {
+                    const float *v = patch_values + 3 * (size_t)cj[c];
+                    e[0] = v[0];
+                    e[1] = v[1];
+                    e[2] = v[2];
+                } else if (!rad__edge_value(p, &g, patch_values, i0, a, d, cj, c, e)) {
+                    continue;
+                }
+                num[0] += w * e[0];
+                num[1] += w * e[1];
+                num[2] += w * e[2];
                 den += w;
             }
             if (den > 0.0) {

@@ -1,6 +1,6 @@
 /* test_voxel.c - voxelization into patches (rad/voxel.c): area conservation, classes,
- * samples, target patch counts, gather (constant / linear fields, no leaks through thin
- * walls), limits, determinism, allocation failures, cancellation, index rebuild, speed.
+ * samples, target patch counts, gather (constant / linear fields, edge extrapolation, no
+ * leaks through thin walls), limits, determinism, allocation failures, cancellation, index rebuild, speed.
  * Scenes are built by hand (struct rad_scene from internal.h) so only core.c and voxel.c
  * are needed. */
 #include "internal.h"
@@ -656,6 +656,103 @@ static void test_leak(void)
     TEST_END();
 }
 
+/* Per-cell test field along x (cell index k), channel c: 0 a mild ramp, 1 a steep geometric
+ * one (the extrapolation is clamped at both ends), 2 a falling ramp. */
+static double edge_field(int c, double k)
+{
+    return c == 0 ? 1.0 + 0.1 * k : c == 1 ? 0.01 * pow(3.0, k) : 2.0 - 0.1 * k;
+}
+
+static double clamp_near(double t, double vn)
+{
+    return t < 0.5 * vn ? 0.5 * vn : t > 1.5 * vn ? 1.5 * vn : t;
+}
+
+static void test_gather_edge(void)
+{
+    mesh M = {0};
+    struct rad_scene s;
+    rad__patches p;
+    float *pts = (float *)malloc(NPTS * 3 * sizeof(float)), *nrm = (float *)malloc(NPTS * 3 * sizeof(float));
+    float *out = (float *)malloc(NPTS * 3 * sizeof(float)), *val;
+    double o[3], u[3], v[3], err = 0.0, flat = 0.0, h = 0.1, x0 = 0.03, x1 = 0.97;
+    uint32_t i, kmin = UINT32_MAX, kmax = 0, ymin = UINT32_MAX, ymax = 0;
+    int k, nband = 0, bad_range = 0;
+    TEST_BEGIN("voxel_gather_edge_extrapolation");
+    /* A lit wall z = 0.3 with open edges at x = 0.03 and 0.97 (mid-cell: the band between the
+     * last patch centre and the edge is what the gather has to extrapolate), values set per
+     * cell column k: along x the field is linear in the cell coordinate. */
+    v3(o, x0, 0, 0.3); v3(u, x1 - x0, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 3, 3, 0);
+    scene_from_mesh(&s, &M);
+    CHECK_RESULT(vox(&s, (float)h, 0, 4, &p), RAD_OK);
+    val = (float *)malloc((size_t)p.n * 3 * sizeof(float));
+    for (i = 0; i < p.n; ++i) {
+        uint32_t cx = p.cell[i] % p.dims[0], cy = (p.cell[i] / p.dims[0]) % p.dims[1];
+        kmin = cx < kmin ? cx : kmin;
+        kmax = cx > kmax ? cx : kmax;
+        ymin = cy < ymin ? cy : ymin;
+        ymax = cy > ymax ? cy : ymax;
+        for (k = 0; k < 3; ++k) val[3 * i + k] = (float)edge_field(k, cx);
+    }
+    CHECK(kmax >= kmin + 2 && ymax >= ymin + 1, "test setup: cells x %u..%u, y %u..%u", kmin, kmax, ymin, ymax);
+    /* x: a quarter of the points in each band past the first / last column centre, half over
+     * the whole wall; y between the first and last row centres (no y edge) */
+    for (i = 0; i < NPTS; ++i) {
+        double y0 = p.origin[1] + (ymin + 0.5) * h, y1 = p.origin[1] + (ymax + 0.5) * h;
+        double c0 = p.origin[0] + (kmin + 0.5) * h, c1 = p.origin[0] + (kmax + 0.5) * h;
+        double a = i % 4 == 0 ? x0 : i % 4 == 1 ? c1 : x0, b = i % 4 == 0 ? c0 : x1;
+        pts[3 * i] = (float)(a + (b - a) * rnd());
+        pts[3 * i + 1] = (float)(y0 + (y1 - y0) * rnd());
+        pts[3 * i + 2] = 0.3f;
+        nrm[3 * i] = nrm[3 * i + 1] = 0.0f;
+        nrm[3 * i + 2] = 1.0f;
+    }
+    rad__patches_gather(&p, NPTS, pts, nrm, val, out);
+    for (i = 0; i < NPTS; ++i) {
+        double ux = (pts[3 * i] - (double)p.origin[0]) / h - 0.5;
+        int hi = ux > kmax, lo = ux < kmin;
+        for (k = 0; k < 3; ++k) {
+            double want, vn, fl;
+            if (hi) { /* past the last centre: towards 2 v_K - v_(K-1), clamped */
+                double f = ux - kmax;
+                vn = edge_field(k, kmax);
+                want = (1 - f) * vn + f * clamp_near(2 * vn - edge_field(k, kmax - 1), vn);
+            } else if (lo) {
+                double f = ux - (kmin - 1.0);
+                vn = edge_field(k, kmin);
+                want = (1 - f) * clamp_near(2 * vn - edge_field(k, kmin + 1), vn) + f * vn;
+            } else {
+                double i0 = floor(ux), f = ux - i0;
+                vn = 0.0;
+                want = (1 - f) * edge_field(k, i0) + f * edge_field(k, i0 + 1);
+            }
+            err = dmax(err, fabs(out[3 * i + k] - want) / want);
+            if (k == 0) /* the mild ramp is never clamped: it follows the ramp to the edge */
+                err = dmax(err, fabs(out[3 * i] - edge_field(0, ux)) / edge_field(0, ux));
+            if (hi || lo) {
+                fl = fabs(vn - want) / want; /* what holding the last value flat would miss by */
+                flat = dmax(flat, fl);
+                if (out[3 * i + k] < 0.5 * vn * (1 - 1e-6) || out[3 * i + k] > 1.5 * vn * (1 + 1e-6)) ++bad_range;
+            }
+        }
+        nband += hi || lo;
+    }
+    CHECK(nband > NPTS / 3, "test setup: only %d points past the last patch centres", nband);
+    CHECK(flat > 0.02, "test setup: a flat edge would be off by only %g", flat);
+    CHECK(err <= 1e-5, "edge band: max relative error %g against the extrapolated ramp (flat: %g)", err, flat);
+    CHECK(bad_range == 0, "%d values outside 0.5..1.5 of the nearest patch", bad_range);
+    printf("  wall edge: %d of %d points past the last centres, max rel error %.2g (held flat: %.2g)\n", nband,
+           NPTS, err, flat);
+    free(val);
+    rad__patches_free(&s.hooks, &p);
+    scene_free(&s);
+    mesh_free(&M);
+    free(pts);
+    free(nrm);
+    free(out);
+    TEST_END();
+}
+
 static void test_bad_input(void)
 {
     mesh M = {0};
@@ -1197,6 +1294,7 @@ int main(void)
     test_tilted();
     test_target();
     test_gather();
+    test_gather_edge();
     test_leak();
     test_bad_input();
     test_determinism_index();

@@ -11,7 +11,8 @@
  * The render is deferred: a G-buffer pass (world position + triangle id), per-light compute
  * passes for E_direct, then one compute pass that gathers E_indirect from the patch grid with
  * rad_bake_gather's rule (trilinear per normal class over the 8 surrounding cells, patches
- * within half a voxel of their plane, nearest-patch fallbacks) and writes the radiance. */
+ * within half a voxel of their plane, edge extrapolation, nearest-patch fallbacks) and writes
+ * the radiance. */
 #include "gl_ctx.h"
 #include "rad_gl.h"
 
@@ -210,14 +211,35 @@ static const char rad__glf_src_shade_main[] =
     "    if (na == 0.0) continue;\n"
     "    int d = 2 * a + (na < 0.0 ? 1 : 0);\n"
     "    vec3 num = vec3(0.0);\n"
+    "    uint cj[8];\n"
+    "    for (int c = 0; c < 8; ++c) {\n"
+    "      uint j = rad_cell(i0 + ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1), d);\n"
+    "      cj[c] = j != 0u && rad_usable(j - 1u, x, tau) ? j : 0u;\n"
+    "    }\n"
     "    for (int c = 0; c < 8; ++c) {\n"
     "      ivec3 o = ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);\n"
-    "      uint j = rad_cell(i0 + o, d);\n"
-    "      if (j == 0u || !rad_usable(j - 1u, x, tau)) continue;\n"
     "      vec3 wv = mix(1.0 - f, f, vec3(o));\n"
     "      float w = wv.x * wv.y * wv.z;\n"
-    "      num += w * val[j - 1u].rgb;\n"
-    "      den += w;\n"
+    "      if (cj[c] != 0u) { num += w * val[cj[c] - 1u].rgb; den += w; continue; }\n"
+    /* edge extrapolation (rad__edge_value): no patch in either layer along a; from each
+     * in-plane neighbour n with one, 2 v_n - v_f through the patch one cell beyond n,
+     * clamped to [0.5, 1.5] v_n, averaged */
+    "      if (cj[c ^ (1 << a)] != 0u) continue;\n"
+    "      vec3 e = vec3(0.0);\n"
+    "      int m = 0;\n"
+    "      for (int k = 0; k < 3; ++k) {\n"
+    "        int nb = c ^ (1 << k);\n"
+    "        uint jn = cj[nb];\n"
+    "        if (k == a || jn == 0u) continue;\n"
+    "        ivec3 q = i0 + ivec3(nb & 1, (nb >> 1) & 1, (nb >> 2) & 1);\n"
+    "        q[k] += o[k] != 0 ? -1 : 1;\n"
+    "        uint jf = rad_cell(q, d);\n"
+    "        if (jf == 0u || !rad_usable(jf - 1u, x, tau)) continue;\n"
+    "        vec3 vn = val[jn - 1u].rgb;\n"
+    "        e += clamp(2.0 * vn - val[jf - 1u].rgb, min(0.5 * vn, 1.5 * vn), max(0.5 * vn, 1.5 * vn));\n"
+    "        ++m;\n"
+    "      }\n"
+    "      if (m > 0) { num += w * (e / float(m)); den += w; }\n"
     "    }\n"
     "    if (den > 0.0) { acc += na * na * num / den; wsum += na * na; continue; }\n"
     "    uint bi = 0u, ba = 0u;\n"
