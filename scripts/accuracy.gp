@@ -14,12 +14,12 @@ set key top right font ",8"
 set ylabel "relative RMS vs reference (noise removed)"
 set xlabel "patches"
 set title "error vs patch count"
-plot sel("cornell","on","float") using 5:11 w lp pt 7 lc 1 t "Cornell, float S, culling", \
-     sel("cornell","on","bc1") using 5:11 w lp pt 6 lc 1 dt 2 t "Cornell, BC1, culling", \
-     sel("cornell","off","float") using 5:11 w lp pt 5 lc 2 t "Cornell, float S, --no-cull", \
-     sel("cornell","off","bc1") using 5:11 w lp pt 4 lc 2 dt 2 t "Cornell, BC1, --no-cull", \
+plot sel("cornell","on","float") using 5:11 w lp pt 7 lc 1 t "Cornell, float S", \
+     sel("cornell","on","bc1") using 5:11 w lp pt 6 lc 1 dt 2 t "Cornell, BC1", \
+     sel("cornell","off","float") using 5:11 w lp pt 5 lc 2 t "Cornell, float S, --no-cull --no-balance", \
      sel("sibenik","on","float") using 5:11 w lp pt 9 lc 3 t "Sibenik, float S", \
-     sel("sibenik","on","bc1") using 5:11 w lp pt 8 lc 3 dt 2 t "Sibenik, BC1"
+     sel("sibenik","on","bc1") using 5:11 w lp pt 8 lc 3 dt 2 t "Sibenik, BC1", \
+     sel("sibenik","nobal","float") using 5:11 w lp pt 13 lc 4 t "Sibenik, float S, --no-balance"
 set xlabel "relight time (S multiply, CPU backend), ms"
 set title "error vs relight time"
 plot sel("cornell","on","float") using 9:11 w lp pt 7 lc 1 t "Cornell, float S", \

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # accuracy.sh - radiosity vs the path-traced reference as a function of patch count and relight
-# time (docs/accuracy.md, sections 5-7): the Cornell box at 250..4000 patches and Sibenik at 1k..4k,
-# float S and BC1, with and without hidden-surface culling; then the --target-error check.
+# time (docs/accuracy.md, sections 5-7): the Cornell box at 250..4000 patches, Sibenik at 1k..4k,
+# the conference room and Sponza at 1k and 4k (ACC_SCENES="..." picks scenes; the rows of the
+# others in accuracy.tsv are kept), float S and BC1; variants: on = the defaults (hidden-surface culling + row balancing), nobal =
+# --no-balance, off = --no-cull --no-balance (neither fix); then the --target-error check.
 #
 #   bash scripts/accuracy.sh [OUT_DIR]      (default /tmp/rad-accuracy; RAD=path to the CLI)
 #
@@ -20,9 +22,17 @@ SCENES=${RAD_SCENES:-../shared/scenes}
 MEM=${MEM:-6000}
 CORNELL_N=${CORNELL_N:-"250 500 1000 2000 4000"}
 SIBENIK_N=${SIBENIK_N:-"1000 2000 4000"}
+OTHER_N=${OTHER_N:-"1000 4000"}     # conference room and Sponza
+ACC_SCENES=${ACC_SCENES:-"cornell sibenik conference sponza"}
 mkdir -p "$OUT"
 TSV=$OUT/accuracy.tsv
-echo -e "scene\tcull\tformat\ttarget\tpatches\tvoxel\tculled\tbake_s\trelight_ms\tfull_rel_rms\tfull_denoised\tind_rel_rms\tind_denoised\tbias" > "$TSV"
+HEADER="scene\tvariant\tformat\ttarget\tpatches\tvoxel\tculled\tbake_s\trelight_ms\tfull_rel_rms\tfull_denoised\tind_rel_rms\tind_denoised\tbias"
+if [ -s "$TSV" ] && [ "$(head -1 "$TSV")" = "$(echo -e "$HEADER")" ]; then
+    # keep the rows of the scenes not run this time
+    awk -F'\t' -v run=" $ACC_SCENES " 'NR == 1 || index(run, " " $1 " ") == 0' "$TSV" > "$TSV.tmp" && mv "$TSV.tmp" "$TSV"
+else
+    echo -e "$HEADER" > "$TSV"
+fi
 
 jget() { python3 -c "import json,sys; d=json.load(open('$1')); print(d$2)"; }
 
@@ -38,10 +48,11 @@ run_scene() {
             --image "$ref-ind.hdr" --variance "$ref-ind-var.hdr" --json > "$ref-ind.json"
     fi
     for n in $counts; do
-        for cull in $CULLS; do
+        for cull in $VARIANTS; do
             local b=$OUT/$name-$n-$cull
             local flag=""
-            [ $cull = off ] && flag=--no-cull
+            [ $cull = off ] && flag="--no-cull --no-balance"
+            [ $cull = nobal ] && flag=--no-balance
             # bakes are kept (the gather and the renders change without them; delete to redo)
             if [ ! -f "$b.radb" ] || [ ! -s "$b.bake.json" ]; then
                 nice "$RAD" bake "$scene" --patches "$n" -o "$b.radb" --format bc1 --keep-float \
@@ -63,21 +74,36 @@ run_scene() {
     done
 }
 
-REF_SPP=1024
-REF_EXPOSURE=8.6
-CULLS="on off"
-run_scene cornell cornell "" 1 "$CORNELL_N"
+want() { case " $ACC_SCENES " in *" $1 "*) return 0 ;; *) return 1 ;; esac; }
+scene_args() { cat "scenes/lights/$1.txt" "scenes/lights/$1.camera" | grep -v '^#' | tr '\n' ' '; }
+if want cornell; then
+    REF_SPP=1024
+    REF_EXPOSURE=8.6
+    VARIANTS="on nobal off"
+    run_scene cornell cornell "" 1 "$CORNELL_N"
+fi
 SIB=$SCENES/sibenik/sibenik.obj
-if [ -f "$SIB" ]; then
+if want sibenik && [ -f "$SIB" ]; then
     REF_SPP=256
     REF_EXPOSURE=1.2
-    CULLS=${SIBENIK_CULLS:-on}
-    run_scene sibenik "$SIB" "$(cat scenes/lights/sibenik.txt scenes/lights/sibenik.camera | grep -v '^#' | tr '\n' ' ')" 1e30 "$SIBENIK_N"
-else
+    VARIANTS=${SIBENIK_VARIANTS:-on nobal}
+    run_scene sibenik "$SIB" "$(scene_args sibenik)" 1e30 "$SIBENIK_N"
+elif want sibenik; then
     echo "SKIP sibenik: $SIB not found (set RAD_SCENES)"
 fi
+# the other two real scenes: a coarser check (128 spp references, 1k and 4k patches)
+for s in conference sponza; do
+    obj=$SCENES/$s/$s.obj
+    want $s || continue
+    if [ ! -f "$obj" ]; then echo "SKIP $s: $obj not found (set RAD_SCENES)"; continue; fi
+    REF_SPP=128
+    REF_EXPOSURE=$([ $s = conference ] && echo 1.5 || echo 0.6)
+    VARIANTS="on nobal"
+    run_scene $s "$obj" "$(scene_args $s)" 1e30 "$OTHER_N"
+done
 
 # --target-error on the Cornell box: the estimate against the measured error
+if want cornell; then
 TT=$OUT/target.tsv
 echo -e "target\tpatches\tvoxel\testimated\tfull_denoised\tind_denoised\tvs_fine" > "$TT"
 fine=$OUT/cornell-4000-on.radb
@@ -93,6 +119,7 @@ for e in 0.1 0.05 0.03 0.02; do
     "$RAD" compare "$b.hdr" "$OUT/fine.hdr" --mask-above 1 --json > "$b.fine.json"
     echo -e "$e\t$(jget $b.bake.json "['patches']")\t$(jget $b.bake.json "['voxel_size']")\t$(jget $b.bake.json "['target_error']['estimated_error']")\t$(jget $b.cmp.json "['rel_rms_denoised']")\t$(jget $b-ind.cmp.json "['rel_rms_denoised']")\t$(jget $b.fine.json "['rel_rms']")" >> "$TT"
 done
+fi
 
 # the figures of docs/accuracy.md: radiosity / reference / signed difference (4x4 blocks, +-30 %)
 fig() { # name bake lights exposure mask
@@ -100,15 +127,23 @@ fig() { # name bake lights exposure mask
     "$RAD" compare "$OUT/$2-float.hdr" "$OUT/$1-ref-full.hdr" --mask-above "$5" --block 4 --signed --diff-max 0.3 \
         --diff "docs/accuracy_$1_diff.png" > /dev/null
 }
-fig cornell cornell-2000-on "" 8.6 1
-cp "$OUT/cornell-ref-full.png" docs/accuracy_cornell_reference.png
-if [ -f "$SIB" ]; then
-    SL=$(cat scenes/lights/sibenik.txt scenes/lights/sibenik.camera | grep -v '^#' | tr '\n' ' ')
+if want cornell; then
+    fig cornell cornell-2000-on "" 8.6 1
+    cp "$OUT/cornell-ref-full.png" docs/accuracy_cornell_reference.png
+fi
+if want sibenik && [ -f "$SIB" ]; then
+    SL=$(scene_args sibenik)
     fig sibenik sibenik-2000-on "$SL" 1.2 1e30
     # the reference PNG at the same exposure (64 spp is enough for the picture)
     [ -f docs/accuracy_sibenik_reference.png ] || nice "$RAD" reference "$SIB" $SL --spp 64 \
         --image "$OUT/sibenik-ref-64.hdr" --png docs/accuracy_sibenik_reference.png --exposure 1.2 > /dev/null
 fi
+for s in conference sponza; do
+    if want $s && [ -f "$OUT/$s-4000-on.radb" ]; then
+        fig $s $s-4000-on "$(scene_args $s)" "$([ $s = conference ] && echo 1.5 || echo 0.6)" 1e30
+        cp "$OUT/$s-ref-full.png" "docs/accuracy_${s}_reference.png"
+    fi
+done
 
 OUT="$OUT" gnuplot scripts/accuracy.gp 2>/dev/null || echo "gnuplot failed or missing: no plot"
 column -t "$TSV"
