@@ -9,7 +9,7 @@
  *
  * What: each patch's closure c_i (the fraction of cosine-distributed rays from its samples
  * that hit any geometry) is measured with RAD__BALANCE_RAYS rays; its target row sum is
- * t_i = max(r_i, min(c_i - 2 sigma_i, 1, RAD__BALANCE_GAIN r_i)), with r_i the row sum as
+ * t_i = max(r_i, min(c_i - sigma_i, 1, RAD__BALANCE_GAIN r_i)), with r_i the row sum as
  * computed and sigma_i the binomial standard error (so sampling noise does not raise rows
  * that are right, and one badly sampled row cannot take over its neighbours). The symmetric
  * couplings K_ij = A_i F_ij are then scaled as d_i K_ij d_j by symmetric Sinkhorn iterations
@@ -22,7 +22,9 @@
 #include <math.h>
 #include <string.h>
 
-#define RAD__BALANCE_RAYS 128u
+/* RAD__BALANCE_RAYS (internal.h): 512 gives sigma <= 0.022; Sibenik 1004 patches: 13.1 % with
+ * 128 rays and 2 sigma, 12.8 % with 512 and 1 sigma, 12.7 % with 1024 and 0. */
+#define RAD__BALANCE_SIGMAS 1.0
 #define RAD__BALANCE_GAIN 4.0
 #define RAD__BALANCE_TOL 1e-3
 #define RAD__BALANCE_SWEEPS 400u
@@ -203,7 +205,7 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
         double r = c.g[i], cl = c.closure[i], sg, t;
         double a = p->area[i];
         sg = sqrt(cl * (1.0 - cl) / RAD__BALANCE_RAYS);
-        t = cl - 2.0 * sg;
+        t = cl - RAD__BALANCE_SIGMAS * sg;
         if (t > 1.0) t = 1.0;
         if (t > RAD__BALANCE_GAIN * r) t = RAD__BALANCE_GAIN * r;
         if (!(t > r)) t = r; /* never lower a row here (rows above 1: formfactor.c) */

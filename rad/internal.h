@@ -146,6 +146,7 @@ rad_result rad__form_factors(const rad_hooks *hooks, const rad__patches *p,
  * hemisphere that hits the scene (closure rays through vis), by symmetric scaling
  * F_ij <- d_i d_j F_ij, so reciprocity holds. Progress reported as stage "form_factors"
  * between f0 and f1. rays (optional) is incremented by the rays traced. */
+#define RAD__BALANCE_RAYS 512u /* closure rays per patch */
 typedef struct rad__balance_stats {
     double closure_mean;    /* area-weighted mean closure c_i */
     double row_sum_before;  /* area-weighted mean row sum before */

@@ -1314,7 +1314,7 @@ static void test_balance(void)
                    " %u rows raised, %u sweeps, %llu closure rays, reciprocity %.1e\n",
                    pass == 0 ? "closed room, unmodelled cubes" : "open box", n, a.mean, b.mean, b.min, b.max,
                    st.closure_mean, st.rows_raised, st.sweeps, (unsigned long long)(rays1 - rays0), b.recip);
-            CHECK(rays1 - rays0 == (uint64_t)n * 128u, "closure rays %llu", (unsigned long long)(rays1 - rays0));
+            CHECK(rays1 - rays0 == (uint64_t)n * RAD__BALANCE_RAYS, "closure rays %llu", (unsigned long long)(rays1 - rays0));
             CHECK(b.max <= 1.0 + 1e-6, "row sum %g", b.max);
             CHECK(b.recip <= 1e-6, "reciprocity %g", b.recip);
             CHECK(b.diag_ok, "F_ii != 0");
