@@ -94,17 +94,7 @@ static void rad__bal_closure_task(void *vctx, size_t begin, size_t end)
             nn[0] = nf[0];
             nn[1] = nf[1];
             nn[2] = nf[2];
-            /* Frisvad-style basis from the normal (branch on the sign of z). */
-            {
-                double sg = nn[2] >= 0.0 ? 1.0 : -1.0;
-                double a = -1.0 / (sg + nn[2]), b = nn[0] * nn[1] * a;
-                t1[0] = 1.0 + sg * nn[0] * nn[0] * a;
-                t1[1] = sg * b;
-                t1[2] = -sg * nn[0];
-                t2[0] = b;
-                t2[1] = sg + nn[1] * nn[1] * a;
-                t2[2] = -nn[1];
-            }
+            rad__frame(nn, t1, t2);
             u1 = rad__bal_radical2(m) + rot1;
             if (u1 >= 1.0) u1 -= 1.0;
             u2 = ((double)m + 0.5) / RAD__BALANCE_RAYS + rot2;

@@ -100,3 +100,14 @@ int rad__isfinite(double x)
     /* Portable without relying on C99 isfinite's macro edge cases under -ffast-math. */
     return x == x && x <= DBL_MAX && x >= -DBL_MAX;
 }
+
+void rad__frame(const double n[3], double t1[3], double t2[3])
+{
+    double sg = n[2] >= 0.0 ? 1.0 : -1.0, a = -1.0 / (sg + n[2]), b = n[0] * n[1] * a;
+    t1[0] = 1.0 + sg * n[0] * n[0] * a;
+    t1[1] = sg * b;
+    t1[2] = -sg * n[0];
+    t2[0] = b;
+    t2[1] = sg + n[1] * n[1] * a;
+    t2[2] = -n[1];
+}

@@ -21,6 +21,9 @@ int rad__isfinite(double x);
 
 /* ------------------------------------------------------------ small vector math */
 #define RAD__DOT(a, b) ((a)[0] * (b)[0] + (a)[1] * (b)[1] + (a)[2] * (b)[2])
+/* t1, t2: an orthonormal frame around the unit vector n (Duff et al. 2017, branch-free
+ * apart from the sign of n_z). */
+void rad__frame(const double n[3], double t1[3], double t2[3]);
 
 /* ------------------------------------------------------------ BVH (rad/bvh.c) */
 typedef struct rad__bvh rad__bvh;

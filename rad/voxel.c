@@ -806,19 +806,14 @@ static uint32_t rad__hash32(uint32_t x)
 static int rad__point_open(const rad__cull *C, const double x[3], const float *n, uint32_t seed)
 {
     const rad_scene *s = C->scene;
-    double t1[3], t2[3], sgn = n[2] >= 0.0f ? 1.0 : -1.0, a, b;
+    double t1[3], t2[3], nd[3];
     double phi0 = (double)rad__hash32(seed) * (6.283185307179586 / 4294967296.0);
     float o[3], d[3];
     int r, k;
-    /* an orthonormal frame around n (Duff et al. 2017) */
-    a = -1.0 / (sgn + n[2]);
-    b = n[0] * n[1] * a;
-    t1[0] = 1.0 + sgn * n[0] * n[0] * a;
-    t1[1] = sgn * b;
-    t1[2] = -sgn * n[0];
-    t2[0] = b;
-    t2[1] = sgn + n[1] * n[1] * a;
-    t2[2] = -n[1];
+    nd[0] = n[0];
+    nd[1] = n[1];
+    nd[2] = n[2];
+    rad__frame(nd, t1, t2);
     for (k = 0; k < 3; ++k) o[k] = (float)(x[k] + C->eps * n[k]);
     for (r = 0; r < RAD__CULL_RAYS; ++r) {
         float t, hu, hv;

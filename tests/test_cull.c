@@ -46,15 +46,13 @@ static double rnd(void)
 static int open_rays(const rad_scene *s, const double x[3], const float *n, double eps, double delta,
                      int stop_at_first)
 {
-    double t1[3], t2[3], sg = n[2] >= 0.0f ? 1.0 : -1.0, a = -1.0 / (sg + n[2]), b = n[0] * n[1] * a;
+    double t1[3], t2[3], nd[3];
     float o[3], d[3];
     int r, k, open = 0;
-    t1[0] = 1.0 + sg * n[0] * n[0] * a;
-    t1[1] = sg * b;
-    t1[2] = -sg * n[0];
-    t2[0] = b;
-    t2[1] = sg + n[1] * n[1] * a;
-    t2[2] = -n[1];
+    nd[0] = n[0];
+    nd[1] = n[1];
+    nd[2] = n[2];
+    rad__frame(nd, t1, t2);
     for (k = 0; k < 3; ++k) o[k] = (float)(x[k] + eps * n[k]);
     for (r = 0; r < CULL_CHECK_RAYS; ++r) {
         double u1 = rnd(), phi = 6.283185307179586 * rnd(), rr = sqrt(u1), z = sqrt(1.0 - u1);
