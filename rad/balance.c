@@ -13,8 +13,8 @@
  * computed and sigma_i the binomial standard error (so sampling noise does not raise rows
  * that are right, and one badly sampled row cannot take over its neighbours). The symmetric
  * couplings K_ij = A_i F_ij are then scaled as d_i K_ij d_j by symmetric Sinkhorn iterations
- * d_i <- sqrt(d_i t_i / sum_j F_ij d_j) until every row sum is within RAD__BALANCE_TOL of its
- * target: reciprocity A_i F_ij = A_j F_ji still holds, and the light goes where the
+ * d_i <- sqrt(d_i t_i / sum_j F_ij d_j) (over-relaxed) until the row sums are within RAD__BALANCE_TOL of their
+ * targets on average (by area) and within RAD__BALANCE_TOL_MAX each: reciprocity A_i F_ij = A_j F_ji still holds, and the light goes where the
  * patch's unblocked rays already found its neighbours. Rows above 1 are scaled down
  * afterwards as before (rad/formfactor.c). */
 #include "internal.h"
@@ -26,8 +26,16 @@
  * 128 rays and 2 sigma, 12.8 % with 512 and 1 sigma, 12.7 % with 1024 and 0. */
 #define RAD__BALANCE_SIGMAS 1.0
 #define RAD__BALANCE_GAIN 4.0
+/* The light is conserved to the mean; a few slowly converging rows (the iteration is linear,
+ * and at 15 000 patches 400 sweeps did not bring every row to 1e-3) do not need more. */
 #define RAD__BALANCE_TOL 1e-3
+#define RAD__BALANCE_TOL_MAX 1e-2
 #define RAD__BALANCE_SWEEPS 400u
+/* After RAD__BALANCE_PLAIN plain sweeps, over-relaxed ones, d_i <- d_i (t_i / (d_i g_i))^(omega/2):
+ * Sibenik at 4101 patches needs 66 sweeps with omega = 1.8 against 113 with plain sweeps only;
+ * if the mean error ever grows, plain sweeps take over. */
+#define RAD__BALANCE_OMEGA 1.8
+#define RAD__BALANCE_PLAIN 8u
 #define RAD__BALANCE_PI 3.14159265358979323846
 
 typedef struct rad__bal_ctx {
@@ -210,19 +218,30 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
         goto done;
     }
     if (raised) {
+        double worst = 0.0, mean = 0.0, prev = HUGE_VAL, w = RAD__BALANCE_OMEGA, om;
         for (sweep = 0; sweep < RAD__BALANCE_SWEEPS; ++sweep) {
-            double worst = 0.0;
+            double ea = 0.0, aa = 0.0;
+            worst = 0.0;
             if (sweep) rad__parallel_for(hooks, rad__bal_rowsum_task, &c, n);
             for (i = 0; i < n; ++i) {
                 double t = c.target[i], g = c.g[i], e;
                 if (!(t > 0.0) || !(g > 0.0)) continue;
                 e = fabs(c.d[i] * g / t - 1.0);
                 if (e > worst) worst = e;
+                ea += (double)p->area[i] * e;
+                aa += (double)p->area[i];
             }
-            if (worst < RAD__BALANCE_TOL) break;
+            mean = aa > 0.0 ? ea / aa : 0.0;
+            if (mean < RAD__BALANCE_TOL && worst < RAD__BALANCE_TOL_MAX) break;
+            /* plain sweeps first (they do the bulk), then over-relaxed ones for the slow tail;
+             * if the mean error ever grows, plain sweeps to the end */
+            if (mean > prev) w = 0.0;
+            prev = mean;
+            om = (sweep < RAD__BALANCE_PLAIN || w == 0.0) ? 1.0 : w;
             for (i = 0; i < n; ++i) {
                 double t = c.target[i], g = c.g[i];
-                if (t > 0.0 && g > 0.0) c.d[i] = sqrt(c.d[i] * t / g);
+                if (t > 0.0 && g > 0.0)
+                    c.d[i] = om == 1.0 ? sqrt(c.d[i] * t / g) : c.d[i] * pow(t / (c.d[i] * g), 0.5 * om);
             }
             if (progress && (sweep & 15u) == 15u &&
                 progress("form_factors",
@@ -234,8 +253,9 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
         }
         if (sweep == RAD__BALANCE_SWEEPS)
             rad__log(hooks, RAD_LOG_WARN,
-                     "form-factor row balancing stopped after %u sweeps (rows within %.1e)",
-                     sweep, RAD__BALANCE_TOL);
+                     "form-factor row balancing stopped after %u sweeps: rows within %.1e of their "
+                     "targets on average, %.1e at worst",
+                     sweep, mean, worst);
         rad__parallel_for(hooks, rad__bal_apply_task, &c, n);
     }
     for (i = 0; i < n; ++i) sum_t += (double)p->area[i] * c.target[i];
