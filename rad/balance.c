@@ -5,7 +5,7 @@
  * voxel) those rays are blocked by the patch's own clutter and its neighbours', and the light
  * that really lands on the blockers is dropped (F_ii = 0, and the blocker is not the patch
  * the ray aimed at). Rows then sum to much less than the fraction of the hemisphere that
- * really hits the scene (Sibenik: 0.47 against 0.66), and every bounce loses that light.
+ * really hits the scene (Sibenik: 0.47 against 0.65), and every bounce loses that light.
  *
  * What: each patch's closure c_i (the fraction of cosine-distributed rays from its samples
  * that hit any geometry) is measured with RAD__BALANCE_RAYS rays; its target row sum is
@@ -13,9 +13,10 @@
  * computed and sigma_i the binomial standard error (so sampling noise does not raise rows
  * that are right, and one badly sampled row cannot take over its neighbours). The symmetric
  * couplings K_ij = A_i F_ij are then scaled as d_i K_ij d_j by symmetric Sinkhorn iterations
- * d_i <- sqrt(d_i t_i / sum_j F_ij d_j) (over-relaxed) until the row sums are within RAD__BALANCE_TOL of their
- * targets on average (by area) and within RAD__BALANCE_TOL_MAX each: reciprocity A_i F_ij = A_j F_ji still holds, and the light goes where the
- * patch's unblocked rays already found its neighbours. Rows above 1 are scaled down
+ * d_i <- sqrt(d_i t_i / sum_j F_ij d_j) (over-relaxed) until the row sums are within
+ * RAD__BALANCE_TOL of their targets on average (by area) and RAD__BALANCE_TOL_MAX each:
+ * reciprocity A_i F_ij = A_j F_ji still holds, and the light goes where the patch's unblocked
+ * rays already found its neighbours (no new couplings). Rows above 1 are scaled down
  * afterwards as before (rad/formfactor.c). */
 #include "internal.h"
 
@@ -50,16 +51,6 @@ typedef struct rad__bal_ctx {
     double *g;        /* n: sum_j F_ij d_j */
 } rad__bal_ctx;
 
-static uint32_t rad__bal_hash(uint32_t x)
-{
-    x ^= x >> 16;
-    x *= 0x7feb352du;
-    x ^= x >> 15;
-    x *= 0x846ca68bu;
-    x ^= x >> 16;
-    return x;
-}
-
 static double rad__bal_radical2(uint32_t i)
 {
     i = (i << 16) | (i >> 16);
@@ -81,7 +72,7 @@ static void rad__bal_closure_task(void *vctx, size_t begin, size_t end)
     size_t i;
     for (i = begin; i < end; ++i) {
         uint32_t s0 = p->sample_begin[i], s1 = p->sample_begin[i + 1], s = s0, m, hits = 0;
-        uint32_t h = rad__bal_hash((uint32_t)i * 2654435761u + 0x9e3779b9u);
+        uint32_t h = rad__hash32((uint32_t)i * 2654435761u + 0x9e3779b9u);
         double rot1 = (double)(h & 0xFFFFu) / 65536.0, rot2 = (double)(h >> 16) / 65536.0;
         double area = 0.0, acc, cs;
         for (m = s0; m < s1; ++m) area += p->sample_area[m];

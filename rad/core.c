@@ -111,3 +111,13 @@ void rad__frame(const double n[3], double t1[3], double t2[3])
     t2[1] = sg + n[1] * n[1] * a;
     t2[2] = -n[1];
 }
+
+uint32_t rad__hash32(uint32_t x)
+{
+    x ^= x >> 16;
+    x *= 0x7feb352dU;
+    x ^= x >> 15;
+    x *= 0x846ca68bU;
+    x ^= x >> 16;
+    return x;
+}

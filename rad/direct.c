@@ -26,16 +26,6 @@ typedef struct rad__seg_batch {
     size_t count;
 } rad__seg_batch;
 
-static uint32_t rad__hash(uint32_t x)
-{
-    x ^= x >> 16;
-    x *= 0x7feb352dU;
-    x ^= x >> 15;
-    x *= 0x846ca68bU;
-    x ^= x >> 16;
-    return x;
-}
-
 static void rad__flush(const rad_visibility_callback *vis, rad__seg_batch *b, double acc[3])
 {
     size_t i;
@@ -197,7 +187,7 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                 if (nv < 3) continue;
                 F = fabs(rad__ff_point_polygon(x, nx, poly, (uint32_t)nv));
                 if (!(F > 0.0)) continue;
-                rot = rad__hash(ctx->seed * 0x9e3779b9U ^ rad__hash((uint32_t)i * 2654435761U + t));
+                rot = rad__hash32(ctx->seed * 0x9e3779b9U ^ rad__hash32((uint32_t)i * 2654435761U + t));
                 ru = (rot & 0xffffu) / 65536.0;
                 rv = (rot >> 16) / 65536.0;
                 for (m = 0; m < ctx->samples; ++m) {

@@ -24,6 +24,8 @@ int rad__isfinite(double x);
 /* t1, t2: an orthonormal frame around the unit vector n (Duff et al. 2017, branch-free
  * apart from the sign of n_z). */
 void rad__frame(const double n[3], double t1[3], double t2[3]);
+/* A 32-bit integer hash (lowbias32): decorrelates deterministic per-point ray patterns. */
+uint32_t rad__hash32(uint32_t x);
 
 /* ------------------------------------------------------------ BVH (rad/bvh.c) */
 typedef struct rad__bvh rad__bvh;

@@ -792,15 +792,6 @@ static void rad__cell_coords(const rad__vox *vx, uint64_t key, uint32_t c[3])
     c[2] = (uint32_t)(cell / ((uint64_t)vx->dims[0] * vx->dims[1]));
 }
 
-static uint32_t rad__hash32(uint32_t x)
-{
-    x ^= x >> 16;
-    x *= 0x7feb352dU;
-    x ^= x >> 15;
-    x *= 0x846ca68bU;
-    x ^= x >> 16;
-    return x;
-}
 
 /* 1 when some ray from x reaches open space or a front face (see the comment above). */
 static int rad__point_open(const rad__cull *C, const double x[3], const float *n, uint32_t seed)
