@@ -5,7 +5,7 @@
 # backend, median of 21), and an image per scene and budget. Absent scenes are SKIPped.
 #
 #   bash scripts/scenes.sh [OUT_DIR]    (default /tmp/rad-scenes; RAD = the CLI, default build/rad)
-#   N="1000 4000" selects the budgets (16000 does not fit the 2-core VM: docs/scenes.md);
+#   N="1000 4000" selects the budgets (16000: MEM=12000 and ~30 min per scene, docs/scenes.md);
 #   DOCS=1 also copies the 4000-patch images to docs/scene_<name>.png; SCENE_LIST="sibenik"
 #   runs only the scenes named.
 set -euo pipefail
