@@ -943,21 +943,68 @@ static void test_visibility(void)
 }
 
 /* ------------------------------------------------------------ with the real voxelizer */
+/* Axis-aligned boxes as one scene: box 0 a room (faces inward; its top face only with lid),
+ * the others solid blocks (faces outward). */
+static rad_scene *boxes_scene(uint32_t nb, const double (*lo)[3], const double (*hi)[3], int lid)
+{
+    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    float *P = (float *)malloc(sizeof(float) * 24 * nb);
+    uint32_t *I = (uint32_t *)malloc(sizeof(uint32_t) * 36 * nb);
+    rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    rad_scene_desc sd;
+    rad_scene *sc = NULL;
+    uint32_t nt = 0, b, k, f;
+    if (!P || !I) {
+        free(P);
+        free(I);
+        return NULL;
+    }
+    for (b = 0; b < nb; ++b) {
+        for (k = 0; k < 8; ++k) {
+            P[3 * (8 * b + k) + 0] = (float)((k & 1) ? hi[b][0] : lo[b][0]);
+            P[3 * (8 * b + k) + 1] = (float)((k & 2) ? hi[b][1] : lo[b][1]);
+            P[3 * (8 * b + k) + 2] = (float)((k & 4) ? hi[b][2] : lo[b][2]);
+        }
+        for (f = 0; f < 6; ++f) {
+            /* quad[] winds CCW seen from inside the box (inward normals), as the room needs;
+             * the blocks' faces point outward, so reverse them */
+            uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
+            uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
+            uint32_t *t = I + 3 * nt;
+            if (b == 0 && f == 1 && !lid) continue;
+            if (b) {
+                uint32_t tmp = q1;
+                q1 = q3;
+                q3 = tmp;
+            }
+            t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
+            nt += 2;
+        }
+    }
+    memset(&sd, 0, sizeof sd);
+    sd.positions = P;
+    sd.vertex_count = 8 * nb;
+    sd.indices = I;
+    sd.triangle_count = nt;
+    sd.materials = &mat;
+    sd.material_count = 1;
+    if (rad_scene_create(&sd, &sc) != RAD_OK) sc = NULL;
+    free(P);
+    free(I);
+    return sc;
+}
+
 /* The box [0,1]^3 seen from inside (12 triangles), optionally with a solid block inside. */
 static void test_voxelized(void)
 {
-    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
+    static const double lo[2][3] = {{0, 0, 0}, {0.3, 0.3, 0.0}}, hi[2][3] = {{1, 1, 1}, {0.6, 0.6, 0.5}};
     int pass;
     for (pass = 0; pass < 2; ++pass) {
-        float P[3 * 16];
-        uint32_t I[3 * 24];
-        rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
-        rad_scene_desc sd;
-        rad_scene *sc = NULL;
+        rad_scene *sc;
         rad__patches p;
         rad__voxelize_desc vd;
         rad__ff_desc fd;
-        uint32_t nt = 0, b, k, f, i, j, n;
+        uint32_t i, j, n;
         float *F;
         uint64_t rays = 0;
         double minsum = 2, maxsum = 0, worst = 0;
@@ -965,43 +1012,14 @@ static void test_voxelized(void)
         uint32_t closed_rows = 0;
         rad_result r;
         TEST_BEGIN(pass ? "ff_voxelized_box_with_block" : "ff_voxelized_closed_box");
-        for (b = 0; b < (uint32_t)(pass ? 2 : 1); ++b) {
-            /* box 0: the room (faces inward); box 1: a block on the floor (faces outward) */
-            double lo = b ? 0.3 : 0.0, hi = b ? 0.6 : 1.0;
-            for (k = 0; k < 8; ++k) {
-                P[3 * (8 * b + k) + 0] = (float)((k & 1) ? hi : lo);
-                P[3 * (8 * b + k) + 1] = (float)((k & 2) ? hi : lo);
-                P[3 * (8 * b + k) + 2] = (float)((k & 4) ? (b ? 0.5 : hi) : (b ? 0.0 : lo));
-            }
-            for (f = 0; f < 6; ++f) {
-                /* quad[] winds CCW seen from inside the box (inward normals), as the room
-                 * needs; the block's faces point outward, so reverse them */
-                uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
-                uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
-                uint32_t *t = I + 3 * nt;
-                if (b == 1) {
-                    uint32_t tmp = q1;
-                    q1 = q3;
-                    q3 = tmp;
-                }
-                t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
-                nt += 2;
-            }
-        }
-        memset(&sd, 0, sizeof sd);
-        sd.positions = P;
-        sd.vertex_count = pass ? 16 : 8;
-        sd.indices = I;
-        sd.triangle_count = nt;
-        sd.materials = &mat;
-        sd.material_count = 1;
+        /* box 0: the room (faces inward); box 1: a block on the floor (faces outward) */
+        sc = boxes_scene(pass ? 2u : 1u, lo, hi, 1);
         memset(&vd, 0, sizeof vd);
         vd.target_patches = 600;
         vd.samples_per_patch = 16;
         memset(&p, 0, sizeof p);
-        r = rad_scene_create(&sd, &sc);
-        CHECK_RESULT(r, RAD_OK);
-        if (r == RAD_OK) r = rad__voxelize(sc, &vd, &p);
+        CHECK(sc != NULL, "scene");
+        r = sc ? rad__voxelize(sc, &vd, &p) : RAD_ERROR_INVALID_ARGUMENT;
         CHECK_RESULT(r, RAD_OK);
         if (r != RAD_OK) {
             if (sc) rad_scene_destroy(sc);
@@ -1185,13 +1203,9 @@ static void test_hooks(void)
 /* A room [0,1]^3 (faces inward; lid optional) and, optionally, 27 small cubes (faces outward). */
 static rad_scene *bal_scene(int lid, int clutter)
 {
-    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
-    float P[3 * 8 * 28];
-    uint32_t I[3 * 12 * 28];
-    rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
-    rad_scene_desc sd;
-    rad_scene *sc = NULL;
-    uint32_t nb = clutter ? 28 : 1, nt = 0, b, k, f;
+    double lo[28][3], hi[28][3];
+    uint32_t nb = clutter ? 28 : 1, b;
+    int k;
     for (b = 0; b < nb; ++b) {
         double c[3] = {0.5, 0.5, 0.5}, e = 0.5;
         if (b) {
@@ -1200,34 +1214,12 @@ static rad_scene *bal_scene(int lid, int clutter)
             c[2] = 0.25 * (1 + (b - 1) / 9);
             e = 0.045;
         }
-        for (k = 0; k < 8; ++k) {
-            P[3 * (8 * b + k) + 0] = (float)(c[0] + ((k & 1) ? e : -e));
-            P[3 * (8 * b + k) + 1] = (float)(c[1] + ((k & 2) ? e : -e));
-            P[3 * (8 * b + k) + 2] = (float)(c[2] + ((k & 4) ? e : -e));
-        }
-        for (f = 0; f < 6; ++f) {
-            uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
-            uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
-            uint32_t *t = I + 3 * nt;
-            if (b == 0 && f == 1 && !lid) continue;
-            if (b) { /* the cubes face outward */
-                uint32_t tmp = q1;
-                q1 = q3;
-                q3 = tmp;
-            }
-            t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
-            nt += 2;
+        for (k = 0; k < 3; ++k) {
+            lo[b][k] = c[k] - e;
+            hi[b][k] = c[k] + e;
         }
     }
-    memset(&sd, 0, sizeof sd);
-    sd.positions = P;
-    sd.vertex_count = 8 * nb;
-    sd.indices = I;
-    sd.triangle_count = nt;
-    sd.materials = &mat;
-    sd.material_count = 1;
-    if (rad_scene_create(&sd, &sc) != RAD_OK) return NULL;
-    return sc;
+    return boxes_scene(nb, (const double (*)[3])lo, (const double (*)[3])hi, lid);
 }
 
 typedef struct bal_rows {
