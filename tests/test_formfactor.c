@@ -1091,6 +1091,34 @@ static int prog_fn(const char *stage, double f, void *user)
     return ps->cancel_at >= 0 && ps->calls > ps->cancel_at;
 }
 
+/* Fails each allocation of rad__form_factors in turn (the k-th of up to 64) until a run
+ * succeeds; returns the number of failure points, *k_out the run that succeeded (64: none),
+ * and flags a leak or a code other than RAD_ERROR_OUT_OF_MEMORY. */
+static long ff_fail_each_alloc(const rad__patches *p, const rad__ff_desc *d, float *F, int *leaks,
+                               int *wrong, long *k_out)
+{
+    rad_hooks h;
+    count_alloc ca;
+    long k, failures = 0;
+    *leaks = *wrong = 0;
+    memset(&h, 0, sizeof h);
+    h.allocator.alloc = ca_alloc;
+    h.allocator.free = ca_free;
+    h.allocator.user = &ca;
+    for (k = 0; k < 64; ++k) {
+        rad_result r;
+        ca.allocs = ca.frees = 0;
+        ca.fail_at = k;
+        r = rad__form_factors(&h, p, d, F);
+        if (ca.allocs != ca.frees) *leaks = 1;
+        if (r == RAD_OK) break;
+        if (r != RAD_ERROR_OUT_OF_MEMORY) *wrong = 1;
+        failures++;
+    }
+    *k_out = k;
+    return failures;
+}
+
 static void test_hooks(void)
 {
     builder b;
@@ -1145,27 +1173,12 @@ static void test_hooks(void)
 
     TEST_BEGIN("ff_out_of_memory");
     {
-        rad_hooks h;
-        count_alloc ca;
         rad__ff_desc d;
         float *F = (float *)malloc(sizeof(float) * b.p.n * b.p.n);
-        long k, failures = 0;
-        int leaks = 0, wrong = 0;
-        memset(&h, 0, sizeof h);
+        long k, failures;
+        int leaks, wrong;
         memset(&d, 0, sizeof d);
-        h.allocator.alloc = ca_alloc;
-        h.allocator.free = ca_free;
-        h.allocator.user = &ca;
-        for (k = 0; k < 64; ++k) {
-            rad_result r;
-            ca.allocs = ca.frees = 0;
-            ca.fail_at = k;
-            r = rad__form_factors(&h, &b.p, &d, F);
-            if (ca.allocs != ca.frees) leaks = 1;
-            if (r == RAD_OK) break;
-            if (r != RAD_ERROR_OUT_OF_MEMORY) wrong = 1;
-            failures++;
-        }
+        failures = ff_fail_each_alloc(&b.p, &d, F, &leaks, &wrong, &k);
         CHECK(!leaks, "leak on an error path");
         CHECK(!wrong, "wrong error code");
         CHECK(failures >= 5 && k < 64, "failures %ld", failures);
@@ -1344,11 +1357,9 @@ static void test_balance(void)
         if (room && vis_scene && rad__voxelize(room, &vd, &p) == RAD_OK) {
             rad__ff_desc d;
             prog_state ps = {0, -1, 0, 0.0};
-            rad_hooks h;
-            count_alloc ca;
             float *F = (float *)malloc(sizeof(float) * p.n * p.n);
-            long k, failures = 0, base;
-            int leaks = 0, wrong = 0;
+            long k, failures, base;
+            int leaks, wrong;
             memset(&d, 0, sizeof d);
             d.visibility.occluded = rad__bvh_segments_occluded;
             d.visibility.user = vis_scene->bvh;
@@ -1366,20 +1377,7 @@ static void test_balance(void)
             ps.last = 0;
             CHECK_RESULT(rad__form_factors(NULL, &p, &d, F), RAD_ERROR_CANCELLED);
             d.progress = NULL;
-            memset(&h, 0, sizeof h);
-            h.allocator.alloc = ca_alloc;
-            h.allocator.free = ca_free;
-            h.allocator.user = &ca;
-            for (k = 0; k < 64; ++k) {
-                rad_result r;
-                ca.allocs = ca.frees = 0;
-                ca.fail_at = k;
-                r = rad__form_factors(&h, &p, &d, F);
-                if (ca.allocs != ca.frees) leaks = 1;
-                if (r == RAD_OK) break;
-                if (r != RAD_ERROR_OUT_OF_MEMORY) wrong = 1;
-                failures++;
-            }
+            failures = ff_fail_each_alloc(&p, &d, F, &leaks, &wrong, &k);
             CHECK(!leaks && !wrong && k < 64, "leaks %d wrong %d k %ld", leaks, wrong, k);
             printf("  %ld allocation failure points with balancing, all freed\n", failures);
             free(F);
