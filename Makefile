@@ -4,11 +4,17 @@
 #   make demo       install missing Debian packages, build, bake + relight the Cornell box
 #   make test       install missing Debian packages, build, run every test
 #   make test SAN=1 the same with AddressSanitizer + UndefinedBehaviorSanitizer
+#   make install    PREFIX=/usr/local (DESTDIR=...): rad.h, librad.a, librad.so, rad.pc
+#   make clean      removes $(BUILD) (build/ by default)
 #
 # Optional dependencies are detected with pkg-config (or a header check) and can be forced:
 #   HAVE_EMBREE=0|1  HAVE_BLAS=0|1  HAVE_STB=0|1
 #   HAVE_GL=0|1 (OSMesa/EGL)  HAVE_VK=0|1 (Vulkan + glslangValidator)  HAVE_CL=0|1 (OpenCL ICD)
 #   or the whole list at once: BACKENDS="cpu gl vk cl"
+
+# Plain `make` builds everything: the backend.mk and fuzz.mk includes below define rules of
+# their own, so the default goal is fixed here rather than left to the first rule.
+.DEFAULT_GOAL := all
 
 CC ?= cc
 SAN ?= 0
@@ -35,8 +41,11 @@ BLAS_CFLAGS := $(shell pkg-config --cflags openblas lapacke 2>/dev/null)
 BLAS_LIBS := $(shell pkg-config --libs lapacke openblas 2>/dev/null)
 
 WARN := -Wall -Wextra -Werror
-CORE_CFLAGS := -std=c99 $(WARN) -pedantic $(OPT) -g $(SANFLAGS) -Irad
-TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools
+# Header dependencies: every object (and test program) gets a .d file of the headers it read.
+DEPFLAGS := -MMD -MP
+# -fPIC: the same objects make librad.a and librad.so (`make install`).
+CORE_CFLAGS := -std=c99 $(WARN) -pedantic $(OPT) -g -fPIC $(SANFLAGS) $(DEPFLAGS) -Irad
+TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) $(DEPFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools
 LDFLAGS += $(SANFLAGS)
 LDLIBS := -lm -lpthread
 
@@ -86,13 +95,13 @@ TOOLLIB := $(BUILD)/libradtools.a
 # Objects depend on the configuration: after `make deps` installs Embree or a GPU package
 # (or after HAVE_x=0), everything is rebuilt rather than linked from stale objects.
 CONFIG_STAMP := $(BUILD)/config.flags
-CONFIG_LINE := $(CC) SAN=$(SAN) $(OPT) $(strip $(BACKENDS)) E$(HAVE_EMBREE) B$(HAVE_BLAS) S$(HAVE_STB)
+CONFIG_LINE := $(CC) SAN=$(SAN) $(strip $(BACKENDS)) E$(HAVE_EMBREE) B$(HAVE_BLAS) S$(HAVE_STB) $(CORE_CFLAGS) $(TOOL_CFLAGS)
 ifeq ($(filter clean deps,$(MAKECMDGOALS)),)
 $(shell mkdir -p $(BUILD) && { test "`cat $(CONFIG_STAMP) 2>/dev/null`" = "$(CONFIG_LINE)" || echo "$(CONFIG_LINE)" > $(CONFIG_STAMP); })
 endif
 CLI := $(BUILD)/rad
 
-.PHONY: all build-all deps demo test test-run bench clean config valgrind
+.PHONY: all build-all deps demo test test-run bench clean config valgrind install shared
 all: build-all
 
 build-all: config $(LIB) $(CLI) $(TEST_BIN)
@@ -126,7 +135,39 @@ valgrind: deps
 	    --error-exitcode=3 $(CLI) demo --patches 300 --spp 1 --out $(BUILD)/valgrind --quiet
 
 clean:
-	rm -rf build
+	rm -rf $(BUILD)
+
+# ---------------------------------------------------------------- install
+#   make install [PREFIX=/usr/local] [DESTDIR=]   headers, librad.a, librad.so, rad.pc, the CLI
+PREFIX ?= /usr/local
+LIBDIR ?= $(PREFIX)/lib
+INCLUDEDIR ?= $(PREFIX)/include
+RAD_VERSION := $(shell sed -n 's/^\#define RAD_VERSION_\(MAJOR\|MINOR\|PATCH\) \([0-9]*\).*/\2/p' rad/rad.h | paste -sd.)
+RAD_SOMAJOR := $(firstword $(subst ., ,$(RAD_VERSION)))
+SHLIB := $(BUILD)/librad.so.$(RAD_VERSION)
+INSTALL_HEADERS := rad/rad.h $(if $(filter gl,$(BACKENDS)),backends/gl/rad_gl.h)
+
+shared: $(SHLIB)
+
+$(SHLIB): $(CORE_OBJ) $(BACKEND_OBJ) $(EXT_OBJ)
+	$(CC) -shared -Wl,-soname,librad.so.$(RAD_SOMAJOR) $(LDFLAGS) $^ $(LDLIBS) -o $@
+
+$(BUILD)/rad.pc: $(CONFIG_STAMP) rad/rad.h
+	@mkdir -p $(dir $@)
+	@printf '%s\n' 'prefix=$(PREFIX)' 'libdir=$(LIBDIR)' 'includedir=$(INCLUDEDIR)' '' \
+	    'Name: rad' 'Description: real-time radiosity with a precomputed, compressed transfer matrix' \
+	    'Version: $(RAD_VERSION)' 'Cflags: -I$${includedir}' 'Libs: -L$${libdir} -lrad' \
+	    'Libs.private: $(strip $(LDLIBS))' > $@
+
+install: $(LIB) $(SHLIB) $(CLI) $(BUILD)/rad.pc
+	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(PREFIX)/bin
+	install -m 644 $(INSTALL_HEADERS) $(DESTDIR)$(INCLUDEDIR)/
+	install -m 644 $(LIB) $(DESTDIR)$(LIBDIR)/
+	install -m 755 $(SHLIB) $(DESTDIR)$(LIBDIR)/
+	ln -sf librad.so.$(RAD_VERSION) $(DESTDIR)$(LIBDIR)/librad.so.$(RAD_SOMAJOR)
+	ln -sf librad.so.$(RAD_SOMAJOR) $(DESTDIR)$(LIBDIR)/librad.so
+	install -m 644 $(BUILD)/rad.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 
 # ---------------------------------------------------------------- rules
 $(BUILD)/obj/rad/%.o: rad/%.c rad/rad.h rad/internal.h $(CONFIG_STAMP)
@@ -146,12 +187,12 @@ $(BUILD)/obj/backends/cpu/cpu_avx2.o: backends/cpu/cpu_avx2.c backends/cpu/cpu_k
 # Embree's headers are not -pedantic clean; the extension is C99 otherwise.
 $(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -Irad $(DEFS) -c $< -o $@
+	$(CC) -std=c99 $(WARN) $(OPT) -g -fPIC $(SANFLAGS) $(DEPFLAGS) -Irad $(DEFS) -c $< -o $@
 
 # stb_image_write is third-party: compiled on its own, warnings off.
 $(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEFS) -w -c $< -o $@
+	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEPFLAGS) $(DEFS) -w -c $< -o $@
 
 $(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
@@ -194,6 +235,9 @@ $(BUILD)/tests/test_%.sh: test_%.sh
 	@mkdir -p $(dir $@)
 	cp $< $@
 	chmod +x $@
+
+# The headers each object read (from -MMD): touching rad/bc1.h rebuilds what includes it.
+-include $(shell find $(BUILD)/obj $(BUILD)/tests -name '*.d' 2>/dev/null)
 
 # ---------------------------------------------------------------- fuzzing (clang libFuzzer)
 #   make fuzz FUZZ_SECONDS=N   (tests/fuzz/fuzz.mk; make fuzz-quick is the CI variant)
