@@ -137,12 +137,6 @@ $(BUILD)/obj/backends/%.o: backends/%.c rad/rad.h rad/internal.h $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(CORE_CFLAGS) -Ibackends -I$(BUILD)/gen $(BACKEND_CFLAGS_$(firstword $(subst /, ,$*))) $(DEFS) -c $< -o $@
 
-# The AVX2 kernel is built for AVX2 + FMA and only called when the CPU has them.
-SIMD_FLAGS ?= $(shell echo | $(CC) -mavx2 -mfma -E - >/dev/null 2>&1 && echo -mavx2 -mfma)
-$(BUILD)/obj/backends/cpu/cpu_avx2.o: backends/cpu/cpu_avx2.c backends/cpu/cpu_kernels.h $(CONFIG_STAMP)
-	@mkdir -p $(dir $@)
-	$(CC) $(CORE_CFLAGS) $(SIMD_FLAGS) -Ibackends $(DEFS) -c $< -o $@
-
 # Embree's headers are not -pedantic clean; the extension is C99 otherwise.
 $(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)

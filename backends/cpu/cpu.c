@@ -8,6 +8,7 @@
 #include "cpu_kernels.h"
 #include "internal.h"
 
+#include <stdio.h>
 #include <string.h>
 
 #define RAD__CPU_BLOCK 512
@@ -31,7 +32,8 @@ typedef struct rad__cpu {
     float table[3][256]; /* 8-bit decoded level -> linear value, per channel */
     float *xp[3];        /* permuted, padded input */
     float *yp;           /* permuted output, 3 * n4 interleaved */
-    int use_avx2;        /* AVX2 + FMA kernel (compiled in and supported by this CPU) */
+    int use_avx2;        /* the SIMD kernels (compiled in and supported by this CPU) */
+    const char *simd;    /* their name, or NULL */
     float *m[3];      /* RGB planes, or m[0] = F */
     float *rho;       /* 3n (naive) */
     float *x[3];      /* planar input */
@@ -266,23 +268,13 @@ static void rad__cpu_bc1_rows(void *vc, size_t begin, size_t end)
     }
 }
 
-/* Run-time CPU check for the AVX2 kernel (GCC/clang builtin; elsewhere the portable path). */
-static int rad__cpu_has_avx2(void)
-{
-#if (defined(__GNUC__) || defined(__clang__)) && (defined(__x86_64__) || defined(__i386__))
-    __builtin_cpu_init();
-    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
-#else
-    return 0;
-#endif
-}
-
 static rad_result rad__cpu_create(const rad_device_desc *desc, void **impl)
 {
     rad__cpu *c = (rad__cpu *)rad__calloc(&desc->hooks, 1, sizeof *c);
     if (!c) return RAD_ERROR_OUT_OF_MEMORY;
     c->hooks = desc->hooks;
-    c->use_avx2 = !(desc->flags & RAD_DEVICE_PORTABLE) && rad__cpu_avx2_compiled() && rad__cpu_has_avx2();
+    c->simd = desc->flags & RAD_DEVICE_PORTABLE ? NULL : rad__cpu_simd();
+    c->use_avx2 = c->simd != NULL;
     *impl = c;
     return RAD_OK;
 }
@@ -456,7 +448,8 @@ static void rad__cpu_get_info(void *impl, rad_device_info *info)
     const rad__cpu *c = (const rad__cpu *)impl;
     size_t bytes = 0;
     int k;
-    strcpy(info->name, c->use_avx2 ? "cpu (AVX2+FMA kernels)" : "cpu (portable C)");
+    if (c->simd) snprintf(info->name, sizeof info->name, "cpu (%s kernels)", c->simd);
+    else strcpy(info->name, "cpu (portable C)");
     if (c->kind == RAD_MATRIX_BC1) {
         bytes = c->block_bytes + c->outlier_count * sizeof(rad_outlier);
         if (c->tile_row_start) bytes += 4 * ((size_t)rad__tiles_side(c->n4, c->tile_size) + 1 + c->tile_count);

@@ -1,6 +1,8 @@
 /* cpu_avx2.c - the BC1 block-row kernels with AVX2 + FMA (and AVX-512 where the processor has
- * it), compiled with -mavx2 -mfma and called only when the processor has both (checked at run
- * time in cpu.c; AVX-512 is checked here, per call).
+ * it). The file needs no compiler flags: with gcc and clang each kernel is built for its
+ * instruction set by a function target attribute, with MSVC (x64) the intrinsics need nothing;
+ * the processor's support is checked at run time (rad__cpu_simd), so one binary runs anywhere.
+ * Other compilers and processors get stubs, and cpu.c the portable loop.
  *
  * What costs time is the palette, not the multiply-adds: 12 table look-ups per block (4 entries
  * x 3 channels) against 48 multiply-adds that take 6 FMAs. The old kernel built each palette
@@ -29,27 +31,47 @@
  * next, so the flushes stay one per RAD__BC1_RUN blocks (tests/test_sparse.c: = dense to 1e-6). */
 #include "cpu_kernels.h"
 
-#if defined(__AVX2__) && defined(__FMA__)
+/* gcc >= 5 and clang >= 4 compile intrinsics inside target-attributed functions without -m
+ * flags; AVX-512 needs gcc 7 / clang 6. RAD_CPU_NO_SIMD=1 leaves every kernel out. */
+#if (defined(__x86_64__) || defined(__i386__)) && !defined(RAD_CPU_NO_SIMD) && \
+    ((defined(__clang__) && __clang_major__ >= 4) || (defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 5))
+#define RAD__CPU_AVX2 1
+#define RAD__AVX2_TARGET __attribute__((target("avx2,fma")))
+#if ((defined(__clang__) && __clang_major__ >= 6) || (!defined(__clang__) && __GNUC__ >= 7)) && !defined(RAD_CPU_NO_AVX512)
+#define RAD__CPU_AVX512 1
+#endif
+#elif defined(_MSC_VER) && defined(_M_X64) && !defined(__clang__) && !defined(RAD_CPU_NO_SIMD)
+#define RAD__CPU_AVX2 1
+#define RAD__AVX2_TARGET
+#include <intrin.h>
+#endif
+
+#ifdef RAD__CPU_AVX2
 #include <immintrin.h>
 #include <math.h>
 #include <string.h>
 
 #define RAD__BC1_RUN 64 /* blocks per float partial sum (a multiple of 4) */
 
-/* AVX-512 through a function attribute (the file is built for AVX2 only) where the compiler
- * supports it; chosen per call by the processor's features. */
-#if ((defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 7) || (defined(__clang__) && __clang_major__ >= 6)) && \
-    !defined(RAD_CPU_NO_AVX512)
-#define RAD__CPU_AVX512 1
-#endif
-
-int rad__cpu_avx2_compiled(void)
+/* AVX2 + FMA, and the operating system saves the YMM registers. */
+static int rad__cpu_has_avx2(void)
 {
-    return 1;
+#ifdef _MSC_VER
+    int r[4], need = (1 << 12) | (1 << 27) | (1 << 28); /* FMA, OSXSAVE, AVX in cpuid(1).ecx */
+    __cpuid(r, 0);
+    if (r[0] < 7) return 0;
+    __cpuid(r, 1);
+    if ((r[2] & need) != need || (_xgetbv(0) & 6) != 6) return 0;
+    __cpuidex(r, 7, 0);
+    return (r[1] >> 5) & 1; /* AVX2 in cpuid(7).ebx */
+#else
+    __builtin_cpu_init(); /* its checks include the OS's XSAVE support */
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#endif
 }
 
 /* One block the scalar way (row tails that do not fill a pair or quad). */
-static void rad__cpu_bc1_block_scalar(const rad__cpu_bc1_view *v, const uint8_t *blk, size_t bx, double acc[4][3])
+RAD__AVX2_TARGET static void rad__cpu_bc1_block_scalar(const rad__cpu_bc1_view *v, const uint8_t *blk, size_t bx, double acc[4][3])
 {
     uint8_t pal[4][3];
     uint32_t sel = rad__cpu_bc1_palette(blk, pal);
@@ -64,7 +86,7 @@ static void rad__cpu_bc1_block_scalar(const rad__cpu_bc1_view *v, const uint8_t 
     }
 }
 
-static void rad__cpu_bc1_store(const rad__cpu_bc1_view *v, size_t by, double acc[4][3])
+RAD__AVX2_TARGET static void rad__cpu_bc1_store(const rad__cpu_bc1_view *v, size_t by, double acc[4][3])
 {
     int r, k;
     for (r = 0; r < 4; ++r)
@@ -76,7 +98,7 @@ static void rad__cpu_bc1_store(const rad__cpu_bc1_view *v, size_t by, double acc
 #define RAD__LEVELS256(e, w) _mm256_srli_epi32(_mm256_add_epi32(_mm256_madd_epi16((e), (w)), _mm256_set1_epi32(128)), 8)
 
 /* Row sums of one channel: lanes 0-3 / 4-7 of a01 are rows 0 / 1, of a23 rows 2 / 3. */
-static void rad__cpu_bc1_reduce256(__m256 a01, __m256 a23, double acc[4][3], int c)
+RAD__AVX2_TARGET static void rad__cpu_bc1_reduce256(__m256 a01, __m256 a23, double acc[4][3], int c)
 {
     float l[8], h[8];
     _mm256_storeu_ps(l, a01);
@@ -87,7 +109,7 @@ static void rad__cpu_bc1_reduce256(__m256 a01, __m256 a23, double acc[4][3], int
     acc[3][c] += (double)((h[4] + h[5]) + (h[6] + h[7]));
 }
 
-static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, size_t begin, size_t end)
+RAD__AVX2_TARGET static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, size_t begin, size_t end)
 {
     const __m256i shlo = _mm256_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14);
     const __m256i shhi = _mm256_setr_epi32(16, 18, 20, 22, 24, 26, 28, 30);
@@ -354,6 +376,15 @@ static int rad__cpu_has_avx512(void)
 }
 #endif
 
+const char *rad__cpu_simd(void)
+{
+    if (!rad__cpu_has_avx2()) return NULL;
+#ifdef RAD__CPU_AVX512
+    if (rad__cpu_has_avx512()) return "AVX-512";
+#endif
+    return "AVX2+FMA";
+}
+
 void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end)
 {
 #ifdef RAD__CPU_AVX512
@@ -365,9 +396,9 @@ void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end
     rad__cpu_bc1_rows_256(v, begin, end);
 }
 #else
-int rad__cpu_avx2_compiled(void)
+const char *rad__cpu_simd(void)
 {
-    return 0;
+    return NULL;
 }
 
 void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end)

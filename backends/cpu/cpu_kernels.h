@@ -46,7 +46,9 @@ static inline const uint8_t *rad__cpu_bc1_run(const rad__cpu_bc1_view *v, size_t
 /* Integer palette of one block, nearest-rounded (RAD_BC1_DECODE_INTEL); returns selectors. */
 uint32_t rad__cpu_bc1_palette(const uint8_t *blk, uint8_t pal[4][3]);
 
-int rad__cpu_avx2_compiled(void);
+/* The SIMD kernels this build and this processor run ("AVX-512", "AVX2+FMA"), NULL for none. */
+const char *rad__cpu_simd(void);
+/* Block rows [begin, end) with the best of them (only when rad__cpu_simd() is not NULL). */
 void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end);
 
 #endif
