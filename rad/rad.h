@@ -406,6 +406,15 @@ rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *de
 rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out);
 
+/* ------------------------------------------------------------ camera */
+/* A pinhole camera, for the renders of the tools (tools/render.h) and of the GL frame API
+ * (backends/gl/rad_gl.h). */
+typedef struct rad_camera {
+    float eye[3], target[3];
+    float up[3];   /* need not be unit, nor orthogonal to target - eye; not parallel to it */
+    float fov_deg; /* vertical field of view in degrees, in (0, 180) */
+} rad_camera;
+
 /* ------------------------------------------------------------ files (.radb) */
 /* Writes to a temporary file then renames: no partial file, the old file stays on failure. */
 rad_result rad_bake_save(const rad_bake *bake, const char *path);

@@ -1009,10 +1009,7 @@ static int cmd_relight(int argc, char **argv)
             gd.direct = &dd;
             gd.patch_indirect = patch_light;
             gd.include_direct = !indirect_only;
-            memcpy(gd.camera.eye, cam.eye, sizeof cam.eye);
-            memcpy(gd.camera.target, cam.target, sizeof cam.target);
-            memcpy(gd.camera.up, cam.up, sizeof cam.up);
-            gd.camera.fov_deg = cam.fov_deg;
+            gd.camera = cam;
             gd.width = width;
             gd.height = height;
             rgb = calloc((size_t)width * height * 3, sizeof(float));

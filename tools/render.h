@@ -4,11 +4,6 @@
 #define RAD_TOOLS_RENDER_H
 #include "rad.h"
 
-typedef struct rad_camera {
-    float eye[3], target[3], up[3];
-    float fov_deg; /* vertical field of view */
-} rad_camera;
-
 typedef struct rad_render_desc {
     const rad_bake *bake;
     const rad_direct_desc *direct;   /* lights; emitters unless skip_emitters */

@@ -41,17 +41,12 @@ rad_result rad_gl_direct(rad_device *device, const rad_bake *bake, const rad_dir
  * texture limit). */
 rad_result rad_gl_set_shadow_size(rad_device *device, uint32_t size);
 
-typedef struct rad_gl_camera {
-    float eye[3], target[3], up[3];
-    float fov_deg; /* vertical field of view */
-} rad_gl_camera;
-
 typedef struct rad_gl_render_desc {
     const rad_bake *bake;
     const rad_direct_desc *direct;  /* lights, or NULL */
     const float *patch_indirect;    /* 3n indirect irradiance per patch, or NULL */
     int include_direct;             /* 0: indirect only (for comparisons) */
-    rad_gl_camera camera;
+    rad_camera camera;              /* rad.h */
     int width, height;
 } rad_gl_render_desc;
 

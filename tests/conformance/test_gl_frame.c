@@ -116,10 +116,7 @@ static void run(rad_device *dev, const rad_bake *bake)
             gd.direct = &dd;
             gd.patch_indirect = ind;
             gd.include_direct = mode;
-            memcpy(gd.camera.eye, cam.eye, sizeof cam.eye);
-            memcpy(gd.camera.target, cam.target, sizeof cam.target);
-            memcpy(gd.camera.up, cam.up, sizeof cam.up);
-            gd.camera.fov_deg = cam.fov_deg;
+            gd.camera = cam;
             gd.width = w;
             gd.height = h;
             CHECK_RESULT(rad_gl_render(dev, &gd, a), RAD_OK);
