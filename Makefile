@@ -8,6 +8,7 @@
 # Optional dependencies are detected with pkg-config (or a header check) and can be forced:
 #   HAVE_EMBREE=0|1  HAVE_BLAS=0|1  HAVE_STB=0|1
 #   HAVE_GL=0|1 (OSMesa/EGL)  HAVE_VK=0|1 (Vulkan + glslangValidator)  HAVE_CL=0|1 (OpenCL ICD)
+#   (each backend's HAVE_<NAME> is detected in its backends/<name>/backend.mk)
 #   or the whole list at once: BACKENDS="cpu gl vk cl"
 
 CC ?= cc
@@ -25,10 +26,16 @@ endif
 HAVE_EMBREE ?= $(shell (pkg-config --exists embree3 2>/dev/null || test -f /usr/include/embree3/rtcore.h) && echo 1 || echo 0)
 HAVE_BLAS ?= $(shell pkg-config --exists openblas lapacke 2>/dev/null && echo 1 || echo 0)
 HAVE_STB ?= $(shell test -f /usr/include/stb/stb_image_write.h && echo 1 || echo 0)
-HAVE_GL ?= $(shell pkg-config --exists osmesa 2>/dev/null && test -f /usr/include/GL/glcorearb.h && echo 1 || echo 0)
-HAVE_VK ?= $(shell pkg-config --exists vulkan 2>/dev/null && command -v glslangValidator >/dev/null 2>&1 && echo 1 || echo 0)
-HAVE_CL ?= $(shell pkg-config --exists OpenCL 2>/dev/null && test -f /usr/include/CL/cl.h && echo 1 || echo 0)
-BACKENDS ?= cpu $(if $(filter 1,$(HAVE_GL)),gl) $(if $(filter 1,$(HAVE_VK)),vk) $(if $(filter 1,$(HAVE_CL)),cl)
+
+# Backends: every backends/<name>/backend.mk sets HAVE_<NAME> (its detection), DEBIAN_PACKAGES_<name>
+# (read by scripts/install-deps.sh), and BACKEND_CFLAGS_<name>, BACKEND_LIBS_<name> and
+# BACKEND_GEN_<name> (generated sources) with their rules; those of the backends in BACKENDS are
+# used. A new backend is a new folder: nothing to add here. The CPU backend comes first.
+BACKEND_ALL := cpu $(filter-out cpu,$(sort $(patsubst backends/%/backend.mk,%,$(wildcard backends/*/backend.mk))))
+include $(foreach b,$(BACKEND_ALL),backends/$(b)/backend.mk)
+.DEFAULT_GOAL := all
+BACKENDS ?= $(foreach b,$(BACKEND_ALL),$(if $(filter 1,$(HAVE_$(shell echo $(b) | tr a-z A-Z))),$(b)))
+BACKENDS := $(strip $(BACKENDS))
 
 EMBREE_LIBS := $(shell pkg-config --libs embree3 2>/dev/null || echo -lembree3)
 BLAS_CFLAGS := $(shell pkg-config --cflags openblas lapacke 2>/dev/null)
@@ -53,18 +60,15 @@ endif
 ifeq ($(HAVE_STB),1)
 DEFS += -DRAD_HAVE_STB=1
 endif
-DEFS += $(foreach b,$(BACKENDS),-DRAD_WITH_$(shell echo $(b) | tr a-z A-Z)=1)
-
-# Each GPU backend brings its own flags, libraries and generated sources in
-# backends/<name>/backend.mk (read only when the backend is in BACKENDS).
-BACKEND_LIBS :=
-BACKEND_GEN :=
-include $(foreach b,$(filter-out cpu,$(BACKENDS)),$(wildcard backends/$(b)/backend.mk))
+# RAD_WITH_<NAME>=1 compiles a backend in; the CPU backend is in by default (RAD_WITH_CPU=0: out).
+DEFS += $(foreach b,$(BACKENDS),-DRAD_WITH_$(shell echo $(b) | tr a-z A-Z)=1) $(if $(filter cpu,$(BACKENDS)),,-DRAD_WITH_CPU=0)
+BACKEND_LIBS := $(foreach b,$(BACKENDS),$(BACKEND_LIBS_$(b)))
+BACKEND_GEN := $(foreach b,$(BACKENDS),$(BACKEND_GEN_$(b)))
 LDLIBS += $(BACKEND_LIBS)
 
 # ---------------------------------------------------------------- sources
 CORE_SRC := $(wildcard rad/*.c)
-BACKEND_SRC := backends/backends.c backends/tiles.c $(foreach b,$(BACKENDS),$(wildcard backends/$(b)/*.c))
+BACKEND_SRC := $(wildcard backends/*.c) $(foreach b,$(BACKENDS),$(wildcard backends/$(b)/*.c))
 EXT_SRC :=
 ifeq ($(HAVE_EMBREE),1)
 EXT_SRC += $(wildcard ext/embree/*.c)

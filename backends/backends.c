@@ -1,4 +1,5 @@
-/* backends.c - registry of the compiled-in backends and the rad_device API on top of it. */
+/* backends.c - registry of the compiled-in backends and the rad_device API on top of it. Both
+ * are derived from RAD_BACKEND_LIST (rad.h): a new backend needs no line here. */
 #include "backend.h"
 #include "internal.h"
 
@@ -12,29 +13,20 @@ struct rad_device {
     int has_vector;
 };
 
-/* AUTO tries GPU backends first, then the CPU reference. */
-static const rad__backend *const rad__backends[] = {
-#ifdef RAD_WITH_GL
-    &rad__backend_gl,
-#endif
-#ifdef RAD_WITH_VK
-    &rad__backend_vk,
-#endif
-#ifdef RAD_WITH_CL
-    &rad__backend_cl,
-#endif
-#ifdef RAD_WITH_CPU
-    &rad__backend_cpu,
-#endif
-    NULL
-};
+/* Indexed by kind: the table of a compiled-in backend, NULL for AUTO and the others. */
+#define RAD__BACKEND_ENTRY(id, name) RAD__CAT(RAD__ENTRY_, RAD__WITH(id))(rad__backend_##name),
+#define RAD__ENTRY_0(table) NULL
+#define RAD__ENTRY_1(table) &table
+static const rad__backend *const rad__backends[RAD_BACKEND_COUNT] = {NULL, RAD_BACKEND_LIST(RAD__BACKEND_ENTRY)};
+#undef RAD__BACKEND_ENTRY
+
+#define RAD__BACKEND_NAME(id, name) #name,
+static const char *const rad__backend_names[RAD_BACKEND_COUNT] = {"auto", RAD_BACKEND_LIST(RAD__BACKEND_NAME)};
+#undef RAD__BACKEND_NAME
 
 static const rad__backend *rad__find_backend(int kind)
 {
-    size_t i;
-    for (i = 0; rad__backends[i]; ++i)
-        if (rad__backends[i]->kind == kind) return rad__backends[i];
-    return NULL;
+    return kind > RAD_BACKEND_AUTO && kind < RAD_BACKEND_COUNT ? rad__backends[kind] : NULL;
 }
 
 int rad_backend_compiled(int backend)
@@ -42,61 +34,71 @@ int rad_backend_compiled(int backend)
     return rad__find_backend(backend) != NULL;
 }
 
+uint32_t rad__backend_caps(int backend)
+{
+    const rad__backend *b = rad__find_backend(backend);
+    return b ? b->caps : 0u;
+}
+
 const char *rad_backend_name(int backend)
 {
-    switch (backend) {
-    case RAD_BACKEND_AUTO: return "auto";
-    case RAD_BACKEND_CPU: return "cpu";
-    case RAD_BACKEND_GL: return "gl";
-    case RAD_BACKEND_VK: return "vk";
-    case RAD_BACKEND_CL: return "cl";
-    default: return "unknown";
-    }
+    return backend >= RAD_BACKEND_AUTO && backend < RAD_BACKEND_COUNT ? rad__backend_names[backend] : "unknown";
 }
 
 int rad_backend_from_name(const char *name)
 {
     int k;
     if (!name) return -1;
-    for (k = RAD_BACKEND_AUTO; k <= RAD_BACKEND_CL; ++k)
-        if (strcmp(name, rad_backend_name(k)) == 0) return k;
+    for (k = RAD_BACKEND_AUTO; k < RAD_BACKEND_COUNT; ++k)
+        if (strcmp(name, rad__backend_names[k]) == 0) return k;
     return -1;
+}
+
+/* AUTO, in list order within each pass: 0, GPU APIs on hardware devices; 1, the host (CPU)
+ * backends; 2, GPU APIs on software devices (llvmpipe, lavapipe, PoCL), which pass 0 passed
+ * over. The first device that starts is kept. */
+static rad_result rad__create_auto(const rad_device_desc *desc, rad_device *dev)
+{
+    rad_result r = RAD_ERROR_UNAVAILABLE, e;
+    int pass, k;
+    for (pass = 0; pass < 3; ++pass)
+        for (k = RAD_BACKEND_AUTO + 1; k < RAD_BACKEND_COUNT; ++k) {
+            const rad__backend *b = rad__backends[k];
+            rad_device_info info;
+            if (!b || (pass == 1) != ((b->caps & RAD__CAP_HOST) != 0)) continue;
+            e = b->create(desc, &dev->impl);
+            if (e == RAD_ERROR_OUT_OF_MEMORY) return e;
+            if (e != RAD_OK) {
+                r = e;
+                continue;
+            }
+            memset(&info, 0, sizeof info);
+            if (b->get_info) b->get_info(dev->impl, &info);
+            if (pass == 0 && info.software) {
+                rad__log(&desc->hooks, RAD_LOG_INFO, "auto: passing over %s on %s (a software device)", b->name,
+                         info.name);
+                b->destroy(dev->impl);
+                dev->impl = NULL;
+                continue;
+            }
+            dev->backend = b;
+            return RAD_OK;
+        }
+    return r;
 }
 
 rad_result rad_device_create(const rad_device_desc *desc, rad_device **out)
 {
     rad_device *dev;
     rad_result r = RAD_ERROR_UNAVAILABLE;
-    size_t i;
     if (!desc || !out) return RAD_ERROR_INVALID_ARGUMENT;
     *out = NULL;
-    if (desc->backend < RAD_BACKEND_AUTO || desc->backend > RAD_BACKEND_CL) return RAD_ERROR_INVALID_ARGUMENT;
+    if (desc->backend < RAD_BACKEND_AUTO || desc->backend >= RAD_BACKEND_COUNT) return RAD_ERROR_INVALID_ARGUMENT;
     dev = (rad_device *)rad__calloc(&desc->hooks, 1, sizeof *dev);
     if (!dev) return RAD_ERROR_OUT_OF_MEMORY;
     dev->hooks = desc->hooks;
     if (desc->backend == RAD_BACKEND_AUTO) {
-        /* Pass 0: GPU APIs on hardware, then the CPU backend; pass 1: software GPU devices
-         * (llvmpipe, lavapipe, PoCL), only when no CPU backend was compiled in. */
-        int pass;
-        for (pass = 0; pass < 2 && !dev->backend && r != RAD_ERROR_OUT_OF_MEMORY; ++pass)
-            for (i = 0; rad__backends[i]; ++i) {
-                rad_device_info info;
-                r = rad__backends[i]->create(desc, &dev->impl);
-                if (r == RAD_ERROR_OUT_OF_MEMORY) break;
-                if (r != RAD_OK) continue;
-                memset(&info, 0, sizeof info);
-                if (rad__backends[i]->get_info) rad__backends[i]->get_info(dev->impl, &info);
-                if (pass == 0 && info.software) {
-                    rad__log(&desc->hooks, RAD_LOG_INFO, "auto: passing over %s on %s (a software device)",
-                             rad__backends[i]->name, info.name);
-                    rad__backends[i]->destroy(dev->impl);
-                    dev->impl = NULL;
-                    r = RAD_ERROR_UNAVAILABLE;
-                    continue;
-                }
-                dev->backend = rad__backends[i];
-                break;
-            }
+        r = rad__create_auto(desc, dev);
     } else {
         const rad__backend *b = rad__find_backend(desc->backend);
         if (b) {
@@ -145,13 +147,18 @@ rad_result rad_device_get_info(const rad_device *dev, rad_device_info *info)
     return RAD_OK;
 }
 
+/* The view is checked and its tables built once here (matrix.c), for every backend. */
 rad_result rad_device_upload_matrix(rad_device *dev, const rad_matrix *m)
 {
+    rad__prepared p;
     rad_result r;
     if (!dev || !m || m->n == 0) return RAD_ERROR_INVALID_ARGUMENT;
-    r = dev->backend->upload_matrix(dev->impl, m);
-    dev->n = r ? 0 : m->n;
+    dev->n = 0;
     dev->has_vector = 0;
+    r = rad__matrix_prepare(&dev->hooks, m, dev->backend->caps, &p);
+    if (!r) r = dev->backend->upload_matrix(dev->impl, m, &p);
+    rad__matrix_release(&dev->hooks, &p);
+    if (!r) dev->n = m->n;
     return r;
 }
 

@@ -425,16 +425,31 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
                                 rad_bake **out_bake);
 
 /* ------------------------------------------------------------ devices (backends) */
+/* The backends, one X(ID, name) entry each, in enum order: RAD_BACKEND_<ID> (1, 2, ...), the
+ * name rad_backend_name returns, the folder backends/<name>/, the compile switch RAD_WITH_<ID>
+ * and the table rad__backend_<name> it defines. Append only: the values are part of the ABI.
+ * Everything else (names, the registry, AUTO, the CLI, the bench, the conformance suite) is
+ * derived from this list; docs/backends.md says how to add a backend. */
+#define RAD_BACKEND_LIST(X) \
+    X(CPU, cpu) \
+    X(GL, gl) \
+    X(VK, vk) \
+    X(CL, cl)
+
+#define RAD__BACKEND_ENUM(id, name) RAD_BACKEND_##id,
 enum {
     RAD_BACKEND_AUTO = 0,
-    RAD_BACKEND_CPU = 1,
-    RAD_BACKEND_GL = 2,
-    RAD_BACKEND_VK = 3,
-    RAD_BACKEND_CL = 4
+    RAD_BACKEND_LIST(RAD__BACKEND_ENUM)
+    RAD_BACKEND_COUNT /* one past the last backend: kinds are AUTO .. RAD_BACKEND_COUNT - 1 */
 };
+#undef RAD__BACKEND_ENUM
+/* "cpu|gl|vk|cl|auto": every name rad_backend_from_name takes, for help texts. */
+#define RAD__BACKEND_BAR(id, name) #name "|"
+#define RAD_BACKEND_NAMES RAD_BACKEND_LIST(RAD__BACKEND_BAR) "auto"
+
 /* Non-zero when the backend was compiled into this build. */
 int rad_backend_compiled(int backend);
-const char *rad_backend_name(int backend);   /* "cpu", "gl", ... or "unknown" */
+const char *rad_backend_name(int backend);   /* "cpu", "gl", ..., "auto", or "unknown" */
 int rad_backend_from_name(const char *name); /* -1 when unknown */
 
 enum {

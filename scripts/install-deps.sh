@@ -2,7 +2,11 @@
 # Installs the Debian 12 packages the build and tests use, when they are missing.
 # As root it runs apt-get; otherwise it prints the exact command to run.
 set -u
-PKGS="build-essential clang libclang-rt-14-dev pkg-config python3 libembree-dev libstb-dev libopenblas-dev liblapacke-dev gnuplot-nox valgrind libosmesa6-dev libgl-dev libegl-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers ocl-icd-opencl-dev opencl-headers pocl-opencl-icd"
+PKGS="build-essential clang libclang-rt-14-dev pkg-config python3 libembree-dev libstb-dev libopenblas-dev liblapacke-dev gnuplot-nox valgrind"
+# each backend names its own packages: DEBIAN_PACKAGES_<name> := ... in backends/<name>/backend.mk
+for mk in "$(dirname "$0")"/../backends/*/backend.mk; do
+    PKGS="$PKGS $(sed -n 's/^DEBIAN_PACKAGES_[A-Za-z0-9_]* *:*= *//p' "$mk")"
+done
 missing=""
 for p in $PKGS; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"

@@ -232,7 +232,7 @@ typedef struct bench_opts {
     int nsynthetic;
     const char *scene;          /* folder name under RAD_SCENES, or "none" */
     uint32_t scene_patches;
-    int backends[8];
+    int backends[RAD_BACKEND_COUNT];
     int nbackends;
     uint32_t repeat;
     double budget_s;            /* 0: none */
@@ -254,7 +254,7 @@ static const char *bench_help =
     "  --scene NAME|none  scene folder under $RAD_SCENES (default ../shared/scenes), default sibenik\n"
     "  --scene-patches N  its patch count (default 2048)\n"
     "  --synthetic LIST   synthetic S of N patches instead of bakes (add --sizes to bake too)\n"
-    "  --backends LIST    cpu,gl,vk,cl (default: every compiled backend)\n"
+    "  --backends LIST    comma-separated: " RAD_BACKEND_NAMES " except auto (default: every compiled backend)\n"
     "  --portable         also time the CPU's portable BC1 loop (RAD_DEVICE_PORTABLE)\n"
     "  --repeat N         timed relights per row after warm-up (default 11; quick 5)\n"
     "  --budget S         wall-clock budget: rows of the non-CPU backends not started by then\n"
@@ -329,7 +329,8 @@ static int parse_opts(int argc, char **argv, bench_opts *o)
             o->nbackends = 0;
             for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
                 int b = rad_backend_from_name(tok);
-                if (b <= RAD_BACKEND_AUTO || o->nbackends >= 8) return bench_usage("unknown backend '%s'", tok);
+                if (b <= RAD_BACKEND_AUTO || o->nbackends >= RAD_BACKEND_COUNT)
+                    return bench_usage("unknown backend '%s'", tok);
                 o->backends[o->nbackends++] = b;
             }
             i++;
@@ -2850,7 +2851,7 @@ int rad_cli_bench(int argc, char **argv)
 {
     bench_ctx *cx;
     bench_case *cases;
-    int ncases = 0, backends[8], nbk = 0, i, rc = 0, fails = 0;
+    int ncases = 0, backends[RAD_BACKEND_COUNT], nbk = 0, i, rc = 0, fails = 0;
     char cmdline[1024];
     const char *env;
     for (i = 0; i < argc; ++i)
@@ -2893,15 +2894,19 @@ int rad_cli_bench(int argc, char **argv)
     machine_info(&cx->mach);
     if (cx->o.nbackends < 0) {
         int b;
-        for (b = RAD_BACKEND_CPU; b <= RAD_BACKEND_CL; ++b)
+        for (b = RAD_BACKEND_AUTO + 1; b < RAD_BACKEND_COUNT; ++b)
             if (rad_backend_compiled(b)) backends[nbk++] = b;
     } else {
         for (i = 0; i < cx->o.nbackends; ++i) backends[nbk++] = cx->o.backends[i];
     }
-    note(cx->o.quiet, "%s, %d cores, %.1f GiB, load %.2f; backends:%s%s%s%s", cx->mach.model, cx->mach.cores,
-         cx->mach.mem_gib, cx->mach.load_start[0], rad_backend_compiled(RAD_BACKEND_CPU) ? " cpu" : "",
-         rad_backend_compiled(RAD_BACKEND_GL) ? " gl" : "", rad_backend_compiled(RAD_BACKEND_VK) ? " vk" : "",
-         rad_backend_compiled(RAD_BACKEND_CL) ? " cl" : "");
+    {
+        char names[8 * RAD_BACKEND_COUNT] = "";
+        int b;
+        for (b = RAD_BACKEND_AUTO + 1; b < RAD_BACKEND_COUNT; ++b)
+            if (rad_backend_compiled(b)) sfmt(names + strlen(names), sizeof names - strlen(names), " %s", rad_backend_name(b));
+        note(cx->o.quiet, "%s, %d cores, %.1f GiB, load %.2f; backends:%s", cx->mach.model, cx->mach.cores,
+             cx->mach.mem_gib, cx->mach.load_start[0], names);
+    }
 
     /* the cases */
     for (i = 0; i < cx->o.nsizes && ncases < BENCH_MAX_CASES; ++i) {

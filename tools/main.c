@@ -820,7 +820,7 @@ static const char *relight_help =
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
-    "  --backend B             cpu|gl|vk|cl|auto (default cpu)\n"
+    "  --backend B             " RAD_BACKEND_NAMES " (default cpu)\n"
     "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
     "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
     "  --width W --height H    image size (default 256x256)\n"
@@ -877,7 +877,7 @@ static int cmd_relight(int argc, char **argv)
             csv = v; i++;
         } else if (strcmp(a, "--backend") == 0) {
             backend = v ? rad_backend_from_name(v) : -1;
-            if (backend < 0) return usage_error("relight", "--backend must be cpu, gl, vk, cl or auto");
+            if (backend < 0) return usage_error("relight", "--backend must be one of " RAD_BACKEND_NAMES);
             i++;
         } else if (strcmp(a, "--camera") == 0) {
             if (!v || !rad_cli_parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
@@ -1304,7 +1304,7 @@ static int cmd_demo(int argc, char **argv)
         else if (strcmp(argv[i], "--json") == 0) json = 1;
         else if (strcmp(argv[i], "--backend") == 0 && i + 1 < argc) {
             backend = rad_backend_from_name(argv[++i]);
-            if (backend < 0) { free(rest); return usage_error("demo", "--backend must be cpu, gl, vk, cl or auto"); }
+            if (backend < 0) { free(rest); return usage_error("demo", "--backend must be one of " RAD_BACKEND_NAMES); }
         } else if (strcmp(argv[i], "--spp") == 0 && i + 1 < argc) {
             uint32_t u;
             if (!rad_cli_parse_u32(argv[++i], 1, 1024, &u)) { free(rest); return usage_error("demo", "--spp needs 1..1024"); }
@@ -1825,7 +1825,7 @@ int main(int argc, char **argv)
         printf(" images");
 #endif
         printf("\nbackends:");
-        for (b = RAD_BACKEND_CPU; b <= RAD_BACKEND_CL; ++b)
+        for (b = RAD_BACKEND_AUTO + 1; b < RAD_BACKEND_COUNT; ++b)
             if (rad_backend_compiled(b)) printf(" %s", rad_backend_name(b));
         printf("\n");
         return 0;

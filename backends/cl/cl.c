@@ -415,7 +415,8 @@ static rad_result rad__cl_create(const rad_device_desc *desc, void **impl)
     clGetDeviceInfo(c->device, CL_DEVICE_NAME, sizeof dev_name, dev_name, NULL);
     clGetPlatformInfo(c->platform, CL_PLATFORM_NAME, sizeof plat_name, plat_name, NULL);
     dev_name[sizeof dev_name - 1] = plat_name[sizeof plat_name - 1] = 0;
-    snprintf(c->name, sizeof c->name, "%s (%s)", dev_name, plat_name);
+    if (snprintf(c->name, sizeof c->name, "%s (%s)", dev_name, plat_name) >= (int)sizeof c->name)
+        rad__log(&c->hooks, RAD_LOG_DEBUG, "cl: device name cut to %u bytes", (unsigned)sizeof c->name - 1);
     e = clGetDeviceInfo(c->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof c->max_alloc, &c->max_alloc, NULL);
     if (e == CL_SUCCESS) e = clGetDeviceInfo(c->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);
     if (e == CL_SUCCESS) e = clGetDeviceInfo(c->device, CL_DEVICE_MAX_WORK_GROUP_SIZE, sizeof max_wg, &max_wg, NULL);
@@ -549,64 +550,24 @@ static rad_result rad__cl_upload_sparse(rad__cl *c, const rad_matrix *m, uint32_
     return r;
 }
 
-static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
+static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m, rad__prepared *p)
 {
-    size_t nb, bytes, k, v, count = m->outlier_count;
-    uint32_t *inv = NULL, *orow = NULL, *ocol = NULL, *fill = NULL, tb, ti, tj, n = m->n, n4 = m->n4;
-    float *orgb = NULL, *ones = NULL, table[3 * 256];
+    size_t nb = m->n4 / 4, k, count = m->outlier_count;
+    uint32_t *ocol = NULL, tb, ti, tj, n = m->n, n4 = m->n4;
+    float *ones = NULL;
     rad_result r = RAD_OK;
-    cl_uint acc, xs = n4; /* xp stride per channel: n4, or T tile_size texels when block-sparse */
-    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (count && !m->outliers))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    nb = m->n4 / 4;
-    if (m->tile_row_start) {
-        if (rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start, m->tile_col, m->block_bytes))
-            return RAD_ERROR_INVALID_ARGUMENT;
-        xs = rad__tiles_side(m->n4, m->tile_size) * m->tile_size;
-    } else {
-        if (!rad__mul_size(nb, nb, &bytes) || !rad__mul_size(bytes, 8, &bytes)) return RAD_ERROR_LIMIT;
-        if (m->block_bytes != bytes) return RAD_ERROR_INVALID_ARGUMENT;
-    }
-    /* host-side validation and derived arrays first: nothing reaches the device if bad */
-    inv = (uint32_t *)rad__calloc(&c->hooks, n, sizeof(uint32_t));
-    orow = (uint32_t *)rad__calloc(&c->hooks, (size_t)n + 1, sizeof(uint32_t));
-    fill = (uint32_t *)rad__calloc(&c->hooks, n, sizeof(uint32_t));
+    cl_uint acc, xs = p->xlen; /* xp stride per channel: n4, or T tile_size texels when block-sparse */
+    /* the prepared outliers (by original row), columns back to original indices: the finish
+     * kernel reads x in patch order */
     ocol = (uint32_t *)rad__calloc(&c->hooks, count ? count : 1, sizeof(uint32_t));
-    orgb = (float *)rad__calloc(&c->hooks, count ? count : 1, 3 * sizeof(float));
     if (!m->row_scale) ones = (float *)rad__calloc(&c->hooks, n, 3 * sizeof(float));
-    if (!inv || !orow || !fill || !ocol || !orgb || (!m->row_scale && !ones)) {
+    if (!ocol || (!m->row_scale && !ones)) {
         r = RAD_ERROR_OUT_OF_MEMORY;
         goto done;
     }
-    for (k = 0; k < n; ++k) inv[k] = UINT32_MAX;
-    for (k = 0; k < n; ++k) {
-        if (m->perm[k] >= n || inv[m->perm[k]] != UINT32_MAX) {
-            r = RAD_ERROR_INVALID_ARGUMENT; /* not a permutation */
-            goto done;
-        }
-        inv[m->perm[k]] = (uint32_t)k;
-    }
-    for (k = 0; k < count; ++k) {
-        if (m->outliers[k].row >= n || m->outliers[k].col >= n) {
-            r = RAD_ERROR_BAD_INDEX;
-            goto done;
-        }
-        ++orow[m->outliers[k].row + 1];
-    }
-    /* outliers grouped by row (CSR), keeping their given order within a row as cpu.c adds them */
-    for (k = 0; k < n; ++k) orow[k + 1] += orow[k];
-    for (k = 0; k < count; ++k) {
-        const rad_outlier *o = &m->outliers[k];
-        size_t d = (size_t)orow[o->row] + fill[o->row]++;
-        ocol[d] = o->col;
-        orgb[3 * d] = o->rgb[0];
-        orgb[3 * d + 1] = o->rgb[1];
-        orgb[3 * d + 2] = o->rgb[2];
-    }
+    for (k = 0; k < count; ++k) ocol[k] = p->perm[p->ocol[k]];
     if (ones)
         for (k = 0; k < 3 * (size_t)n; ++k) ones[k] = 1.0f;
-    for (k = 0; k < 3; ++k)
-        for (v = 0; v < 256; ++v) table[256 * k + v] = rad_log_decode((float)v, m->log_ref[k], m->shift, m->zero_level);
 
     c->kind = RAD_MATRIX_BC1;
     c->n = n;
@@ -621,14 +582,14 @@ static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_WRITE, 3 * (size_t)xs * sizeof(float), NULL, &c->xp);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_WRITE, 3 * (size_t)n4 * sizeof(float), NULL, &c->yp);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (size_t)n * sizeof(uint32_t), m->perm, &c->perm);
-    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (size_t)n * sizeof(uint32_t), inv, &c->inv);
+    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (size_t)n * sizeof(uint32_t), p->inv, &c->inv);
     if (!r)
         r = rad__cl_buffer(c, CL_MEM_READ_ONLY, 3 * (size_t)n * sizeof(float), m->row_scale ? m->row_scale : ones,
                            &c->scale);
-    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, ((size_t)n + 1) * sizeof(uint32_t), orow, &c->orow);
+    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, ((size_t)n + 1) * sizeof(uint32_t), p->orow, &c->orow);
     if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (count ? count : 1) * sizeof(uint32_t), ocol, &c->ocol);
-    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (count ? count : 1) * 3 * sizeof(float), orgb, &c->orgb);
-    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, sizeof table, table, &c->table);
+    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, (count ? count : 1) * 3 * sizeof(float), p->orgb, &c->orgb);
+    if (!r) r = rad__cl_buffer(c, CL_MEM_READ_ONLY, sizeof p->table, p->table, &c->table);
     if (!r && m->tile_row_start) r = rad__cl_upload_sparse(c, m, xs);
     if (r) goto done;
     for (ti = 0; ti < c->tiles_side && !r; ++ti)
@@ -680,11 +641,7 @@ static rad_result rad__cl_upload_bc1(rad__cl *c, const rad_matrix *m)
         r = rad__cl_args(c, c->k_finish, args, 10);
     }
 done:
-    rad__free(&c->hooks, inv);
-    rad__free(&c->hooks, orow);
-    rad__free(&c->hooks, fill);
     rad__free(&c->hooks, ocol);
-    rad__free(&c->hooks, orgb);
     rad__free(&c->hooks, ones);
     if (r) rad__cl_free_matrix(c);
     return r;
@@ -694,13 +651,8 @@ static rad_result rad__cl_upload_f32(rad__cl *c, const rad_matrix *m)
 {
     uint32_t n = m->n, planes = m->kind == RAD_MATRIX_RGB_F32 ? 3u : 1u, ti, tj, p;
     cl_uint zero = 0, one = 1, has_rho = planes == 1;
-    size_t nn;
     rad_result r;
-    if (m->kind == RAD_MATRIX_RGB_F32 && (!m->rgb[0] || !m->rgb[1] || !m->rgb[2])) return RAD_ERROR_INVALID_ARGUMENT;
-    if (m->kind == RAD_MATRIX_FORM_FACTORS_F32 && (!m->f || !m->rho || m->bounces == 0))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (!rad__mul_size(n, n, &nn)) return RAD_ERROR_LIMIT;
-    c->kind = m->kind;
+    c->kind = m->kind; /* rad__matrix_prepare checked the view */
     c->n = n;
     c->bounces = planes == 1 ? m->bounces : 1;
     c->tile = rad__cl_tile_side(c, 4 * planes, 1); /* 4 planes T^2 bytes per tile */
@@ -781,14 +733,13 @@ static rad_result rad__cl_warm_up(rad__cl *c)
     return e == CL_SUCCESS ? RAD_OK : rad__cl_fail(c, e, "clFinish");
 }
 
-static rad_result rad__cl_upload_matrix(void *impl, const rad_matrix *m)
+static rad_result rad__cl_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
 {
     rad__cl *c = (rad__cl *)impl;
     rad_result r;
     rad__cl_free_matrix(c);
-    if (m->kind == RAD_MATRIX_BC1) r = rad__cl_upload_bc1(c, m);
-    else if (m->kind == RAD_MATRIX_RGB_F32 || m->kind == RAD_MATRIX_FORM_FACTORS_F32) r = rad__cl_upload_f32(c, m);
-    else return RAD_ERROR_UNAVAILABLE;
+    if (m->kind == RAD_MATRIX_BC1) r = rad__cl_upload_bc1(c, m, p);
+    else r = rad__cl_upload_f32(c, m);
     if (!r) {
         r = rad__cl_warm_up(c);
         if (r) rad__cl_free_matrix(c);
@@ -876,6 +827,6 @@ static void rad__cl_get_info(void *impl, rad_device_info *info)
 }
 
 const rad__backend rad__backend_cl = {
-    RAD_BACKEND_CL, "cl", rad__cl_create, rad__cl_destroy, rad__cl_upload_matrix,
+    RAD_BACKEND_CL, "cl", RAD__CAP_ALL_VIEWS, rad__cl_create, rad__cl_destroy, rad__cl_upload_matrix,
     rad__cl_upload_vector, rad__cl_multiply, rad__cl_read_back, rad__cl_get_info
 };

@@ -24,10 +24,10 @@ typedef struct rad__cpu {
     size_t block_bytes;
     uint32_t tile_size, tile_count; /* block-sparse (tile_row_start != NULL): rad_matrix in rad.h */
     uint32_t *tile_row_start, *tile_col;
-    uint32_t *perm;
-    uint32_t *inv;       /* inv[perm[a]] = a */
+    uint32_t *perm;      /* taken from the rad__prepared (matrix.h), as are the outliers */
     float *row_scale;    /* 3n original order, or NULL */
-    rad_outlier *outliers;
+    uint32_t *orow, *ocol; /* outliers by original row, columns permuted */
+    float *orgb;
     size_t outlier_count;
     float table[3][256]; /* 8-bit decoded level -> linear value, per channel */
     float *xp[3];        /* permuted, padded input */
@@ -85,37 +85,32 @@ static void rad__cpu_free_all(rad__cpu *c)
     rad__free(&c->hooks, c->yp);
     rad__free(&c->hooks, c->blocks);
     rad__free(&c->hooks, c->perm);
-    rad__free(&c->hooks, c->inv);
     rad__free(&c->hooks, c->row_scale);
-    rad__free(&c->hooks, c->outliers);
+    rad__free(&c->hooks, c->orow);
+    rad__free(&c->hooks, c->ocol);
+    rad__free(&c->hooks, c->orgb);
+    c->orow = c->ocol = NULL;
+    c->orgb = NULL;
     rad__free(&c->hooks, c->tile_row_start);
     rad__free(&c->hooks, c->tile_col);
     c->tile_row_start = c->tile_col = NULL;
     c->tile_size = c->tile_count = 0;
     c->block_bytes = 0;
-    c->inv = NULL;
     c->row_scale = NULL;
     c->yp = NULL;
     c->blocks = NULL;
     c->perm = NULL;
-    c->outliers = NULL;
     c->outlier_count = 0;
     c->n = 0;
 }
 
-/* BC1 upload: keep the blocks as they are (read once, in order, per multiply) and a
- * 256-entry table per channel so no exp() runs per element. */
-static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m)
+/* BC1 upload: keep the blocks as they are (read once, in order, per multiply) and the
+ * prepared 256-entry table per channel so no exp() runs per element. */
+static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m, rad__prepared *p)
 {
-    size_t nb = m->n4 / 4, k, v, xlen = m->n4;
-    uint32_t T = 0;
-    if (!m->blocks || !m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
-        return RAD_ERROR_INVALID_ARGUMENT;
+    size_t k;
     if (m->tile_row_start) {
-        if (rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start, m->tile_col, m->block_bytes))
-            return RAD_ERROR_INVALID_ARGUMENT;
-        T = rad__tiles_side(m->n4, m->tile_size);
-        xlen = (size_t)T * m->tile_size; /* edge tiles read their padding columns: zeros */
+        uint32_t T = p->tiles_side;
         c->tile_row_start = (uint32_t *)rad__calloc(&c->hooks, (size_t)T + 1, sizeof(uint32_t));
         c->tile_col = (uint32_t *)rad__calloc(&c->hooks, m->tile_count ? m->tile_count : 1, sizeof(uint32_t));
         if (!c->tile_row_start || !c->tile_col) {
@@ -123,52 +118,30 @@ static rad_result rad__cpu_upload_bc1(rad__cpu *c, const rad_matrix *m)
             return RAD_ERROR_OUT_OF_MEMORY;
         }
         memcpy(c->tile_row_start, m->tile_row_start, ((size_t)T + 1) * sizeof(uint32_t));
-        memcpy(c->tile_col, m->tile_col, (size_t)m->tile_count * sizeof(uint32_t));
+        if (m->tile_count) memcpy(c->tile_col, m->tile_col, (size_t)m->tile_count * sizeof(uint32_t));
         c->tile_size = m->tile_size;
         c->tile_count = m->tile_count;
-    } else if (m->block_bytes != nb * nb * 8) {
-        return RAD_ERROR_INVALID_ARGUMENT;
     }
     c->block_bytes = m->block_bytes;
     c->blocks = (uint8_t *)rad__alloc(&c->hooks, m->block_bytes);
-    c->perm = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
-    c->inv = (uint32_t *)rad__calloc(&c->hooks, m->n, sizeof(uint32_t));
-    c->outliers = (rad_outlier *)rad__calloc(&c->hooks, m->outlier_count ? m->outlier_count : 1, sizeof(rad_outlier));
     c->yp = (float *)rad__calloc(&c->hooks, m->n4, 3 * sizeof(float));
     c->y = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
-    for (k = 0; k < 3; ++k) c->xp[k] = (float *)rad__calloc(&c->hooks, xlen, sizeof(float));
-    if (!c->blocks || !c->perm || !c->inv || !c->outliers || !c->yp || !c->y || !c->xp[0] || !c->xp[1] || !c->xp[2]) {
+    for (k = 0; k < 3; ++k) c->xp[k] = (float *)rad__calloc(&c->hooks, p->xlen, sizeof(float));
+    if (m->row_scale) c->row_scale = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
+    if (!c->blocks || !c->yp || !c->y || !c->xp[0] || !c->xp[1] || !c->xp[2] || (m->row_scale && !c->row_scale)) {
         rad__cpu_free_all(c);
         return RAD_ERROR_OUT_OF_MEMORY;
     }
-    memcpy(c->blocks, m->blocks, m->block_bytes);
-    memcpy(c->perm, m->perm, m->n * sizeof(uint32_t));
-    if (m->row_scale) {
-        c->row_scale = (float *)rad__calloc(&c->hooks, m->n, 3 * sizeof(float));
-        if (!c->row_scale) {
-            rad__cpu_free_all(c);
-            return RAD_ERROR_OUT_OF_MEMORY;
-        }
-        memcpy(c->row_scale, m->row_scale, (size_t)m->n * 3 * sizeof(float));
-    }
-    if (m->outlier_count) memcpy(c->outliers, m->outliers, m->outlier_count * sizeof(rad_outlier));
-    for (k = 0; k < m->n; ++k) c->inv[k] = UINT32_MAX;
-    for (k = 0; k < m->n; ++k) {
-        if (c->perm[k] >= m->n || c->inv[c->perm[k]] != UINT32_MAX) {
-            rad__cpu_free_all(c);
-            return RAD_ERROR_INVALID_ARGUMENT; /* not a permutation */
-        }
-        c->inv[c->perm[k]] = (uint32_t)k;
-    }
-    for (k = 0; k < m->outlier_count; ++k)
-        if (c->outliers[k].row >= m->n || c->outliers[k].col >= m->n) {
-            rad__cpu_free_all(c);
-            return RAD_ERROR_BAD_INDEX;
-        }
-    for (k = 0; k < 3; ++k)
-        for (v = 0; v < 256; ++v)
-            c->table[k][v] = rad_log_decode((float)v, m->log_ref[k], m->shift, m->zero_level);
-    c->outlier_count = m->outlier_count;
+    if (m->block_bytes) memcpy(c->blocks, m->blocks, m->block_bytes);
+    if (m->row_scale) memcpy(c->row_scale, m->row_scale, (size_t)m->n * 3 * sizeof(float));
+    c->perm = p->perm;
+    c->orow = p->orow;
+    c->ocol = p->ocol;
+    c->orgb = p->orgb;
+    p->perm = p->orow = p->ocol = NULL;
+    p->orgb = NULL;
+    memcpy(c->table, p->table, sizeof c->table);
+    c->outlier_count = p->outlier_count;
     c->n4 = m->n4;
     c->kind = m->kind;
     c->n = m->n;
@@ -289,20 +262,13 @@ static void rad__cpu_destroy(void *impl)
     rad__free(&hooks, c);
 }
 
-static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m)
+static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
 {
     rad__cpu *c = (rad__cpu *)impl;
-    size_t nn, n = m->n;
+    size_t nn = (size_t)m->n * m->n, n = m->n; /* rad__matrix_prepare checked the product */
     int k, planes;
     rad__cpu_free_all(c);
-    if (m->kind == RAD_MATRIX_BC1) return rad__cpu_upload_bc1(c, m);
-    if (m->kind != RAD_MATRIX_RGB_F32 && m->kind != RAD_MATRIX_FORM_FACTORS_F32)
-        return RAD_ERROR_UNAVAILABLE;
-    if (m->kind == RAD_MATRIX_RGB_F32 && (!m->rgb[0] || !m->rgb[1] || !m->rgb[2]))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (m->kind == RAD_MATRIX_FORM_FACTORS_F32 && (!m->f || !m->rho || m->bounces == 0))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (!rad__mul_size(n, n, &nn)) return RAD_ERROR_LIMIT;
+    if (m->kind == RAD_MATRIX_BC1) return rad__cpu_upload_bc1(c, m, p);
     planes = m->kind == RAD_MATRIX_RGB_F32 ? 3 : 1;
     for (k = 0; k < planes; ++k) {
         c->m[k] = (float *)rad__calloc(&c->hooks, nn, sizeof(float));
@@ -384,7 +350,7 @@ static rad_result rad__cpu_multiply(void *impl)
     memset(&job, 0, sizeof job);
     job.c = c;
     if (c->kind == RAD_MATRIX_BC1) {
-        size_t o, a;
+        size_t o, a, row;
         rad__parallel_for(&c->hooks, rad__cpu_bc1_rows, c, c->n4 / 4);
         for (a = 0; a < c->n; ++a) {
             size_t i = c->perm[a];
@@ -395,14 +361,16 @@ static rad_result rad__cpu_multiply(void *impl)
             dst[1] = c->yp[3 * a + 1] * sc[1];
             dst[2] = c->yp[3 * a + 2] * sc[2];
         }
-        /* Outliers: exact entries in original indices. x is read back from the permuted copy. */
-        for (o = 0; o < c->outlier_count; ++o) {
-            const rad_outlier *ol = &c->outliers[o];
-            float *dst = c->y + 3 * (size_t)ol->row;
-            size_t src = c->inv[ol->col];
-            dst[0] += ol->rgb[0] * c->xp[0][src];
-            dst[1] += ol->rgb[1] * c->xp[1][src];
-            dst[2] += ol->rgb[2] * c->xp[2][src];
+        /* Outliers: exact entries by original row, x read from the permuted copy. */
+        for (row = 0; c->outlier_count && row < c->n; ++row) {
+            float *dst = c->y + 3 * row;
+            for (o = c->orow[row]; o < c->orow[row + 1]; ++o) {
+                const float *rgb = c->orgb + 3 * o;
+                size_t src = c->ocol[o];
+                dst[0] += rgb[0] * c->xp[0][src];
+                dst[1] += rgb[1] * c->xp[1][src];
+                dst[2] += rgb[2] * c->xp[2][src];
+            }
         }
         return RAD_OK;
     }
@@ -461,6 +429,6 @@ static void rad__cpu_get_info(void *impl, rad_device_info *info)
 }
 
 const rad__backend rad__backend_cpu = {
-    RAD_BACKEND_CPU, "cpu", rad__cpu_create, rad__cpu_destroy, rad__cpu_upload_matrix,
+    RAD_BACKEND_CPU, "cpu", RAD__CAP_ALL_VIEWS | RAD__CAP_HOST, rad__cpu_create, rad__cpu_destroy, rad__cpu_upload_matrix,
     rad__cpu_upload_vector, rad__cpu_multiply, rad__cpu_read_back, rad__cpu_get_info
 };

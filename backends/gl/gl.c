@@ -442,77 +442,37 @@ static rad_result rad__gl_sparse_layout(rad__gl *g, const rad_matrix *m, uint32_
     return RAD_OK;
 }
 
-static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
+static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m, rad__prepared *p)
 {
-    size_t nb = m->n4 / 4, k, o, nn;
-    uint32_t *inv = NULL, *obeg = NULL, *ocol = NULL, *fill = NULL, *tidx = NULL, n = m->n;
+    size_t nb = m->n4 / 4, k, o, nn = nb * nb * 8; /* rad__matrix_prepare checked the view */
+    uint32_t *tidx = NULL, n = m->n;
     rad__gl_src *tsrc = NULL;
     float *scale = NULL, *oent = NULL;
     double kb = 0.0, kc = 0.0, kr = 0.0, s = m->shift, z = m->zero_level;
-    float factor[3];
     rad_result r = RAD_OK;
-    int c, sparse = m->tile_row_start != NULL;
-    if (!m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (sparse) {
-        /* the index is checked on the host before anything reaches the driver */
-        if ((m->tile_count && !m->blocks) || rad__tiles_check(m->n4, m->tile_size, m->tile_count, m->tile_row_start,
-                                                              m->tile_col, m->block_bytes))
-            return RAD_ERROR_INVALID_ARGUMENT;
-    } else {
-        if (!m->blocks) return RAD_ERROR_INVALID_ARGUMENT;
-        if (!rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn)) return RAD_ERROR_LIMIT;
-        if (m->block_bytes != nn) return RAD_ERROR_INVALID_ARGUMENT;
-    }
+    int c, sparse = (p->flags & RAD__VIEW_SPARSE) != 0;
     if (!g->has_s3tc) {
         rad__log(&g->hooks, RAD_LOG_ERROR, "gl: the driver lacks GL_EXT_texture_compression_s3tc (needed for BC1)");
         return RAD_ERROR_UNAVAILABLE;
     }
     r = rad__gl_check_groups(g, m->n4);
     if (r) return r;
-    inv = (uint32_t *)rad__calloc(&g->hooks, n, sizeof(uint32_t));
-    g->perm = (uint32_t *)rad__calloc(&g->hooks, n, sizeof(uint32_t));
-    obeg = (uint32_t *)rad__calloc(&g->hooks, (size_t)n + 1, sizeof(uint32_t));
-    fill = (uint32_t *)rad__calloc(&g->hooks, n, sizeof(uint32_t));
     scale = (float *)rad__calloc(&g->hooks, n, 4 * sizeof(float));
-    ocol = (uint32_t *)rad__calloc(&g->hooks, m->outlier_count ? m->outlier_count : 1, sizeof(uint32_t));
     oent = (float *)rad__calloc(&g->hooks, m->outlier_count ? m->outlier_count : 1, 4 * sizeof(float));
-    if (!inv || !g->perm || !obeg || !fill || !scale || !ocol || !oent) {
+    if (!scale || !oent) {
         r = RAD_ERROR_OUT_OF_MEMORY;
         goto done;
     }
-    memcpy(g->perm, m->perm, (size_t)n * sizeof(uint32_t));
-    for (k = 0; k < n; ++k) inv[k] = UINT32_MAX;
-    for (k = 0; k < n; ++k) {
-        if (g->perm[k] >= n || inv[g->perm[k]] != UINT32_MAX) {
-            r = RAD_ERROR_INVALID_ARGUMENT; /* not a permutation */
-            goto done;
-        }
-        inv[g->perm[k]] = (uint32_t)k;
-    }
-    /* outliers grouped by original row (counting sort), columns as permuted indices */
-    for (o = 0; o < m->outlier_count; ++o) {
-        if (m->outliers[o].row >= n || m->outliers[o].col >= n) {
-            r = RAD_ERROR_BAD_INDEX;
-            goto done;
-        }
-        obeg[m->outliers[o].row + 1]++;
-    }
-    for (k = 0; k < n; ++k) obeg[k + 1] += obeg[k];
-    for (o = 0; o < m->outlier_count; ++o) {
-        const rad_outlier *ol = &m->outliers[o];
-        size_t at = obeg[ol->row] + fill[ol->row]++;
-        ocol[at] = inv[ol->col];
-        oent[4 * at] = ol->rgb[0];
-        oent[4 * at + 1] = ol->rgb[1];
-        oent[4 * at + 2] = ol->rgb[2];
-    }
-    /* log decode constants; a channel whose table is all zero gets factor 0 */
-    for (c = 0; c < 3; ++c) factor[c] = (m->log_ref[c] > 0.0f && m->zero_level < 255u) ? m->log_ref[c] : 0.0f;
+    g->perm = p->perm; /* the host-side permute of upload_vector */
+    p->perm = NULL;
+    /* the prepared outliers (by original row, columns permuted), padded to vec4 */
+    for (o = 0; o < m->outlier_count; ++o) memcpy(oent + 4 * o, p->orgb + 3 * o, 3 * sizeof(float));
+    /* log decode constants: exp2(d kb + kc) = 2^((d - 255) slope); the per-channel ref (0 for a
+     * channel whose table is all zero) goes into the row scale */
     if (m->zero_level < 255u) {
-        kb = s / ((255.0 - z) * log(2.0));
+        kb = p->slope;
         kc = -z * kb - s / log(2.0);
-        kr = m->zero_level > 0 ? exp(-s) / z : 0.0;
+        kr = p->ramp;
     }
     g->dec[0] = (float)kb;
     g->dec[1] = (float)kc;
@@ -520,7 +480,7 @@ static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
     g->dec[3] = (float)z;
     for (k = 0; k < n; ++k)
         for (c = 0; c < 3; ++c)
-            scale[4 * k + (size_t)c] = (m->row_scale ? m->row_scale[3 * k + (size_t)c] : 1.0f) * factor[c];
+            scale[4 * k + (size_t)c] = (m->row_scale ? m->row_scale[3 * k + (size_t)c] : 1.0f) * p->ref[c];
     /* device objects */
     r = rad__gl_programs(g, RAD_MATRIX_BC1, sparse);
     if (sparse) {
@@ -534,10 +494,10 @@ static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
         if (!r) r = rad__gl_common_buffers(g, n, m->n4);
     }
     if (!r) r = rad__gl_buffer(g, &g->buf_scale, (size_t)n * 16u, scale, GL_STATIC_DRAW);
-    if (!r) r = rad__gl_buffer(g, &g->buf_inv, (size_t)n * 4u, inv, GL_STATIC_DRAW);
-    if (!r) r = rad__gl_buffer(g, &g->buf_obeg, ((size_t)n + 1) * 4u, obeg, GL_STATIC_DRAW);
+    if (!r) r = rad__gl_buffer(g, &g->buf_inv, (size_t)n * 4u, p->inv, GL_STATIC_DRAW);
+    if (!r) r = rad__gl_buffer(g, &g->buf_obeg, ((size_t)n + 1) * 4u, p->orow, GL_STATIC_DRAW);
     if (!r) r = rad__gl_buffer(g, &g->buf_oent, m->outlier_count * 16u, oent, GL_STATIC_DRAW);
-    if (!r) r = rad__gl_buffer(g, &g->buf_ocol, m->outlier_count * 4u, ocol, GL_STATIC_DRAW);
+    if (!r) r = rad__gl_buffer(g, &g->buf_ocol, m->outlier_count * 4u, p->ocol, GL_STATIC_DRAW);
     if (r) goto done;
     g->device_bytes = (uint64_t)n * (16u + 4u + 4u) + 4u + (uint64_t)m->outlier_count * 20u;
     if (sparse) {
@@ -574,11 +534,7 @@ static rad_result rad__gl_upload_bc1(rad__gl *g, const rad_matrix *m)
     g->n = n;
     g->n4 = m->n4;
 done:
-    rad__free(&g->hooks, inv);
-    rad__free(&g->hooks, obeg);
-    rad__free(&g->hooks, fill);
     rad__free(&g->hooks, scale);
-    rad__free(&g->hooks, ocol);
     rad__free(&g->hooks, oent);
     rad__free(&g->hooks, tidx);
     rad__free(&g->hooks, tsrc);
@@ -591,13 +547,9 @@ static rad_result rad__gl_upload_float(rad__gl *g, const rad_matrix *m)
 {
     uint32_t n = m->n;
     int rgb = m->kind == RAD_MATRIX_RGB_F32;
-    size_t nn, k, strip_rows = 1, wmax;
+    size_t nn = (size_t)n * n, k, strip_rows = 1, wmax; /* rad__matrix_prepare checked the view */
     float *strip = NULL;
-    rad_result r;
-    if (rgb && (!m->rgb[0] || !m->rgb[1] || !m->rgb[2])) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!rgb && (!m->f || !m->rho || m->bounces == 0)) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!rad__mul_size(n, n, &nn)) return RAD_ERROR_LIMIT;
-    r = rad__gl_check_groups(g, n);
+    rad_result r = rad__gl_check_groups(g, n);
     if (r) return r;
     g->rows_x = n;
     r = rad__gl_programs(g, m->kind, 0);
@@ -725,16 +677,15 @@ static rad_result rad__gl_create(const rad_device_desc *desc, void **impl)
     return RAD_OK;
 }
 
-static rad_result rad__gl_upload_matrix(void *impl, const rad_matrix *m)
+static rad_result rad__gl_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
 {
     rad__gl *g = (rad__gl *)impl;
     rad__gl_saved saved;
     rad_result r = rad__gl_enter(g, &saved);
     if (r) return r;
     rad__gl_free_matrix(g);
-    if (m->kind == RAD_MATRIX_BC1) r = rad__gl_upload_bc1(g, m);
-    else if (m->kind == RAD_MATRIX_RGB_F32 || m->kind == RAD_MATRIX_FORM_FACTORS_F32) r = rad__gl_upload_float(g, m);
-    else r = RAD_ERROR_UNAVAILABLE;
+    if (m->kind == RAD_MATRIX_BC1) r = rad__gl_upload_bc1(g, m, p);
+    else r = rad__gl_upload_float(g, m);
     rad__gl_leave(g, &saved);
     return r;
 }
@@ -887,6 +838,6 @@ static void rad__gl_get_info(void *impl, rad_device_info *info)
 }
 
 const rad__backend rad__backend_gl = {
-    RAD_BACKEND_GL, "gl", rad__gl_create, rad__gl_destroy, rad__gl_upload_matrix,
+    RAD_BACKEND_GL, "gl", RAD__CAP_ALL_VIEWS, rad__gl_create, rad__gl_destroy, rad__gl_upload_matrix,
     rad__gl_upload_vector, rad__gl_multiply, rad__gl_read_back, rad__gl_get_info
 };

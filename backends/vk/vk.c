@@ -1401,83 +1401,42 @@ static rad_result rad__vk_record(rad__vk *vk, int tile_pipe, uint32_t prep_flags
     return RAD_OK;
 }
 
-/* Host-side tables of a BC1 view: the inverse permutation (validates perm) and the outliers
- * sorted by row (stable: each row adds them in the view's order, as the CPU backend does). */
-static rad_result rad__vk_bc1_tables(rad__vk *vk, const rad_matrix *m, uint32_t **rowptr_out,
-                                     rad__vk_outlier **outl_out)
+/* The prepared outliers (by row, in the view's order within a row as the CPU backend adds them,
+ * columns permuted) as the shader reads them. */
+static rad_result rad__vk_bc1_outliers(rad__vk *vk, const rad__prepared *p, rad__vk_outlier **outl_out)
 {
-    uint32_t n = m->n, *inv, *rowptr, *fill;
     rad__vk_outlier *outl;
     size_t k;
-    *rowptr_out = NULL;
     *outl_out = NULL;
-    inv = (uint32_t *)rad__calloc(&vk->hooks, n, sizeof *inv);
-    rowptr = (uint32_t *)rad__calloc(&vk->hooks, (size_t)n + 1, sizeof *rowptr);
-    fill = (uint32_t *)rad__calloc(&vk->hooks, (size_t)n + 1, sizeof *fill);
-    outl = (rad__vk_outlier *)rad__calloc(&vk->hooks, m->outlier_count ? m->outlier_count : 1, sizeof *outl);
-    if (!inv || !rowptr || !fill || !outl) goto oom;
-    for (k = 0; k < n; ++k) inv[k] = UINT32_MAX;
-    for (k = 0; k < n; ++k) {
-        if (m->perm[k] >= n || inv[m->perm[k]] != UINT32_MAX) goto invalid; /* not a permutation */
-        inv[m->perm[k]] = (uint32_t)k;
+    outl = (rad__vk_outlier *)rad__calloc(&vk->hooks, p->outlier_count ? p->outlier_count : 1, sizeof *outl);
+    if (!outl) return RAD_ERROR_OUT_OF_MEMORY;
+    for (k = 0; k < p->outlier_count; ++k) {
+        outl[k].col = p->ocol[k];
+        memcpy(outl[k].rgb, p->orgb + 3 * k, sizeof outl[k].rgb);
     }
-    for (k = 0; k < m->outlier_count; ++k) {
-        if (m->outliers[k].row >= n || m->outliers[k].col >= n) {
-            rad__free(&vk->hooks, inv);
-            rad__free(&vk->hooks, rowptr);
-            rad__free(&vk->hooks, fill);
-            rad__free(&vk->hooks, outl);
-            return RAD_ERROR_BAD_INDEX;
-        }
-        ++rowptr[m->outliers[k].row + 1];
-    }
-    for (k = 0; k < n; ++k) rowptr[k + 1] += rowptr[k];
-    memcpy(fill, rowptr, ((size_t)n + 1) * sizeof *fill);
-    for (k = 0; k < m->outlier_count; ++k) {
-        rad__vk_outlier *o = &outl[fill[m->outliers[k].row]++];
-        o->col = inv[m->outliers[k].col];
-        memcpy(o->rgb, m->outliers[k].rgb, sizeof o->rgb);
-    }
-    rad__free(&vk->hooks, inv);
-    rad__free(&vk->hooks, fill);
-    *rowptr_out = rowptr;
     *outl_out = outl;
     return RAD_OK;
-invalid:
-    rad__free(&vk->hooks, inv);
-    rad__free(&vk->hooks, rowptr);
-    rad__free(&vk->hooks, fill);
-    rad__free(&vk->hooks, outl);
-    return RAD_ERROR_INVALID_ARGUMENT;
-oom:
-    rad__free(&vk->hooks, inv);
-    rad__free(&vk->hooks, rowptr);
-    rad__free(&vk->hooks, fill);
-    rad__free(&vk->hooks, outl);
-    return RAD_ERROR_OUT_OF_MEMORY;
 }
 
-/* rad_log_decode's constants folded per channel: m(d) = ref exp(((d - z) / (255 - z) - 1) shift)
- * = ref exp2((d - 255) slope) for d >= z (one rounding in the exponent, none at d = 255), and
- * d * ramp for 0 < d < z. Computed in double; a channel that is all zero gets ref = 0. */
-static void rad__vk_decode_constants(rad_matrix const *m, rad__vk_pc *pc)
+/* rad_log_decode's constants per channel (matrix.h): m(d) = ref exp2((d - 255) slope) for
+ * d >= z (one rounding in the exponent, none at d = 255), and d * ramp for 0 < d < z. A channel
+ * that is all zero keeps ref = 0. */
+static void rad__vk_decode_constants(const rad__prepared *p, rad__vk_pc *pc)
 {
-    double z = (double)m->zero_level, shift = (double)m->shift;
     int c;
-    pc->zl[0] = (float)m->zero_level;
+    pc->zl[0] = (float)p->zero_level;
     for (c = 0; c < 3; ++c) {
-        double ref = (double)m->log_ref[c];
-        if (!(ref > 0.0) || m->zero_level >= 255u) continue;
-        pc->ref[c] = m->log_ref[c];
-        pc->slope[c] = (float)(shift / (255.0 - z) / log(2.0));
-        pc->ramp[c] = m->zero_level ? (float)(ref * exp(-shift) / z) : 0.0f;
+        if (!(p->ref[c] > 0.0f)) continue;
+        pc->ref[c] = p->ref[c];
+        pc->slope[c] = (float)p->slope;
+        pc->ramp[c] = (float)((double)p->ref[c] * p->ramp);
     }
 }
 
-static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
+static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m, const rad__prepared *p)
 {
     rad__vk_stage st;
-    uint32_t *rowptr = NULL, *tidx = NULL, prep_flags = 0, finish_flags = 0, planes;
+    uint32_t *tidx = NULL, prep_flags = 0, finish_flags = 0, planes;
     rad__vk_outlier *outl = NULL;
     rad__vk_src *tsrc = NULL;
     VkDeviceSize tidx_bytes = 0, tile_total;
@@ -1491,7 +1450,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     memset(&st, 0, sizeof st);
     st.vk = vk;
     if (m->kind == RAD_MATRIX_BC1) {
-        r = rad__vk_bc1_tables(vk, m, &rowptr, &outl);
+        r = rad__vk_bc1_outliers(vk, p, &outl);
         if (r) return r;
         outl_count = m->outlier_count;
         vk->side = m->n4;
@@ -1500,9 +1459,9 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
         tile_pipe = vk->sparse ? (image ? RAD__VK_PIPE_SP_BC1TEX : RAD__VK_PIPE_SP_BC1BUF)
                                : (image ? RAD__VK_PIPE_BC1TEX : RAD__VK_PIPE_BC1BUF);
         prep_flags = RAD__VK_F_PERM;
-        finish_flags = RAD__VK_F_PERM | (m->row_scale ? RAD__VK_F_ROW_SCALE : 0u) |
-                       (outl_count ? RAD__VK_F_OUTLIERS : 0u);
-        rad__vk_decode_constants(m, &vk->pc);
+        finish_flags = RAD__VK_F_PERM | (p->flags & RAD__VIEW_ROW_SCALE ? RAD__VK_F_ROW_SCALE : 0u) |
+                       (p->flags & RAD__VIEW_OUTLIERS ? RAD__VK_F_OUTLIERS : 0u);
+        rad__vk_decode_constants(p, &vk->pc);
     } else {
         vk->side = (m->n + 3u) & ~3u;
         image = 0;
@@ -1602,7 +1561,7 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     if (!r) r = rad__vk_stage_write(&st, vk->dummy.buf, 0, NULL, 256);
     if (!r && vk->perm.buf) r = rad__vk_stage_write(&st, vk->perm.buf, 0, m->perm, (VkDeviceSize)m->n * 4);
     if (!r && vk->row_scale.buf) r = rad__vk_stage_write(&st, vk->row_scale.buf, 0, m->row_scale, (VkDeviceSize)m->n * 12);
-    if (!r && vk->rowptr.buf) r = rad__vk_stage_write(&st, vk->rowptr.buf, 0, rowptr, ((VkDeviceSize)m->n + 1) * 4);
+    if (!r && vk->rowptr.buf) r = rad__vk_stage_write(&st, vk->rowptr.buf, 0, p->orow, ((VkDeviceSize)m->n + 1) * 4);
     if (!r && vk->outl.buf) r = rad__vk_stage_write(&st, vk->outl.buf, 0, outl, (VkDeviceSize)outl_count * sizeof *outl);
     if (!r && vk->rho.buf) r = rad__vk_stage_write(&st, vk->rho.buf, 0, m->rho, (VkDeviceSize)m->n * 12);
     if (!r && vk->tidx.buf) r = rad__vk_stage_write(&st, vk->tidx.buf, 0, tidx, tidx_bytes);
@@ -1629,7 +1588,6 @@ static rad_result rad__vk_upload(rad__vk *vk, const rad_matrix *m)
     r = rad__vk_descriptors(vk);
     if (!r) r = rad__vk_record(vk, tile_pipe, prep_flags, finish_flags);
     if (r) goto fail;
-    rad__free(&vk->hooks, rowptr);
     rad__free(&vk->hooks, outl);
     rad__free(&vk->hooks, tidx);
     rad__free(&vk->hooks, tsrc);
@@ -1642,7 +1600,6 @@ fail:
         }
         rad__vk_buf_free(vk, &st.buf);
     }
-    rad__free(&vk->hooks, rowptr);
     rad__free(&vk->hooks, outl);
     rad__free(&vk->hooks, tidx);
     rad__free(&vk->hooks, tsrc);
@@ -1650,44 +1607,24 @@ fail:
     return r;
 }
 
-static rad_result rad__vk_upload_matrix(void *impl, const rad_matrix *m)
+static rad_result rad__vk_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
 {
     rad__vk *vk = (rad__vk *)impl;
-    size_t nn;
     rad_result r = rad__vk_wait(vk);
     if (r) return r;
     /* the previous matrix goes first, as in the CPU backend; the multiply buffer is re-recorded */
     vkResetCommandPool(vk->device, vk->pool[1], 0);
     rad__vk_free_matrix(vk);
     memset(&vk->pc, 0, sizeof vk->pc);
-    if (!m || m->n == 0) return RAD_ERROR_INVALID_ARGUMENT;
-    if (m->kind == RAD_MATRIX_BC1) {
-        size_t nb = m->n4 / 4;
-        if (!m->perm || m->n4 < m->n || m->n4 % 4 || (m->outlier_count && !m->outliers))
-            return RAD_ERROR_INVALID_ARGUMENT;
-        if (m->tile_row_start) {
-            /* block-sparse: the whole index is checked here, before anything reaches the device */
-            if ((m->tile_count && !m->blocks) || rad__tiles_check(m->n4, m->tile_size, m->tile_count,
-                                                                  m->tile_row_start, m->tile_col, m->block_bytes))
-                return RAD_ERROR_INVALID_ARGUMENT;
-        } else if (!m->blocks || !rad__mul_size(nb, nb, &nn) || !rad__mul_size(nn, 8, &nn) || m->block_bytes != nn) {
-            return RAD_ERROR_INVALID_ARGUMENT;
-        }
-        if (m->outlier_count > 0xFFFFFFFFu) return RAD_ERROR_LIMIT;
-    } else if (m->kind == RAD_MATRIX_RGB_F32) {
-        if (!m->rgb[0] || !m->rgb[1] || !m->rgb[2]) return RAD_ERROR_INVALID_ARGUMENT;
-    } else if (m->kind == RAD_MATRIX_FORM_FACTORS_F32) {
-        if (!m->f || !m->rho || m->bounces == 0) return RAD_ERROR_INVALID_ARGUMENT;
-        if (m->bounces > RAD__VK_MAX_BOUNCES) { /* every bounce is recorded in the command buffer */
-            rad__log(&vk->hooks, RAD_LOG_ERROR, "vk: %u naive bounces; at most %u are supported", m->bounces,
-                     RAD__VK_MAX_BOUNCES);
-            return RAD_ERROR_LIMIT;
-        }
-    } else {
-        return RAD_ERROR_UNAVAILABLE;
+    /* rad__matrix_prepare checked the view; what is left are this backend's limits */
+    if (m->kind == RAD_MATRIX_FORM_FACTORS_F32 && m->bounces > RAD__VK_MAX_BOUNCES) {
+        /* every bounce is recorded in the command buffer */
+        rad__log(&vk->hooks, RAD_LOG_ERROR, "vk: %u naive bounces; at most %u are supported", m->bounces,
+                 RAD__VK_MAX_BOUNCES);
+        return RAD_ERROR_LIMIT;
     }
-    if (m->n > 0x3FFFFFFFu || !rad__mul_size(m->n, m->n, &nn)) return RAD_ERROR_LIMIT;
-    return rad__vk_upload(vk, m);
+    if (m->n > 0x3FFFFFFFu) return RAD_ERROR_LIMIT;
+    return rad__vk_upload(vk, m, p);
 }
 
 static rad_result rad__vk_upload_vector(void *impl, const float *x)
@@ -1741,6 +1678,6 @@ static void rad__vk_get_info(void *impl, rad_device_info *info)
 }
 
 const rad__backend rad__backend_vk = {
-    RAD_BACKEND_VK, "vk", rad__vk_create, rad__vk_destroy, rad__vk_upload_matrix,
+    RAD_BACKEND_VK, "vk", RAD__CAP_ALL_VIEWS, rad__vk_create, rad__vk_destroy, rad__vk_upload_matrix,
     rad__vk_upload_vector, rad__vk_multiply, rad__vk_read_back, rad__vk_get_info
 };

@@ -48,10 +48,13 @@ print(f"PASS {name}")
 EOF
 }
 
-for b in gl vk cl; do
+# the backends the CLI knows (its --backend help lists them all, from rad.h's list)
+known=$("$cli" relight --help 2>&1 | sed -n 's/^ *--backend B *\([a-z0-9|]*\).*/\1/p' | tr '|' ' ')
+for b in $(printf '%s\n' $known ${RAD_REQUIRE_BACKENDS:-} | sort -u); do
+    [ "$b" = auto ] && continue
     [[ " $backends " == *" $b "* ]] && continue
     if [[ " ${RAD_REQUIRE_BACKENDS:-} " == *" $b "* ]]; then echo "FAIL backends cli: $b is required but not compiled in"
-    else echo "SKIP backends cli: $b: not compiled into this build"; fi
+    elif [[ " $known " == *" $b "* ]]; then echo "SKIP backends cli: $b: not compiled into this build"; fi
 done
 for m in bc1 float naive:8; do
     src="$tmp/c.radb"

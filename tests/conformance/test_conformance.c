@@ -16,6 +16,7 @@
  *    decoder (rad__bc1_multiply_reference_ex) to the float bound.
  * A backend that is compiled in but cannot start is SKIPPED with its reason, unless it is
  * named in RAD_REQUIRE_BACKENDS (CI names all four), where that is a failure. */
+#include "backend.h"
 #include "bc1.h"
 #include "internal.h"
 #include "rad.h"
@@ -428,9 +429,9 @@ typedef struct backend_slot {
     rad_hooks hooks;
 } backend_slot;
 
-/* Backends that implement block-sparse BC1 views: refusing one is a failure there, a SKIP
- * elsewhere (the CPU and OpenCL backends until theirs land; add them here then). */
-static int must_sparse(const char *name) { return strcmp(name, "gl") == 0 || strcmp(name, "vk") == 0; }
+/* Backends whose caps say they implement block-sparse BC1 views (all four): refusing one is a
+ * failure there, a SKIP only for a backend that does not claim them. */
+static int must_sparse(int kind) { return (rad__backend_caps(kind) & RAD__CAP_BC1_SPARSE) != 0; }
 
 static int required(const char *name)
 {
@@ -490,7 +491,7 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
     int v;
     rad_result res;
     snprintf(name, sizeof name, "conformance %s: %s%s", s->name, c->name, tile_note);
-    if (c->sparse && !s->sparse_ok) {
+    if (c->sparse && !s->sparse_ok && !must_sparse(s->kind)) {
         TEST_SKIP(name, s->sparse_why);
         goto out;
     }
@@ -516,7 +517,7 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
                          4 * ((uint64_t)T + 1 + c->m.tile_count) + 65536;
         rad_device_get_info(dev, &info);
         sparse_bytes = info.device_bytes;
-        if (check_bytes && must_sparse(s->name))
+        if (check_bytes && must_sparse(s->kind))
             CHECK(sparse_bytes <= limit, "sparse view takes %llu device bytes, dense %llu: more than the stored tiles "
                   "explain (%llu)", (unsigned long long)sparse_bytes, (unsigned long long)dense_bytes,
                   (unsigned long long)limit);
@@ -662,8 +663,8 @@ static void run_bad_views(backend_slot *s, rad_device *dev)
 }
 
 /* Does the backend take block-sparse views? Tried on a small valid one: RAD_ERROR_UNAVAILABLE
- * or RAD_ERROR_INVALID_ARGUMENT means no (its sparse cases SKIP with that reason, or FAIL where
- * must_sparse); anything else means yes, and every sparse case must then pass. */
+ * or RAD_ERROR_INVALID_ARGUMENT means no (its sparse cases SKIP with that reason; this check
+ * FAILS where must_sparse); anything else means yes, and every sparse case must then pass. */
 static void probe_sparse(backend_slot *s)
 {
     conf_case c;
@@ -675,7 +676,7 @@ static void probe_sparse(backend_slot *s)
     snprintf(s->sparse_why, sizeof s->sparse_why, "the backend refuses block-sparse BC1 views (%s)",
              rad_result_string(r));
     snprintf(name, sizeof name, "conformance %s: accepts block-sparse BC1 views", s->name);
-    if (s->sparse_ok || must_sparse(s->name)) {
+    if (s->sparse_ok || must_sparse(s->kind)) {
         TEST_BEGIN(name);
         CHECK_RESULT(r, RAD_OK);
         TEST_END();
@@ -738,7 +739,6 @@ static void run_bad_sparse(backend_slot *s, rad_device *dev)
 
 int main(void)
 {
-    static const int kinds[4] = {RAD_BACKEND_CPU, RAD_BACKEND_GL, RAD_BACKEND_VK, RAD_BACKEND_CL};
     enum { NCASE = 32 };
     conf_case cases[NCASE];
     int nc = 0, nc_dense, first_sparse, b, i;
@@ -811,13 +811,13 @@ int main(void)
     case_bc1_sparse(&cases[nc++], 150, 0, 4, PAT_ONE_TILE, 37 * 38);
     case_bc1_sparse(&cases[nc++], 150, 3, 64, PAT_NO_TILE, 0);
 
-    for (b = 0; b < 4; ++b) {
+    for (b = RAD_BACKEND_AUTO + 1; b < RAD_BACKEND_COUNT; ++b) { /* every backend of the list */
         backend_slot s;
         rad_result r;
         char name[160];
         memset(&s, 0, sizeof s);
-        s.kind = kinds[b];
-        s.name = rad_backend_name(kinds[b]);
+        s.kind = b;
+        s.name = rad_backend_name(b);
         s.hooks = g_hooks;
         s.hooks.log = count_log;
         s.hooks.log_user = &s.log;
@@ -852,8 +852,9 @@ int main(void)
         for (i = 0; i < nc; ++i) run_case(&s, s.dev, &cases[i], "", 1);
         run_bad_views(&s, s.dev);
         run_bad_sparse(&s, s.dev);
-        /* the matrix split over several tiles, forced small (a non-multiple of 4 rounds down) */
-        if (s.kind != RAD_BACKEND_CPU) {
+        /* the matrix split over several tiles, forced small (a non-multiple of 4 rounds down), on
+         * every backend that tiles (max_tile 0: it does not, as the CPU backend) */
+        if (s.info.max_tile != 0) {
             static const uint32_t tiles[2] = {10, 64};
             int t;
             for (t = 0; t < 2; ++t) {

@@ -47,7 +47,7 @@ FUZZ_INC := -Irad -Ibackends -Itools
 
 # The library as the harnesses need it: the core, the backend table with the CPU backend (a
 # loaded bake is relit through it) and the OBJ loader. No BLAS, Embree or stb: plain C.
-FUZZ_LIB_SRC := $(wildcard rad/*.c) backends/backends.c $(wildcard backends/cpu/*.c) tools/obj.c
+FUZZ_LIB_SRC := $(wildcard rad/*.c) $(wildcard backends/*.c) $(wildcard backends/cpu/*.c) tools/obj.c
 FUZZ_LIB_OBJ := $(FUZZ_LIB_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
 FUZZ_LIB := $(FUZZ_DIR)/librad-fuzz.a
 FUZZ_NAMES := radb obj bc1
