@@ -3,6 +3,7 @@
 #include "backend.h"
 #include "internal.h"
 
+#include <float.h>
 #include <string.h>
 
 struct rad_device {
@@ -162,11 +163,22 @@ rad_result rad_device_upload_matrix(rad_device *dev, const rad_matrix *m)
     return r;
 }
 
-rad_result rad_device_upload_vector(rad_device *dev, const float *x)
+/* The checks every vector call shares: a matrix, and count = 3n. */
+static rad_result rad__device_vector_check(const rad_device *dev, const float *v, size_t count)
 {
-    rad_result r;
-    if (!dev || !x) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!dev->n) return RAD_ERROR_NO_MATRIX;
+    if (!dev || !v) return RAD_ERROR_INVALID_ARGUMENT;
+    if (!dev->n) return RAD_ERROR_NOT_UPLOADED;
+    return count == 3 * (size_t)dev->n ? RAD_OK : RAD_ERROR_SIZE_MISMATCH;
+}
+
+rad_result rad_device_upload_vector(rad_device *dev, const float *x, size_t count)
+{
+    rad_result r = rad__device_vector_check(dev, x, count);
+    size_t i;
+    if (r) return r;
+    /* before the backend sees it: a refused vector leaves the device as it was */
+    for (i = 0; i < count; ++i)
+        if (!(x[i] >= -FLT_MAX && x[i] <= FLT_MAX)) return RAD_ERROR_NONFINITE;
     r = dev->backend->upload_vector(dev->impl, x);
     dev->has_vector = r == RAD_OK;
     return r;
@@ -175,22 +187,24 @@ rad_result rad_device_upload_vector(rad_device *dev, const float *x)
 rad_result rad_device_multiply(rad_device *dev)
 {
     if (!dev) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!dev->n) return RAD_ERROR_NO_MATRIX;
+    if (!dev->n) return RAD_ERROR_NOT_UPLOADED;
     if (!dev->has_vector) return RAD_ERROR_INVALID_ARGUMENT;
     return dev->backend->multiply(dev->impl);
 }
 
-rad_result rad_device_read_back(rad_device *dev, float *y)
+rad_result rad_device_read_back(rad_device *dev, float *y, size_t count)
 {
-    if (!dev || !y) return RAD_ERROR_INVALID_ARGUMENT;
-    if (!dev->n) return RAD_ERROR_NO_MATRIX;
-    return dev->backend->read_back(dev->impl, y);
+    rad_result r = rad__device_vector_check(dev, y, count);
+    return r ? r : dev->backend->read_back(dev->impl, y);
 }
 
-rad_result rad_device_relight(rad_device *dev, const float *direct, float *indirect)
+rad_result rad_device_relight(rad_device *dev, const float *direct, size_t direct_count, float *indirect,
+                              size_t indirect_count)
 {
-    rad_result r = rad_device_upload_vector(dev, direct);
+    /* both sizes first: a short output is refused before the input is taken */
+    rad_result r = rad__device_vector_check(dev, indirect, indirect_count);
+    if (!r) r = rad_device_upload_vector(dev, direct, direct_count);
     if (!r) r = rad_device_multiply(dev);
-    if (!r) r = rad_device_read_back(dev, indirect);
+    if (!r) r = rad_device_read_back(dev, indirect, indirect_count);
     return r;
 }

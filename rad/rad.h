@@ -45,7 +45,7 @@ enum {
     RAD_OK = 0,
     RAD_ERROR_INVALID_ARGUMENT = -1, /* NULL pointer, bad enum, out-of-range parameter */
     RAD_ERROR_OUT_OF_MEMORY = -2,
-    RAD_ERROR_NONFINITE = -3,        /* NaN or Inf in positions, materials or lights */
+    RAD_ERROR_NONFINITE = -3,        /* NaN or Inf in positions, materials, lights or a light vector */
     RAD_ERROR_EMPTY_SCENE = -4,      /* no usable (non-degenerate) triangle */
     RAD_ERROR_BAD_MATERIAL = -5,     /* albedo outside [0,1) or negative emission */
     RAD_ERROR_BAD_INDEX = -6,        /* vertex or material index out of range */
@@ -61,7 +61,8 @@ enum {
     RAD_ERROR_BACKEND = -16,         /* the backend's driver reported a failure */
     RAD_ERROR_BAD_LIGHT = -17,       /* light with negative/NaN intensity or bad direction */
     RAD_ERROR_SIZE_MISMATCH = -18,   /* matrix/vector sizes do not agree */
-    RAD_ERROR_NO_MATRIX = -19        /* the requested matrix was not kept in this bake */
+    RAD_ERROR_NO_MATRIX = -19,       /* the requested matrix was not kept in this bake */
+    RAD_ERROR_NOT_UPLOADED = -20     /* a device call that needs a matrix before any was uploaded */
 };
 /* A static, human-readable string for a result code (never NULL). */
 const char *rad_result_string(rad_result result);
@@ -489,13 +490,21 @@ rad_result rad_device_create(const rad_device_desc *desc, rad_device **out_devic
 void rad_device_destroy(rad_device *device);
 int rad_device_backend(const rad_device *device);
 rad_result rad_device_get_info(const rad_device *device, rad_device_info *info);
-/* Copies the matrix to the device (once). */
+/* Copies the matrix to the device (once); the view may be freed afterwards. The view is checked
+ * first (RAD_ERROR_INVALID_ARGUMENT, RAD_ERROR_BAD_INDEX, RAD_ERROR_LIMIT; RAD_ERROR_UNAVAILABLE
+ * for a kind the backend does not implement). */
 rad_result rad_device_upload_matrix(rad_device *device, const rad_matrix *matrix);
-rad_result rad_device_upload_vector(rad_device *device, const float *x);  /* 3*n */
+/* Vectors are 3n floats, interleaved RGB in patch order; every count is in floats and must be
+ * 3n (else RAD_ERROR_SIZE_MISMATCH). A vector with NaN or Inf is refused (RAD_ERROR_NONFINITE)
+ * and the device keeps the vector it had. Before any matrix upload these calls and
+ * rad_device_multiply return RAD_ERROR_NOT_UPLOADED; multiply before a vector upload returns
+ * RAD_ERROR_INVALID_ARGUMENT. */
+rad_result rad_device_upload_vector(rad_device *device, const float *x, size_t count);
 rad_result rad_device_multiply(rad_device *device);
-rad_result rad_device_read_back(rad_device *device, float *y);             /* 3*n */
-/* upload_vector + multiply + read_back. */
-rad_result rad_device_relight(rad_device *device, const float *direct, float *indirect);
+rad_result rad_device_read_back(rad_device *device, float *y, size_t count);
+/* upload_vector + multiply + read_back: indirect = S direct. */
+rad_result rad_device_relight(rad_device *device, const float *direct, size_t direct_count, float *indirect,
+                              size_t indirect_count);
 
 #ifdef __cplusplus
 }

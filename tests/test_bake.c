@@ -210,10 +210,10 @@ static void test_cornell(void)
         dv.hooks = g_hooks;
         CHECK_RESULT(rad_device_create(&dv, &dev), RAD_OK);
         CHECK_RESULT(rad_bake_get_matrix(exact, RAD_MATRIX_RGB_F32, &m), RAD_OK);
-        CHECK_RESULT(rad_device_multiply(dev), RAD_ERROR_NO_MATRIX);
+        CHECK_RESULT(rad_device_multiply(dev), RAD_ERROR_NOT_UPLOADED);
         CHECK_RESULT(rad_device_upload_matrix(dev, &m), RAD_OK);
         CHECK_RESULT(rad_device_multiply(dev), RAD_ERROR_INVALID_ARGUMENT); /* no vector yet */
-        CHECK_RESULT(rad_device_relight(dev, direct, y), RAD_OK);
+        CHECK_RESULT(rad_device_relight(dev, direct, (size_t)3 * n, y, (size_t)3 * n), RAD_OK);
         rad_matrix_multiply_reference(&m, direct, yref);
         {
             double *yf = calloc((size_t)n * 3, sizeof(double));
@@ -290,7 +290,7 @@ static void test_cornell(void)
         rad_device_create(&dv, &dev);
         rad_bake_get_matrix(bk[3], RAD_MATRIX_FORM_FACTORS_F32, &m);
         CHECK_RESULT(rad_device_upload_matrix(dev, &m), RAD_OK);
-        CHECK_RESULT(rad_device_relight(dev, direct, yd), RAD_OK);
+        CHECK_RESULT(rad_device_relight(dev, direct, (size_t)3 * n, yd, (size_t)3 * n), RAD_OK);
         for (i = 0; i < 3 * n; ++i) yn[i] = yd[i];
         e = rel_rms_d(yn, yk, (size_t)3 * n);
         CHECK(e < 1e-5, "device naive vs S_8 rel RMS %.3g", e);

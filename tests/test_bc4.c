@@ -431,7 +431,7 @@ static double time_bc1(const rad_bake *b, const rad_hooks *hooks, const float *x
     }
     for (r = 0; r < reps; ++r) {
         double t0 = now_ms();
-        rad_device_relight(dev, x, y);
+        rad_device_relight(dev, x, 3 * (size_t)m.n, y, 3 * (size_t)m.n);
         t0 = now_ms() - t0;
         if (t0 < best) best = t0;
     }

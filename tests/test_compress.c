@@ -69,7 +69,7 @@ static void relight_flags(const rad_bake *b, uint32_t kind, uint32_t flags, cons
     dv.flags = flags;
     dv.hooks = g_hooks;
     *ok = rad_device_create(&dv, &dev) == RAD_OK && rad_bake_get_matrix(b, kind, &m) == RAD_OK &&
-          rad_device_upload_matrix(dev, &m) == RAD_OK && rad_device_relight(dev, direct, y) == RAD_OK;
+          rad_device_upload_matrix(dev, &m) == RAD_OK && rad_device_relight(dev, direct, 3 * (size_t)m.n, y, 3 * (size_t)m.n) == RAD_OK;
     rad_device_destroy(dev);
 }
 

@@ -209,7 +209,7 @@ static void furnace(double rho, double tol)
         rad_device_create(&dv, &dev);
         rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &mx);
         rad_device_upload_matrix(dev, &mx);
-        CHECK_RESULT(rad_device_relight(dev, direct, indirect), RAD_OK);
+        CHECK_RESULT(rad_device_relight(dev, direct, 3 * (size_t)info.patch_count, indirect, 3 * (size_t)info.patch_count), RAD_OK);
         for (i = 0; i < 3 * info.patch_count; ++i) {
             /* direct = pi Le exactly: every point's hemisphere sees the emitting box. */
             double ed = fabs(direct[i] - 3.14159265358979 * Le) / (3.14159265358979 * Le);

@@ -155,7 +155,7 @@ static rad_result relight(const rad_matrix *m, int backend, uint32_t flags, uint
     dd.hooks = g_hooks;
     r = rad_device_create(&dd, &dev);
     if (!r) r = rad_device_upload_matrix(dev, m);
-    if (!r) r = rad_device_relight(dev, x, y);
+    if (!r) r = rad_device_relight(dev, x, 3 * (size_t)m->n, y, 3 * (size_t)m->n);
     rad_device_destroy(dev);
     return r;
 }

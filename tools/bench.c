@@ -718,10 +718,10 @@ static double time_cpu_relight(const rad_hooks *hooks, const rad_matrix *m, uint
     dd.hooks = *hooks;
     if (x && y && rad_device_create(&dd, &dev) == RAD_OK && rad_device_upload_matrix(dev, m) == RAD_OK) {
         for (i = 0; i < 3 * m->n; ++i) x[i] = (float)(lcg_next(&seed) & 0xFFFF) / 65536.0f;
-        for (r = 0; r < 3; ++r) rad_device_relight(dev, x, y);
+        for (r = 0; r < 3; ++r) rad_device_relight(dev, x, (size_t)m->n * 3, y, (size_t)m->n * 3);
         for (r = 0; r < reps; ++r) {
             double t0 = now_s();
-            if (rad_device_relight(dev, x, y) != RAD_OK) break;
+            if (rad_device_relight(dev, x, (size_t)m->n * 3, y, (size_t)m->n * 3) != RAD_OK) break;
             t[r] = now_s() - t0;
         }
         if (r == reps) {
@@ -1781,7 +1781,7 @@ static int slot_relight(bench_ctx *cx, bench_slot *s, const float *direct, doubl
     double t0 = now_s();
     rad_result r;
     cx->log.last[0] = 0;
-    r = rad_device_relight(s->dev, direct, s->y);
+    r = rad_device_relight(s->dev, direct, (size_t)s->m.n * 3, s->y, (size_t)s->m.n * 3);
     *secs = now_s() - t0;
     if (r) {
         slot_fail(s, "relight", r, &cx->log);

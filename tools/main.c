@@ -291,7 +291,7 @@ static int compute_relight_impl(const rad_bake *bake, const rad_direct_desc *dd,
     if (repeat > 1000) repeat = 1000;
     for (i = 0; i < repeat; ++i) {
         t = now_s();
-        r = rad_device_relight(dev, rr->direct, rr->indirect);
+        r = rad_device_relight(dev, rr->direct, (size_t)rr->n * 3, rr->indirect, (size_t)rr->n * 3);
         times[i] = now_s() - t;
         if (r) {
             return fail("relight: %s", rad_result_string(r));

@@ -184,7 +184,7 @@ static void run_sequence(fault *f, outcome *o)
     r = rad_bake_get_matrix(bake, RAD_MATRIX_RGB_F32, &m);
     if (r) goto failed;
     STEP(STEP_UPLOAD, rad_device_upload_matrix(dev, &m));
-    STEP(STEP_RELIGHT, rad_device_relight(dev, direct, indirect));
+    STEP(STEP_RELIGHT, rad_device_relight(dev, direct, 3 * (size_t)m.n, indirect, 3 * (size_t)m.n));
     for (i = 0; i < (size_t)info.patch_count * 3; ++i) o->checksum += indirect[i];
     STEP(STEP_SAVE_SIZE, rad_bake_save_memory(bake, NULL, 0, &size));
     buf = (unsigned char *)malloc(size);
@@ -203,7 +203,7 @@ static void run_sequence(fault *f, outcome *o)
     r = rad_bake_get_matrix(comp, RAD_MATRIX_BC1, &m);
     if (r) goto failed;
     STEP(STEP_UPLOAD_BC1, rad_device_upload_matrix(dev, &m));
-    STEP(STEP_RELIGHT_BC1, rad_device_relight(dev, direct, indirect));
+    STEP(STEP_RELIGHT_BC1, rad_device_relight(dev, direct, 3 * (size_t)m.n, indirect, 3 * (size_t)m.n));
     for (i = 0; i < (size_t)info.patch_count * 3; ++i) o->comp_checksum += indirect[i];
     goto done;
 failed:

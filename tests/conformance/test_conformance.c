@@ -504,7 +504,7 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
         res = rad_device_upload_matrix(dev, &c->dense);
         CHECK_RESULT(res, RAD_OK);
         for (v = 0; v < NVEC && res == RAD_OK; ++v)
-            CHECK_RESULT(rad_device_relight(dev, xs + v * len, yd + v * len), RAD_OK);
+            CHECK_RESULT(rad_device_relight(dev, xs + v * len, len, yd + v * len, len), RAD_OK);
         rad_device_get_info(dev, &info);
         dense_bytes = info.device_bytes;
     }
@@ -526,7 +526,7 @@ static void run_case(backend_slot *s, rad_device *dev, const conf_case *c, const
         if (c->sparse) memcpy(x, xs + v * len, len * sizeof(float));
         else make_vector(v, n, x);
         for (i = 0; i < len; ++i) y[i] = -12345.0f;
-        CHECK_RESULT(rad_device_relight(dev, x, y), RAD_OK);
+        CHECK_RESULT(rad_device_relight(dev, x, len, y, len), RAD_OK);
         if (c->m.kind != RAD_MATRIX_BC1) {
             double k = c->m.kind == RAD_MATRIX_FORM_FACTORS_F32 ? c->m.bounces * (c->m.bounces + 1.0) / 2 : 1.0;
             ref_float(&c->m, x, r, a);
@@ -618,7 +618,7 @@ static int run_auto_case(rad_device *dev, const conf_case *c)
     double *a = (double *)malloc(len * sizeof(double));
     int *zero = (int *)malloc(len * sizeof(int)), ok = 1;
     make_vector(0, c->m.n, x);
-    ok = rad_device_upload_matrix(dev, &c->m) == RAD_OK && rad_device_relight(dev, x, y) == RAD_OK;
+    ok = rad_device_upload_matrix(dev, &c->m) == RAD_OK && rad_device_relight(dev, x, len, y, len) == RAD_OK;
     ref_bc1_bounds(&c->m, x, lo, hi, a, zero);
     for (i = 0; ok && i < len; ++i)
         ok = zero[i] ? y[i] == 0.0f : (y[i] >= lo[i] - 1e-5 * a[i] && y[i] <= hi[i] + 1e-5 * a[i]);

@@ -231,7 +231,7 @@ static void exercise(const rad_bake *b, int depth)
         r = rad_device_upload_matrix(dev, &m);
         FUZZ_CHECK(known_error(r) || r == RAD_OK, "upload %d", (int)r);
         if (r == RAD_OK) {
-            r = rad_device_relight(dev, direct, out);
+            r = rad_device_relight(dev, direct, 3 * n, out, 3 * n);
             FUZZ_CHECK(r == RAD_OK, "relight(kind %u) %d (%s)", kind, (int)r, rad_result_string(r));
         }
         rad_device_destroy(dev);

@@ -188,7 +188,7 @@ static NUM_UNUSED rad_result num_relight(const rad_bake *b, const rad_hooks *hoo
     r = rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &m);
     if (!r) r = rad_device_create(&dv, &dev);
     if (!r) r = rad_device_upload_matrix(dev, &m);
-    if (!r) r = rad_device_relight(dev, direct, indirect);
+    if (!r) r = rad_device_relight(dev, direct, 3 * (size_t)m.n, indirect, 3 * (size_t)m.n);
     rad_device_destroy(dev);
     return r;
 }

@@ -992,7 +992,7 @@ static void test_accumulation(void)
         t0 = num_now();
         r = rad_device_create(&dv, &dev);
         if (!r) r = rad_device_upload_matrix(dev, &m);
-        if (!r) r = rad_device_relight(dev, x, y);
+        if (!r) r = rad_device_relight(dev, x, (size_t)3 * n, y, (size_t)3 * n);
         rad_device_destroy(dev); /* frees the device's copy right away */
         t_dev = num_now() - t0;
         CHECK(r == RAD_OK, "n=%u: device %s", n, rad_result_string(r));
@@ -1070,19 +1070,20 @@ static rad_bake *cornell_scaled_emission(const float *tri, const rad_material *m
 /* Min over reps of the time of direct + relight, for two setups measured alternately (so a
  * burst of load on a shared machine hits both alike). */
 static void time_pair(const rad_bake *ba, rad_device *da, const rad_direct_desc *dda, const rad_bake *bb,
-                      rad_device *db, const rad_direct_desc *ddb, float *d, float *y, int reps, double *ta, double *tb)
+                      rad_device *db, const rad_direct_desc *ddb, float *d, float *y, size_t len, int reps, double *ta,
+                      double *tb)
 {
     int i;
     *ta = *tb = HUGE_VAL;
     for (i = 0; i < reps; ++i) {
         double t0 = num_now(), dt;
         rad_bake_direct(ba, dda, d);
-        rad_device_relight(da, d, y);
+        rad_device_relight(da, d, len, y, len);
         dt = num_now() - t0;
         if (dt < *ta) *ta = dt;
         t0 = num_now();
         rad_bake_direct(bb, ddb, d);
-        rad_device_relight(db, d, y);
+        rad_device_relight(db, d, len, y, len);
         dt = num_now() - t0;
         if (dt < *tb) *tb = dt;
     }
@@ -1174,7 +1175,7 @@ static void test_intensity_range(void)
     dd.skip_emitters = 1;
     L.intensity[0] = L.intensity[1] = L.intensity[2] = 1.0f;
     rad_bake_direct(b1, &dd, d1);
-    rad_device_relight(dev, d1, y1);
+    rad_device_relight(dev, d1, (size_t)3 * n, y1, (size_t)3 * n);
     {
         double t_ref = 0, t_lo = 0;
         for (k = 0; k < NI; ++k) {
@@ -1182,7 +1183,7 @@ static void test_intensity_range(void)
             double ed, ei;
             L.intensity[0] = L.intensity[1] = L.intensity[2] = (float)Is[k];
             CHECK_RESULT(rad_bake_direct(b1, &dd, d), RAD_OK);
-            CHECK_RESULT(rad_device_relight(dev, d, y), RAD_OK);
+            CHECK_RESULT(rad_device_relight(dev, d, (size_t)3 * n, y, (size_t)3 * n), RAD_OK);
             ed = num_max_rel_ff(d, d1, (float)Is[k], (size_t)3 * n, &m1);
             ei = num_max_rel_ff(y, y1, (float)Is[k], (size_t)3 * n, &m2);
             printf("  point I=%.0e: direct max rel %.2e, indirect max rel %.2e (zero mismatches %lu %lu), subnormal "
@@ -1201,7 +1202,7 @@ static void test_intensity_range(void)
             Llo.intensity[0] = Llo.intensity[1] = Llo.intensity[2] = 1e-20f;
             dhi.lights = &Lhi;
             dlo.lights = &Llo;
-            time_pair(b1, dev, &dhi, b1, dev, &dlo, d, y, 15, &t_ref, &t_lo);
+            time_pair(b1, dev, &dhi, b1, dev, &dlo, d, y, (size_t)3 * n, 15, &t_ref, &t_lo);
         }
         printf("  point light: direct+relight %.3f ms at I=1, %.3f ms at I=1e-20 (x%.2f)\n", 1e3 * t_ref, 1e3 * t_lo,
                t_lo / t_ref);
@@ -1227,11 +1228,11 @@ static void test_intensity_range(void)
         for (it = 0; it < 41; ++it) {
             double t0 = num_now(), dt;
             if (!ds) break;
-            rad_device_relight(ds, d1, y);
+            rad_device_relight(ds, d1, (size_t)3 * n, y, (size_t)3 * n);
             dt = num_now() - t0;
             if (dt < t1) t1 = dt;
             t0 = num_now();
-            rad_device_relight(ds, d, y);
+            rad_device_relight(ds, d, (size_t)3 * n, y, (size_t)3 * n);
             dt = num_now() - t0;
             if (dt < t2) t2 = dt;
         }
@@ -1288,7 +1289,7 @@ static void test_intensity_range(void)
                     else dv1 = d2;
                 }
             }
-            if (dv0 && dv1) time_pair(bs[2], dv1, &de, bs[0], dv0, &de, d, y, 5, &t_e1, &t_elo);
+            if (dv0 && dv1) time_pair(bs[2], dv1, &de, bs[0], dv0, &de, d, y, (size_t)3 * n, 5, &t_e1, &t_elo);
             rad_device_destroy(dv0);
             rad_device_destroy(dv1);
             printf("  emitters: direct+relight %.2f ms at Ke x1, %.2f ms at Ke x1e-20 (x%.2f)\n", 1e3 * t_e1, 1e3 * t_elo,

@@ -95,7 +95,7 @@ static rad_result relight_kind(const rad_bake *b, uint32_t kind, const rad_hooks
     if (!r) r = rad_device_create(&dv, &dev);
     if (!r) r = rad_device_upload_matrix(dev, &m);
     for (i = 0; i < reps && !r; ++i) {
-        r = rad_device_relight(dev, x, y);
+        r = rad_device_relight(dev, x, (size_t)3 * n, y, (size_t)3 * n);
         if (!r && expect && memcmp(y, expect, (size_t)3 * n * sizeof(float))) (*mismatches)++;
     }
     rad_device_destroy(dev);
