@@ -70,7 +70,8 @@ for m in bc1 float naive:8; do
             continue
         fi
         kind=float; levels=0
-        if [ "$m" = bc1 ]; then kind=bc1; levels=2; [ "$b" = gl ] || [ "$b" = vk ] && levels=6; fi
+        # an unknown decoder gets 6 levels; OpenCL decodes in software like the CPU (2)
+        if [ "$m" = bc1 ]; then kind=bc1; levels=6; [ "$b" = cl ] && levels=2; fi
         if [ "$m" = bc1 ] && [ "$b" != cl ] && grep -qE 'llvmpipe|lavapipe' "$tmp/out.json"; then levels=2; fi
         compare "$name" "$tmp/cpu_$m.csv" "$tmp/${b}_$m.csv" "$kind" "$levels"
     done
