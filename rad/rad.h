@@ -45,7 +45,7 @@ enum {
     RAD_OK = 0,
     RAD_ERROR_INVALID_ARGUMENT = -1, /* NULL pointer, bad enum, out-of-range parameter */
     RAD_ERROR_OUT_OF_MEMORY = -2,
-    RAD_ERROR_NONFINITE = -3,        /* NaN or Inf in positions, materials or lights */
+    RAD_ERROR_NONFINITE = -3,        /* NaN or Inf in positions, materials, lights or a light vector */
     RAD_ERROR_EMPTY_SCENE = -4,      /* no usable (non-degenerate) triangle */
     RAD_ERROR_BAD_MATERIAL = -5,     /* albedo outside [0,1) or negative emission */
     RAD_ERROR_BAD_INDEX = -6,        /* vertex or material index out of range */
@@ -61,7 +61,8 @@ enum {
     RAD_ERROR_BACKEND = -16,         /* the backend's driver reported a failure */
     RAD_ERROR_BAD_LIGHT = -17,       /* light with negative/NaN intensity or bad direction */
     RAD_ERROR_SIZE_MISMATCH = -18,   /* matrix/vector sizes do not agree */
-    RAD_ERROR_NO_MATRIX = -19        /* the requested matrix was not kept in this bake */
+    RAD_ERROR_NO_MATRIX = -19,       /* the requested matrix was not kept in this bake */
+    RAD_ERROR_NOT_UPLOADED = -20     /* a device call that needs a matrix before any was uploaded */
 };
 /* A static, human-readable string for a result code (never NULL). */
 const char *rad_result_string(rad_result result);
@@ -406,6 +407,15 @@ rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *de
 rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out);
 
+/* ------------------------------------------------------------ camera */
+/* A pinhole camera, for the renders of the tools (tools/render.h) and of the GL frame API
+ * (backends/gl/rad_gl.h). */
+typedef struct rad_camera {
+    float eye[3], target[3];
+    float up[3];   /* need not be unit, nor orthogonal to target - eye; not parallel to it */
+    float fov_deg; /* vertical field of view in degrees, in (0, 180) */
+} rad_camera;
+
 /* ------------------------------------------------------------ files (.radb) */
 /* Writes to a temporary file then renames: no partial file, the old file stays on failure. */
 rad_result rad_bake_save(const rad_bake *bake, const char *path);
@@ -416,16 +426,31 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
                                 rad_bake **out_bake);
 
 /* ------------------------------------------------------------ devices (backends) */
+/* The backends, one X(ID, name) entry each, in enum order: RAD_BACKEND_<ID> (1, 2, ...), the
+ * name rad_backend_name returns, the folder backends/<name>/, the compile switch RAD_WITH_<ID>
+ * and the table rad__backend_<name> it defines. Append only: the values are part of the ABI.
+ * Everything else (names, the registry, AUTO, the CLI, the bench, the conformance suite) is
+ * derived from this list; docs/backends.md says how to add a backend. */
+#define RAD_BACKEND_LIST(X) \
+    X(CPU, cpu) \
+    X(GL, gl) \
+    X(VK, vk) \
+    X(CL, cl)
+
+#define RAD__BACKEND_ENUM(id, name) RAD_BACKEND_##id,
 enum {
     RAD_BACKEND_AUTO = 0,
-    RAD_BACKEND_CPU = 1,
-    RAD_BACKEND_GL = 2,
-    RAD_BACKEND_VK = 3,
-    RAD_BACKEND_CL = 4
+    RAD_BACKEND_LIST(RAD__BACKEND_ENUM)
+    RAD_BACKEND_COUNT /* one past the last backend: kinds are AUTO .. RAD_BACKEND_COUNT - 1 */
 };
+#undef RAD__BACKEND_ENUM
+/* "cpu|gl|vk|cl|auto": every name rad_backend_from_name takes, for help texts. */
+#define RAD__BACKEND_BAR(id, name) #name "|"
+#define RAD_BACKEND_NAMES RAD_BACKEND_LIST(RAD__BACKEND_BAR) "auto"
+
 /* Non-zero when the backend was compiled into this build. */
 int rad_backend_compiled(int backend);
-const char *rad_backend_name(int backend);   /* "cpu", "gl", ... or "unknown" */
+const char *rad_backend_name(int backend);   /* "cpu", "gl", ..., "auto", or "unknown" */
 int rad_backend_from_name(const char *name); /* -1 when unknown */
 
 enum {
@@ -465,13 +490,21 @@ rad_result rad_device_create(const rad_device_desc *desc, rad_device **out_devic
 void rad_device_destroy(rad_device *device);
 int rad_device_backend(const rad_device *device);
 rad_result rad_device_get_info(const rad_device *device, rad_device_info *info);
-/* Copies the matrix to the device (once). */
+/* Copies the matrix to the device (once); the view may be freed afterwards. The view is checked
+ * first (RAD_ERROR_INVALID_ARGUMENT, RAD_ERROR_BAD_INDEX, RAD_ERROR_LIMIT; RAD_ERROR_UNAVAILABLE
+ * for a kind the backend does not implement). */
 rad_result rad_device_upload_matrix(rad_device *device, const rad_matrix *matrix);
-rad_result rad_device_upload_vector(rad_device *device, const float *x);  /* 3*n */
+/* Vectors are 3n floats, interleaved RGB in patch order; every count is in floats and must be
+ * 3n (else RAD_ERROR_SIZE_MISMATCH). A vector with NaN or Inf is refused (RAD_ERROR_NONFINITE)
+ * and the device keeps the vector it had. Before any matrix upload these calls and
+ * rad_device_multiply return RAD_ERROR_NOT_UPLOADED; multiply before a vector upload returns
+ * RAD_ERROR_INVALID_ARGUMENT. */
+rad_result rad_device_upload_vector(rad_device *device, const float *x, size_t count);
 rad_result rad_device_multiply(rad_device *device);
-rad_result rad_device_read_back(rad_device *device, float *y);             /* 3*n */
-/* upload_vector + multiply + read_back. */
-rad_result rad_device_relight(rad_device *device, const float *direct, float *indirect);
+rad_result rad_device_read_back(rad_device *device, float *y, size_t count);
+/* upload_vector + multiply + read_back: indirect = S direct. */
+rad_result rad_device_relight(rad_device *device, const float *direct, size_t direct_count, float *indirect,
+                              size_t indirect_count);
 
 #ifdef __cplusplus
 }

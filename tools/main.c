@@ -291,7 +291,7 @@ static int compute_relight_impl(const rad_bake *bake, const rad_direct_desc *dd,
     if (repeat > 1000) repeat = 1000;
     for (i = 0; i < repeat; ++i) {
         t = now_s();
-        r = rad_device_relight(dev, rr->direct, rr->indirect);
+        r = rad_device_relight(dev, rr->direct, (size_t)rr->n * 3, rr->indirect, (size_t)rr->n * 3);
         times[i] = now_s() - t;
         if (r) {
             return fail("relight: %s", rad_result_string(r));
@@ -820,7 +820,7 @@ static const char *relight_help =
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
-    "  --backend B             cpu|gl|vk|cl|auto (default cpu)\n"
+    "  --backend B             " RAD_BACKEND_NAMES " (default cpu)\n"
     "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
     "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
     "  --width W --height H    image size (default 256x256)\n"
@@ -877,7 +877,7 @@ static int cmd_relight(int argc, char **argv)
             csv = v; i++;
         } else if (strcmp(a, "--backend") == 0) {
             backend = v ? rad_backend_from_name(v) : -1;
-            if (backend < 0) return usage_error("relight", "--backend must be cpu, gl, vk, cl or auto");
+            if (backend < 0) return usage_error("relight", "--backend must be one of " RAD_BACKEND_NAMES);
             i++;
         } else if (strcmp(a, "--camera") == 0) {
             if (!v || !rad_cli_parse_camera(v, &cam)) return usage_error("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
@@ -1009,10 +1009,7 @@ static int cmd_relight(int argc, char **argv)
             gd.direct = &dd;
             gd.patch_indirect = patch_light;
             gd.include_direct = !indirect_only;
-            memcpy(gd.camera.eye, cam.eye, sizeof cam.eye);
-            memcpy(gd.camera.target, cam.target, sizeof cam.target);
-            memcpy(gd.camera.up, cam.up, sizeof cam.up);
-            gd.camera.fov_deg = cam.fov_deg;
+            gd.camera = cam;
             gd.width = width;
             gd.height = height;
             rgb = calloc((size_t)width * height * 3, sizeof(float));
@@ -1307,7 +1304,7 @@ static int cmd_demo(int argc, char **argv)
         else if (strcmp(argv[i], "--json") == 0) json = 1;
         else if (strcmp(argv[i], "--backend") == 0 && i + 1 < argc) {
             backend = rad_backend_from_name(argv[++i]);
-            if (backend < 0) { free(rest); return usage_error("demo", "--backend must be cpu, gl, vk, cl or auto"); }
+            if (backend < 0) { free(rest); return usage_error("demo", "--backend must be one of " RAD_BACKEND_NAMES); }
         } else if (strcmp(argv[i], "--spp") == 0 && i + 1 < argc) {
             uint32_t u;
             if (!rad_cli_parse_u32(argv[++i], 1, 1024, &u)) { free(rest); return usage_error("demo", "--spp needs 1..1024"); }
@@ -1828,7 +1825,7 @@ int main(int argc, char **argv)
         printf(" images");
 #endif
         printf("\nbackends:");
-        for (b = RAD_BACKEND_CPU; b <= RAD_BACKEND_CL; ++b)
+        for (b = RAD_BACKEND_AUTO + 1; b < RAD_BACKEND_COUNT; ++b)
             if (rad_backend_compiled(b)) printf(" %s", rad_backend_name(b));
         printf("\n");
         return 0;
