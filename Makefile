@@ -39,7 +39,6 @@ HAVE_STB ?= $(shell test -f /usr/include/stb/stb_image_write.h && echo 1 || echo
 # used. A new backend is a new folder: nothing to add here. The CPU backend comes first.
 BACKEND_ALL := cpu $(filter-out cpu,$(sort $(patsubst backends/%/backend.mk,%,$(wildcard backends/*/backend.mk))))
 include $(foreach b,$(BACKEND_ALL),backends/$(b)/backend.mk)
-.DEFAULT_GOAL := all
 BACKENDS ?= $(foreach b,$(BACKEND_ALL),$(if $(filter 1,$(HAVE_$(shell echo $(b) | tr a-z A-Z))),$(b)))
 BACKENDS := $(strip $(BACKENDS))
 

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # test_vendor.sh - the library the way an engine takes it (docs/vendoring.md):
 #  1. rad.h compiles as C89..C17 and C++98..C++20 under gcc and clang, warnings as errors;
-#  2. a copy of rad/ + backends/{backends.c,tiles.c,cpu/} builds with ONE compiler line and no
+#  2. a copy of rad/ + backends/*.{c,h} + backends/cpu/ builds with ONE compiler line and no
 #     define, and tests/vendor/host.c runs on it (the CPU backend, its AVX2 kernel);
 #  3. the same sources as ONE translation unit (a unity build);
 #  4. `make install` into a temporary prefix, then a program built with pkg-config, static and
@@ -42,7 +42,7 @@ done
 v="$tmp/engine/third_party/rad"
 mkdir -p "$v/backends"
 cp -r rad "$v/rad"
-cp backends/backends.c backends/tiles.c backends/*.h "$v/backends/"
+cp backends/*.c backends/*.h "$v/backends/"
 cp -r backends/cpu "$v/backends/cpu"
 for cc in $CC clang; do
     command -v $cc >/dev/null 2>&1 || continue
