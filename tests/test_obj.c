@@ -476,6 +476,84 @@ static void test_syntax(void)
     }
     TEST_END();
 
+    TEST_BEGIN("obj_default_material_name");
+    {
+        /* An MTL "(default)" is the default material (fuzz_obj found two materials of that
+         * name): faces before any usemtl and "usemtl (default)" share it, nothing is
+         * appended, its Kd/Ke apply. Whitespace around the name collapses to the same name. */
+        static const char *mtls[] = {"newmtl red\nKd 0.9 0 0\nnewmtl (default)\nKd 0.3\nKe 1 2 3\n",
+                                     "newmtl red\nKd 0.9 0 0\nnewmtl \t (default)   # c\nKd 0.3\nKe 1 2 3\n"};
+        const char *text = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                           "f 1 2 3\nusemtl red\nf 1 2 3\nusemtl (default)\nf 1 2 3\n";
+        size_t m;
+        for (m = 0; m < 2; m++) {
+            r = load_str(text, mtls[m], &o, err, sizeof err);
+            CHECK(r == RAD_OK, "%zu: %d %s", m, r, err);
+            if (r == RAD_OK) {
+                CHECK(o.material_count == 2, "%zu: materials %zu", m, o.material_count);
+                CHECK(find_material(&o, "red") == 0 && find_material(&o, "(default)") == 1, "%zu: order", m);
+                if (o.material_count == 2 && o.triangle_count == 3) {
+                    CHECK(strcmp(o.material_names[0], o.material_names[1]) != 0, "%zu: one name twice", m);
+                    CHECK(o.tri_material[0] == 1 && o.tri_material[1] == 0 && o.tri_material[2] == 1,
+                          "%zu: triangle materials %u %u %u", m, (unsigned)o.tri_material[0],
+                          (unsigned)o.tri_material[1], (unsigned)o.tri_material[2]);
+                    CHECK_NEAR(o.materials[1].albedo[1], 0.3, 1e-7);
+                    CHECK_NEAR(o.materials[1].emission[2], 3.0, 0.0);
+                }
+            }
+            rad_obj_free(&o);
+        }
+        /* Defined but every face has a usemtl: listed once, as an MTL material. */
+        r = load_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nusemtl red\nf 1 2 3\n", mtls[0], &o, err, sizeof err);
+        CHECK(r == RAD_OK && o.material_count == 2 && find_material(&o, "(default)") == 1, "%d %s", r, err);
+        rad_obj_free(&o);
+        /* "default" (no parentheses) is an ordinary name beside the built-in "(default)". */
+        r = load_str("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl default\nf 1 2 3\n",
+                     "newmtl default\nKd 0.1\n", &o, err, sizeof err);
+        CHECK(r == RAD_OK, "%d %s", r, err);
+        if (r == RAD_OK) {
+            CHECK(o.material_count == 2 && find_material(&o, "default") == 0 &&
+                      find_material(&o, "(default)") == 1,
+                  "materials %zu", o.material_count);
+            CHECK(o.tri_material[0] == 1 && o.tri_material[1] == 0, "triangle materials");
+            CHECK_NEAR(o.materials[1].albedo[0], 0.8, 1e-7);
+        }
+        rad_obj_free(&o);
+    }
+    TEST_END();
+
+    TEST_BEGIN("obj_group_names_distinct");
+    {
+        /* Every spelling of one name is one group: the implicit "default" and "g default" /
+         * "o default" / bare "g" / "o"; "g a  b", "o a b", "g a\tb # c" and "o a b\\<nl>"
+         * (a continuation) after whitespace collapsing. */
+        const char *text = "v 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                           "f 1 2 3\n"
+                           "g default\nf 1 2 3\n"
+                           "o default\nf 1 2 3\n"
+                           "g a  b\nf 1 2 3\n"
+                           "g\nf 1 2 3\n"
+                           "o a b\nf 1 2 3\n"
+                           "o\nf 1 2 3\n"
+                           "g a\tb # c\nf 1 2 3\n"
+                           "g  a \\\n b \nf 1 2 3\n";
+        r = load_str(text, NULL, &o, err, sizeof err);
+        CHECK(r == RAD_OK, "%d %s", r, err);
+        if (r == RAD_OK) {
+            static const uint32_t tg[] = {0, 0, 0, 1, 0, 1, 0, 1, 1};
+            size_t k;
+            CHECK(o.group_count == 2, "groups %zu", o.group_count);
+            CHECK(o.group_count >= 2 && strcmp(o.group_names[0], "default") == 0 &&
+                      strcmp(o.group_names[1], "a b") == 0,
+                  "group names");
+            CHECK(o.triangle_count == 9, "triangles %zu", o.triangle_count);
+            for (k = 0; k < 9 && k < o.triangle_count; k++)
+                CHECK(o.tri_group[k] == tg[k], "tri %zu group %u", k, (unsigned)o.tri_group[k]);
+        }
+        rad_obj_free(&o);
+    }
+    TEST_END();
+
     TEST_BEGIN("obj_misc_syntax");
     {
         /* BOM, ignored statements, inline comments, continuation lines, blank lines, ^Z */

@@ -14,6 +14,9 @@
 #include <sys/stat.h>
 
 #define NO_INDEX UINT32_MAX
+/* Names given when the file gives none (obj.h: faces before any usemtl / o / g). */
+#define RAD__OBJ_DEFAULT_MATERIAL "(default)"
+#define RAD__OBJ_DEFAULT_GROUP "default"
 
 /* ---------------------------------------------------------------- messages */
 static void set_err(char *err, size_t err_size, const char *fmt, ...)
@@ -821,7 +824,7 @@ static rad_result do_face(loader *L, char *p, char *e, const char *src, size_t l
         return RAD_ERROR_LIMIT;
     }
     if (L->cur_group == NO_INDEX) {
-        if (strtab_add(&L->groups, L->pending_group ? L->pending_group : "default",
+        if (strtab_add(&L->groups, L->pending_group ? L->pending_group : RAD__OBJ_DEFAULT_GROUP,
                        &L->cur_group, NULL) != 0)
             return oom(L, src, line);
     }
@@ -876,7 +879,7 @@ static rad_result parse_obj(loader *L, char *buf, size_t len, const char *src)
             if (take_name(L, p, le, &name) != 0)
                 return oom(L, src, line);
             if (!name[0])
-                name = "default";
+                name = RAD__OBJ_DEFAULT_GROUP;
             nl = strlen(name);
             copy = (char *)malloc(nl + 1);
             if (!copy)
@@ -943,21 +946,28 @@ static rad_result finish(loader *L, const char *src, rad_obj *out)
         return RAD_ERROR_EMPTY_SCENE;
     }
     if (L->any_default) {
-        /* Appended without the hash: the name must not alias an MTL material that happens to
-         * be called "(default)", and no lookups follow. */
-        char *name = (char *)malloc(sizeof "(default)");
-        if (!name || grow((void **)&L->mats.names, &L->mats.cap, L->mats.count + 1,
-                          sizeof *L->mats.names) != 0 ||
-            grow((void **)&L->mat, &L->cap_mat, L->mats.count + 1, sizeof *L->mat) != 0) {
-            free(name);
-            free(map);
-            return oom(L, src, 0);
+        /* One name, one material: an MTL material called "(default)" IS the default (so its
+         * Kd/Ke apply to the faces before any usemtl, and whoever addresses "(default)" by
+         * name gets every face the listing attributes to it). Otherwise append the built-in
+         * grey under that name. Appended without the hash: no lookups follow. */
+        int m = strtab_find(&L->mats, RAD__OBJ_DEFAULT_MATERIAL);
+        if (m >= 0) {
+            def = (uint32_t)m;
+        } else {
+            char *name = (char *)malloc(sizeof RAD__OBJ_DEFAULT_MATERIAL);
+            if (!name || grow((void **)&L->mats.names, &L->mats.cap, L->mats.count + 1,
+                              sizeof *L->mats.names) != 0 ||
+                grow((void **)&L->mat, &L->cap_mat, L->mats.count + 1, sizeof *L->mat) != 0) {
+                free(name);
+                free(map);
+                return oom(L, src, 0);
+            }
+            memcpy(name, RAD__OBJ_DEFAULT_MATERIAL, sizeof RAD__OBJ_DEFAULT_MATERIAL);
+            def = (uint32_t)L->mats.count;
+            L->mats.names[L->mats.count++] = name;
+            L->mat[def].albedo[0] = L->mat[def].albedo[1] = L->mat[def].albedo[2] = 0.8f;
+            L->mat[def].emission[0] = L->mat[def].emission[1] = L->mat[def].emission[2] = 0.0f;
         }
-        memcpy(name, "(default)", sizeof "(default)");
-        def = (uint32_t)L->mats.count;
-        L->mats.names[L->mats.count++] = name;
-        L->mat[def].albedo[0] = L->mat[def].albedo[1] = L->mat[def].albedo[2] = 0.8f;
-        L->mat[def].emission[0] = L->mat[def].emission[1] = L->mat[def].emission[2] = 0.0f;
     }
     for (k = 0; k < L->nt; k++)
         L->tmat[k] = L->tmat[k] == NO_INDEX ? def : map[L->tmat[k]];

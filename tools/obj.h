@@ -16,16 +16,19 @@
  *    names gives ONE group named by the joined names, separated by single spaces
  *    ("g a  b" -> "a b"). A bare "g"/"o", or faces before any o/g, give the group "default".
  *    Groups are listed in order of their first face; a name that has no face is not listed.
- *    The same name used again (o or g) continues the same group.
+ *    The same name used again (o or g, before or after collapsing whitespace, and "g default"
+ *    after the implicit "default") continues the same group: group names are distinct.
  *  - Materials: every material defined in the loaded MTL files is listed, in definition order,
  *    used or not (so indices are stable). A newmtl name defined again replaces the earlier one
  *    (last definition wins, same index). Kd = albedo, Ke = emitted radiance, other keys ignored.
  *    "Kd r" means r r r. A material without Kd gets Kd 0.8 0.8 0.8 (same as the built-in
  *    default); without Ke it emits 0. Values are not range-checked (rad_scene_create does);
  *    NaN/Inf is RAD_ERROR_NONFINITE.
- *  - Faces before any usemtl use an extra built-in material named "(default)", Kd 0.8 grey,
- *    appended after the MTL materials (only when such faces exist). The name cannot clash with
- *    an MTL material that happens to be called "default".
+ *  - Faces before any usemtl use the material named "(default)": an extra built-in one, Kd 0.8
+ *    grey, appended after the MTL materials (only when such faces exist), unless an MTL
+ *    defines "(default)" itself; then that material is the default (its Kd/Ke, its index) and
+ *    nothing is appended. So names are always distinct, and a caller that addresses
+ *    "(default)" by name reaches every face listed under it. ("default" is an ordinary name.)
  *  - usemtl names are resolved after the whole OBJ is read, so an mtllib line may come after
  *    the usemtl that needs it. A name defined in no loaded MTL is RAD_ERROR_FORMAT, reported at
  *    the line of its first usemtl.

@@ -11,7 +11,8 @@
  *    and *out left zeroed;
  *  - on RAD_OK: at least one triangle; every index < vertex_count, every tri_material <
  *    material_count, every tri_group < group_count; positions and materials finite; names
- *    non-empty, trimmed, whitespace runs collapsed; material names distinct; groups listed
+ *    non-empty, trimmed, whitespace runs collapsed; material names distinct, group names
+ *    distinct; groups listed
  *    in order of their first face and each used by a face;
  *  - rad_scene_create on the result returns a known code (any), and on RAD_OK its info
  *    agrees with the input (kept + degenerate = triangles, same material count) and a few
@@ -94,7 +95,12 @@ static void check_obj(const rad_obj *o)
             FUZZ_CHECK(strcmp(o->material_names[i], o->material_names[j]) != 0, "material name '%s' twice",
                        o->material_names[i]);
     }
-    for (i = 0; i < o->group_count; ++i) check_name("group", i, o->group_names[i]);
+    for (i = 0; i < o->group_count; ++i) {
+        check_name("group", i, o->group_names[i]);
+        for (j = 0; j < i; ++j)
+            FUZZ_CHECK(strcmp(o->group_names[i], o->group_names[j]) != 0, "group name '%s' twice",
+                       o->group_names[i]);
+    }
 }
 
 static void check_scene(const rad_obj *o)

@@ -267,6 +267,14 @@ static void obj_seeds(const char *scenes)
     static const char mtl_bad[] = "Kd 1 1 1\nnewmtl late\nKd 0.5 0.5\n";
     static const char mtl_inf[] = "newmtl hot\nKe inf 1 1\n";
     static const char tri[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    /* Name collisions: an MTL "(default)" beside faces without usemtl (once two materials of
+     * one name), and every spelling of the implicit group "default" and of one joined name. */
+    static const char mtl_default[] = "newmtl red\nKd 0.9 0 0\nnewmtl  (default) \nKd 0.3\n";
+    static const char tri_default[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nusemtl red\nf 1 2 3\n"
+                                      "usemtl (default)\nf 1 2 3\n";
+    static const char group_names[] = "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\ng default\nf 1 2 3\n"
+                                      "o default\nf 1 2 3\ng a  b\nf 1 2 3\ng\nf 1 2 3\no a b\nf 1 2 3\n"
+                                      "o\nf 1 2 3\ng a\tb # c\nf 1 2 3\n";
     static const char degenerate[] = "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 1\n";
     char path[1024];
     char *cobj, *cmtl;
@@ -287,6 +295,8 @@ static void obj_seeds(const char *scenes)
     OBJ_SEED("err-empty.obj", NULL, bad_empty);
     OBJ_SEED("err-mtl-before-newmtl.obj", mtl_bad, tri);
     OBJ_SEED("err-mtl-inf.obj", mtl_inf, tri);
+    OBJ_SEED("name-default-material.obj", mtl_default, tri_default);
+    OBJ_SEED("name-default-group.obj", NULL, group_names);
 
     snprintf(path, sizeof path, "%s/cornell_box_holed_ceiling.obj", scenes);
     cobj = read_text(path, &lobj);
