@@ -2,6 +2,7 @@
  * direct light, the CPU device, .radb round trip and corruption, on the Cornell box. */
 #include "rad.h"
 #include "sceneio.h"
+#include "helpers.h"
 #include "test.h"
 #include "threads.h"
 
@@ -9,17 +10,6 @@
 
 static rad_hooks g_hooks;
 static int g_threads;
-
-static double rel_rms_d(const double *a, const double *b, size_t n)
-{
-    double num = 0, den = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        num += (a[i] - b[i]) * (a[i] - b[i]);
-        den += b[i] * b[i];
-    }
-    return den > 0 ? sqrt(num / den) : sqrt(num);
-}
 
 static rad_bake *bake_cornell(const rad_scene *s, uint32_t patches, uint32_t bounces, int vis)
 {
@@ -218,7 +208,7 @@ static void test_cornell(void)
         {
             double *yf = calloc((size_t)n * 3, sizeof(double));
             for (i = 0; i < 3 * n; ++i) yf[i] = y[i];
-            e = rel_rms_d(yf, yref, (size_t)3 * n);
+            e = rad_test_rel_rms(yf, yref, (size_t)3 * n);
             free(yf);
         }
         printf("  float multiply vs double reference: rel RMS %.3g\n", e);
@@ -242,7 +232,7 @@ static void test_cornell(void)
             sd += direct[i];
             si += yex[i];
         }
-        e = rel_rms_d(yf, yex, (size_t)3 * n);
+        e = rad_test_rel_rms(yf, yex, (size_t)3 * n);
         printf("  S_inf * direct vs LU solve: rel RMS %.3g; indirect/direct (sum) %.3f\n", e, si / sd);
         CHECK(e < 1e-4, "rel RMS %.3g", e);
         CHECK(si / sd > 0.2 && si / sd < 3.0, "indirect/direct %.3f", si / sd);
@@ -257,7 +247,7 @@ static void test_cornell(void)
         if (!bk[k]) { errs[k] = 1; continue; }
         rad_bake_get_matrix(bk[k], RAD_MATRIX_RGB_F32, &m);
         rad_matrix_multiply_reference(&m, direct, yk);
-        errs[k] = rel_rms_d(yk, yex, (size_t)3 * n);
+        errs[k] = rad_test_rel_rms(yk, yex, (size_t)3 * n);
         printf("  k=%2u  rel RMS error vs exact %.3e\n", ks[k], errs[k]);
     }
     for (k = 1; k < 5; ++k) CHECK(errs[k] < errs[k - 1], "error not decreasing at k=%u", ks[k]);
@@ -281,7 +271,7 @@ static void test_cornell(void)
         rad_matrix_multiply_reference(&m, direct, yn);
         rad_bake_get_matrix(bk[3], RAD_MATRIX_RGB_F32, &m);
         rad_matrix_multiply_reference(&m, direct, yk);
-        e = rel_rms_d(yn, yk, (size_t)3 * n);
+        e = rad_test_rel_rms(yn, yk, (size_t)3 * n);
         printf("  naive 8 bounces vs S_8: rel RMS %.3g\n", e);
         CHECK(e < 1e-5, "rel RMS %.3g", e);
         /* and the naive variant on the CPU device */
@@ -292,7 +282,7 @@ static void test_cornell(void)
         CHECK_RESULT(rad_device_upload_matrix(dev, &m), RAD_OK);
         CHECK_RESULT(rad_device_relight(dev, direct, yd), RAD_OK);
         for (i = 0; i < 3 * n; ++i) yn[i] = yd[i];
-        e = rel_rms_d(yn, yk, (size_t)3 * n);
+        e = rad_test_rel_rms(yn, yk, (size_t)3 * n);
         CHECK(e < 1e-5, "device naive vs S_8 rel RMS %.3g", e);
         rad_device_destroy(dev);
         free(yn);
@@ -371,7 +361,7 @@ static void test_cornell(void)
             rad_bake_direct(bv, &dd, dv);
             rad_bake_get_matrix(bv, RAD_MATRIX_RGB_F32, &m);
             rad_matrix_multiply_reference(&m, dv, yv);
-            e = rel_rms_d(yv, yex, (size_t)3 * n);
+            e = rad_test_rel_rms(yv, yex, (size_t)3 * n);
             /* Stated tolerance: the voxel grid blocks a little more near corners and blocks. */
             printf("  voxel vs exact-triangle visibility: indirect rel RMS difference %.3g\n", e);
             CHECK(e < 0.10, "difference %.3g", e);

@@ -6,22 +6,12 @@
 #include "rad.h"
 #include "reorder.h"
 #include "sceneio.h"
+#include "helpers.h"
 #include "test.h"
 #include "threads.h"
 
 static rad_hooks g_hooks;
 static int g_threads;
-
-static double rel_rms(const double *a, const double *b, size_t n)
-{
-    double num = 0, den = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        num += (a[i] - b[i]) * (a[i] - b[i]);
-        den += b[i] * b[i];
-    }
-    return den > 0 ? sqrt(num / den) : sqrt(num);
-}
 
 static void test_log_scaling(void)
 {
@@ -177,8 +167,8 @@ static void test_cornell(void)
             double *yi = calloc((size_t)n * 3, sizeof(double)), *ye = calloc((size_t)n * 3, sizeof(double));
             rad__bc1_multiply_reference_ex(&m, RAD_BC1_DECODE_INTEL, direct, yi);
             rad__bc1_multiply_reference_ex(&m, RAD_BC1_DECODE_EXACT, direct, ye);
-            e_int = rel_rms(tmp, yi, (size_t)3 * n);
-            e_exact = rel_rms(tmp, ye, (size_t)3 * n);
+            e_int = rad_test_rel_rms(tmp, yi, (size_t)3 * n);
+            e_exact = rad_test_rel_rms(tmp, ye, (size_t)3 * n);
             printf("  CPU vs reference (nearest-rounding decoder) %.2e, vs spec-exact decoder %.2e\n", e_int, e_exact);
             CHECK(e_int < 1e-5, "CPU BC1 vs same-decoder reference %.3g", e_int);
             /* Rounding the interpolants to integer levels moves each by <= 0.5 level, i.e. by
@@ -194,13 +184,13 @@ static void test_cornell(void)
             int ok2;
             relight_flags(cb, RAD_MATRIX_BC1, RAD_DEVICE_PORTABLE, direct, yp2, &ok2);
             for (i = 0; i < 3 * n; ++i) a[i] = yp2[i];
-            e_simd = rel_rms(tmp, a, (size_t)3 * n);
+            e_simd = rad_test_rel_rms(tmp, a, (size_t)3 * n);
             printf("  default (SIMD when available) vs portable CPU path: rel RMS %.2e\n", e_simd);
             CHECK(ok2 && e_simd < 1e-6, "SIMD vs portable %.3g", e_simd);
             free(yp2);
             free(a);
         }
-        e_bc1 = rel_rms(tmp, ref, (size_t)3 * n);
+        e_bc1 = rad_test_rel_rms(tmp, ref, (size_t)3 * n);
         printf("  %u patches: bc1 %.3f bytes/element (float S 12), %lu outliers, log RMSE %.3f levels, "
                "S rel RMSE %.3e, relit rel RMS error vs float S %.3e\n",
                n, (double)ci.bytes_matrix / ((double)n * n), (unsigned long)ci.outlier_count, ci.log_rmse,
@@ -265,7 +255,7 @@ static void test_cornell(void)
         rad_matrix_multiply_reference(&mf, xp, yp);
         for (i = 0; i < n; ++i)
             for (c = 0; c < 3; ++c) yo[3 * perm[i] + c] = yp[3 * i + c];
-        e = rel_rms(yo, ref, (size_t)3 * n);
+        e = rad_test_rel_rms(yo, ref, (size_t)3 * n);
         printf("  permuted float S vs original: rel RMS %.2e\n", e);
         CHECK(e < 1e-6, "permuted result differs by %.3g", e);
         for (c = 0; c < 3; ++c) free(pl[c]);
@@ -294,7 +284,7 @@ static void test_cornell(void)
             relight(cb, RAD_MATRIX_BC1, direct, yc, &ok);
             for (i = 0; i < 3 * n; ++i) tmp[i] = yc[i];
             lr[q] = ci.log_rmse;
-            er[q] = rel_rms(tmp, ref, (size_t)3 * n);
+            er[q] = rad_test_rel_rms(tmp, ref, (size_t)3 * n);
             printf("  reorder %d: log RMSE %.3f levels, relit error %.3e\n", methods[q], lr[q], er[q]);
             rad_bake_destroy(cb);
             cb = NULL;

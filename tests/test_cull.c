@@ -14,6 +14,7 @@
  * ../shared/scenes) has them, else SKIP. */
 #include "internal.h"
 #include "sceneio.h"
+#include "helpers.h"
 #include "test.h"
 #include "threads.h"
 
@@ -21,16 +22,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
 #define CULL_CHECK_RAYS 256
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static uint64_t rng_state;
 static double rnd(void)
@@ -156,15 +149,15 @@ static void run_case(const cull_case *cc, const char *root)
         memset(&vd, 0, sizeof vd);
         vd.target_patches = cc->patches;
         vd.samples_per_patch = 16;
-        t_plain = now_s();
+        t_plain = rad_test_now();
         r = rad__voxelize(cs.scene, &vd, &p0);
-        t_plain = now_s() - t_plain;
+        t_plain = rad_test_now() - t_plain;
         CHECK_RESULT(r, RAD_OK);
         vd.voxel_size = p0.h; /* the same grid */
         vd.cull = 1;
-        t_cull = now_s();
+        t_cull = rad_test_now();
         if (r == RAD_OK) r = rad__voxelize(cs.scene, &vd, &p);
-        t_cull = now_s() - t_cull;
+        t_cull = rad_test_now() - t_cull;
         CHECK_RESULT(r, RAD_OK);
     }
     if (r == RAD_OK) {

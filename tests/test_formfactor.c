@@ -3,6 +3,7 @@
  * Patches are built by hand from planar quads (one piece per patch, samples at the centres
  * of an m x m grid of sub-quads, each with area A / m^2), so the test does not depend on
  * the voxelizer. */
+#include "helpers.h"
 #include "internal.h"
 #include "test.h"
 #include "threads.h"
@@ -947,50 +948,16 @@ static void test_visibility(void)
  * the others solid blocks (faces outward). */
 static rad_scene *boxes_scene(uint32_t nb, const double (*lo)[3], const double (*hi)[3], int lid)
 {
-    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
-    float *P = (float *)malloc(sizeof(float) * 24 * nb);
-    uint32_t *I = (uint32_t *)malloc(sizeof(uint32_t) * 36 * nb);
     rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
-    rad_scene_desc sd;
-    rad_scene *sc = NULL;
-    uint32_t nt = 0, b, k, f;
-    if (!P || !I) {
-        free(P);
-        free(I);
-        return NULL;
-    }
-    for (b = 0; b < nb; ++b) {
-        for (k = 0; k < 8; ++k) {
-            P[3 * (8 * b + k) + 0] = (float)((k & 1) ? hi[b][0] : lo[b][0]);
-            P[3 * (8 * b + k) + 1] = (float)((k & 2) ? hi[b][1] : lo[b][1]);
-            P[3 * (8 * b + k) + 2] = (float)((k & 4) ? hi[b][2] : lo[b][2]);
-        }
-        for (f = 0; f < 6; ++f) {
-            /* quad[] winds CCW seen from inside the box (inward normals), as the room needs;
-             * the blocks' faces point outward, so reverse them */
-            uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
-            uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
-            uint32_t *t = I + 3 * nt;
-            if (b == 0 && f == 1 && !lid) continue;
-            if (b) {
-                uint32_t tmp = q1;
-                q1 = q3;
-                q3 = tmp;
-            }
-            t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
-            nt += 2;
-        }
-    }
-    memset(&sd, 0, sizeof sd);
-    sd.positions = P;
-    sd.vertex_count = 8 * nb;
-    sd.indices = I;
-    sd.triangle_count = nt;
-    sd.materials = &mat;
-    sd.material_count = 1;
-    if (rad_scene_create(&sd, &sc) != RAD_OK) sc = NULL;
-    free(P);
-    free(I);
+    rad_test_geo g;
+    rad_scene *sc;
+    uint32_t b;
+    memset(&g, 0, sizeof g);
+    for (b = 0; b < nb; ++b) /* the room's top is the face of axis z at hi: bit 2 * 2 + 1 */
+        rad_test_geo_box_faces(&g, lo[b], hi[b], b == 0, b == 0 && !lid ? RAD_TEST_BOX_ALL & ~(1u << 5) : RAD_TEST_BOX_ALL,
+                               0);
+    sc = rad_test_geo_scene(&g, &mat, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     return sc;
 }
 

@@ -1,21 +1,14 @@
 /* test_obj.c - OBJ/MTL loader: the Cornell box, face syntaxes, groups/materials, every error
  * code, robustness against mutated and binary input, and the shared benchmark scenes. */
 #include "obj.h"
+#include "helpers.h"
 #include "test.h"
 
 #include <stdint.h>
 #include <sys/stat.h>
-#include <time.h>
 #include <unistd.h>
 
 static char tmpdir[256];
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 static int file_exists(const char *p)
 {
@@ -889,9 +882,9 @@ static void test_shared_scenes(void)
             continue;
         }
         TEST_BEGIN(name);
-        t0 = now_s();
+        t0 = rad_test_now();
         r = rad_obj_load_file(path, &o, err, sizeof err);
-        t1 = now_s();
+        t1 = rad_test_now();
         CHECK(r == RAD_OK, "%d %s", r, err);
         if (r == RAD_OK) {
             size_t used = 0, m, t;

@@ -1,5 +1,6 @@
 /* test_physics.c - analytic checks of the whole pipeline: configuration factors on the
  * original triangles, and the white furnace through voxelize -> F -> S -> direct. */
+#include "helpers.h"
 #include "rad.h"
 #include "test.h"
 #include "threads.h"
@@ -7,54 +8,18 @@
 static rad_hooks g_hooks;
 static int g_threads;
 
-/* Adds the quad (a, b, c, d) (CCW seen from its front) as two triangles. */
-static void add_quad(float *pos, uint32_t *idx, uint32_t *nv, uint32_t *nt, const float q[12])
-{
-    uint32_t b = *nv;
-    memcpy(pos + 3 * b, q, 12 * sizeof(float));
-    idx[3 * *nt] = b; idx[3 * *nt + 1] = b + 1; idx[3 * *nt + 2] = b + 2;
-    idx[3 * *nt + 3] = b; idx[3 * *nt + 4] = b + 2; idx[3 * *nt + 5] = b + 3;
-    *nv += 4;
-    *nt += 2;
-}
-
 /* Adds q with its vertex order fixed so that the normal faces the point c. */
-static void add_quad_facing(float *pos, uint32_t *idx, uint32_t *nv, uint32_t *nt, const float q[12],
-                            const float c[3])
+static void quad_facing(rad_test_geo *g, const float q[12], const float c[3], uint32_t mat)
 {
-    float e1[3], e2[3], n[3], r[12];
+    float toward[3];
     int k;
-    for (k = 0; k < 3; ++k) {
-        e1[k] = q[3 + k] - q[k];
-        e2[k] = q[6 + k] - q[k];
-    }
-    n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-    n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-    n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    if (n[0] * (c[0] - q[0]) + n[1] * (c[1] - q[1]) + n[2] * (c[2] - q[2]) >= 0) {
-        add_quad(pos, idx, nv, nt, q);
-        return;
-    }
-    for (k = 0; k < 4; ++k) memcpy(r + 3 * k, q + 3 * (3 - k), 3 * sizeof(float));
-    add_quad(pos, idx, nv, nt, r);
+    for (k = 0; k < 3; ++k) toward[k] = c[k] - q[k];
+    rad_test_geo_quad(g, q, toward, mat);
 }
 
-static rad_scene *make_scene(const float *pos, uint32_t nv, const uint32_t *idx, uint32_t nt,
-                             const uint32_t *tmat, const rad_material *mats, uint32_t nm)
+static rad_scene *make_scene(const rad_test_geo *g, const rad_material *mats, uint32_t nm)
 {
-    rad_scene_desc d;
-    rad_scene *s = NULL;
-    memset(&d, 0, sizeof d);
-    d.positions = pos;
-    d.vertex_count = nv;
-    d.indices = idx;
-    d.triangle_count = nt;
-    d.triangle_materials = tmat;
-    d.materials = mats;
-    d.material_count = nm;
-    d.hooks = g_hooks;
-    if (rad_scene_create(&d, &s)) return NULL;
-    return s;
+    return rad_test_geo_scene(g, mats, nm, &g_hooks, NULL);
 }
 
 static void test_configuration_factors(void)
@@ -64,17 +29,18 @@ static void test_configuration_factors(void)
     const float A[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};
     const float B[12] = {0, 0, 1, 0, 1, 1, 1, 1, 1, 1, 0, 1};
     const float C[12] = {0, 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1};
-    float pos[64 * 3];
-    uint32_t idx[64 * 3], nv = 0, nt = 0, k;
+    rad_test_geo g;
+    uint32_t k;
     rad_material m = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
     uint8_t ma[8] = {1, 1, 0, 0, 0, 0, 0, 0}, mb[8] = {0, 0, 1, 1, 0, 0, 0, 0}, mc[8] = {0, 0, 0, 0, 1, 1, 0, 0};
     rad_view_factor_desc vd;
     rad_scene *s;
     double F = 0, Fr = 0;
-    add_quad(pos, idx, &nv, &nt, A);
-    add_quad(pos, idx, &nv, &nt, B);
-    add_quad(pos, idx, &nv, &nt, C);
-    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+    memset(&g, 0, sizeof g);
+    rad_test_geo_quad(&g, A, NULL, 0);
+    rad_test_geo_quad(&g, B, NULL, 0);
+    rad_test_geo_quad(&g, C, NULL, 0);
+    s = make_scene(&g, &m, 1);
 
     TEST_BEGIN("viewfactor: parallel unit squares 1 apart, F = 0.19982 (within 1%)");
     memset(&vd, 0, sizeof vd);
@@ -109,11 +75,11 @@ static void test_configuration_factors(void)
         /* A plate covering the whole gap region at z = 0.5 (both sides) blocks everything. */
         const float P[12] = {-1, -1, 0.5f, 2, -1, 0.5f, 2, 2, 0.5f, -1, 2, 0.5f};
         uint8_t ma2[8] = {1, 1, 0, 0, 0, 0, 0, 0}, mb2[8] = {0, 0, 1, 1, 0, 0, 0, 0};
-        nv = nt = 0;
-        add_quad(pos, idx, &nv, &nt, A);
-        add_quad(pos, idx, &nv, &nt, B);
-        add_quad(pos, idx, &nv, &nt, P);
-        s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+        g.nv = g.nt = 0;
+        rad_test_geo_quad(&g, A, NULL, 0);
+        rad_test_geo_quad(&g, B, NULL, 0);
+        rad_test_geo_quad(&g, P, NULL, 0);
+        s = make_scene(&g, &m, 1);
         vd.from_mask = ma2;
         vd.to_mask = mb2;
         CHECK_RESULT(rad_scene_view_factor(s, &vd, &F), RAD_OK);
@@ -137,10 +103,10 @@ static void test_configuration_factors(void)
                 q[0][k] = A[k] * f;
                 q[1][k] = B[k] * f;
             }
-            nv = nt = 0;
-            add_quad(pos, idx, &nv, &nt, q[0]);
-            add_quad(pos, idx, &nv, &nt, q[1]);
-            s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+            g.nv = g.nt = 0;
+            rad_test_geo_quad(&g, q[0], NULL, 0);
+            rad_test_geo_quad(&g, q[1], NULL, 0);
+            s = make_scene(&g, &m, 1);
             vd.from_mask = ma;
             vd.to_mask = mb;
             CHECK_RESULT(rad_scene_view_factor(s, &vd, &Fs[sc]), RAD_OK);
@@ -150,6 +116,7 @@ static void test_configuration_factors(void)
         CHECK_REL(Fs[0], 0.199825, 0.002);
     }
     TEST_END();
+    rad_test_geo_free(&g);
 }
 
 /* Closed unit cube, normals inward, every surface with albedo rho and radiance Le. */
@@ -163,8 +130,8 @@ static void furnace(double rho, double tol)
         {0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0, 0}, /* z=0 facing +z */
         {0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1}, /* z=1 facing -z */
     };
-    float pos[24 * 3];
-    uint32_t idx[12 * 3], nv = 0, nt = 0, f, i;
+    rad_test_geo g;
+    uint32_t f, i;
     rad_material m;
     rad_scene *s;
     rad_bake_desc bd;
@@ -180,10 +147,12 @@ static void furnace(double rho, double tol)
     double Le = 2.0, expect = rho / (1.0 - rho), worst = 0, worst_direct = 0, mean = 0;
     snprintf(name, sizeof name, "furnace: closed box, albedo %.2f: indirect/direct = rho/(1-rho) within %.2g%%", rho, tol * 100);
     TEST_BEGIN(name);
-    for (f = 0; f < 6; ++f) add_quad_facing(pos, idx, &nv, &nt, faces[f], centre);
+    memset(&g, 0, sizeof g);
+    for (f = 0; f < 6; ++f) quad_facing(&g, faces[f], centre, 0);
     m.albedo[0] = m.albedo[1] = m.albedo[2] = (float)rho;
     m.emission[0] = m.emission[1] = m.emission[2] = (float)Le;
-    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+    s = make_scene(&g, &m, 1);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     {
@@ -243,15 +212,17 @@ static void test_not_convergent(void)
             {0, 0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0}, {1, 0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1},
             {0, 0, 0, 0, 1, 0, 1, 1, 0, 1, 0, 0}, {0, 0, 1, 1, 0, 1, 1, 1, 1, 0, 1, 1},
         };
-        float pos[24 * 3];
-        uint32_t idx[36], nv = 0, nt = 0, f;
+        rad_test_geo g;
+        uint32_t f;
         rad_material m = {{0.9999f, 0.9999f, 0.9999f}, {0, 0, 0}};
         rad_scene *s;
         rad_bake_desc bd;
         rad_bake *b = NULL;
         const float centre[3] = {0.5f, 0.5f, 0.5f};
-        for (f = 0; f < 6; ++f) add_quad_facing(pos, idx, &nv, &nt, faces[f], centre);
-        s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+        memset(&g, 0, sizeof g);
+        for (f = 0; f < 6; ++f) quad_facing(&g, faces[f], centre, 0);
+        s = make_scene(&g, &m, 1);
+        rad_test_geo_free(&g);
         memset(&bd, 0, sizeof bd);
         bd.scene = s;
         bd.voxel_size = 0.25f;
@@ -269,16 +240,18 @@ static void test_point_and_spot(void)
 {
     /* A 10 x 10 floor facing +y; a light at height 2 above (1, 0, 1). */
     const float floor_q[12] = {-5, 0, -5, -5, 0, 5, 5, 0, 5, 5, 0, -5};
-    float pos[12], pts[3 * 4], nrm[3 * 4], E[3 * 4];
-    uint32_t idx[6], nv = 0, nt = 0, k;
+    float pts[3 * 4], nrm[3 * 4], E[3 * 4];
+    rad_test_geo g;
+    uint32_t k;
     rad_material m = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
     rad_scene *s;
     rad_light L;
     rad_direct_desc dd;
     const float xs[4] = {1.0f, 3.0f, -2.0f, 1.0f}, zs[4] = {1.0f, 1.0f, 4.0f, 1.9326153f}; /* last: 25 deg */
     TEST_BEGIN("direct: point light irradiance I cos / r^2; spot cone; shadows; bad lights");
-    add_quad(pos, idx, &nv, &nt, floor_q);
-    s = make_scene(pos, nv, idx, nt, NULL, &m, 1);
+    memset(&g, 0, sizeof g);
+    rad_test_geo_quad(&g, floor_q, NULL, 0);
+    s = make_scene(&g, &m, 1);
     for (k = 0; k < 4; ++k) {
         pts[3 * k] = xs[k];
         pts[3 * k + 1] = 0.0f;
@@ -324,14 +297,10 @@ static void test_point_and_spot(void)
     /* A blocker between the light and the point casts a shadow. */
     {
         const float blk[12] = {0.5f, 1, 0.5f, 1.5f, 1, 0.5f, 1.5f, 1, 1.5f, 0.5f, 1, 1.5f};
-        nv = nt = 0;
-        {
-            float pos2[24];
-            uint32_t idx2[12];
-            add_quad(pos2, idx2, &nv, &nt, floor_q);
-            add_quad(pos2, idx2, &nv, &nt, blk);
-            s = make_scene(pos2, nv, idx2, nt, NULL, &m, 1);
-        }
+        g.nv = g.nt = 0;
+        rad_test_geo_quad(&g, floor_q, NULL, 0);
+        rad_test_geo_quad(&g, blk, NULL, 0);
+        s = make_scene(&g, &m, 1);
         L.type = RAD_LIGHT_POINT;
         CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_OK);
         CHECK(E[0] == 0.0f, "shadowed point lit: %g", E[0]);
@@ -350,6 +319,7 @@ static void test_point_and_spot(void)
         CHECK_RESULT(rad_scene_direct_at(s, &dd, 4, pts, nrm, 0, E), RAD_ERROR_BAD_LIGHT);
         rad_scene_destroy(s);
     }
+    rad_test_geo_free(&g);
     TEST_END();
 }
 
@@ -386,18 +356,19 @@ static void test_emitter_across_horizon(void)
     }
     TEST_BEGIN("direct: emitter across the receiver's horizon counts only its front part");
     for (v = 0; v < 2; ++v) {
-        float pos[28 * 3], away[3];
-        uint32_t idx[14 * 3], tmat[14], nv = 0, nt = 0;
+        float away[3];
+        rad_test_geo g;
         rad_scene *s;
         rad_direct_desc dd;
+        memset(&g, 0, sizeof g);
         for (f = 0; f < 6; ++f) {
             /* outward: face the point mirrored through the face, away from the centre */
             for (k = 0; k < 3; ++k) away[k] = 2.0f * box[f][k] - cube_c[k] + (box[f][6 + k] - box[f][k]) * 0.5f;
-            add_quad_facing(pos, idx, &nv, &nt, box[f], away);
+            quad_facing(&g, box[f], away, 0);
         }
-        add_quad_facing(pos, idx, &nv, &nt, v ? upper : full, origin);
-        for (k = 0; k < 14; ++k) tmat[k] = k < 12 ? 0 : 1;
-        s = make_scene(pos, nv, idx, nt, tmat, mats, 2);
+        quad_facing(&g, v ? upper : full, origin, 1);
+        s = make_scene(&g, mats, 2);
+        rad_test_geo_free(&g);
         CHECK(s != NULL, "scene");
         if (!s) break;
         memset(&dd, 0, sizeof dd);

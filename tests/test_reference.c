@@ -6,6 +6,7 @@
  * overestimates the true one, so the bound is conservative; each check also asserts the
  * standard error is small, so a bound cannot pass by being wide. */
 #include "compare.h"
+#include "helpers.h"
 #include "image.h"
 #include "rad.h"
 #include "reference.h"
@@ -20,74 +21,6 @@
 
 #define PI 3.14159265358979323846
 #define Z 5.0
-
-/* ------------------------------------------------------------ scene building */
-typedef struct geo {
-    float pos[3 * 512];
-    uint32_t idx[3 * 256];
-    uint32_t mat[256];
-    uint32_t nv, nt;
-} geo;
-
-/* Quad a, b, c, d (a polygon in order) with its normal along +want (want = +1) or against. */
-static void quad(geo *g, const float q[12], const float toward[3], uint32_t m)
-{
-    float e1[3], e2[3], n[3];
-    int k, flip;
-    uint32_t b = g->nv;
-    for (k = 0; k < 3; ++k) {
-        e1[k] = q[3 + k] - q[k];
-        e2[k] = q[6 + k] - q[k];
-    }
-    n[0] = e1[1] * e2[2] - e1[2] * e2[1];
-    n[1] = e1[2] * e2[0] - e1[0] * e2[2];
-    n[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    flip = n[0] * toward[0] + n[1] * toward[1] + n[2] * toward[2] < 0.0f;
-    for (k = 0; k < 4; ++k) memcpy(g->pos + 3 * (b + k), q + 3 * (flip ? 3 - k : k), 3 * sizeof(float));
-    g->idx[3 * g->nt] = b; g->idx[3 * g->nt + 1] = b + 1; g->idx[3 * g->nt + 2] = b + 2;
-    g->idx[3 * g->nt + 3] = b; g->idx[3 * g->nt + 4] = b + 2; g->idx[3 * g->nt + 5] = b + 3;
-    g->mat[g->nt] = g->mat[g->nt + 1] = m;
-    g->nv += 4;
-    g->nt += 2;
-}
-
-/* Axis-aligned box lo..hi, normals inward (inward = 1, a room) or outward (a block). */
-static void box(geo *g, const float lo[3], const float hi[3], int inward, uint32_t m)
-{
-    int ax;
-    for (ax = 0; ax < 3; ++ax) {
-        int side, a1 = (ax + 1) % 3, a2 = (ax + 2) % 3;
-        for (side = 0; side < 2; ++side) {
-            float q[12], t[3] = {0, 0, 0};
-            float c = side ? hi[ax] : lo[ax];
-            int k;
-            for (k = 0; k < 4; ++k) {
-                q[3 * k + ax] = c;
-                q[3 * k + a1] = (k == 1 || k == 2) ? hi[a1] : lo[a1];
-                q[3 * k + a2] = (k >= 2) ? hi[a2] : lo[a2];
-            }
-            /* outward along the axis from the box's lo face is -1, from hi +1 */
-            t[ax] = (side ? 1.0f : -1.0f) * (inward ? -1.0f : 1.0f);
-            quad(g, q, t, m);
-        }
-    }
-}
-
-static rad_scene *make_scene(const geo *g, const rad_material *mats, uint32_t nm)
-{
-    rad_scene_desc d;
-    rad_scene *s = NULL;
-    memset(&d, 0, sizeof d);
-    d.positions = g->pos;
-    d.vertex_count = g->nv;
-    d.indices = g->idx;
-    d.triangle_count = g->nt;
-    d.triangle_materials = g->mat;
-    d.materials = mats;
-    d.material_count = nm;
-    if (rad_scene_create(&d, &s)) return NULL;
-    return s;
-}
 
 static rad_camera camera(float ex, float ey, float ez, float tx, float ty, float tz, float ux, float uy,
                          float uz, float fov)
@@ -136,11 +69,11 @@ static void block_stats(const float *rgb, const float *var, int w, int x0, int y
 static void test_furnace(void)
 {
     static const float alb[3] = {0.5f, 0.8f, 0.3f}, le[3] = {1.0f, 0.5f, 2.0f};
-    static const float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.35f, 0.2f, 0.55f},
+    static const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.35f, 0.2f, 0.55f},
                        bhi[3] = {0.65f, 0.5f, 0.85f};
     enum { W = 32, H = 32, SPP = 64, B = 8 };
     static float rgb[3 * W * H], var[3 * W * H];
-    geo g;
+    rad_test_geo g;
     rad_material m;
     rad_scene *s;
     rad_reference_desc d;
@@ -149,11 +82,12 @@ static void test_furnace(void)
     double worst_z = 0.0, worst_se = 0.0;
     TEST_BEGIN("reference: white furnace, albedo 0.5/0.8/0.3: full, direct-only, indirect-only exact within 5 SE");
     memset(&g, 0, sizeof g);
-    box(&g, lo, hi, 1, 0);
-    box(&g, blo, bhi, 0, 0);
+    rad_test_geo_box(&g, lo, hi, 1, 0);
+    rad_test_geo_box(&g, blo, bhi, 0, 0);
     memcpy(m.albedo, alb, sizeof alb);
     memcpy(m.emission, le, sizeof le);
-    s = make_scene(&g, &m, 1);
+    s = rad_test_geo_scene(&g, &m, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     for (mode = 0; mode < 3; ++mode) {
@@ -206,12 +140,12 @@ static double rect_solid_angle(double x0, double x1, double y0, double y1, doubl
  * for all bounces (flux 4 pi I, all of it absorbed in the end), 4 a I for the direct part. */
 static void test_point_light_cube(void)
 {
-    static const float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
+    static const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
     enum { W = 16, SPP = 16 };
     static float rgb[3 * W * W], var[3 * W * W];
     static const float dirs[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
     const double a = 0.5;
-    geo g;
+    rad_test_geo g;
     rad_material m;
     rad_scene *s;
     rad_light L;
@@ -221,10 +155,11 @@ static void test_point_light_cube(void)
     double worst = 0.0, flux[2][3] = {{0, 0, 0}, {0, 0, 0}}, fvar[2][3] = {{0, 0, 0}, {0, 0, 0}};
     TEST_BEGIN("reference: point light in a closed cube: direct E = I cos/r^2 per pixel, energy 4aI/(1-a)");
     memset(&g, 0, sizeof g);
-    box(&g, lo, hi, 1, 0);
+    rad_test_geo_box(&g, lo, hi, 1, 0);
     memset(&m, 0, sizeof m);
     m.albedo[0] = m.albedo[1] = m.albedo[2] = (float)a;
-    s = make_scene(&g, &m, 1);
+    s = rad_test_geo_scene(&g, &m, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     memset(&L, 0, sizeof L);
@@ -299,18 +234,19 @@ static void test_reciprocity(void)
     int emit_a;
     TEST_BEGIN("reference: reciprocity A_A F_AB = A_B F_BA and the C-14 form factors, perpendicular rectangles");
     for (emit_a = 0; emit_a < 2; ++emit_a) {
-        geo g;
+        rad_test_geo g;
         rad_material m[2];
         rad_scene *s;
         rad_reference_desc d;
         memset(&g, 0, sizeof g);
         memset(m, 0, sizeof m);
-        quad(&g, fa, up_y, 0);
-        quad(&g, fb, up_z, 1);
+        rad_test_geo_quad(&g, fa, up_y, 0);
+        rad_test_geo_quad(&g, fb, up_z, 1);
         /* material 0 = A, 1 = B: one emits (albedo 0), the other reflects */
         m[emit_a ? 0 : 1].emission[0] = m[emit_a ? 0 : 1].emission[1] = m[emit_a ? 0 : 1].emission[2] = 1.0f;
         m[emit_a ? 1 : 0].albedo[0] = m[emit_a ? 1 : 0].albedo[1] = m[emit_a ? 1 : 0].albedo[2] = (float)a;
-        s = make_scene(&g, m, 2);
+        s = rad_test_geo_scene(&g, m, 2, NULL, NULL);
+        rad_test_geo_free(&g);
         CHECK(s != NULL, "scene");
         if (!s) break;
         if (emit_a) {
@@ -342,13 +278,13 @@ static void test_reciprocity(void)
  * agree to noise plus penumbra error. Also: full = direct + indirect in expectation. */
 static void test_matches_render(void)
 {
-    static const float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.3f, 0.0f, 0.4f}, bhi[3] = {0.6f, 0.35f, 0.7f};
+    static const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.3f, 0.0f, 0.4f}, bhi[3] = {0.6f, 0.35f, 0.7f};
     static const float lq[12] = {0.4f, 0.999f, 0.4f, 0.6f, 0.999f, 0.4f, 0.6f, 0.999f, 0.6f, 0.4f, 0.999f, 0.6f};
     static const float down[3] = {0, -1, 0};
     enum { W = 24, H = 24, SPP = 64 };
     static float ref[3 * W * H], var[3 * W * H], ren[3 * W * H], ind[3 * W * H], ivar[3 * W * H], full[3 * W * H],
         fvar[3 * W * H];
-    geo g;
+    rad_test_geo g;
     rad_material m[3];
     rad_scene *s;
     rad_bake *bake = NULL;
@@ -363,13 +299,14 @@ static void test_matches_render(void)
     TEST_BEGIN("reference: direct-only matches rad_render's conventions; full = direct + indirect");
     memset(&g, 0, sizeof g);
     memset(m, 0, sizeof m);
-    box(&g, lo, hi, 1, 0);
-    box(&g, blo, bhi, 0, 1);
-    quad(&g, lq, down, 2);
+    rad_test_geo_box(&g, lo, hi, 1, 0);
+    rad_test_geo_box(&g, blo, bhi, 0, 1);
+    rad_test_geo_quad(&g, lq, down, 2);
     m[0].albedo[0] = 0.7f; m[0].albedo[1] = 0.6f; m[0].albedo[2] = 0.5f;
     m[1].albedo[0] = 0.2f; m[1].albedo[1] = 0.8f; m[1].albedo[2] = 0.3f;
     m[2].emission[0] = 4.0f; m[2].emission[1] = 3.0f; m[2].emission[2] = 2.0f;
-    s = make_scene(&g, m, 3);
+    s = rad_test_geo_scene(&g, m, 3, NULL, NULL);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     memset(lights, 0, sizeof lights);
@@ -437,21 +374,22 @@ static rad_result embree_cb(void *user, size_t count, const float *o, const floa
 
 static void test_determinism(void)
 {
-    static const float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.35f, 0.2f, 0.55f}, bhi[3] = {0.65f, 0.5f, 0.85f};
+    static const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1}, blo[3] = {0.35f, 0.2f, 0.55f}, bhi[3] = {0.65f, 0.5f, 0.85f};
     enum { W = 16, H = 12, SPP = 9 };
     static float a[3 * W * H], b[3 * W * H], v[3 * W * H];
-    geo g;
+    rad_test_geo g;
     rad_material m;
     rad_scene *s;
     rad_reference_desc d;
     int threads = 3;
     TEST_BEGIN("reference: one image per seed whatever the threads; other seeds differ; Embree agrees");
     memset(&g, 0, sizeof g);
-    box(&g, lo, hi, 1, 0);
-    box(&g, blo, bhi, 0, 0);
+    rad_test_geo_box(&g, lo, hi, 1, 0);
+    rad_test_geo_box(&g, blo, bhi, 0, 0);
     m.albedo[0] = m.albedo[1] = m.albedo[2] = 0.6f;
     m.emission[0] = m.emission[1] = m.emission[2] = 1.0f;
-    s = make_scene(&g, &m, 1);
+    s = rad_test_geo_scene(&g, &m, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     desc_init(&d, s, NULL, RAD_REFERENCE_FULL, camera(0.5f, 0.5f, 0.08f, 0.5f, 0.45f, 1.0f, 0, 1, 0, 90.0f), W, H, SPP, 42);
@@ -484,9 +422,9 @@ static void test_determinism(void)
 
 static void test_arguments(void)
 {
-    static const float lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
+    static const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
     float img[3 * 4];
-    geo g;
+    rad_test_geo g;
     rad_material m;
     rad_scene *s;
     rad_reference_desc d;
@@ -494,10 +432,11 @@ static void test_arguments(void)
     rad_direct_desc dd;
     TEST_BEGIN("reference: bad arguments are refused");
     memset(&g, 0, sizeof g);
-    box(&g, lo, hi, 1, 0);
+    rad_test_geo_box(&g, lo, hi, 1, 0);
     memset(&m, 0, sizeof m);
     m.albedo[0] = 0.5f;
-    s = make_scene(&g, &m, 1);
+    s = rad_test_geo_scene(&g, &m, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     CHECK(s != NULL, "scene");
     if (!s) { TEST_END(); return; }
     desc_init(&d, s, NULL, 0, camera(0.5f, 0.5f, 0.5f, 0.5f, 0.5f, 1.0f, 0, 1, 0, 60.0f), 2, 2, 1, 0);

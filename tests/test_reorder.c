@@ -8,10 +8,10 @@
 #define _POSIX_C_SOURCE 200809L
 #endif
 #include "reorder.h"
+#include "helpers.h"
 #include "test.h"
+#include "threads.h"
 
-#include <pthread.h>
-#include <time.h>
 
 /* Under a sanitizer the timing report would take minutes: skipped there. */
 #if defined(__SANITIZE_ADDRESS__)
@@ -35,13 +35,6 @@ static uint64_t urand64(void)
     return rng_state;
 }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
 static void *xmalloc(size_t size)
 {
     void *p = malloc(size ? size : 1);
@@ -50,40 +43,6 @@ static void *xmalloc(size_t size)
         exit(1);
     }
     return p;
-}
-
-/* A threaded parallel_for hook (the library's default is serial). */
-typedef struct pf_job {
-    rad_task_fn fn;
-    void *ctx;
-    size_t begin, end;
-} pf_job;
-static void *pf_thread(void *p)
-{
-    pf_job *j = (pf_job *)p;
-    if (j->begin < j->end) j->fn(j->ctx, j->begin, j->end);
-    return NULL;
-}
-static void test_parallel_for(rad_task_fn fn, void *ctx, size_t count, void *user)
-{
-    enum { MAXT = 16 };
-    pthread_t th[MAXT];
-    int created[MAXT];
-    pf_job jobs[MAXT];
-    int t, nt = *(int *)user;
-    if (nt > MAXT) nt = MAXT;
-    if (nt < 1) nt = 1;
-    for (t = 0; t < nt; ++t) {
-        jobs[t].fn = fn;
-        jobs[t].ctx = ctx;
-        jobs[t].begin = count * (size_t)t / (size_t)nt;
-        jobs[t].end = count * (size_t)(t + 1) / (size_t)nt;
-        created[t] = t > 0 && pthread_create(&th[t], NULL, pf_thread, &jobs[t]) == 0;
-        if (t > 0 && !created[t]) pf_thread(&jobs[t]);
-    }
-    pf_thread(&jobs[0]);
-    for (t = 1; t < nt; ++t)
-        if (created[t]) pthread_join(th[t], NULL);
 }
 
 /* Allocator that counts live blocks and can fail the k-th allocation. */
@@ -409,7 +368,7 @@ static rad_hooks hooks_threads(int *nt)
 {
     rad_hooks h;
     memset(&h, 0, sizeof h);
-    h.parallel_for = test_parallel_for;
+    h.parallel_for = rad_threads_parallel_for;
     h.parallel_user = nt;
     return h;
 }
@@ -742,7 +701,7 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
     in.channels = C;
     in.time_budget_s = budget;
     for (k = 0; k < R_COUNT; ++k) {
-        double t0 = now_s();
+        double t0 = rad_test_now();
         res[k].cost = res[k].time = res[k].rmse = res[k].rmse5 = -1;
         in.block = k == R_BLOCK ? 4 : 0;
         if (k == R_RANDOM) {
@@ -752,7 +711,7 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
             res[k].cost = -2;
             continue;
         }
-        res[k].time = now_s() - t0;
+        res[k].time = rad_test_now() - t0;
         res[k].cost = rad__reorder_cost(&in, perm);
         if (with_rmse >= 1) res[k].rmse = bc1_like_rmse(v, n, C, perm, 0);
         if (with_rmse >= 2) res[k].rmse5 = bc1_like_rmse(v, n, C, perm, 1);
@@ -888,10 +847,10 @@ static void test_timings(void)
         room r;
         uint8_t *v;
         method_result res[R_COUNT];
-        double t0 = now_s(), tg;
+        double t0 = rad_test_now(), tg;
         room_make(hs[k], 0, &r);
         v = room_matrix(&r, 3);
-        tg = now_s() - t0;
+        tg = rad_test_now() - t0;
         run_methods(&r, v, 3, nt, 1.0, r.n < 3000 ? 2 : 1, res);
         printf("TIME reorder n=%u (3 channels, %d threads, budget 1 s; matrix generation %.2f s): none %.4f s, curve %.4f s, chain %.3f s%s, sketch %.3f s, chain+block4 %.3f s\n",
                r.n, nt, tg, res[R_NONE].time, res[R_CURVE].time, res[R_CHAIN].time,

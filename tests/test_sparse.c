@@ -9,6 +9,7 @@
 #include "rad.h"
 #include "scenegen.h"
 #include "sceneio.h"
+#include "helpers.h"
 #include "test.h"
 #include "threads.h"
 
@@ -25,17 +26,6 @@ static uint32_t rnd(void)
     g_rng ^= g_rng >> 17;
     g_rng ^= g_rng << 5;
     return g_rng;
-}
-
-static double rel_rms_f(const float *a, const float *b, size_t n)
-{
-    double num = 0, den = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        num += ((double)a[i] - b[i]) * ((double)a[i] - b[i]);
-        den += (double)b[i] * b[i];
-    }
-    return den > 0 ? sqrt(num / den) : sqrt(num);
 }
 
 /* largest |a - b| over the largest |b|: "equal to 1e-6 relative" for every element */
@@ -316,8 +306,8 @@ static void compare_views(const char *what, const rad_bake *sb, const rad_bake *
                 size_t k;
                 for (k = 0; yr && k < (size_t)n * 3; ++k) yr[k] = (float)yd[k];
                 /* the backend decodes with nearest-rounded palettes; the reference above is spec-exact */
-                if (yr) CHECK(rel_rms_f(fs, yr, (size_t)n * 3) <= 2e-3, "%s: CPU vs reference %.3g", what,
-                              rel_rms_f(fs, yr, (size_t)n * 3));
+                if (yr) CHECK(rad_test_rel_rms_f(fs, yr, (size_t)n * 3) <= 2e-3, "%s: CPU vs reference %.3g", what,
+                              rad_test_rel_rms_f(fs, yr, (size_t)n * 3));
                 free(yr);
             }
         }

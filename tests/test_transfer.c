@@ -7,10 +7,9 @@
 #define _POSIX_C_SOURCE 200809L
 #endif
 #include "internal.h"
+#include "helpers.h"
 #include "test.h"
-
-#include <pthread.h>
-#include <time.h>
+#include "threads.h"
 
 #if defined(RAD_HAVE_BLAS) && RAD_HAVE_BLAS
 #define PATH_NAME "blas"
@@ -28,48 +27,6 @@ static double urand(void) /* [0,1) */
     return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
 }
 
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* A threaded parallel_for hook (the library's default is serial). */
-typedef struct pf_job {
-    rad_task_fn fn;
-    void *ctx;
-    size_t begin, end;
-} pf_job;
-static void *pf_thread(void *p)
-{
-    pf_job *j = (pf_job *)p;
-    if (j->begin < j->end) j->fn(j->ctx, j->begin, j->end);
-    return NULL;
-}
-static void test_parallel_for(rad_task_fn fn, void *ctx, size_t count, void *user)
-{
-    enum { MAXT = 16 };
-    pthread_t th[MAXT];
-    int created[MAXT];
-    pf_job jobs[MAXT];
-    int t, nt = *(int *)user;
-    if (nt > MAXT) nt = MAXT;
-    if (nt < 1) nt = 1;
-    for (t = 0; t < nt; ++t) {
-        jobs[t].fn = fn;
-        jobs[t].ctx = ctx;
-        jobs[t].begin = count * (size_t)t / (size_t)nt;
-        jobs[t].end = count * (size_t)(t + 1) / (size_t)nt;
-    }
-    for (t = 1; t < nt; ++t) {
-        created[t] = pthread_create(&th[t], NULL, pf_thread, &jobs[t]) == 0;
-        if (!created[t]) pf_thread(&jobs[t]); /* no thread: run it here */
-    }
-    pf_thread(&jobs[0]);
-    for (t = 1; t < nt; ++t)
-        if (created[t]) pthread_join(th[t], NULL);
-}
 static int g_threads = 2;
 
 /* Counting allocator that can fail the N-th allocation. */
@@ -201,7 +158,7 @@ static void test_gemm(void)
     size_t s;
     rad_hooks par;
     memset(&par, 0, sizeof par);
-    par.parallel_for = test_parallel_for;
+    par.parallel_for = rad_threads_parallel_for;
     par.parallel_user = &g_threads;
     TEST_BEGIN("gemm_vs_triple_loop");
     for (s = 0; s < sizeof sizes / sizeof sizes[0]; ++s) {
@@ -795,7 +752,7 @@ static void test_errors(void)
         float *T[3];
         double e = 0.0;
         memset(&par, 0, sizeof par);
-        par.parallel_for = test_parallel_for;
+        par.parallel_for = rad_threads_parallel_for;
         par.parallel_user = &g_threads;
         for (c = 0; c < 3; ++c) T[c] = falloc(nn);
         CHECK_RESULT(transfer(n, F, rho, RAD_BOUNCES_INFINITE, S), RAD_OK);
@@ -817,7 +774,7 @@ static void time_products(void)
     size_t s;
     rad_hooks par;
     memset(&par, 0, sizeof par);
-    par.parallel_for = test_parallel_for;
+    par.parallel_for = rad_threads_parallel_for;
     par.parallel_user = &g_threads;
     if (getenv("RAD_TEST_NO_TIMING")) {
         TEST_SKIP("timing", "RAD_TEST_NO_TIMING is set");
@@ -832,11 +789,11 @@ static void time_products(void)
         int rep;
         double ts = HUGE_VAL, tp = HUGE_VAL; /* best of 2: the timing machine may be noisy */
         for (rep = 0; rep < 2; ++rep) {
-            t0 = now_s();
+            t0 = rad_test_now();
             rad__gemm_d(NULL, n, A, B, C);
-            t1 = now_s();
+            t1 = rad_test_now();
             rad__gemm_d(&par, n, A, B, C);
-            t2 = now_s();
+            t2 = rad_test_now();
             ts = fmin(ts, t1 - t0);
             tp = fmin(tp, t2 - t1);
         }
@@ -854,13 +811,13 @@ static void time_products(void)
         random_f(n, F, 0.5, 0.95);
         for (i = 0; i < 3 * n; ++i) rho[i] = (float)(0.2 + 0.7 * urand());
         for (c = 0; c < 3; ++c) S[c] = falloc(nn);
-        t0 = now_s();
+        t0 = rad_test_now();
         if (rad__transfer_matrix(&par, n, F, rho, RAD_BOUNCES_INFINITE, S, NULL, NULL) != RAD_OK)
             printf("  transfer timing run failed\n");
-        t1 = now_s();
+        t1 = rad_test_now();
         if (rad__transfer_matrix(&par, n, F, rho, 8, S, NULL, NULL) != RAD_OK)
             printf("  transfer timing run failed\n");
-        t2 = now_s();
+        t2 = rad_test_now();
         printf("TIME transfer %s n=%u (3 channels, %d threads): infinite %.3f s, k=8 %.3f s\n",
                PATH_NAME, n, g_threads, t1 - t0, t2 - t1);
         for (c = 0; c < 3; ++c) free(S[c]);

@@ -1,6 +1,7 @@
 /* test_visibility.c - BVH closest/any hit against brute force, segment semantics, the
  * voxel DDA, Embree agreement (when built with RAD_HAVE_EMBREE), and a speed report. */
 #include "internal.h"
+#include "helpers.h"
 #include "test.h"
 
 #ifdef RAD_HAVE_EMBREE
@@ -9,7 +10,6 @@
 
 #include <float.h>
 #include <stdint.h>
-#include <time.h>
 
 static uint64_t rng_state = 0x9E3779B97F4A7C15ull;
 static double rnd(void) /* uniform [0,1) */
@@ -20,13 +20,6 @@ static double rnd(void) /* uniform [0,1) */
     return (double)(rng_state >> 11) * (1.0 / 9007199254740992.0);
 }
 static float rndf(float a, float b) { return (float)(a + (b - a) * rnd()); }
-
-static double now_s(void)
-{
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
 
 /* n small random triangles in [0,1]^3 plus a few big ones across the cube */
 static float *make_soup(uint32_t n, uint32_t big, float size)
@@ -658,9 +651,9 @@ static void test_speed(void)
     uint32_t i, hits = 0, nblk = 0;
 
     TEST_BEGIN("bvh_speed");
-    t0 = now_s();
+    t0 = rad_test_now();
     CHECK_RESULT(rad__bvh_build(NULL, soup, nt, &bvh), RAD_OK);
-    tb = now_s() - t0;
+    tb = rad_test_now() - t0;
     if (!bvh) goto out;
     for (i = 0; i < rays; ++i) {
         float d[3];
@@ -669,7 +662,7 @@ static void test_speed(void)
         to[3 * i + 1] = o[3 * i + 1] + d[1];
         to[3 * i + 2] = o[3 * i + 2] + d[2];
     }
-    t0 = now_s();
+    t0 = rad_test_now();
     for (i = 0; i < rays; ++i) {
         float d[3], t;
         uint32_t tri;
@@ -678,10 +671,10 @@ static void test_speed(void)
         d[2] = to[3 * i + 2] - o[3 * i + 2];
         hits += (uint32_t)rad__bvh_intersect(bvh, o + 3 * i, d, 0.0f, 3.4e38f, &t, &tri, NULL, NULL);
     }
-    tr = now_s() - t0;
-    t0 = now_s();
+    tr = rad_test_now() - t0;
+    t0 = rad_test_now();
     rad__bvh_segments_occluded(bvh, rays, o, to, blk);
-    ts = now_s() - t0;
+    ts = rad_test_now() - t0;
     for (i = 0; i < rays; ++i) nblk += blk[i];
     printf("  %u random triangles: build %.3f s; closest hit %.2f Mrays/s (%u hits); "
            "segments %.2f M/s (%u blocked), one thread\n",
@@ -698,9 +691,9 @@ static void test_speed(void)
         p.occupied = bits;
         for (i = 0; i < 64 * 64 * 64; ++i)
             if (rnd() < 0.03) bits[i >> 3] |= (uint8_t)(1u << (i & 7u));
-        t0 = now_s();
+        t0 = rad_test_now();
         rad__dda_segments_occluded(&p, rays, o, to, blk);
-        ts = now_s() - t0;
+        ts = rad_test_now() - t0;
         for (i = 0, nblk = 0; i < rays; ++i) nblk += blk[i];
         printf("  DDA 64^3 grid, 3%% occupied: %.2f M segments/s (%u blocked)\n", rays / ts * 1e-6, nblk);
         free(bits);

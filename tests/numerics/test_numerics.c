@@ -34,21 +34,6 @@ static int g_threads;
     printf("  known issue: "); printf(__VA_ARGS__); printf("\n"); } } } while (0)
 
 /* ================================================================ 1. closed room */
-static rad_scene *closed_room(float albedo, rad_result *res)
-{
-    const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
-    rad_material m;
-    num_geo g;
-    rad_scene *s;
-    memset(&g, 0, sizeof g);
-    memset(&m, 0, sizeof m);
-    m.albedo[0] = m.albedo[1] = m.albedo[2] = albedo;
-    num_geo_box(&g, lo, hi, 1, 0);
-    s = num_make_scene(&g, &m, 1, &g_hooks, res);
-    num_geo_free(&g);
-    return s;
-}
-
 static void room_light(rad_light *L)
 {
     memset(L, 0, sizeof *L);
@@ -114,7 +99,7 @@ static void test_closed_room(void)
     int k;
 
     TEST_BEGIN("closed room, albedo 0.99: exact bake is stable (condition 1/(1-rho) vs observed)");
-    s = closed_room(0.99f, &r);
+    s = rad_test_room_scene(0.99f, &g_hooks, &r);
     CHECK(s != NULL, "scene: %s", rad_result_string(r));
     if (s) ex = num_bake(s, 0.25f, 0, RAD_BOUNCES_INFINITE, 1, &g_hooks, &r);
     CHECK(ex != NULL, "exact bake: %s", rad_result_string(r));
@@ -175,8 +160,8 @@ static void test_closed_room(void)
             rad_bake_get_matrix(ex, RAD_MATRIX_RGB_F32, &m);
             CHECK_RESULT(rad_matrix_multiply_reference(&m, direct, yref), RAD_OK);
         }
-        e_dev = num_rel_rms_fd(yf, yex, (size_t)3 * n);
-        e_ref = num_rel_rms_dd(yref, yex, (size_t)3 * n);
+        e_dev = rad_test_rel_rms_fd(yf, yex, (size_t)3 * n);
+        e_ref = rad_test_rel_rms(yref, yex, (size_t)3 * n);
         for (i = 0; i < (size_t)3 * n; ++i) {
             amp_d += direct[i];
             amp_i += yex[i];
@@ -192,7 +177,7 @@ static void test_closed_room(void)
 
     TEST_BEGIN("closed room, albedo 0.99: S_k direct -> exact, err(2k)/err(k) ~ rho^k");
     if (ex) {
-        double t0 = num_now();
+        double t0 = rad_test_now();
         for (k = 0; k < NK; ++k) {
             rad_bake *bk = num_bake(s, 0.25f, 0, ks[k], 0, &g_hooks, &r);
             rad_matrix m;
@@ -201,10 +186,10 @@ static void test_closed_room(void)
             if (!bk) continue;
             rad_bake_get_matrix(bk, RAD_MATRIX_RGB_F32, &m);
             rad_matrix_multiply_reference(&m, direct, yk);
-            errs[k] = num_rel_rms_dd(yk, yex, (size_t)3 * n);
+            errs[k] = rad_test_rel_rms(yk, yex, (size_t)3 * n);
             rad_bake_destroy(bk);
         }
-        printf("  %d finite bakes in %.2f s\n", NK, num_now() - t0);
+        printf("  %d finite bakes in %.2f s\n", NK, rad_test_now() - t0);
         for (k = 0; k < NK; ++k) {
             if (k == 0) printf("  k=%4u  err %.4e\n", ks[k], errs[k]);
             else
@@ -233,7 +218,7 @@ static void test_closed_room(void)
         int a;
         for (a = 0; a < 2; ++a) {
             rad_bake *b = NULL;
-            s = closed_room(albs[a], &r);
+            s = rad_test_room_scene(albs[a], &g_hooks, &r);
             CHECK(s != NULL, "albedo %.8f refused: %s", albs[a], rad_result_string(r));
             if (s) b = num_bake(s, 0.25f, 0, RAD_BOUNCES_INFINITE, 1, &g_hooks, &r);
             if (b) {
@@ -254,7 +239,7 @@ static void test_closed_room(void)
                 rad_bake_direct(b, &dd, d2);
                 CHECK_RESULT(rad_bake_solve_exact(b, d2, x2), RAD_OK);
                 CHECK_RESULT(num_relight(b, &g_hooks, d2, y2), RAD_OK);
-                e = num_rel_rms_fd(y2, x2, (size_t)3 * nn);
+                e = rad_test_rel_rms_fd(y2, x2, (size_t)3 * nn);
                 printf("  albedo %.8f: rho %.9f, 1/(1-rho) = %.1f, observed ||(I-A)^-1|| = %.1f, max row sum F %.9f, "
                        "device vs LU rel RMS %.3e\n",
                        albs[a], info.spectral_radius, 1.0 / (1.0 - info.spectral_radius), omax, info.max_row_sum, e);
@@ -284,13 +269,13 @@ static void test_closed_room(void)
         size_t nmax = NR;
         uint32_t j;
         int c, t;
-        s = closed_room(1.0f, &r);
+        s = rad_test_room_scene(1.0f, &g_hooks, &r);
         CHECK(s == NULL && r == RAD_ERROR_BAD_MATERIAL, "albedo 1: %s", rad_result_string(r));
         rad_scene_destroy(s);
-        s = closed_room(1.0000001f, &r);
+        s = rad_test_room_scene(1.0000001f, &g_hooks, &r);
         CHECK(s == NULL && r == RAD_ERROR_BAD_MATERIAL, "albedo 1.0000001: %s", rad_result_string(r));
         rad_scene_destroy(s);
-        s = closed_room(0.99999994f, &r); /* the largest float below 1 is a valid albedo */
+        s = rad_test_room_scene(0.99999994f, &g_hooks, &r); /* the largest float below 1 is a valid albedo */
         CHECK(s != NULL, "albedo 1-2^-24: %s", rad_result_string(r));
         rad_scene_destroy(s);
 
@@ -374,7 +359,7 @@ static rad_result scaled_bake(const float *base, const float *mm, const rad_mate
                               int pow2, int vis, uint32_t target, scaled_run *out)
 {
     const double lp[3] = {0.278, 0.450, 0.250};
-    num_geo g;
+    rad_test_geo g;
     rad_scene *sc;
     rad_bake *b = NULL;
     rad_bake_desc bd;
@@ -393,10 +378,10 @@ static rad_result scaled_bake(const float *base, const float *mm, const rad_mate
         for (q = 0; q < 3; ++q)
             for (k = 0; k < 3; ++k)
                 v[q][k] = pow2 ? (double)(base[9 * t + 3 * q + k] * (float)s) : (double)mm[9 * t + 3 * q + k] * 1e-3 * s;
-        num_geo_tri(&g, v[0], v[1], v[2], t);
+        rad_test_geo_tri(&g, v[0], v[1], v[2], t);
     }
-    sc = num_make_scene(&g, mats, nt, &g_hooks, &r);
-    num_geo_free(&g);
+    sc = rad_test_geo_scene(&g, mats, nt, &g_hooks, &r);
+    rad_test_geo_free(&g);
     if (!sc) return r;
     memset(&bd, 0, sizeof bd);
     bd.scene = sc;
@@ -497,7 +482,7 @@ static void test_scale_invariance(void)
     rad_result r;
     uint32_t nt, t;
     int k, known = 0;
-    double t0 = num_now();
+    double t0 = rad_test_now();
     memset(&cs, 0, sizeof cs);
     memset(&ref, 0, sizeof ref);
     memset(&ref_none, 0, sizeof ref_none);
@@ -576,7 +561,7 @@ static void test_scale_invariance(void)
             scaled_free(&run);
         }
     }
-    printf("  scale invariance: %.1f s\n", num_now() - t0);
+    printf("  scale invariance: %.1f s\n", rad_test_now() - t0);
     TEST_END();
 
     /* The issue's case exactly: the same scene in millimetres and in kilometres (a factor
@@ -681,7 +666,7 @@ static void check_matrices(const rad_bake *b, degenerate_stats *st)
     free(P);
 }
 
-static void tiny_tri(num_geo *g, const double o[3], const double u[3], const double v[3], double size, uint32_t mat)
+static void tiny_tri(rad_test_geo *g, const double o[3], const double u[3], const double v[3], double size, uint32_t mat)
 {
     double a[3], b[3], c[3];
     int k;
@@ -690,7 +675,7 @@ static void tiny_tri(num_geo *g, const double o[3], const double u[3], const dou
         b[k] = o[k] + size * u[k];
         c[k] = o[k] + size * v[k];
     }
-    num_geo_tri(g, a, b, c, mat);
+    rad_test_geo_tri(g, a, b, c, mat);
 }
 
 static void test_degenerate_geometry(void)
@@ -707,7 +692,7 @@ static void test_degenerate_geometry(void)
     double sizes[2] = {1e-6, 1e-7};
     int pass;
     for (pass = 0; pass < 3; ++pass) {
-        num_geo g;
+        rad_test_geo g;
         rad_scene *s;
         rad_bake *b = NULL;
         rad_bake_info info;
@@ -722,44 +707,44 @@ static void test_degenerate_geometry(void)
                  tsz, vis == RAD_VISIBILITY_VOXEL ? "voxel" : "BVH");
         TEST_BEGIN(name);
         memset(&g, 0, sizeof g);
-        num_geo_box(&g, lo, hi, 1, 0);
+        rad_test_geo_box(&g, lo, hi, 1, 0);
         {
             /* emitter: a small quad under the ceiling, facing down */
             const double o[3] = {0.4, 0.999, 0.4}, u[3] = {0.2, 0, 0}, v[3] = {0, 0, 0.2};
-            num_geo_para(&g, o, u, v, 1); /* u x v = -y */
+            rad_test_geo_para(&g, o, u, v, 1); /* u x v = -y */
         }
         {
             const double slo[3] = {0.2, 0.3, 0.2}, shi[3] = {0.4, 0.3001, 0.6};
-            num_geo_box(&g, slo, shi, 0, 0); /* thin slab, 1e-4 thick */
+            rad_test_geo_box(&g, slo, shi, 0, 0); /* thin slab, 1e-4 thick */
         }
         {
             /* zero-thickness plate at z = 0.7: front +z and front -z on the same vertices */
             const double o[3] = {0.55, 0.2, 0.7}, u[3] = {0.3, 0, 0}, v[3] = {0, 0.3, 0};
-            num_geo_para(&g, o, u, v, 0);
-            num_geo_para(&g, o, v, u, 0);
+            rad_test_geo_para(&g, o, u, v, 0);
+            rad_test_geo_para(&g, o, v, u, 0);
         }
         {
             /* rug exactly on the floor (coplanar overlap, same facing +y) */
             const double o[3] = {0.6, 0.0, 0.1}, u[3] = {0, 0, 0.3}, v[3] = {0.3, 0, 0};
-            num_geo_para(&g, o, u, v, 0);
+            rad_test_geo_para(&g, o, u, v, 0);
         }
         {
             /* two coplanar quads sharing an edge on the wall x = 0 (facing +x), slightly off it */
             const double o1[3] = {0.0005, 0.2, 0.2}, o2[3] = {0.0005, 0.2, 0.5}, u[3] = {0, 0.4, 0}, v[3] = {0, 0, 0.3};
-            num_geo_para(&g, o1, u, v, 0);
-            num_geo_para(&g, o2, u, v, 0);
+            rad_test_geo_para(&g, o1, u, v, 0);
+            rad_test_geo_para(&g, o2, u, v, 0);
         }
         {
             /* a fin standing on the floor at x = 0.8, facing -x, touching the floor along an edge */
             const double o[3] = {0.8, 0.0, 0.55}, u[3] = {0, 0.3, 0}, v[3] = {0, 0, 0.3};
-            num_geo_para(&g, o, v, u, 0); /* v x u = -x */
+            rad_test_geo_para(&g, o, v, u, 0); /* v x u = -x */
         }
         {
             /* crack: a plate at y = 0.8 facing +y and one 1e-6 above facing -y */
             const double o1[3] = {0.1, 0.8, 0.75}, o2[3] = {0.1, 0.800001, 0.75}, u[3] = {0.2, 0, 0},
                          v[3] = {0, 0, 0.2};
-            num_geo_para(&g, o1, v, u, 0); /* v x u = +y */
-            num_geo_para(&g, o2, u, v, 0); /* u x v = -y */
+            rad_test_geo_para(&g, o1, v, u, 0); /* v x u = +y */
+            rad_test_geo_para(&g, o2, u, v, 0); /* u x v = -y */
         }
         {
             /* tiny triangles */
@@ -776,8 +761,8 @@ static void test_degenerate_geometry(void)
             tiny_tri(&g, next_big, mX, Z, tsz, 0);  /* -X x Z = +y: on top of the slab */
             tiny_tri(&g, next_big, Z, mY, tsz, 0);  /* Z x -Y = +x: standing on the slab */
         }
-        s = num_make_scene(&g, mats, 2, &g_hooks, &r);
-        num_geo_free(&g);
+        s = rad_test_geo_scene(&g, mats, 2, &g_hooks, &r);
+        rad_test_geo_free(&g);
         CHECK(s != NULL, "scene: %s", rad_result_string(r));
         if (s) {
             rad_bake_desc bd;
@@ -879,18 +864,18 @@ static void test_crack_sweep(void)
     int k;
     TEST_BEGIN("crack sweep (informational): plates facing each other across a gap; rows stay <= 1 and finite");
     for (k = 0; k < 5; ++k) {
-        num_geo g;
+        rad_test_geo g;
         rad_scene *s;
         rad_bake *b = NULL;
         rad_result r;
         double o1[3] = {0.4, 0.5, 0.4}, o2[3] = {0.4, 0.5, 0.4};
         o2[1] += gaps[k];
         memset(&g, 0, sizeof g);
-        num_geo_box(&g, lo, hi, 1, 0);
-        num_geo_para(&g, o1, v, u, 0); /* +y, lower plate */
-        num_geo_para(&g, o2, u, v, 0); /* -y, upper plate */
-        s = num_make_scene(&g, &m, 1, &g_hooks, &r);
-        num_geo_free(&g);
+        rad_test_geo_box(&g, lo, hi, 1, 0);
+        rad_test_geo_para(&g, o1, v, u, 0); /* +y, lower plate */
+        rad_test_geo_para(&g, o2, u, v, 0); /* -y, upper plate */
+        s = rad_test_geo_scene(&g, &m, 1, &g_hooks, &r);
+        rad_test_geo_free(&g);
         if (s) b = num_bake(s, 0.25f, 0, 1, 1, &g_hooks, &r);
         CHECK(b != NULL, "gap %.0e: %s", gaps[k], rad_result_string(r));
         if (b) {
@@ -968,7 +953,7 @@ static void test_accumulation(void)
             goto next;
         }
         for (c = 0; c < 3; ++c) pl[c] = buf + (size_t)c * SHIFT;
-        t0 = num_now();
+        t0 = rad_test_now();
         for (i = 0; i + 4 <= nn + 2 * SHIFT; i += 4) {
             uint64_t u = num_rng_u64();
             buf[i] = tab[u & 0xffff] * scale;
@@ -979,7 +964,7 @@ static void test_accumulation(void)
         for (; i < nn + 2 * SHIFT; ++i) buf[i] = tab[num_rng_u64() & 0xffff] * scale;
         /* direct light: positive, 3 decades */
         for (i = 0; i < (size_t)3 * n; ++i) x[i] = (float)exp(-log(1e3) * num_rng_unit());
-        t_fill = num_now() - t0;
+        t_fill = rad_test_now() - t0;
         memset(&m, 0, sizeof m);
         m.kind = RAD_MATRIX_RGB_F32;
         m.n = n;
@@ -989,16 +974,16 @@ static void test_accumulation(void)
         memset(&dv, 0, sizeof dv);
         dv.backend = RAD_BACKEND_CPU;
         dv.hooks = g_hooks;
-        t0 = num_now();
+        t0 = rad_test_now();
         r = rad_device_create(&dv, &dev);
         if (!r) r = rad_device_upload_matrix(dev, &m);
         if (!r) r = rad_device_relight(dev, x, y);
         rad_device_destroy(dev); /* frees the device's copy right away */
-        t_dev = num_now() - t0;
+        t_dev = rad_test_now() - t0;
         CHECK(r == RAD_OK, "n=%u: device %s", n, rad_result_string(r));
-        t0 = num_now();
+        t0 = rad_test_now();
         CHECK_RESULT(rad_matrix_multiply_reference(&m, x, yr), RAD_OK);
-        t_ref = num_now() - t0;
+        t_ref = rad_test_now() - t0;
         blk_max[q] = nv_max[q] = 0.0;
         for (c = 0; c < 3; ++c)
             for (i = 0; i < n; ++i) {
@@ -1043,7 +1028,7 @@ static void test_accumulation(void)
 static rad_bake *cornell_scaled_emission(const float *tri, const rad_material *mats0, uint32_t nt, double e,
                                          float voxel, rad_result *res)
 {
-    num_geo g;
+    rad_test_geo g;
     rad_material *mats = (rad_material *)calloc(nt, sizeof *mats);
     rad_scene *sc;
     rad_bake *b = NULL;
@@ -1055,12 +1040,12 @@ static rad_bake *cornell_scaled_emission(const float *tri, const rad_material *m
         int k, q;
         for (q = 0; q < 3; ++q)
             for (k = 0; k < 3; ++k) v[q][k] = tri[9 * t + 3 * q + k];
-        num_geo_tri(&g, v[0], v[1], v[2], t);
+        rad_test_geo_tri(&g, v[0], v[1], v[2], t);
         mats[t] = mats0[t];
         for (k = 0; k < 3; ++k) mats[t].emission[k] = (float)(mats0[t].emission[k] * e);
     }
-    sc = num_make_scene(&g, mats, nt, &g_hooks, res);
-    num_geo_free(&g);
+    sc = rad_test_geo_scene(&g, mats, nt, &g_hooks, res);
+    rad_test_geo_free(&g);
     free(mats);
     if (sc) b = num_bake(sc, voxel, 0, RAD_BOUNCES_INFINITE, 0, &g_hooks, res);
     rad_scene_destroy(sc);
@@ -1075,15 +1060,15 @@ static void time_pair(const rad_bake *ba, rad_device *da, const rad_direct_desc 
     int i;
     *ta = *tb = HUGE_VAL;
     for (i = 0; i < reps; ++i) {
-        double t0 = num_now(), dt;
+        double t0 = rad_test_now(), dt;
         rad_bake_direct(ba, dda, d);
         rad_device_relight(da, d, y);
-        dt = num_now() - t0;
+        dt = rad_test_now() - t0;
         if (dt < *ta) *ta = dt;
-        t0 = num_now();
+        t0 = rad_test_now();
         rad_bake_direct(bb, ddb, d);
         rad_device_relight(db, d, y);
-        dt = num_now() - t0;
+        dt = rad_test_now() - t0;
         if (dt < *tb) *tb = dt;
     }
 }
@@ -1225,14 +1210,14 @@ static void test_intensity_range(void)
         for (k = 0; k < 3 * (int)n; ++k) d[k] = d1[k] * 1e-34f;
         t1 = t2 = HUGE_VAL;
         for (it = 0; it < 41; ++it) {
-            double t0 = num_now(), dt;
+            double t0 = rad_test_now(), dt;
             if (!ds) break;
             rad_device_relight(ds, d1, y);
-            dt = num_now() - t0;
+            dt = rad_test_now() - t0;
             if (dt < t1) t1 = dt;
-            t0 = num_now();
+            t0 = rad_test_now();
             rad_device_relight(ds, d, y);
-            dt = num_now() - t0;
+            dt = rad_test_now() - t0;
             if (dt < t2) t2 = dt;
         }
         rad_device_destroy(ds);
@@ -1373,10 +1358,10 @@ static rad_result guarded_bake(const rad_scene *s, float voxel, uint32_t bounces
     d.max_memory = limit;
     d.hooks = *hooks;
     if (secs == NULL) d.progress = stop_at_form_factors;
-    t0 = num_now();
+    t0 = rad_test_now();
     *out = NULL;
     r = rad_bake_create(&d, out);
-    if (secs) *secs = num_now() - t0;
+    if (secs) *secs = rad_test_now() - t0;
     return r;
 }
 
@@ -1498,7 +1483,7 @@ done:
 
 int main(int argc, char **argv)
 {
-    double t0 = num_now();
+    double t0 = rad_test_now();
     const char *only = argc > 1 ? argv[1] : NULL;
     memset(&g_hooks, 0, sizeof g_hooks);
     g_threads = rad_threads_count();
@@ -1510,6 +1495,6 @@ int main(int argc, char **argv)
     if (!only || !strcmp(only, "accum")) test_accumulation();
     if (!only || !strcmp(only, "intensity")) test_intensity_range();
     if (!only || !strcmp(only, "memory")) test_memory_guard();
-    printf("  test_numerics: %.1f s with %d threads\n", num_now() - t0, g_threads);
+    printf("  test_numerics: %.1f s with %d threads\n", rad_test_now() - t0, g_threads);
     return TEST_EXIT();
 }

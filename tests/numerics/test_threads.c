@@ -266,7 +266,7 @@ static int run_workers(const fixture *f, const rad_bake *bake, const rad_hooks *
         if (pthread_create(&w[t].tid, NULL, worker_main, &w[t]) == 0) started |= 1 << t;
         else (*fail)++;
     }
-    t0 = num_now();
+    t0 = rad_test_now();
     gate_open(&g);
     for (t = 0; t < NT; ++t)
         if (started & (1 << t)) {
@@ -275,7 +275,7 @@ static int run_workers(const fixture *f, const rad_bake *bake, const rad_hooks *
             *fail += w[t].failures;
             *calls += w[t].calls;
         }
-    *secs = num_now() - t0;
+    *secs = rad_test_now() - t0;
     pthread_cond_destroy(&g.c);
     pthread_mutex_destroy(&g.m);
     return mm;
@@ -290,7 +290,7 @@ int main(void)
     fixture f;
     rad_result r;
     int ok = 0, t;
-    double t_start = num_now();
+    double t_start = rad_test_now();
     memset(&g_par, 0, sizeof g_par);
     memset(&g_serial, 0, sizeof g_serial);
     g_threads = rad_threads_count();
@@ -383,6 +383,6 @@ done:
     rad_bake_destroy(serial);
     rad_bake_destroy(bake);
     rad_cli_scene_free(&cs);
-    printf("  test_threads: %.1f s\n", num_now() - t_start);
+    printf("  test_threads: %.1f s\n", rad_test_now() - t_start);
     return TEST_EXIT();
 }

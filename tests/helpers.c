@@ -1,0 +1,206 @@
+/* helpers.c - see helpers.h. */
+#ifndef _POSIX_C_SOURCE
+#define _POSIX_C_SOURCE 200809L
+#endif
+#include "helpers.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+double rad_test_now(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+static double rad_test_rms_ratio(double num, double den)
+{
+    return den > 0 ? sqrt(num / den) : sqrt(num);
+}
+
+double rad_test_rel_rms(const double *a, const double *b, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        num += (a[i] - b[i]) * (a[i] - b[i]);
+        den += b[i] * b[i];
+    }
+    return rad_test_rms_ratio(num, den);
+}
+
+double rad_test_rel_rms_f(const float *a, const float *b, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        num += ((double)a[i] - b[i]) * ((double)a[i] - b[i]);
+        den += (double)b[i] * b[i];
+    }
+    return rad_test_rms_ratio(num, den);
+}
+
+double rad_test_rel_rms_fd(const float *a, const double *b, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        num += ((double)a[i] - b[i]) * ((double)a[i] - b[i]);
+        den += b[i] * b[i];
+    }
+    return rad_test_rms_ratio(num, den);
+}
+
+/* ------------------------------------------------------------ triangle soup */
+void rad_test_geo_free(rad_test_geo *g)
+{
+    free(g->pos);
+    free(g->idx);
+    free(g->mat);
+    memset(g, 0, sizeof *g);
+}
+
+int rad_test_geo_reserve(rad_test_geo *g, uint32_t dv, uint32_t dt)
+{
+    if (g->failed) return 0;
+    if (g->nv + dv > g->cap_v) {
+        uint32_t c = g->cap_v ? g->cap_v : 64;
+        float *p;
+        while (c < g->nv + dv) c *= 2;
+        p = (float *)realloc(g->pos, (size_t)c * 3 * sizeof(float));
+        if (!p) { g->failed = 1; return 0; }
+        g->pos = p;
+        g->cap_v = c;
+    }
+    if (g->nt + dt > g->cap_t) {
+        uint32_t c = g->cap_t ? g->cap_t : 64;
+        uint32_t *a, *b;
+        while (c < g->nt + dt) c *= 2;
+        a = (uint32_t *)realloc(g->idx, (size_t)c * 3 * sizeof(uint32_t));
+        if (!a) { g->failed = 1; return 0; }
+        g->idx = a;
+        b = (uint32_t *)realloc(g->mat, (size_t)c * sizeof(uint32_t));
+        if (!b) { g->failed = 1; return 0; }
+        g->mat = b;
+        g->cap_t = c;
+    }
+    return 1;
+}
+
+void rad_test_geo_tri(rad_test_geo *g, const double a[3], const double b[3], const double c[3], uint32_t mat)
+{
+    int k;
+    if (!rad_test_geo_reserve(g, 3, 1)) return;
+    for (k = 0; k < 3; ++k) {
+        g->pos[3 * (g->nv + 0) + k] = (float)a[k];
+        g->pos[3 * (g->nv + 1) + k] = (float)b[k];
+        g->pos[3 * (g->nv + 2) + k] = (float)c[k];
+    }
+    g->idx[3 * g->nt] = g->nv;
+    g->idx[3 * g->nt + 1] = g->nv + 1;
+    g->idx[3 * g->nt + 2] = g->nv + 2;
+    g->mat[g->nt] = mat;
+    g->nv += 3;
+    g->nt += 1;
+}
+
+void rad_test_geo_para(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t mat)
+{
+    double p1[3], p2[3], p3[3];
+    int k;
+    for (k = 0; k < 3; ++k) {
+        p1[k] = o[k] + u[k];
+        p2[k] = o[k] + u[k] + v[k];
+        p3[k] = o[k] + v[k];
+    }
+    rad_test_geo_tri(g, o, p1, p2, mat);
+    rad_test_geo_tri(g, o, p2, p3, mat);
+}
+
+void rad_test_geo_quad(rad_test_geo *g, const float q[12], const float toward[3], uint32_t mat)
+{
+    uint32_t b = g->nv, *t;
+    int k, flip = 0;
+    if (toward) {
+        float e1[3], e2[3], n[3];
+        for (k = 0; k < 3; ++k) {
+            e1[k] = q[3 + k] - q[k];
+            e2[k] = q[6 + k] - q[k];
+        }
+        n[0] = e1[1] * e2[2] - e1[2] * e2[1];
+        n[1] = e1[2] * e2[0] - e1[0] * e2[2];
+        n[2] = e1[0] * e2[1] - e1[1] * e2[0];
+        flip = n[0] * toward[0] + n[1] * toward[1] + n[2] * toward[2] < 0.0f;
+    }
+    if (!rad_test_geo_reserve(g, 4, 2)) return;
+    for (k = 0; k < 4; ++k) memcpy(g->pos + 3 * (b + (uint32_t)k), q + 3 * (flip ? 3 - k : k), 3 * sizeof(float));
+    t = g->idx + 3 * g->nt;
+    t[0] = b; t[1] = b + 1; t[2] = b + 2;
+    t[3] = b; t[4] = b + 2; t[5] = b + 3;
+    g->mat[g->nt] = g->mat[g->nt + 1] = mat;
+    g->nv += 4;
+    g->nt += 2;
+}
+
+void rad_test_geo_box_faces(rad_test_geo *g, const double lo[3], const double hi[3], int inward, unsigned faces,
+                            uint32_t mat)
+{
+    int a, s;
+    for (a = 0; a < 3; ++a)
+        for (s = 0; s < 2; ++s) {
+            int b = (a + 1) % 3, c = (a + 2) % 3, plus = ((s == 0) == (inward != 0));
+            double o[3], u[3] = {0, 0, 0}, v[3] = {0, 0, 0};
+            if (!(faces >> (2 * a + s) & 1u)) continue;
+            o[0] = lo[0];
+            o[1] = lo[1];
+            o[2] = lo[2];
+            o[a] = s ? hi[a] : lo[a];
+            u[b] = hi[b] - lo[b];
+            v[c] = hi[c] - lo[c];
+            if (plus) rad_test_geo_para(g, o, u, v, mat); /* e_b x e_c = +e_a */
+            else rad_test_geo_para(g, o, v, u, mat);
+        }
+}
+
+void rad_test_geo_box(rad_test_geo *g, const double lo[3], const double hi[3], int inward, uint32_t mat)
+{
+    rad_test_geo_box_faces(g, lo, hi, inward, RAD_TEST_BOX_ALL, mat);
+}
+
+rad_scene *rad_test_geo_scene(const rad_test_geo *g, const rad_material *mats, uint32_t nm, const rad_hooks *hooks,
+                              rad_result *res)
+{
+    rad_scene_desc d;
+    rad_scene *s = NULL;
+    rad_result r;
+    memset(&d, 0, sizeof d);
+    d.positions = g->pos;
+    d.vertex_count = g->nv;
+    d.indices = g->idx;
+    d.triangle_count = g->nt;
+    d.triangle_materials = g->mat;
+    d.materials = mats;
+    d.material_count = nm;
+    if (hooks) d.hooks = *hooks;
+    r = g->failed ? RAD_ERROR_OUT_OF_MEMORY : rad_scene_create(&d, &s);
+    if (res) *res = r;
+    return r ? NULL : s;
+}
+
+rad_scene *rad_test_room_scene(float albedo, const rad_hooks *hooks, rad_result *res)
+{
+    const double lo[3] = {0, 0, 0}, hi[3] = {1, 1, 1};
+    rad_material m;
+    rad_test_geo g;
+    rad_scene *s;
+    memset(&g, 0, sizeof g);
+    memset(&m, 0, sizeof m);
+    m.albedo[0] = m.albedo[1] = m.albedo[2] = albedo;
+    rad_test_geo_box(&g, lo, hi, 1, 0);
+    s = rad_test_geo_scene(&g, &m, 1, hooks, res);
+    rad_test_geo_free(&g);
+    return s;
+}
