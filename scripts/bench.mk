@@ -10,15 +10,32 @@
 #   make bench-docs    make bench, then copy the plots to docs/ and the tables into
 #                      docs/results.md (between its bench markers).
 #   BENCH_ARGS="..."   extra `rad bench` options (rad bench --help), e.g. --backends cpu
+#   make bench-perf    only the speed bounds the unit tests used to assert with a clock
+#                      (tests/perf/perf_*.c, built to $(BENCH_DIR)/): each prints its times and
+#                      ratios and exits non-zero on a regression; `make bench` runs them too
+#                      and fails when one does (after the full bench).
 
 BENCH_DIR ?= $(BUILD)/bench
 BENCH_CACHE ?= $(BENCH_DIR)/cache
 BENCH_ARGS ?=
 
-.PHONY: bench bench-quick bench-docs
+.PHONY: bench bench-quick bench-docs bench-perf
 
-bench: $(CLI)
-	@RAD_CLI=$(CLI) BENCH_CACHE=$(BENCH_CACHE) bash scripts/bench.sh full $(BENCH_DIR) $(BENCH_ARGS)
+PERF_SRC := $(wildcard tests/perf/perf_*.c)
+PERF_BIN := $(PERF_SRC:tests/perf/%.c=$(BENCH_DIR)/%)
+# They run one after the other inside one recipe, never beside another job: they are timings.
+
+bench: $(CLI) $(PERF_BIN)
+	@rc=0; RAD_CLI=$(CLI) BENCH_CACHE=$(BENCH_CACHE) bash scripts/bench.sh full $(BENCH_DIR) $(BENCH_ARGS) || rc=1; \
+	    for p in $(PERF_BIN); do $$p || rc=1; done; exit $$rc
+
+bench-perf: $(PERF_BIN)
+	@rc=0; for p in $(PERF_BIN); do $$p || rc=1; done; exit $$rc
+
+# Like the tests (tests/helpers.c compiled in), with -Itests for the shared headers.
+$(BENCH_DIR)/perf_%: tests/perf/perf_%.c tests/helpers.c tests/helpers.h tests/numerics/common.h $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< tests/helpers.c $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
 
 bench-quick: $(CLI)
 	@RAD_CLI=$(CLI) BENCH_CACHE=$(BENCH_CACHE) bash scripts/bench.sh quick $(BENCH_DIR)/quick $(BENCH_ARGS)

@@ -120,6 +120,25 @@ void rad_test_geo_para(rad_test_geo *g, const double o[3], const double u[3], co
     rad_test_geo_tri(g, o, p2, p3, mat);
 }
 
+void rad_test_geo_grid(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t nu, uint32_t nv,
+                       uint32_t mat)
+{
+    uint32_t i, j;
+    int k;
+    for (j = 0; j < nv; ++j)
+        for (i = 0; i < nu; ++i) {
+            double p[4][3];
+            for (k = 0; k < 3; ++k) {
+                p[0][k] = o[k] + u[k] * i / nu + v[k] * j / nv;
+                p[1][k] = o[k] + u[k] * (i + 1) / nu + v[k] * j / nv;
+                p[2][k] = o[k] + u[k] * (i + 1) / nu + v[k] * (j + 1) / nv;
+                p[3][k] = o[k] + u[k] * i / nu + v[k] * (j + 1) / nv;
+            }
+            rad_test_geo_tri(g, p[0], p[1], p[2], mat);
+            rad_test_geo_tri(g, p[0], p[2], p[3], mat);
+        }
+}
+
 void rad_test_geo_quad(rad_test_geo *g, const float q[12], const float toward[3], uint32_t mat)
 {
     uint32_t b = g->nv, *t;

@@ -36,10 +36,15 @@ typedef struct rad_test_geo {
 void rad_test_geo_free(rad_test_geo *g);
 /* Room for dv more vertices and dt more triangles; 0 (and failed set) when out of memory. */
 int rad_test_geo_reserve(rad_test_geo *g, uint32_t dv, uint32_t dt);
-/* Triangle a, b, c (CCW seen from its front), in double, stored as float; own 3 vertices. */
+/* Triangle a, b, c (CCW seen from its front), in double, stored as float; own 3 vertices, so
+ * pos holds 9 floats per triangle in order (the layout of rad_scene's tri_verts). */
 void rad_test_geo_tri(rad_test_geo *g, const double a[3], const double b[3], const double c[3], uint32_t mat);
 /* Parallelogram o, o+u, o+u+v, o+v: two triangles (own vertices), front normal along u x v. */
 void rad_test_geo_para(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t mat);
+/* The parallelogram o, o+u, o+u+v, o+v split into nu x nv cells (row by row along u), two
+ * triangles each (own vertices), front along u x v. */
+void rad_test_geo_grid(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t nu, uint32_t nv,
+                       uint32_t mat);
 /* Quad q[0..3] (a planar polygon in order) as (0 1 2), (0 2 3) on 4 shared vertices. With
  * toward != NULL the order is reversed when needed so that the normal has a non-negative
  * component along toward; with NULL it is kept (front = CCW). */

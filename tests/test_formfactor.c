@@ -1356,21 +1356,37 @@ static void test_balance(void)
     TEST_END();
 }
 
-/* ------------------------------------------------------------ speed */
-static double wall_seconds(void)
+/* ------------------------------------------------------------ a big closed box */
+/* Rays the form factors trace for b_box(1, k, 4): k x k square patches (side h = 1/k, 16
+ * samples) per face of the unit cube, derived from the kernel rules in rad/formfactor.c
+ * rather than measured: pairs on one face are coplanar and skipped; every other pair traces
+ * 4 rays (mid/far) or, when near (centroid distance r < 3 (L_i + L_j) = 6 h, L = the side),
+ * 4 per sample of the patch with more samples, 64. Opposite faces are 1 >= 6 h apart (k >= 6);
+ * on two faces sharing an edge, patches (a, b) and (c, d) (a, c across the edge, b, d along
+ * it) have r^2 / h^2 = (a + 1/2)^2 + (c + 1/2)^2 + (b - d)^2, never exactly 36. */
+static uint64_t box_rays_expected(uint32_t k)
 {
-    /* clock() is CPU time: with one thread it is the wall time of the computation. */
-    return (double)clock() / CLOCKS_PER_SEC;
+    uint64_t n = 6ull * k * k, pairs = n * (n - 1) / 2 - 6ull * (k * k) * (k * k - 1) / 2, near = 0;
+    uint32_t a, b, c, d;
+    for (a = 0; a < k; ++a)
+        for (c = 0; c < k; ++c)
+            for (b = 0; b < k; ++b)
+                for (d = 0; d < k; ++d) {
+                    double r2 = (a + 0.5) * (a + 0.5) + (c + 0.5) * (c + 0.5) + ((double)b - d) * ((double)b - d);
+                    near += r2 < 36.0;
+                }
+    near *= 12; /* the cube's 12 edges */
+    return 4 * pairs + (64 - 4) * near;
 }
 
-static void test_speed(void)
+static void test_big_box(void)
 {
-    int k = getenv("RAD_FF_SMALL") ? 10 : 18;
+    uint32_t k = getenv("RAD_FF_SMALL") ? 10 : 18;
     builder b;
     rad_result r;
     float *F;
-    uint64_t rays = 0;
-    double t0, t1, maxdev = 0, maxsum = 0;
+    uint64_t rays = 0, expect = box_rays_expected(k);
+    double maxdev = 0, maxsum = 0;
     uint32_t i, n;
     box_obstacle bx = {{0.35, 0.0, 0.35}, {0.65, 0.4, 0.65}};
     rad_visibility_callback vis;
@@ -1378,15 +1394,13 @@ static void test_speed(void)
     vis.occluded = occlude_box;
     vis.user = &bx;
     b_init(&b);
-    b_box(&b, 1.0, k, 4);
+    b_box(&b, 1.0, (int)k, 4);
     n = b.p.n;
-    sprintf(name, "ff_speed_n%u", n);
+    sprintf(name, "ff_big_box_n%u", n);
     TEST_BEGIN(name);
     {
         double minsum = 2;
-        t0 = wall_seconds();
         F = ff_run(&b.p, NULL, no_vis(), NULL, &r);
-        t1 = wall_seconds();
         CHECK_RESULT(r, RAD_OK);
         for (i = 0; i < n; ++i) {
             double s = row_sum(F, n, i);
@@ -1394,26 +1408,25 @@ static void test_speed(void)
             if (s > maxsum) maxsum = s;
             if (s < minsum) minsum = s;
         }
-        printf("  n = %u, no occlusion: %.2f s, row sums of the closed box in [%.5f, %.5f]\n", n, t1 - t0,
-               minsum, maxsum);
+        printf("  n = %u, no occlusion: row sums of the closed box in [%.5f, %.5f]\n", n, minsum, maxsum);
         CHECK(maxsum <= 1.0 + 1e-6 && maxdev < 0.01, "row sums [%g, %g]", minsum, maxsum);
         free(F);
         maxdev = maxsum = 0;
     }
-    t0 = wall_seconds();
+    /* The work of the run, without a clock (its time is in tests/perf/perf_speed.c): exactly
+     * the rays the kernel rules imply. */
     F = ff_run(&b.p, NULL, vis, &rays, &r);
-    t1 = wall_seconds();
     CHECK_RESULT(r, RAD_OK);
     for (i = 0; i < n; ++i) {
         double s = row_sum(F, n, i);
         if (fabs(s - 1) > maxdev) maxdev = fabs(s - 1);
         if (s > maxsum) maxsum = s;
     }
-    printf("  n = %u patches x 16 samples, box occluder callback, one core: %.2f s, %llu rays"
-           " (%.1f per pair), max row sum %.5f\n",
-           n, t1 - t0, (unsigned long long)rays, (double)rays / (0.5 * n * (n - 1.0)), maxsum);
+    printf("  n = %u patches x 16 samples, box occluder callback: %llu rays (%.1f per pair; expected %llu), max row "
+           "sum %.5f\n",
+           n, (unsigned long long)rays, (double)rays / (0.5 * n * (n - 1.0)), (unsigned long long)expect, maxsum);
+    CHECK(rays == expect, "%llu rays, the kernel rules give %llu", (unsigned long long)rays, (unsigned long long)expect);
     CHECK(maxsum <= 1.0 + 1e-6, "row sum %g", maxsum);
-    CHECK(t1 - t0 < 30.0, "too slow: %.1f s", t1 - t0);
     free(F);
     b_free(&b);
     TEST_END();
@@ -1430,6 +1443,6 @@ int main(void)
     test_voxelized();
     test_hooks();
     test_balance();
-    test_speed();
+    test_big_box();
     return TEST_EXIT();
 }

@@ -650,7 +650,7 @@ static void test_speed(void)
     double t0, tb, tr, ts;
     uint32_t i, hits = 0, nblk = 0;
 
-    TEST_BEGIN("bvh_speed");
+    TEST_BEGIN("bvh_331k_random_triangles");
     t0 = rad_test_now();
     CHECK_RESULT(rad__bvh_build(NULL, soup, nt, &bvh), RAD_OK);
     tb = rad_test_now() - t0;
@@ -679,8 +679,7 @@ static void test_speed(void)
     printf("  %u random triangles: build %.3f s; closest hit %.2f Mrays/s (%u hits); "
            "segments %.2f M/s (%u blocked), one thread\n",
            nt, tb, rays / tr * 1e-6, hits, rays / ts * 1e-6, nblk);
-    /* loose: catches a quadratic build, not a slow machine (sanitizer builds included) */
-    CHECK(tb < 20.0, "build took %.2f s", tb);
+    /* how long the build may take (a quadratic build): tests/perf/perf_speed.c (make bench) */
     {
         /* DDA through a 64^3 grid with 3% of the cells occupied */
         rad__patches p;

@@ -3,6 +3,7 @@
  * leaks through thin walls), limits, determinism, allocation failures, cancellation, index rebuild, speed.
  * Scenes are built by hand (struct rad_scene from internal.h) so only core.c and voxel.c
  * are needed. */
+#include "helpers.h"
 #include "internal.h"
 #include "test.h"
 
@@ -10,82 +11,33 @@
 #include <time.h>
 
 /* ------------------------------------------------------------ scene building */
-typedef struct mesh {
-    float *v; /* 9 per triangle */
-    uint32_t *m;
-    uint32_t n, cap;
-} mesh;
-
-static void mesh_tri(mesh *M, const double a[3], const double b[3], const double c[3], uint32_t mat)
-{
-    int k;
-    if (M->n == M->cap) {
-        M->cap = M->cap ? 2 * M->cap : 64;
-        M->v = (float *)realloc(M->v, (size_t)M->cap * 9 * sizeof(float));
-        M->m = (uint32_t *)realloc(M->m, (size_t)M->cap * sizeof(uint32_t));
-        if (!M->v || !M->m) { printf("out of memory in test\n"); exit(2); }
-    }
-    for (k = 0; k < 3; ++k) {
-        M->v[9 * M->n + k] = (float)a[k];
-        M->v[9 * M->n + 3 + k] = (float)b[k];
-        M->v[9 * M->n + 6 + k] = (float)c[k];
-    }
-    M->m[M->n++] = mat;
-}
-
-/* Quad o, o+u, o+u+v, o+v split into nu x nv cells (2 triangles each); normal u x v. */
-static void mesh_quad(mesh *M, const double o[3], const double u[3], const double v[3], int nu, int nv,
-                      uint32_t mat)
-{
-    int i, j, k;
-    for (j = 0; j < nv; ++j)
-        for (i = 0; i < nu; ++i) {
-            double p[4][3];
-            for (k = 0; k < 3; ++k) {
-                p[0][k] = o[k] + u[k] * i / nu + v[k] * j / nv;
-                p[1][k] = o[k] + u[k] * (i + 1) / nu + v[k] * j / nv;
-                p[2][k] = o[k] + u[k] * (i + 1) / nu + v[k] * (j + 1) / nv;
-                p[3][k] = o[k] + u[k] * i / nu + v[k] * (j + 1) / nv;
-            }
-            mesh_tri(M, p[0], p[1], p[2], mat);
-            mesh_tri(M, p[0], p[2], p[3], mat);
-        }
-}
-
-static void mesh_free(mesh *M)
-{
-    free(M->v);
-    free(M->m);
-    memset(M, 0, sizeof *M);
-}
-
 static const rad_material default_mats[2] = {
     {{0.5f, 0.6f, 0.7f}, {0.0f, 0.0f, 0.0f}},
     {{0.2f, 0.3f, 0.4f}, {1.0f, 2.0f, 3.0f}},
 };
 
 /* Fills a struct rad_scene the way rad_scene_create does (no BVH). */
-static void scene_from_mesh(struct rad_scene *s, const mesh *M)
+static void scene_from_mesh(struct rad_scene *s, const rad_test_geo *M)
 {
     uint32_t t;
     int k;
     memset(s, 0, sizeof *s);
-    s->tri_count = M->n;
-    s->tri_verts = (float *)malloc((size_t)M->n * 9 * sizeof(float) + 1);
-    s->tri_normals = (float *)malloc((size_t)M->n * 3 * sizeof(float) + 1);
-    s->tri_areas = (float *)malloc((size_t)M->n * sizeof(float) + 1);
-    s->tri_material = (uint32_t *)malloc((size_t)M->n * sizeof(uint32_t) + 1);
+    s->tri_count = M->nt;
+    s->tri_verts = (float *)malloc((size_t)M->nt * 9 * sizeof(float) + 1);
+    s->tri_normals = (float *)malloc((size_t)M->nt * 3 * sizeof(float) + 1);
+    s->tri_areas = (float *)malloc((size_t)M->nt * sizeof(float) + 1);
+    s->tri_material = (uint32_t *)malloc((size_t)M->nt * sizeof(uint32_t) + 1);
     s->materials = (rad_material *)malloc(sizeof default_mats);
     if (!s->tri_verts || !s->tri_normals || !s->tri_areas || !s->tri_material || !s->materials) exit(2);
-    memcpy(s->tri_verts, M->v, (size_t)M->n * 9 * sizeof(float));
-    memcpy(s->tri_material, M->m, (size_t)M->n * sizeof(uint32_t));
+    memcpy(s->tri_verts, M->pos, (size_t)M->nt * 9 * sizeof(float));
+    memcpy(s->tri_material, M->mat, (size_t)M->nt * sizeof(uint32_t));
     memcpy(s->materials, default_mats, sizeof default_mats);
     s->material_count = 2;
     for (k = 0; k < 3; ++k) {
-        s->bmin[k] = M->n ? M->v[k] : 0.0f;
-        s->bmax[k] = M->n ? M->v[k] : 0.0f;
+        s->bmin[k] = M->nt ? M->pos[k] : 0.0f;
+        s->bmax[k] = M->nt ? M->pos[k] : 0.0f;
     }
-    for (t = 0; t < M->n; ++t) {
+    for (t = 0; t < M->nt; ++t) {
         const float *p = s->tri_verts + 9 * t;
         double e1[3], e2[3], c[3], len;
         for (k = 0; k < 3; ++k) {
@@ -124,15 +76,15 @@ static void v3(double *o, double x, double y, double z)
 }
 
 /* Unit box [0,1]^3 with inward normals, each face n x n quads; the floor uses material 1. */
-static void mesh_box(mesh *M, int n)
+static void mesh_box(rad_test_geo *M, int n)
 {
     double o[3], u[3], v[3];
-    v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0); mesh_quad(M, o, u, v, n, n, 1); /* floor +z */
-    v3(o, 0, 0, 1); v3(u, 0, 1, 0); v3(v, 1, 0, 0); mesh_quad(M, o, u, v, n, n, 0); /* ceiling -z */
-    v3(o, 0, 0, 0); v3(u, 0, 1, 0); v3(v, 0, 0, 1); mesh_quad(M, o, u, v, n, n, 0); /* x=0 +x */
-    v3(o, 1, 0, 0); v3(u, 0, 0, 1); v3(v, 0, 1, 0); mesh_quad(M, o, u, v, n, n, 0); /* x=1 -x */
-    v3(o, 0, 0, 0); v3(u, 0, 0, 1); v3(v, 1, 0, 0); mesh_quad(M, o, u, v, n, n, 0); /* y=0 +y */
-    v3(o, 0, 1, 0); v3(u, 1, 0, 0); v3(v, 0, 0, 1); mesh_quad(M, o, u, v, n, n, 0); /* y=1 -y */
+    v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(M, o, u, v, n, n, 1); /* floor +z */
+    v3(o, 0, 0, 1); v3(u, 0, 1, 0); v3(v, 1, 0, 0); rad_test_geo_grid(M, o, u, v, n, n, 0); /* ceiling -z */
+    v3(o, 0, 0, 0); v3(u, 0, 1, 0); v3(v, 0, 0, 1); rad_test_geo_grid(M, o, u, v, n, n, 0); /* x=0 +x */
+    v3(o, 1, 0, 0); v3(u, 0, 0, 1); v3(v, 0, 1, 0); rad_test_geo_grid(M, o, u, v, n, n, 0); /* x=1 -x */
+    v3(o, 0, 0, 0); v3(u, 0, 0, 1); v3(v, 1, 0, 0); rad_test_geo_grid(M, o, u, v, n, n, 0); /* y=0 +y */
+    v3(o, 0, 1, 0); v3(u, 1, 0, 0); v3(v, 0, 0, 1); rad_test_geo_grid(M, o, u, v, n, n, 0); /* y=1 -y */
 }
 
 static uint32_t rng_state = 12345u;
@@ -259,7 +211,7 @@ static rad_result vox(const struct rad_scene *s, float h, uint32_t target, uint3
 static void test_box(void)
 {
     static const float hs[] = {0.13f, 0.25f, 0.5f, 1.0f / 3.0f, 2.0f};
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     size_t q;
@@ -295,8 +247,8 @@ static void test_box(void)
      * not be counted twice */
     {
         double o[3], u[3], v[3];
-        v3(o, 0.5, 0, 0); v3(u, 0, 1, 0); v3(v, 0, 0, 1); mesh_quad(&M, o, u, v, 3, 3, 0);
-        v3(o, 0.5, 0, 0); v3(u, 0, 0, 1); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 3, 3, 0);
+        v3(o, 0.5, 0, 0); v3(u, 0, 1, 0); v3(v, 0, 0, 1); rad_test_geo_grid(&M, o, u, v, 3, 3, 0);
+        v3(o, 0.5, 0, 0); v3(u, 0, 0, 1); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 3, 3, 0);
     }
     scene_from_mesh(&s, &M);
     for (q = 0; q < sizeof hs / sizeof hs[0]; ++q) {
@@ -306,7 +258,7 @@ static void test_box(void)
         rad__patches_free(&s.hooks, &p);
     }
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
@@ -331,7 +283,7 @@ static void rotate(double R[3][3], double ax, double ay, double az)
 }
 
 /* A tilted 1 x 0.7 plane through (0.3, 0.2, 0.1), tessellated n x n. */
-static void mesh_tilted(mesh *M, int n, double R[3][3])
+static void mesh_tilted(rad_test_geo *M, int n, double R[3][3])
 {
     double o[3], u[3], v[3];
     int k;
@@ -341,7 +293,7 @@ static void mesh_tilted(mesh *M, int n, double R[3][3])
         u[k] = R[k][0] * 1.0;
         v[k] = R[k][1] * 0.7;
     }
-    mesh_quad(M, o, u, v, n, n, 0);
+    rad_test_geo_grid(M, o, u, v, n, n, 0);
 }
 
 static void test_tilted(void)
@@ -351,7 +303,7 @@ static void test_tilted(void)
     size_t a, b;
     TEST_BEGIN("voxel_tilted_plane_area");
     for (a = 0; a < 3; ++a) {
-        mesh M = {0};
+        rad_test_geo M = {0};
         struct rad_scene s;
         double R[3][3];
         mesh_tilted(&M, tess[a], R);
@@ -364,7 +316,7 @@ static void test_tilted(void)
             rad__patches_free(&s.hooks, &p);
         }
         scene_free(&s);
-        mesh_free(&M);
+        rad_test_geo_free(&M);
     }
     TEST_END();
 }
@@ -386,7 +338,7 @@ static int prog_fn(const char *stage, double f, void *user)
 static void test_target(void)
 {
     static const uint32_t targets[] = {500, 2000, 300, 5000};
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     size_t q;
     TEST_BEGIN("voxel_target_patches");
@@ -410,7 +362,7 @@ static void test_target(void)
         rad__patches_free(&s.hooks, &p);
     }
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
@@ -460,7 +412,7 @@ static void tilted_normal(const double n[3], float out[3])
 
 static void test_gather(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     float *pts = (float *)malloc(NPTS * 3 * sizeof(float)), *nrm = (float *)malloc(NPTS * 3 * sizeof(float));
@@ -469,7 +421,7 @@ static void test_gather(void)
     int i, k;
     TEST_BEGIN("voxel_gather_constant_linear");
     /* axis-aligned plane z = 0.3 over [0,1]^2, h = 0.1: cells 1..9 are full */
-    v3(o, 0, 0, 0.3); v3(u, 1, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 3, 3, 0);
+    v3(o, 0, 0, 0.3); v3(u, 1, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 3, 3, 0);
     scene_from_mesh(&s, &M);
     CHECK_RESULT(vox(&s, 0.1f, 0, 4, &p), RAD_OK);
     val = field(&p, 0);
@@ -503,7 +455,7 @@ static void test_gather(void)
     free(val);
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* tilted plane: constant exact; linear within 0.1 h |grad| at least 1.5 h from the edges */
     mesh_tilted(&M, 5, R);
@@ -541,7 +493,7 @@ static void test_gather(void)
     }
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* box: constant everywhere on the walls, any normal facing into the room */
     mesh_box(&M, 2);
@@ -568,7 +520,7 @@ static void test_gather(void)
     free(val);
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     free(pts);
     free(nrm);
     free(out);
@@ -577,7 +529,7 @@ static void test_gather(void)
 
 static void test_leak(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     const double h = 0.1;
@@ -589,8 +541,8 @@ static void test_leak(void)
     TEST_BEGIN("voxel_gather_thin_wall_no_leak");
     /* Wall 0.1 h thick: room A below sees the face z = 0 (normal -z, lit: 1), room B above
      * sees the face z = 0.1 h (normal +z, dark: 0). */
-    v3(o, 0, 0, 0); v3(u, 0, 1, 0); v3(v, 1, 0, 0); mesh_quad(&M, o, u, v, 4, 4, 0);
-    v3(o, 0, 0, 0.1 * h); v3(u, 1, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 4, 4, 0);
+    v3(o, 0, 0, 0); v3(u, 0, 1, 0); v3(v, 1, 0, 0); rad_test_geo_grid(&M, o, u, v, 4, 4, 0);
+    v3(o, 0, 0, 0.1 * h); v3(u, 1, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 4, 4, 0);
     scene_from_mesh(&s, &M);
     CHECK_RESULT(vox(&s, (float)h, 0, 4, &p), RAD_OK);
     val = (float *)malloc((size_t)p.n * 3 * sizeof(float));
@@ -615,14 +567,14 @@ static void test_leak(void)
     free(val);
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* Same class behind: lit floor A at z = 0 (+z, 1), dark floor B 1.2 h above it (+z, 0)
      * with a ceiling C (-z, 0) so that B lies in the lower half of its cell and the trilinear
      * stencil of points on B reaches A's cells. The behind-the-plane rule must reject A. */
-    v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 2, 2, 0);
-    v3(o, 0, 0, 1.2 * h); v3(u, 1, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 2, 2, 0);
-    v3(o, 0, 0, 3.8 * h); v3(u, 0, 1, 0); v3(v, 1, 0, 0); mesh_quad(&M, o, u, v, 2, 2, 0);
+    v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 2, 2, 0);
+    v3(o, 0, 0, 1.2 * h); v3(u, 1, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 2, 2, 0);
+    v3(o, 0, 0, 3.8 * h); v3(u, 0, 1, 0); v3(v, 1, 0, 0); rad_test_geo_grid(&M, o, u, v, 2, 2, 0);
     scene_from_mesh(&s, &M);
     CHECK_RESULT(vox(&s, (float)h, 0, 4, &p), RAD_OK);
     {
@@ -649,7 +601,7 @@ static void test_leak(void)
     }
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     free(pts);
     free(nrm);
     free(out);
@@ -670,7 +622,7 @@ static double clamp_near(double t, double vn)
 
 static void test_gather_edge(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     float *pts = (float *)malloc(NPTS * 3 * sizeof(float)), *nrm = (float *)malloc(NPTS * 3 * sizeof(float));
@@ -682,7 +634,7 @@ static void test_gather_edge(void)
     /* A lit wall z = 0.3 with open edges at x = 0.03 and 0.97 (mid-cell: the band between the
      * last patch centre and the edge is what the gather has to extrapolate), values set per
      * cell column k: along x the field is linear in the cell coordinate. */
-    v3(o, x0, 0, 0.3); v3(u, x1 - x0, 0, 0); v3(v, 0, 1, 0); mesh_quad(&M, o, u, v, 3, 3, 0);
+    v3(o, x0, 0, 0.3); v3(u, x1 - x0, 0, 0); v3(v, 0, 1, 0); rad_test_geo_grid(&M, o, u, v, 3, 3, 0);
     scene_from_mesh(&s, &M);
     CHECK_RESULT(vox(&s, (float)h, 0, 4, &p), RAD_OK);
     val = (float *)malloc((size_t)p.n * 3 * sizeof(float));
@@ -746,7 +698,7 @@ static void test_gather_edge(void)
     free(val);
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     free(pts);
     free(nrm);
     free(out);
@@ -755,7 +707,7 @@ static void test_gather_edge(void)
 
 static void test_bad_input(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s, e;
     rad__patches p;
     rad__voxelize_desc d;
@@ -783,7 +735,7 @@ static void test_bad_input(void)
     rad__patches_free(&s.hooks, &p); /* zeroed: safe twice */
     CHECK(rad__patches_find(&p, 0, 0, 0, 0) == UINT32_MAX, "find on empty");
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
@@ -814,7 +766,7 @@ static int patches_equal(const rad__patches *a, const rad__patches *b)
 
 static void test_determinism_index(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches a, b;
     double R[3][3];
@@ -854,7 +806,7 @@ static void test_determinism_index(void)
     rad__patches_free(&s.hooks, &a);
     rad__patches_free(&s.hooks, &b);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
@@ -882,7 +834,7 @@ static void fail_free(void *ptr, void *user)
 
 static void test_failures(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     failing f;
@@ -944,28 +896,28 @@ static void test_failures(void)
         CHECK(cancelled >= 2, "only %d cancellation points", cancelled);
     }
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
 /* ------------------------------------------------------------ speed */
 static void test_speed(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p;
     rad__voxelize_desc d;
     clock_t t0, t1, t2;
     double o[3], u[3], v[3];
     int i, j, k, nlat = 240, nlon = 420;
-    TEST_BEGIN("voxel_speed_330k");
+    TEST_BEGIN("voxel_330k_triangles_16k_patches");
     /* a 10 x 8 x 3 room (walls finely tessellated: 128k triangles) and a sphere of 201k */
-    v3(o, 0, 0, 0); v3(u, 10, 0, 0); v3(v, 0, 8, 0); mesh_quad(&M, o, u, v, 200, 160, 0);
-    v3(o, 0, 0, 3); v3(u, 0, 8, 0); v3(v, 10, 0, 0); mesh_quad(&M, o, u, v, 200, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 8, 0); v3(v, 0, 0, 3); mesh_quad(&M, o, u, v, 100, 30, 0);
-    v3(o, 10, 0, 0); v3(u, 0, 0, 3); v3(v, 0, 8, 0); mesh_quad(&M, o, u, v, 30, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 0, 3); v3(v, 10, 0, 0); mesh_quad(&M, o, u, v, 30, 100, 0);
-    v3(o, 0, 8, 0); v3(u, 10, 0, 0); v3(v, 0, 0, 3); mesh_quad(&M, o, u, v, 100, 30, 0);
+    v3(o, 0, 0, 0); v3(u, 10, 0, 0); v3(v, 0, 8, 0); rad_test_geo_grid(&M, o, u, v, 200, 160, 0);
+    v3(o, 0, 0, 3); v3(u, 0, 8, 0); v3(v, 10, 0, 0); rad_test_geo_grid(&M, o, u, v, 200, 100, 0);
+    v3(o, 0, 0, 0); v3(u, 0, 8, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&M, o, u, v, 100, 30, 0);
+    v3(o, 10, 0, 0); v3(u, 0, 0, 3); v3(v, 0, 8, 0); rad_test_geo_grid(&M, o, u, v, 30, 100, 0);
+    v3(o, 0, 0, 0); v3(u, 0, 0, 3); v3(v, 10, 0, 0); rad_test_geo_grid(&M, o, u, v, 30, 100, 0);
+    v3(o, 0, 8, 0); v3(u, 10, 0, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&M, o, u, v, 100, 30, 0);
     for (i = 0; i < nlat; ++i)
         for (j = 0; j < nlon; ++j) {
             double p4[4][3];
@@ -977,8 +929,8 @@ static void test_speed(void)
                 p4[k][2] = 1.5 + 1.2 * cos(th);
             }
             /* outward facing */
-            if (i > 0) mesh_tri(&M, p4[0], p4[2], p4[1], 1);
-            if (i + 1 < nlat) mesh_tri(&M, p4[0], p4[3], p4[2], 1);
+            if (i > 0) rad_test_geo_tri(&M, p4[0], p4[2], p4[1], 1);
+            if (i + 1 < nlat) rad_test_geo_tri(&M, p4[0], p4[3], p4[2], 1);
         }
     scene_from_mesh(&s, &M);
     memset(&d, 0, sizeof d);
@@ -1050,11 +1002,10 @@ static void test_speed(void)
         free(out);
         free(val);
     }
-    CHECK((double)(t1 - t0) / CLOCKS_PER_SEC < 30.0, "voxelize took %.1f s",
-          (double)(t1 - t0) / CLOCKS_PER_SEC);
+    /* how long the voxelize may take: tests/perf/perf_speed.c (make bench) */
     rad__patches_free(&s.hooks, &p);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 
@@ -1062,7 +1013,7 @@ static void test_speed(void)
 /* Axis-aligned box lo..hi, faces split k x k, normals outward (out = 1) or inward; the face
  * with normal -z is left out when open_bottom (a block standing on a floor, as in the
  * Cornell box data). */
-static void mesh_aabb(mesh *M, const double lo[3], const double hi[3], int out, int open_bottom, int k)
+static void mesh_aabb(rad_test_geo *M, const double lo[3], const double hi[3], int out, int open_bottom, int k)
 {
     int a, side;
     for (a = 0; a < 3; ++a)
@@ -1082,7 +1033,7 @@ static void mesh_aabb(mesh *M, const double lo[3], const double hi[3], int out, 
                 u[c] = hi[c] - lo[c];
                 v[b] = hi[b] - lo[b];
             }
-            mesh_quad(M, o, u, v, k, k, 0);
+            rad_test_geo_grid(M, o, u, v, k, k, 0);
         }
 }
 
@@ -1117,13 +1068,13 @@ static double patch_area_sum(const rad__patches *p)
 
 /* Floor 0..1 x 0..1 (normal +z) with two open-bottomed blocks on it, one axis-aligned and
  * one turned by 30 degrees (so its footprint edges cross the sub-cells at an angle). */
-static void mesh_floor_blocks(mesh *M)
+static void mesh_floor_blocks(rad_test_geo *M)
 {
     double o[3], u[3], v[3], lo[3], hi[3], ang = 30.0 * 3.14159265358979 / 180.0, c[2] = {0.7, 0.65};
     double cx = cos(ang), sx = sin(ang), hw = 0.12, hz = 0.25, corner[4][3];
     int i, k;
     v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0);
-    mesh_quad(M, o, u, v, 4, 4, 0);
+    rad_test_geo_grid(M, o, u, v, 4, 4, 0);
     v3(lo, 0.15, 0.2, 0.0); v3(hi, 0.45, 0.5, 0.3); /* footprint 0.3 x 0.3 */
     mesh_aabb(M, lo, hi, 1, 1, 2);
     /* the turned block: a 0.24 x 0.24 square footprint, sides then top, normals outward */
@@ -1138,7 +1089,7 @@ static void mesh_floor_blocks(mesh *M)
         double e[3];
         for (k = 0; k < 3; ++k) e[k] = b[k] - a[k];
         v3(v, 0, 0, hz);
-        mesh_quad(M, a, e, v, 2, 2, 0); /* e x z points outward for a CCW footprint */
+        rad_test_geo_grid(M, a, e, v, 2, 2, 0); /* e x z points outward for a CCW footprint */
     }
     {
         double e1[3], e2[3];
@@ -1147,13 +1098,13 @@ static void mesh_floor_blocks(mesh *M)
             e1[k] = corner[1][k] - corner[0][k];
             e2[k] = corner[3][k] - corner[0][k];
         }
-        mesh_quad(M, o, e1, e2, 2, 2, 0);
+        rad_test_geo_grid(M, o, e1, e2, 2, 2, 0);
     }
 }
 
 static void test_cull(void)
 {
-    mesh M = {0};
+    rad_test_geo M = {0};
     struct rad_scene s;
     rad__patches p, q;
     double foot = 0.3 * 0.3 + 0.24 * 0.24, A;
@@ -1210,13 +1161,13 @@ static void test_cull(void)
     }
     scene_bvh_free(&s);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* an open plane: nothing culled, the same patches as without culling */
     {
         double o[3], u[3], v[3];
         v3(o, 0, 0, 0); v3(u, 1, 0, 0); v3(v, 0, 1, 0.2);
-        mesh_quad(&M, o, u, v, 3, 3, 0);
+        rad_test_geo_grid(&M, o, u, v, 3, 3, 0);
     }
     scene_from_mesh(&s, &M);
     scene_bvh(&s);
@@ -1230,7 +1181,7 @@ static void test_cull(void)
     rad__patches_free(NULL, &q);
     scene_bvh_free(&s);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* a closed room (inward normals) with a floating cube: nothing may go (furnace scenes) */
     {
@@ -1246,7 +1197,7 @@ static void test_cull(void)
     rad__patches_free(NULL, &p);
     scene_bvh_free(&s);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* a solid box (outward normals) holding a cube inside: the inner cube goes entirely, the
      * outside of the box stays */
@@ -1268,7 +1219,7 @@ static void test_cull(void)
     rad__patches_free(NULL, &p);
     scene_bvh_free(&s);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
 
     /* two solid boxes side by side: the touching faces (one each, coincident) go */
     {
@@ -1284,7 +1235,7 @@ static void test_cull(void)
     rad__patches_free(NULL, &p);
     scene_bvh_free(&s);
     scene_free(&s);
-    mesh_free(&M);
+    rad_test_geo_free(&M);
     TEST_END();
 }
 

@@ -1,20 +1,126 @@
-/* common.h - shared helpers of the numerics tests (tests/numerics/test_*.c): a
- * deterministic RNG, bake/relight wrappers and error measures (the clock, rel RMS and the
- * triangle soup with quads and boxes are in tests/helpers.h). Header-only (static
- * functions), included by each numerics test. */
+/* common.h - shared helpers of the numerics tests (tests/numerics/test_*.c) and of
+ * tests/perf/perf_numerics.c: a deterministic RNG, bake/relight wrappers, error measures and
+ * the intensity-range setup (the clock, rel RMS and the triangle soup with quads and boxes
+ * are in tests/helpers.h). Header-only (static functions). */
 #ifndef RAD_TESTS_NUMERICS_COMMON_H
 #define RAD_TESTS_NUMERICS_COMMON_H
 
 #include "helpers.h"
 #include "rad.h"
-#include "test.h"
 
+#include <float.h>
+#include <math.h>
 #include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
 
 #if defined(__GNUC__)
 #define NUM_UNUSED __attribute__((unused))
 #else
 #define NUM_UNUSED
+/* ------------------------------------------------------------ intensity range (item 5) */
+/* A scene as a triangle soup (9 floats and one material per kept triangle), so that it can be
+ * rebuilt with scaled emission (shared with the benchmark tests/perf/perf_numerics.c). */
+typedef struct num_soup {
+    float *tri;
+    rad_material *mats;
+    uint32_t nt;
+} num_soup;
+
+static NUM_UNUSED void num_soup_free(num_soup *c)
+{
+    free(c->tri);
+    free(c->mats);
+    memset(c, 0, sizeof *c);
+}
+
+/* 1 on success. */
+static NUM_UNUSED int num_soup_from_scene(const rad_scene *s, num_soup *out)
+{
+    rad_scene_info si;
+    uint32_t t;
+    memset(out, 0, sizeof *out);
+    if (rad_scene_get_info(s, &si)) return 0;
+    out->nt = (uint32_t)si.triangle_count;
+    out->tri = (float *)calloc((size_t)9 * out->nt, sizeof(float));
+    out->mats = (rad_material *)calloc(out->nt ? out->nt : 1, sizeof(rad_material));
+    if (!out->tri || !out->mats) {
+        num_soup_free(out);
+        return 0;
+    }
+    for (t = 0; t < out->nt; ++t) rad_scene_get_triangle(s, t, out->tri + 9 * (size_t)t, NULL, &out->mats[t]);
+    return 1;
+}
+
+/* The soup baked (k = inf, at the voxel size given) with every Ke multiplied by e. */
+static NUM_UNUSED rad_bake *num_bake_scaled_emission(const num_soup *c, double e, float voxel, const rad_hooks *hooks,
+                                                     rad_result *res)
+{
+    rad_test_geo g;
+    rad_material *mats = (rad_material *)calloc(c->nt ? c->nt : 1, sizeof *mats);
+    rad_scene *sc;
+    rad_bake *b = NULL;
+    uint32_t t;
+    memset(&g, 0, sizeof g);
+    if (!mats) { *res = RAD_ERROR_OUT_OF_MEMORY; return NULL; }
+    for (t = 0; t < c->nt; ++t) {
+        double v[3][3];
+        int k, q;
+        for (q = 0; q < 3; ++q)
+            for (k = 0; k < 3; ++k) v[q][k] = c->tri[9 * (size_t)t + 3 * (size_t)q + (size_t)k];
+        rad_test_geo_tri(&g, v[0], v[1], v[2], t);
+        mats[t] = c->mats[t];
+        for (k = 0; k < 3; ++k) mats[t].emission[k] = (float)(c->mats[t].emission[k] * e);
+    }
+    sc = rad_test_geo_scene(&g, mats, c->nt, hooks, res);
+    rad_test_geo_free(&g);
+    free(mats);
+    if (sc) b = num_bake(sc, voxel, 0, RAD_BOUNCES_INFINITE, 0, hooks, res);
+    rad_scene_destroy(sc);
+    return b;
+}
+
+/* One point light of intensity I in the Cornell box (millimetres), emitters skipped. */
+static NUM_UNUSED void num_cornell_point_light(rad_light *L, rad_direct_desc *dd, float I)
+{
+    memset(L, 0, sizeof *L);
+    L->type = RAD_LIGHT_POINT;
+    L->position[0] = 278.0f;
+    L->position[1] = 450.0f;
+    L->position[2] = 250.0f;
+    L->intensity[0] = L->intensity[1] = L->intensity[2] = I;
+    memset(dd, 0, sizeof *dd);
+    dd->lights = L;
+    dd->light_count = 1;
+    dd->skip_emitters = 1;
+}
+
+static NUM_UNUSED size_t num_count_subnormal(const float *v, size_t n)
+{
+    size_t i, c = 0;
+    for (i = 0; i < n; ++i)
+        if (v[i] != 0.0f && fabsf(v[i]) < FLT_MIN) c++;
+    return c;
+}
+
+/* Products S_ij x_j that are subnormal in float (what the CPU multiply computes). */
+static NUM_UNUSED size_t num_count_subnormal_products(const rad_bake *b, const float *x)
+{
+    rad_matrix m;
+    size_t i, j, c = 0, n;
+    int ch;
+    if (rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &m)) return 0;
+    n = m.n;
+    for (ch = 0; ch < 3; ++ch)
+        for (i = 0; i < n; ++i)
+            for (j = 0; j < n; ++j) {
+                float p = m.rgb[ch][i * n + j] * x[3 * j + (size_t)ch];
+                if (p != 0.0f && fabsf(p) < FLT_MIN) c++;
+            }
+    return c;
+}
+
 #endif
 
 /* xorshift64*: deterministic across runs and platforms. */
@@ -94,6 +200,108 @@ static NUM_UNUSED double num_max_rel_ff(const float *a, const float *b, double s
     }
     if (mismatch) *mismatch = mm;
     return worst;
+}
+
+/* ------------------------------------------------------------ intensity range (item 5) */
+/* A scene as a triangle soup (9 floats and one material per kept triangle), so that it can be
+ * rebuilt with scaled emission (shared with the benchmark tests/perf/perf_numerics.c). */
+typedef struct num_soup {
+    float *tri;
+    rad_material *mats;
+    uint32_t nt;
+} num_soup;
+
+static NUM_UNUSED void num_soup_free(num_soup *c)
+{
+    free(c->tri);
+    free(c->mats);
+    memset(c, 0, sizeof *c);
+}
+
+/* 1 on success. */
+static NUM_UNUSED int num_soup_from_scene(const rad_scene *s, num_soup *out)
+{
+    rad_scene_info si;
+    uint32_t t;
+    memset(out, 0, sizeof *out);
+    if (rad_scene_get_info(s, &si)) return 0;
+    out->nt = (uint32_t)si.triangle_count;
+    out->tri = (float *)calloc((size_t)9 * out->nt, sizeof(float));
+    out->mats = (rad_material *)calloc(out->nt ? out->nt : 1, sizeof(rad_material));
+    if (!out->tri || !out->mats) {
+        num_soup_free(out);
+        return 0;
+    }
+    for (t = 0; t < out->nt; ++t) rad_scene_get_triangle(s, t, out->tri + 9 * (size_t)t, NULL, &out->mats[t]);
+    return 1;
+}
+
+/* The soup baked (k = inf, at the voxel size given) with every Ke multiplied by e. */
+static NUM_UNUSED rad_bake *num_bake_scaled_emission(const num_soup *c, double e, float voxel, const rad_hooks *hooks,
+                                                     rad_result *res)
+{
+    rad_test_geo g;
+    rad_material *mats = (rad_material *)calloc(c->nt ? c->nt : 1, sizeof *mats);
+    rad_scene *sc;
+    rad_bake *b = NULL;
+    uint32_t t;
+    memset(&g, 0, sizeof g);
+    if (!mats) { *res = RAD_ERROR_OUT_OF_MEMORY; return NULL; }
+    for (t = 0; t < c->nt; ++t) {
+        double v[3][3];
+        int k, q;
+        for (q = 0; q < 3; ++q)
+            for (k = 0; k < 3; ++k) v[q][k] = c->tri[9 * (size_t)t + 3 * (size_t)q + (size_t)k];
+        rad_test_geo_tri(&g, v[0], v[1], v[2], t);
+        mats[t] = c->mats[t];
+        for (k = 0; k < 3; ++k) mats[t].emission[k] = (float)(c->mats[t].emission[k] * e);
+    }
+    sc = rad_test_geo_scene(&g, mats, c->nt, hooks, res);
+    rad_test_geo_free(&g);
+    free(mats);
+    if (sc) b = num_bake(sc, voxel, 0, RAD_BOUNCES_INFINITE, 0, hooks, res);
+    rad_scene_destroy(sc);
+    return b;
+}
+
+/* One point light of intensity I in the Cornell box (millimetres), emitters skipped. */
+static NUM_UNUSED void num_cornell_point_light(rad_light *L, rad_direct_desc *dd, float I)
+{
+    memset(L, 0, sizeof *L);
+    L->type = RAD_LIGHT_POINT;
+    L->position[0] = 278.0f;
+    L->position[1] = 450.0f;
+    L->position[2] = 250.0f;
+    L->intensity[0] = L->intensity[1] = L->intensity[2] = I;
+    memset(dd, 0, sizeof *dd);
+    dd->lights = L;
+    dd->light_count = 1;
+    dd->skip_emitters = 1;
+}
+
+static NUM_UNUSED size_t num_count_subnormal(const float *v, size_t n)
+{
+    size_t i, c = 0;
+    for (i = 0; i < n; ++i)
+        if (v[i] != 0.0f && fabsf(v[i]) < FLT_MIN) c++;
+    return c;
+}
+
+/* Products S_ij x_j that are subnormal in float (what the CPU multiply computes). */
+static NUM_UNUSED size_t num_count_subnormal_products(const rad_bake *b, const float *x)
+{
+    rad_matrix m;
+    size_t i, j, c = 0, n;
+    int ch;
+    if (rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &m)) return 0;
+    n = m.n;
+    for (ch = 0; ch < 3; ++ch)
+        for (i = 0; i < n; ++i)
+            for (j = 0; j < n; ++j) {
+                float p = m.rgb[ch][i * n + j] * x[3 * j + (size_t)ch];
+                if (p != 0.0f && fabsf(p) < FLT_MIN) c++;
+            }
+    return c;
 }
 
 #endif

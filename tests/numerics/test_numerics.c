@@ -5,7 +5,8 @@
  *   3. tiny, touching, coplanar and back-to-back patches: F and S finite, rows <= 1;
  *   4. float accumulation in the CPU device against double, n = 1024 .. 16384, and a naive
  *      float running sum for contrast;
- *   5. light intensities 1e-20 .. 1e20: linear, finite, no denormal slowdown;
+ *   5. light intensities 1e-20 .. 1e20: linear, finite, no subnormal values (their timing:
+ *      tests/perf/perf_numerics.c, run by make bench);
  *   6. the memory guard (rad_bake_desc.max_memory).
  * Every check prints the measured numbers; docs/robustness.md collects them. */
 #ifndef _POSIX_C_SOURCE
@@ -1025,78 +1026,13 @@ static void test_accumulation(void)
 }
 
 /* ================================================================ 5. intensity range */
-static rad_bake *cornell_scaled_emission(const float *tri, const rad_material *mats0, uint32_t nt, double e,
-                                         float voxel, rad_result *res)
-{
-    rad_test_geo g;
-    rad_material *mats = (rad_material *)calloc(nt, sizeof *mats);
-    rad_scene *sc;
-    rad_bake *b = NULL;
-    uint32_t t;
-    memset(&g, 0, sizeof g);
-    if (!mats) { *res = RAD_ERROR_OUT_OF_MEMORY; return NULL; }
-    for (t = 0; t < nt; ++t) {
-        double v[3][3];
-        int k, q;
-        for (q = 0; q < 3; ++q)
-            for (k = 0; k < 3; ++k) v[q][k] = tri[9 * t + 3 * q + k];
-        rad_test_geo_tri(&g, v[0], v[1], v[2], t);
-        mats[t] = mats0[t];
-        for (k = 0; k < 3; ++k) mats[t].emission[k] = (float)(mats0[t].emission[k] * e);
-    }
-    sc = rad_test_geo_scene(&g, mats, nt, &g_hooks, res);
-    rad_test_geo_free(&g);
-    free(mats);
-    if (sc) b = num_bake(sc, voxel, 0, RAD_BOUNCES_INFINITE, 0, &g_hooks, res);
-    rad_scene_destroy(sc);
-    return b;
-}
-
-/* Min over reps of the time of direct + relight, for two setups measured alternately (so a
- * burst of load on a shared machine hits both alike). */
-static void time_pair(const rad_bake *ba, rad_device *da, const rad_direct_desc *dda, const rad_bake *bb,
-                      rad_device *db, const rad_direct_desc *ddb, float *d, float *y, int reps, double *ta, double *tb)
-{
-    int i;
-    *ta = *tb = HUGE_VAL;
-    for (i = 0; i < reps; ++i) {
-        double t0 = rad_test_now(), dt;
-        rad_bake_direct(ba, dda, d);
-        rad_device_relight(da, d, y);
-        dt = rad_test_now() - t0;
-        if (dt < *ta) *ta = dt;
-        t0 = rad_test_now();
-        rad_bake_direct(bb, ddb, d);
-        rad_device_relight(db, d, y);
-        dt = rad_test_now() - t0;
-        if (dt < *tb) *tb = dt;
-    }
-}
-
-static size_t count_subnormal(const float *v, size_t n)
-{
-    size_t i, c = 0;
-    for (i = 0; i < n; ++i)
-        if (v[i] != 0.0f && fabsf(v[i]) < FLT_MIN) c++;
-    return c;
-}
-
-/* Products S_ij x_j that are subnormal in float (what the CPU multiply computes). */
-static size_t count_subnormal_products(const rad_bake *b, const float *x)
-{
-    rad_matrix m;
-    size_t i, j, c = 0, n;
-    int ch;
-    if (rad_bake_get_matrix(b, RAD_MATRIX_RGB_F32, &m)) return 0;
-    n = m.n;
-    for (ch = 0; ch < 3; ++ch)
-        for (i = 0; i < n; ++i)
-            for (j = 0; j < n; ++j) {
-                float p = m.rgb[ch][i * n + j] * x[3 * j + (size_t)ch];
-                if (p != 0.0f && fabsf(p) < FLT_MIN) c++;
-            }
-    return c;
-}
+/* The relight is linear, so scaling the lights by 1e-20 .. 1e20 scales every output alike;
+ * what could go wrong is float range (Inf, flushed zeros) and subnormal arithmetic, which on
+ * x86 costs about 100 normal operations each. Both are checked by value here; the timing of
+ * the same runs (the slowdown itself) is in the benchmark tests/perf/perf_numerics.c. */
+/* At most this share of the S_ij x_j products may be subnormal: at ~100x the cost of a normal
+ * product, 1 % bounds the relight's slowdown near 2x, inside the 3x perf_numerics allows. */
+#define SUBNORMAL_SHARE_MAX 0.01
 
 static void test_intensity_range(void)
 {
@@ -1104,9 +1040,8 @@ static void test_intensity_range(void)
     const double Is[NI] = {1e-20, 1e-10, 1.0, 1e10, 1e20};
     rad_cli_scene cs;
     char err[256];
-    float *tri = NULL, *d1 = NULL, *y1 = NULL, *d = NULL, *y = NULL;
-    rad_material *mats = NULL;
-    rad_scene_info si;
+    float *d1 = NULL, *y1 = NULL, *d = NULL, *y = NULL;
+    num_soup soup;
     rad_bake *b1 = NULL;
     rad_bake_info info;
     rad_light L;
@@ -1115,23 +1050,19 @@ static void test_intensity_range(void)
     rad_device *dev = NULL;
     rad_matrix m;
     rad_result r;
-    uint32_t nt, t, n = 0;
+    uint32_t n = 0;
     int k;
     memset(&cs, 0, sizeof cs);
-    TEST_BEGIN("intensity range: point light and emission 1e-20 .. 1e20: finite, linear to 1e-5, no denormal slowdown");
+    memset(&soup, 0, sizeof soup);
+    TEST_BEGIN("intensity range: point light and emission 1e-20 .. 1e20: finite, linear to 1e-5, no subnormal values");
     if (rad_cli_scene_load("cornell", &g_hooks, &cs, err, sizeof err) != RAD_OK) {
         CHECK(0, "cornell: %s", err);
         TEST_END();
         return;
     }
-    rad_scene_get_info(cs.scene, &si);
-    nt = (uint32_t)si.triangle_count;
-    tri = (float *)calloc((size_t)9 * nt, sizeof(float));
-    mats = (rad_material *)calloc(nt, sizeof(rad_material));
-    for (t = 0; t < nt && tri && mats; ++t) rad_scene_get_triangle(cs.scene, t, tri + 9 * t, NULL, &mats[t]);
     b1 = num_bake(cs.scene, 0.0f, 400, RAD_BOUNCES_INFINITE, 0, &g_hooks, &r);
     CHECK(b1 != NULL, "bake: %s", rad_result_string(r));
-    if (!b1 || !tri || !mats) goto done;
+    if (!b1 || !num_soup_from_scene(cs.scene, &soup)) goto done;
     rad_bake_get_info(b1, &info);
     n = info.patch_count;
     d1 = (float *)calloc((size_t)3 * n, sizeof(float));
@@ -1148,137 +1079,71 @@ static void test_intensity_range(void)
     if (r) goto done;
 
     /* point light: the same bake, intensity scaled */
-    memset(&L, 0, sizeof L);
-    L.type = RAD_LIGHT_POINT;
-    L.position[0] = 278.0f;
-    L.position[1] = 450.0f;
-    L.position[2] = 250.0f;
-    memset(&dd, 0, sizeof dd);
-    dd.lights = &L;
-    dd.light_count = 1;
-    dd.skip_emitters = 1;
-    L.intensity[0] = L.intensity[1] = L.intensity[2] = 1.0f;
+    num_cornell_point_light(&L, &dd, 1.0f);
     rad_bake_direct(b1, &dd, d1);
     rad_device_relight(dev, d1, y1);
-    {
-        double t_ref = 0, t_lo = 0;
-        for (k = 0; k < NI; ++k) {
-            size_t m1, m2;
-            double ed, ei;
-            L.intensity[0] = L.intensity[1] = L.intensity[2] = (float)Is[k];
-            CHECK_RESULT(rad_bake_direct(b1, &dd, d), RAD_OK);
-            CHECK_RESULT(rad_device_relight(dev, d, y), RAD_OK);
-            ed = num_max_rel_ff(d, d1, (float)Is[k], (size_t)3 * n, &m1);
-            ei = num_max_rel_ff(y, y1, (float)Is[k], (size_t)3 * n, &m2);
-            printf("  point I=%.0e: direct max rel %.2e, indirect max rel %.2e (zero mismatches %lu %lu), subnormal "
-                   "outputs %lu, subnormal products S_ij x_j %lu\n",
-                   Is[k], ed, ei, (unsigned long)m1, (unsigned long)m2,
-                   (unsigned long)(count_subnormal(d, (size_t)3 * n) + count_subnormal(y, (size_t)3 * n)),
-                   (unsigned long)count_subnormal_products(b1, d));
-            CHECK(num_all_finite_f(d, (size_t)3 * n) && num_all_finite_f(y, (size_t)3 * n), "I=%.0e: not finite", Is[k]);
-            CHECK(ed < 1e-5 && m1 == 0, "I=%.0e: direct rel %.3g, %lu mismatches", Is[k], ed, (unsigned long)m1);
-            CHECK(ei < 1e-5 && m2 == 0, "I=%.0e: indirect rel %.3g, %lu mismatches", Is[k], ei, (unsigned long)m2);
-        }
-        {
-            rad_light Lhi = L, Llo = L;
-            rad_direct_desc dhi = dd, dlo = dd;
-            Lhi.intensity[0] = Lhi.intensity[1] = Lhi.intensity[2] = 1.0f;
-            Llo.intensity[0] = Llo.intensity[1] = Llo.intensity[2] = 1e-20f;
-            dhi.lights = &Lhi;
-            dlo.lights = &Llo;
-            time_pair(b1, dev, &dhi, b1, dev, &dlo, d, y, 15, &t_ref, &t_lo);
-        }
-        printf("  point light: direct+relight %.3f ms at I=1, %.3f ms at I=1e-20 (x%.2f)\n", 1e3 * t_ref, 1e3 * t_lo,
-               t_lo / t_ref);
-        CHECK(t_lo < 3.0 * t_ref, "denormal slowdown: %.3g s vs %.3g s", t_lo, t_ref);
-    }
-    {
-        /* Probe below the range (informational): direct x 1e-34 puts nearly all S_ij x_j products in the
-         * subnormal range; how much slower does the relight get? */
-        double t1, t2;
-        int it;
-        rad_device_desc dvs;
-        rad_device *ds = NULL;
-        memset(&dvs, 0, sizeof dvs); /* serial: no thread start-up in the timing */
-        dvs.backend = RAD_BACKEND_CPU;
-        if (rad_device_create(&dvs, &ds) || rad_device_upload_matrix(ds, &m)) {
-            rad_device_destroy(ds);
-            ds = NULL;
-        }
-        L.intensity[0] = L.intensity[1] = L.intensity[2] = 1.0f;
-        rad_bake_direct(b1, &dd, d1);
-        for (k = 0; k < 3 * (int)n; ++k) d[k] = d1[k] * 1e-34f;
-        t1 = t2 = HUGE_VAL;
-        for (it = 0; it < 41; ++it) {
-            double t0 = rad_test_now(), dt;
-            if (!ds) break;
-            rad_device_relight(ds, d1, y);
-            dt = rad_test_now() - t0;
-            if (dt < t1) t1 = dt;
-            t0 = rad_test_now();
-            rad_device_relight(ds, d, y);
-            dt = rad_test_now() - t0;
-            if (dt < t2) t2 = dt;
-        }
-        rad_device_destroy(ds);
-        printf("  probe (informational): relight alone (serial device) %.3f ms at direct x1, %.3f ms at direct x1e-34 "
-               "(x%.2f), %lu subnormal products, %lu subnormal outputs\n",
-               1e3 * t1, 1e3 * t2, t2 / t1, (unsigned long)count_subnormal_products(b1, d),
-               (unsigned long)count_subnormal(y, (size_t)3 * n));
+    for (k = 0; k < NI; ++k) {
+        size_t m1, m2, sub_out, sub_prod;
+        double ed, ei;
+        L.intensity[0] = L.intensity[1] = L.intensity[2] = (float)Is[k];
+        CHECK_RESULT(rad_bake_direct(b1, &dd, d), RAD_OK);
+        CHECK_RESULT(rad_device_relight(dev, d, y), RAD_OK);
+        ed = num_max_rel_ff(d, d1, (float)Is[k], (size_t)3 * n, &m1);
+        ei = num_max_rel_ff(y, y1, (float)Is[k], (size_t)3 * n, &m2);
+        sub_out = num_count_subnormal(d, (size_t)3 * n) + num_count_subnormal(y, (size_t)3 * n);
+        sub_prod = num_count_subnormal_products(b1, d);
+        printf("  point I=%.0e: direct max rel %.2e, indirect max rel %.2e (zero mismatches %lu %lu), subnormal "
+               "outputs %lu, subnormal products S_ij x_j %lu of %lu\n",
+               Is[k], ed, ei, (unsigned long)m1, (unsigned long)m2, (unsigned long)sub_out, (unsigned long)sub_prod,
+               (unsigned long)(3ul * n * n));
+        CHECK(num_all_finite_f(d, (size_t)3 * n) && num_all_finite_f(y, (size_t)3 * n), "I=%.0e: not finite", Is[k]);
+        CHECK(ed < 1e-5 && m1 == 0, "I=%.0e: direct rel %.3g, %lu mismatches", Is[k], ed, (unsigned long)m1);
+        CHECK(ei < 1e-5 && m2 == 0, "I=%.0e: indirect rel %.3g, %lu mismatches", Is[k], ei, (unsigned long)m2);
+        CHECK(sub_out == 0, "I=%.0e: %lu subnormal direct/indirect values", Is[k], (unsigned long)sub_out);
+        CHECK(sub_prod <= SUBNORMAL_SHARE_MAX * 3.0 * n * n, "I=%.0e: %lu of %lu products subnormal", Is[k],
+              (unsigned long)sub_prod, (unsigned long)(3ul * n * n));
     }
 
     /* emission: re-baked with scaled Ke (same voxel size, so the same patches and S) */
     {
         float *de1 = (float *)calloc((size_t)3 * n, sizeof(float)), *ye1 = (float *)calloc((size_t)3 * n, sizeof(float));
-        double t_e1 = 0, t_elo = 0;
-        rad_device *dv0 = NULL, *dv1 = NULL;
         rad_direct_desc de;
         rad_bake *bs[NI];
         memset(bs, 0, sizeof bs);
         memset(&de, 0, sizeof de);
         de.emitter_samples = 16;
         for (k = 0; k < NI; ++k) {
-            bs[k] = cornell_scaled_emission(tri, mats, nt, Is[k], info.voxel_size, &r);
+            bs[k] = num_bake_scaled_emission(&soup, Is[k], info.voxel_size, &g_hooks, &r);
             CHECK(bs[k] != NULL, "emission %.0e: %s", Is[k], rad_result_string(r));
         }
         if (bs[2] && de1 && ye1) {
-            rad_device *d2 = NULL;
-            rad_matrix m2;
             rad_bake_get_info(bs[2], &info);
             CHECK(info.patch_count == n, "patch count %u vs %u", info.patch_count, n);
             rad_bake_direct(bs[2], &de, de1);
             CHECK_RESULT(num_relight(bs[2], &g_hooks, de1, ye1), RAD_OK);
             for (k = 0; k < NI && info.patch_count == n; ++k) {
-                size_t m1, m3;
+                size_t m1, m3, sub_out, sub_prod;
                 double ed, ei;
                 if (!bs[k]) continue;
                 CHECK_RESULT(rad_bake_direct(bs[k], &de, d), RAD_OK);
                 CHECK_RESULT(num_relight(bs[k], &g_hooks, d, y), RAD_OK);
                 ed = num_max_rel_ff(d, de1, (float)Is[k], (size_t)3 * n, &m1);
                 ei = num_max_rel_ff(y, ye1, (float)Is[k], (size_t)3 * n, &m3);
-                printf("  emission x%.0e: direct max rel %.2e, indirect max rel %.2e (zero mismatches %lu %lu)\n", Is[k],
-                       ed, ei, (unsigned long)m1, (unsigned long)m3);
+                sub_out = num_count_subnormal(d, (size_t)3 * n) + num_count_subnormal(y, (size_t)3 * n);
+                sub_prod = num_count_subnormal_products(bs[k], d);
+                printf("  emission x%.0e: direct max rel %.2e, indirect max rel %.2e (zero mismatches %lu %lu), "
+                       "subnormal outputs %lu, products %lu\n",
+                       Is[k], ed, ei, (unsigned long)m1, (unsigned long)m3, (unsigned long)sub_out,
+                       (unsigned long)sub_prod);
                 CHECK(num_all_finite_f(d, (size_t)3 * n) && num_all_finite_f(y, (size_t)3 * n), "x%.0e: not finite",
                       Is[k]);
                 CHECK(ed < 1e-5 && m1 == 0, "emission x%.0e: direct rel %.3g", Is[k], ed);
                 CHECK(ei < 1e-5 && m3 == 0, "emission x%.0e: indirect rel %.3g", Is[k], ei);
-                if (k == 0 || k == 2) {
-                    rad_bake_get_matrix(bs[k], RAD_MATRIX_RGB_F32, &m2);
-                    d2 = NULL;
-                    if (rad_device_create(&dv, &d2) || rad_device_upload_matrix(d2, &m2)) {
-                        rad_device_destroy(d2);
-                        d2 = NULL;
-                    }
-                    if (k == 0) dv0 = d2;
-                    else dv1 = d2;
-                }
+                CHECK(sub_out == 0, "emission x%.0e: %lu subnormal direct/indirect values", Is[k],
+                      (unsigned long)sub_out);
+                CHECK(sub_prod <= SUBNORMAL_SHARE_MAX * 3.0 * n * n, "emission x%.0e: %lu of %lu products subnormal",
+                      Is[k], (unsigned long)sub_prod, (unsigned long)(3ul * n * n));
             }
-            if (dv0 && dv1) time_pair(bs[2], dv1, &de, bs[0], dv0, &de, d, y, 5, &t_e1, &t_elo);
-            rad_device_destroy(dv0);
-            rad_device_destroy(dv1);
-            printf("  emitters: direct+relight %.2f ms at Ke x1, %.2f ms at Ke x1e-20 (x%.2f)\n", 1e3 * t_e1, 1e3 * t_elo,
-                   t_elo / t_e1);
-            CHECK(t_elo < 3.0 * t_e1, "denormal slowdown (emission): %.3g s vs %.3g s", t_elo, t_e1);
         }
         for (k = 0; k < NI; ++k) rad_bake_destroy(bs[k]);
         free(de1);
@@ -1291,8 +1156,7 @@ done:
     free(y1);
     free(d);
     free(y);
-    free(tri);
-    free(mats);
+    num_soup_free(&soup);
     rad_cli_scene_free(&cs);
     TEST_END();
 }
@@ -1345,8 +1209,24 @@ static int stop_at_form_factors(const char *stage, double fraction, void *user)
     return strcmp(stage, "form_factors") == 0;
 }
 
+/* Progress callback that counts the reports per stage (and never cancels). */
+typedef struct stage_log {
+    int voxelize, form_factors, transfer, other;
+} stage_log;
+static int log_stages(const char *stage, double fraction, void *user)
+{
+    stage_log *l = (stage_log *)user;
+    (void)fraction;
+    if (!strcmp(stage, "voxelize")) l->voxelize++;
+    else if (!strcmp(stage, "form_factors")) l->form_factors++;
+    else if (!strcmp(stage, "transfer")) l->transfer++;
+    else l->other++;
+    return 0;
+}
+
+/* secs == NULL: stop at the form factors (stop_at_form_factors); stages != NULL: log them. */
 static rad_result guarded_bake(const rad_scene *s, float voxel, uint32_t bounces, uint64_t limit, const rad_hooks *hooks,
-                               double *secs, rad_bake **out)
+                               double *secs, stage_log *stages, rad_bake **out)
 {
     rad_bake_desc d;
     rad_result r;
@@ -1357,7 +1237,13 @@ static rad_result guarded_bake(const rad_scene *s, float voxel, uint32_t bounces
     d.bounces = bounces;
     d.max_memory = limit;
     d.hooks = *hooks;
-    if (secs == NULL) d.progress = stop_at_form_factors;
+    if (stages) {
+        memset(stages, 0, sizeof *stages);
+        d.progress = log_stages;
+        d.progress_user = stages;
+    } else if (secs == NULL) {
+        d.progress = stop_at_form_factors;
+    }
     t0 = rad_test_now();
     *out = NULL;
     r = rad_bake_create(&d, out);
@@ -1380,7 +1266,8 @@ static void test_memory_guard(void)
     rad_bake_info info;
     rad_result r;
     rad_hooks hq = g_hooks;
-    double t_full, t_ref, t_est;
+    double t_est;
+    stage_log st;
     float voxel;
     uint32_t n;
     int kb, known = 0;
@@ -1392,7 +1279,7 @@ static void test_memory_guard(void)
         TEST_END();
         return;
     }
-    /* a real bake first (~700 patches) for its time and size */
+    /* a real bake first (~700 patches) for its size */
     b = num_bake(cs.scene, 0.0f, 700, RAD_BOUNCES_INFINITE, 0, &g_hooks, &r);
     CHECK(b != NULL, "bake: %s", rad_result_string(r));
     if (!b) goto done;
@@ -1401,20 +1288,36 @@ static void test_memory_guard(void)
     voxel = info.voxel_size;
     rad_bake_destroy(b);
     b = NULL;
-    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, 0, &g_hooks, &t_full, &b);
-    CHECK(r == RAD_OK, "unlimited bake: %s", rad_result_string(r));
+    /* A refusal comes before any heavy work: after the voxelize, before the first
+     * form-factor report, and without allocating an n x n matrix (F, the first and smallest of
+     * them, is 4 n^2 bytes). How long it takes next to the bake: tests/perf/perf_numerics.c. */
+    {
+        count_alloc ca;
+        rad_hooks hc = hq;
+        uint64_t f_bytes = (uint64_t)n * n * 4u;
+        memset(&ca, 0, sizeof ca);
+        pthread_mutex_init(&ca.lock, NULL);
+        hc.allocator.alloc = count_alloc_fn;
+        hc.allocator.free = count_free_fn;
+        hc.allocator.user = &ca;
+        r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, (uint64_t)n * n * 12u / 2u, &hc, NULL, &st, &b);
+        printf("  %u patches: limit = half of S alone (%.1f MB) -> %s; progress reports: voxelize %d, form_factors %d, "
+               "transfer %d, other %d; peak through the hooks %lu bytes (F alone: %lu)\n",
+               n, 6e-6 * n * (double)n, rad_result_string(r), st.voxelize, st.form_factors, st.transfer, st.other,
+               (unsigned long)ca.peak, (unsigned long)f_bytes);
+        CHECK(r == RAD_ERROR_LIMIT && b == NULL, "small limit: %s", rad_result_string(r));
+        CHECK(st.voxelize > 0 && st.form_factors == 0 && st.transfer == 0 && st.other == 0,
+              "refusal after the voxelize only: stages %d %d %d %d", st.voxelize, st.form_factors, st.transfer, st.other);
+        CHECK(ca.peak < f_bytes, "the refused bake allocated %lu bytes, F alone is %lu", (unsigned long)ca.peak,
+              (unsigned long)f_bytes);
+        CHECK(ca.cur == 0, "allocator: %lu bytes not freed", (unsigned long)ca.cur);
+        pthread_mutex_destroy(&ca.lock);
+    }
     rad_bake_destroy(b);
     b = NULL;
-    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, (uint64_t)n * n * 12u / 2u, &hq, &t_ref, &b);
-    printf("  %u patches: full bake %.3f s; limit = half of S alone (%.1f MB) -> %s in %.4f s (%.2f%% of the bake)\n", n,
-           t_full, 6e-6 * n * (double)n, rad_result_string(r), t_ref, 100.0 * t_ref / t_full);
-    CHECK(r == RAD_ERROR_LIMIT && b == NULL, "small limit: %s", rad_result_string(r));
-    CHECK(t_ref < 0.1 * t_full, "refusal took %.3g s, the bake %.3g s", t_ref, t_full);
-    rad_bake_destroy(b);
-    b = NULL;
-    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, 1, &hq, &t_ref, &b);
+    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, 1, &hq, &t_est, NULL, &b);
     CHECK(r == RAD_ERROR_LIMIT, "1-byte limit: %s", rad_result_string(r));
-    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, (uint64_t)1 << 30, &hq, &t_est, &b);
+    r = guarded_bake(cs.scene, voxel, RAD_BOUNCES_INFINITE, (uint64_t)1 << 30, &hq, &t_est, NULL, &b);
     printf("  limit 1 byte -> %s; limit 1 GiB -> %s (%.3f s)\n", rad_result_string(RAD_ERROR_LIMIT), rad_result_string(r),
            t_est);
     CHECK(r == RAD_OK && b != NULL, "1 GiB limit: %s", rad_result_string(r));
@@ -1433,7 +1336,7 @@ static void test_memory_guard(void)
         uint32_t n2;
         while (hi - lo > 1 && tries < 64) {
             uint64_t mid = lo + (hi - lo) / 2;
-            r = guarded_bake(cs.scene, voxel, bounces, mid, &hq, NULL, &b); /* stops after the check */
+            r = guarded_bake(cs.scene, voxel, bounces, mid, &hq, NULL, NULL, &b); /* stops after the check */
             rad_bake_destroy(b);
             b = NULL;
             if (r == RAD_ERROR_CANCELLED) hi = mid;
@@ -1447,7 +1350,7 @@ static void test_memory_guard(void)
         hc.allocator.alloc = count_alloc_fn;
         hc.allocator.free = count_free_fn;
         hc.allocator.user = &ca;
-        r = guarded_bake(cs.scene, voxel, bounces, hi, &hc, &t_ok, &b);
+        r = guarded_bake(cs.scene, voxel, bounces, hi, &hc, &t_ok, NULL, &b);
         CHECK(r == RAD_OK, "bake at the threshold: %s", rad_result_string(r));
         if (b) {
             double est = (double)hi, peak = (double)ca.peak;
