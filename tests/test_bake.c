@@ -1,8 +1,8 @@
 /* test_bake.c - the spine end to end: scene validation, bake, series vs exact, naive vs S_k,
  * direct light, the CPU device, .radb round trip and corruption, on the Cornell box. */
+#include "helpers.h"
 #include "rad.h"
 #include "sceneio.h"
-#include "helpers.h"
 #include "test.h"
 #include "threads.h"
 
@@ -26,6 +26,110 @@ static rad_bake *bake_cornell(const rad_scene *s, uint32_t patches, uint32_t bou
     r = rad_bake_create(&d, &b);
     if (r) printf("  bake failed: %s\n", rad_result_string(r));
     return b;
+}
+
+/* rho(F diag(rho_c)) of a bake that kept F, the largest over the channels, computed here in
+ * double and independently of rad/transfer.c: power iteration on A + I (the shift keeps the
+ * Perron root dominant even when A has the eigenvalue -rho, two facing walls), with the
+ * Collatz-Wielandt bounds min_i (Ax)_i / x_i <= rho(A) <= max_i (Ax)_i / x_i of the positive
+ * iterate x. *lo, *hi: the bounds of the channel with the largest radius (gap < 1e-10). */
+static int spectral_radius_ref(const rad_bake *b, double *lo, double *hi)
+{
+    rad_matrix m;
+    rad_patch *p = NULL;
+    double *x = NULL, *y = NULL;
+    size_t np = 0, n, i, j;
+    int c, it, ok = 0;
+    *lo = *hi = 0.0;
+    if (rad_bake_get_matrix(b, RAD_MATRIX_FORM_FACTORS_F32, &m) || rad_bake_get_patches(b, NULL, 0, &np)) return 0;
+    n = m.n;
+    p = (rad_patch *)calloc(np ? np : 1, sizeof *p);
+    x = (double *)malloc(sizeof(double) * (n ? n : 1));
+    y = (double *)malloc(sizeof(double) * (n ? n : 1));
+    if (!p || !x || !y || np != n || rad_bake_get_patches(b, p, np, &np)) goto out;
+    for (c = 0; c < 3; ++c) {
+        double clo = 0.0, chi = HUGE_VAL;
+        for (i = 0; i < n; ++i) x[i] = 1.0;
+        for (it = 0; it < 5000 && chi - clo >= 1e-10; ++it) {
+            double mx = 0.0, l = HUGE_VAL, h = 0.0;
+            for (i = 0; i < n; ++i) {
+                double s = 0.0;
+                for (j = 0; j < n; ++j) s += (double)m.f[i * n + j] * p[j].albedo[c] * x[j];
+                if (s / x[i] < l) l = s / x[i];
+                if (s / x[i] > h) h = s / x[i];
+                y[i] = s + x[i];
+                if (y[i] > mx) mx = y[i];
+            }
+            if (l > clo) clo = l;
+            if (h < chi) chi = h;
+            for (i = 0; i < n; ++i) x[i] = y[i] / mx;
+        }
+        if (chi > *hi) {
+            *lo = clo;
+            *hi = chi;
+        }
+    }
+    ok = 1;
+out:
+    free(p);
+    free(x);
+    free(y);
+    return ok;
+}
+
+/* Row sums of the F a bake kept: min and max. */
+static void f_row_sums(const rad_bake *b, double *mn, double *mx)
+{
+    rad_matrix m;
+    size_t i, j;
+    *mn = HUGE_VAL;
+    *mx = 0.0;
+    if (rad_bake_get_matrix(b, RAD_MATRIX_FORM_FACTORS_F32, &m)) return;
+    for (i = 0; i < m.n; ++i) {
+        double s = 0.0;
+        for (j = 0; j < m.n; ++j) s += m.f[i * m.n + j];
+        if (s < *mn) *mn = s;
+        if (s > *mx) *mx = s;
+    }
+}
+
+static void test_closed_box_spectral_radius(void)
+{
+    /* A closed room of one albedo a: A = a F, and with x = 1 the Collatz-Wielandt bounds are
+     * a min_i r_i <= rho(A) <= a max_i r_i for the row sums r_i of F (1 for a closed room, up
+     * to the form factors' error). The library's estimate stops when its own bounds are
+     * within 1e-6 (rad/transfer.c), so it must lie in this bracket widened by 1e-6. */
+    const float a = 0.5f;
+    rad_scene *s;
+    rad_bake_desc d;
+    rad_bake *b = NULL;
+    rad_bake_info info;
+    double rmin, rmax, lo, hi;
+    TEST_BEGIN("closed box, albedo 0.5: spectral radius = albedo x the row sums of F (1e-6)");
+    s = rad_test_room_scene(a, &g_hooks, NULL);
+    CHECK(s != NULL, "scene");
+    memset(&d, 0, sizeof d);
+    d.scene = s;
+    d.voxel_size = 0.25f;
+    d.keep_form_factors = 1;
+    d.hooks = g_hooks;
+    if (s) CHECK_RESULT(rad_bake_create(&d, &b), RAD_OK);
+    if (b) {
+        rad_bake_get_info(b, &info);
+        f_row_sums(b, &rmin, &rmax);
+        CHECK(spectral_radius_ref(b, &lo, &hi), "power iteration");
+        printf("  %u patches, row sums of F in [%.6f, %.6f]: a x row sums in [%.6f, %.6f]; power iteration "
+               "[%.9f, %.9f]; library %.9f\n",
+               info.patch_count, rmin, rmax, a * rmin, a * rmax, lo, hi, info.spectral_radius);
+        CHECK(info.spectral_radius >= a * rmin - 1e-6 && info.spectral_radius <= a * rmax + 1e-6,
+              "spectral radius %.9f outside a x row sums [%.9f, %.9f]", info.spectral_radius, a * rmin, a * rmax);
+        CHECK(info.spectral_radius >= lo - 1e-6 && info.spectral_radius <= hi + 1e-6,
+              "spectral radius %.9f vs power iteration [%.9f, %.9f]", info.spectral_radius, lo, hi);
+        CHECK_NEAR(info.max_row_sum, rmax, 1e-9);
+        rad_bake_destroy(b);
+    }
+    rad_scene_destroy(s);
+    TEST_END();
 }
 
 static void test_scene_validation(void)
@@ -109,11 +213,25 @@ static void test_cornell(void)
     if (exact) {
         rad_bake_get_info(exact, &info);
         n = info.patch_count;
-        printf("  %u patches, voxel %.2f, max row sum %.5f, spectral radius %.4f\n", n, info.voxel_size,
+        printf("  %u patches, voxel %.2f, max row sum %.7f, spectral radius %.9f\n", n, info.voxel_size,
                info.max_row_sum, info.spectral_radius);
-        CHECK(n > 250 && n < 600, "patch count %u for target 400", n);
-        CHECK(info.max_row_sum <= 1.0 + 1e-3, "row sums %.6f", info.max_row_sum);
-        CHECK(info.spectral_radius > 0.2 && info.spectral_radius < 0.9, "spectral radius %.4f", info.spectral_radius);
+        /* the cell size search stops within 5 % of the target (RAD__SEARCH_TOL, rad/voxel.c) */
+        CHECK(fabs((double)n - 400.0) <= 0.05 * 400.0, "patch count %u for target 400", n);
+        /* rows are scaled to sum <= 1 in double (rad/formfactor.c); stored as float, a row sum
+         * can exceed 1 only by the entries' rounding, 2^-24 relative */
+        CHECK(info.max_row_sum <= 1.0 + 1e-6, "row sums %.9f", info.max_row_sum);
+        {
+            /* the same radius from F and the patch albedos by an independent power iteration;
+             * the library's estimate is within 1e-6 of it (its own bounds' gap, transfer.c) */
+            double lo = 0, hi = 0, rmin, rmax;
+            CHECK(spectral_radius_ref(exact, &lo, &hi), "power iteration");
+            f_row_sums(exact, &rmin, &rmax);
+            printf("  power iteration on F diag(rho): spectral radius in [%.9f, %.9f]; row sums of F in [%.6f, %.6f]\n",
+                   lo, hi, rmin, rmax);
+            CHECK(info.spectral_radius >= lo - 1e-6 && info.spectral_radius <= hi + 1e-6,
+                  "spectral radius %.9f vs power iteration [%.9f, %.9f]", info.spectral_radius, lo, hi);
+            CHECK_NEAR(info.max_row_sum, rmax, 1e-9);
+        }
         CHECK(info.bounces == RAD_BOUNCES_INFINITE, "bounces");
     }
     TEST_END();
@@ -427,6 +545,7 @@ int main(void)
     g_threads = rad_threads_count();
     rad_threads_hooks(&g_hooks, &g_threads);
     test_scene_validation();
+    test_closed_box_spectral_radius();
     test_cornell();
     return TEST_EXIT();
 }
