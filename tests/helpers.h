@@ -2,8 +2,8 @@
  * benchmarks (tests/perf/) share instead of keeping copies: a monotonic clock, relative error
  * norms, and a growable triangle soup with quads and axis-aligned boxes from which scenes are
  * built. The threaded parallel_for hook is tools/threads.h (rad_threads_hooks), already in the
- * tool library every test links. tests/helpers.c is compiled into each test program (Makefile,
- * the test rule). */
+ * tool library every test links. tests/helpers.c is compiled into each test program and
+ * benchmark (the Makefile's test rule, scripts/bench.mk's perf rule). */
 #ifndef RAD_TESTS_HELPERS_H
 #define RAD_TESTS_HELPERS_H
 
