@@ -3,6 +3,7 @@
  * Patches are built by hand from planar quads (one piece per patch, samples at the centres
  * of an m x m grid of sub-quads, each with area A / m^2), so the test does not depend on
  * the voxelizer. */
+#include "helpers.h"
 #include "internal.h"
 #include "test.h"
 #include "threads.h"
@@ -947,50 +948,16 @@ static void test_visibility(void)
  * the others solid blocks (faces outward). */
 static rad_scene *boxes_scene(uint32_t nb, const double (*lo)[3], const double (*hi)[3], int lid)
 {
-    static const int quad[6][4] = {{0, 1, 3, 2}, {4, 6, 7, 5}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
-    float *P = (float *)malloc(sizeof(float) * 24 * nb);
-    uint32_t *I = (uint32_t *)malloc(sizeof(uint32_t) * 36 * nb);
     rad_material mat = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
-    rad_scene_desc sd;
-    rad_scene *sc = NULL;
-    uint32_t nt = 0, b, k, f;
-    if (!P || !I) {
-        free(P);
-        free(I);
-        return NULL;
-    }
-    for (b = 0; b < nb; ++b) {
-        for (k = 0; k < 8; ++k) {
-            P[3 * (8 * b + k) + 0] = (float)((k & 1) ? hi[b][0] : lo[b][0]);
-            P[3 * (8 * b + k) + 1] = (float)((k & 2) ? hi[b][1] : lo[b][1]);
-            P[3 * (8 * b + k) + 2] = (float)((k & 4) ? hi[b][2] : lo[b][2]);
-        }
-        for (f = 0; f < 6; ++f) {
-            /* quad[] winds CCW seen from inside the box (inward normals), as the room needs;
-             * the blocks' faces point outward, so reverse them */
-            uint32_t q0 = 8 * b + (uint32_t)quad[f][0], q1 = 8 * b + (uint32_t)quad[f][1];
-            uint32_t q2 = 8 * b + (uint32_t)quad[f][2], q3 = 8 * b + (uint32_t)quad[f][3];
-            uint32_t *t = I + 3 * nt;
-            if (b == 0 && f == 1 && !lid) continue;
-            if (b) {
-                uint32_t tmp = q1;
-                q1 = q3;
-                q3 = tmp;
-            }
-            t[0] = q0; t[1] = q1; t[2] = q2; t[3] = q0; t[4] = q2; t[5] = q3;
-            nt += 2;
-        }
-    }
-    memset(&sd, 0, sizeof sd);
-    sd.positions = P;
-    sd.vertex_count = 8 * nb;
-    sd.indices = I;
-    sd.triangle_count = nt;
-    sd.materials = &mat;
-    sd.material_count = 1;
-    if (rad_scene_create(&sd, &sc) != RAD_OK) sc = NULL;
-    free(P);
-    free(I);
+    rad_test_geo g;
+    rad_scene *sc;
+    uint32_t b;
+    memset(&g, 0, sizeof g);
+    for (b = 0; b < nb; ++b) /* the room's top is the face of axis z at hi: bit 2 * 2 + 1 */
+        rad_test_geo_box_faces(&g, lo[b], hi[b], b == 0, b == 0 && !lid ? RAD_TEST_BOX_ALL & ~(1u << 5) : RAD_TEST_BOX_ALL,
+                               0);
+    sc = rad_test_geo_scene(&g, &mat, 1, NULL, NULL);
+    rad_test_geo_free(&g);
     return sc;
 }
 
@@ -1389,21 +1356,37 @@ static void test_balance(void)
     TEST_END();
 }
 
-/* ------------------------------------------------------------ speed */
-static double wall_seconds(void)
+/* ------------------------------------------------------------ a big closed box */
+/* Rays the form factors trace for b_box(1, k, 4): k x k square patches (side h = 1/k, 16
+ * samples) per face of the unit cube, derived from the kernel rules in rad/formfactor.c
+ * rather than measured: pairs on one face are coplanar and skipped; every other pair traces
+ * 4 rays (mid/far) or, when near (centroid distance r < 3 (L_i + L_j) = 6 h, L = the side),
+ * 4 per sample of the patch with more samples, 64. Opposite faces are 1 >= 6 h apart (k >= 6);
+ * on two faces sharing an edge, patches (a, b) and (c, d) (a, c across the edge, b, d along
+ * it) have r^2 / h^2 = (a + 1/2)^2 + (c + 1/2)^2 + (b - d)^2, never exactly 36. */
+static uint64_t box_rays_expected(uint32_t k)
 {
-    /* clock() is CPU time: with one thread it is the wall time of the computation. */
-    return (double)clock() / CLOCKS_PER_SEC;
+    uint64_t n = 6ull * k * k, pairs = n * (n - 1) / 2 - 6ull * (k * k) * (k * k - 1) / 2, near = 0;
+    uint32_t a, b, c, d;
+    for (a = 0; a < k; ++a)
+        for (c = 0; c < k; ++c)
+            for (b = 0; b < k; ++b)
+                for (d = 0; d < k; ++d) {
+                    double r2 = (a + 0.5) * (a + 0.5) + (c + 0.5) * (c + 0.5) + ((double)b - d) * ((double)b - d);
+                    near += r2 < 36.0;
+                }
+    near *= 12; /* the cube's 12 edges */
+    return 4 * pairs + (64 - 4) * near;
 }
 
-static void test_speed(void)
+static void test_big_box(void)
 {
-    int k = getenv("RAD_FF_SMALL") ? 10 : 18;
+    uint32_t k = getenv("RAD_FF_SMALL") ? 10 : 18;
     builder b;
     rad_result r;
     float *F;
-    uint64_t rays = 0;
-    double t0, t1, maxdev = 0, maxsum = 0;
+    uint64_t rays = 0, expect = box_rays_expected(k);
+    double maxdev = 0, maxsum = 0;
     uint32_t i, n;
     box_obstacle bx = {{0.35, 0.0, 0.35}, {0.65, 0.4, 0.65}};
     rad_visibility_callback vis;
@@ -1411,15 +1394,13 @@ static void test_speed(void)
     vis.occluded = occlude_box;
     vis.user = &bx;
     b_init(&b);
-    b_box(&b, 1.0, k, 4);
+    b_box(&b, 1.0, (int)k, 4);
     n = b.p.n;
-    sprintf(name, "ff_speed_n%u", n);
+    sprintf(name, "ff_big_box_n%u", n);
     TEST_BEGIN(name);
     {
         double minsum = 2;
-        t0 = wall_seconds();
         F = ff_run(&b.p, NULL, no_vis(), NULL, &r);
-        t1 = wall_seconds();
         CHECK_RESULT(r, RAD_OK);
         for (i = 0; i < n; ++i) {
             double s = row_sum(F, n, i);
@@ -1427,26 +1408,25 @@ static void test_speed(void)
             if (s > maxsum) maxsum = s;
             if (s < minsum) minsum = s;
         }
-        printf("  n = %u, no occlusion: %.2f s, row sums of the closed box in [%.5f, %.5f]\n", n, t1 - t0,
-               minsum, maxsum);
+        printf("  n = %u, no occlusion: row sums of the closed box in [%.5f, %.5f]\n", n, minsum, maxsum);
         CHECK(maxsum <= 1.0 + 1e-6 && maxdev < 0.01, "row sums [%g, %g]", minsum, maxsum);
         free(F);
         maxdev = maxsum = 0;
     }
-    t0 = wall_seconds();
+    /* The work of the run, without a clock (its time is in tests/perf/perf_speed.c): exactly
+     * the rays the kernel rules imply. */
     F = ff_run(&b.p, NULL, vis, &rays, &r);
-    t1 = wall_seconds();
     CHECK_RESULT(r, RAD_OK);
     for (i = 0; i < n; ++i) {
         double s = row_sum(F, n, i);
         if (fabs(s - 1) > maxdev) maxdev = fabs(s - 1);
         if (s > maxsum) maxsum = s;
     }
-    printf("  n = %u patches x 16 samples, box occluder callback, one core: %.2f s, %llu rays"
-           " (%.1f per pair), max row sum %.5f\n",
-           n, t1 - t0, (unsigned long long)rays, (double)rays / (0.5 * n * (n - 1.0)), maxsum);
+    printf("  n = %u patches x 16 samples, box occluder callback: %llu rays (%.1f per pair; expected %llu), max row "
+           "sum %.5f\n",
+           n, (unsigned long long)rays, (double)rays / (0.5 * n * (n - 1.0)), (unsigned long long)expect, maxsum);
+    CHECK(rays == expect, "%llu rays, the kernel rules give %llu", (unsigned long long)rays, (unsigned long long)expect);
     CHECK(maxsum <= 1.0 + 1e-6, "row sum %g", maxsum);
-    CHECK(t1 - t0 < 30.0, "too slow: %.1f s", t1 - t0);
     free(F);
     b_free(&b);
     TEST_END();
@@ -1463,6 +1443,6 @@ int main(void)
     test_voxelized();
     test_hooks();
     test_balance();
-    test_speed();
+    test_big_box();
     return TEST_EXIT();
 }
