@@ -224,10 +224,16 @@ $(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
 # each builds to build/tests/<name>. Scripts are copied there and run from the repo root.
 vpath test_%.c tests $(wildcard tests/*/)
 vpath test_%.sh tests $(wildcard tests/*/)
-# tests/helpers.c (shared clock, error norms, scene builders) is compiled into each one.
-$(BUILD)/tests/test_%: test_%.c tests/test.h tests/helpers.h tests/helpers.c $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
+# tests/helpers.c (shared clock, error norms, scene builders) is linked into each one; compiled
+# on its own so that each program's .d file lists that program's own headers.
+TEST_HELPERS := $(BUILD)/obj/tests/helpers.o
+$(TEST_HELPERS): tests/helpers.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< tests/helpers.c $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests -c $< -o $@
+
+$(BUILD)/tests/test_%: test_%.c $(TEST_HELPERS) $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< $(TEST_HELPERS) $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
 
 $(BUILD)/tests/test_%.sh: test_%.sh
 	@mkdir -p $(dir $@)

@@ -32,10 +32,10 @@ bench: $(CLI) $(PERF_BIN)
 bench-perf: $(PERF_BIN)
 	@rc=0; for p in $(PERF_BIN); do $$p || rc=1; done; exit $$rc
 
-# Like the tests (tests/helpers.c compiled in), with -Itests for the shared headers.
-$(BENCH_DIR)/perf_%: tests/perf/perf_%.c tests/helpers.c tests/helpers.h tests/numerics/common.h $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
+# Like the tests (tests/helpers.c linked in), with -Itests for the shared headers.
+$(BENCH_DIR)/perf_%: tests/perf/perf_%.c $(TEST_HELPERS) tests/helpers.h tests/numerics/common.h $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
-	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< tests/helpers.c $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
+	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests $< $(TEST_HELPERS) $(TOOLLIB) $(LIB) $(LDFLAGS) $(LDLIBS) -o $@
 
 bench-quick: $(CLI)
 	@RAD_CLI=$(CLI) BENCH_CACHE=$(BENCH_CACHE) bash scripts/bench.sh quick $(BENCH_DIR)/quick $(BENCH_ARGS)
