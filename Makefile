@@ -36,7 +36,7 @@ BLAS_LIBS := $(shell pkg-config --libs lapacke openblas 2>/dev/null)
 
 WARN := -Wall -Wextra -Werror
 CORE_CFLAGS := -std=c99 $(WARN) -pedantic $(OPT) -g $(SANFLAGS) -Irad
-TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools
+TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools/lib -Itools/cli -Itools/bench
 LDFLAGS += $(SANFLAGS)
 LDLIBS := -lm -lpthread
 
@@ -69,7 +69,9 @@ EXT_SRC :=
 ifeq ($(HAVE_EMBREE),1)
 EXT_SRC += $(wildcard ext/embree/*.c)
 endif
-TOOL_SRC := $(filter-out tools/main.c tools/embed.c,$(wildcard tools/*.c))
+# tools/: lib/ (tool library), cli/ (the commands; main.c is the program), bench/ (rad bench).
+# libradtools.a holds all of it but main.c (tests call commands too); embed.c is a build tool.
+TOOL_SRC := $(filter-out tools/cli/main.c tools/lib/embed.c,$(wildcard tools/*/*.c))
 TEST_SRC := $(wildcard tests/test_*.c tests/*/test_*.c)
 TEST_SH := $(wildcard tests/test_*.sh tests/*/test_*.sh)
 
@@ -149,16 +151,16 @@ $(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h) $(C
 	$(CC) -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) -Irad $(DEFS) -c $< -o $@
 
 # stb_image_write is third-party: compiled on its own, warnings off.
-$(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c $(CONFIG_STAMP)
+$(BUILD)/obj/tools/lib/stb_impl.o: tools/lib/stb_impl.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEFS) -w -c $< -o $@
 
-$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h) $(CONFIG_STAMP)
+$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -c $< -o $@
 
 # The built-in Cornell box: OBJ + MTL text embedded as C strings.
-$(BUILD)/embed: tools/embed.c
+$(BUILD)/embed: tools/lib/embed.c
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(WARN) -O1 $< -o $@
 
@@ -179,7 +181,7 @@ $(TOOLLIB): $(TOOL_OBJ)
 	rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
+$(CLI): $(BUILD)/obj/tools/cli/main.o $(TOOLLIB) $(LIB)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
 # Test programs live in tests/ or one folder below (tests/numerics/, tests/bad/, ...);

@@ -43,16 +43,16 @@ FUZZ_SAN := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-o
 FUZZ_LIBSAN := -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer
 FUZZ_CFLAGS ?= -std=c99 -O1 -g -Wall -Wextra
 FUZZ_DEFS := -DRAD_WITH_CPU=1
-FUZZ_INC := -Irad -Ibackends -Itools
+FUZZ_INC := -Irad -Ibackends -Itools/lib
 
 # The library as the harnesses need it: the core, the backend table with the CPU backend (a
 # loaded bake is relit through it) and the OBJ loader. No BLAS, Embree or stb: plain C.
-FUZZ_LIB_SRC := $(wildcard rad/*.c) backends/backends.c $(wildcard backends/cpu/*.c) tools/obj.c
+FUZZ_LIB_SRC := $(wildcard rad/*.c) backends/backends.c $(wildcard backends/cpu/*.c) tools/lib/obj.c
 FUZZ_LIB_OBJ := $(FUZZ_LIB_SRC:%.c=$(FUZZ_DIR)/obj/%.o)
 FUZZ_LIB := $(FUZZ_DIR)/librad-fuzz.a
 FUZZ_NAMES := radb obj bc1
 FUZZ_BINS := $(FUZZ_NAMES:%=$(FUZZ_DIR)/fuzz_%)
-FUZZ_HDRS := $(wildcard rad/*.h backends/*.h tools/obj.h)
+FUZZ_HDRS := $(wildcard rad/*.h backends/*.h tools/lib/obj.h)
 
 # Per harness: the largest input libFuzzer builds (the seeds are smaller).
 FUZZ_MAXLEN_radb := 16384
@@ -87,7 +87,7 @@ $(FUZZ_NAMES:%=fuzz-run-%): fuzz-run-%: $(FUZZ_DIR)/fuzz_%
 	    exit 1; \
 	fi
 
-# tools/obj.c is POSIX (like the normal build's TOOL_CFLAGS); the core is plain C99.
+# tools/lib/obj.c is POSIX (like the normal build's TOOL_CFLAGS); the core is plain C99.
 $(FUZZ_DIR)/obj/tools/%.o: tools/%.c $(FUZZ_HDRS)
 	@mkdir -p $(dir $@)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(FUZZ_LIBSAN) -D_POSIX_C_SOURCE=200809L $(FUZZ_DEFS) $(FUZZ_INC) -c $< -o $@
