@@ -5,6 +5,7 @@
  * lie within Z standard errors of the exact value. The variance from stratified samples
  * overestimates the true one, so the bound is conservative; each check also asserts the
  * standard error is small, so a bound cannot pass by being wide. */
+#include "cli.h" /* rad_cli_compare */
 #include "compare.h"
 #include "image.h"
 #include "rad.h"

@@ -59,6 +59,33 @@ int rad_cli_parse_vec(const char *s, int n, float *out)
 }
 
 /* Splits s at ':' into at most max fields (in place). */
+/* --threshold: an absolute value, entries:F, energy:F or none. */
+int rad_cli_parse_threshold(const char *v, rad_compress_desc *c)
+{
+    float f;
+    if (!v) return 0;
+    if (strcmp(v, "none") == 0) {
+        c->outlier_mode = RAD_OUTLIERS_NONE;
+        return 1;
+    }
+    if (strncmp(v, "entries:", 8) == 0 && rad_cli_parse_float(v + 8, &f) && f >= 0.0f && f <= 1.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ENTRIES;
+        c->outlier_value = f;
+        return 1;
+    }
+    if (strncmp(v, "energy:", 7) == 0 && rad_cli_parse_float(v + 7, &f) && f >= 0.0f && f <= 1.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ENERGY;
+        c->outlier_value = f;
+        return 1;
+    }
+    if (rad_cli_parse_float(v, &f) && f >= 0.0f) {
+        c->outlier_mode = RAD_OUTLIERS_ABSOLUTE;
+        c->outlier_value = f;
+        return 1;
+    }
+    return 0;
+}
+
 static int split_colon(char *s, char **fields, int max)
 {
     int n = 0;

@@ -1,6 +1,6 @@
-/* cliargs.h - argument parsing shared by the CLI's commands (tools/main.c, bench.c,
- * scenegen.c, reference.c): the whole string must be the value, nothing may overflow, no sign
- * for unsigned values. */
+/* cliargs.h - argument parsing shared by the CLI's commands (tools/cli/) and the bench
+ * (tools/bench/): the whole string must be the value, nothing may overflow, no sign for
+ * unsigned values. */
 #ifndef RAD_CLIARGS_H
 #define RAD_CLIARGS_H
 
@@ -17,6 +17,9 @@ int rad_cli_parse_double(const char *s, double *out);
 int rad_cli_parse_float(const char *s, float *out);
 /* "a,b,c": exactly n floats. */
 int rad_cli_parse_vec(const char *s, int n, float *out);
+/* --threshold (bake, sweep): VALUE, entries:F, energy:F or none into c->outlier_mode and
+ * c->outlier_value (1 ok, 0 malformed). */
+int rad_cli_parse_threshold(const char *v, rad_compress_desc *c);
 /* --light: point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B (1 ok, 0 malformed). */
 int rad_cli_parse_light(const char *arg, rad_light *light);
 /* --camera: EX,EY,EZ:TX,TY,TZ:FOV, up = +y, 0 < FOV < 180 (1 ok, 0 malformed). */

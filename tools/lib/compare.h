@@ -36,7 +36,4 @@ typedef struct rad_compare_result {
  * masked pixels. RAD_ERROR_INVALID_ARGUMENT on NULL images or bad sizes. */
 rad_result rad_compare_images(int w, int h, const float *a, const float *b, const float *var_b,
                               const rad_compare_desc *desc, rad_compare_result *out, float *diff);
-
-/* `rad compare A.hdr B.hdr` (argc/argv without "rad compare"); exit 0 ok, 1 error, 2 usage. */
-int rad_cli_compare(int argc, char **argv);
 #endif

@@ -1,5 +1,5 @@
 /* reference.h - an unbiased Monte Carlo path tracer for Lambertian scenes: the ground truth
- * that radiosity renders (tools/render.h) are measured against with `rad compare`.
+ * that radiosity renders (render.h) are measured against with `rad compare`.
  *
  * It renders the quantity rad_render renders, with the same camera, pixel grid (box filter
  * over each pixel), lights and units:  L = Le (front side, seen by the camera) + albedo/pi * E.
@@ -64,8 +64,4 @@ typedef struct rad_reference_stats {
  * rad_scene_direct_at, RAD_ERROR_OUT_OF_MEMORY, or the intersect callback's error. */
 rad_result rad_reference_render(const rad_reference_desc *desc, float *rgb, float *variance,
                                 rad_reference_stats *stats);
-
-/* `rad reference` (argc/argv without "rad reference"); exit status 0 ok, 1 error, 2 usage.
- * --light and --camera take `rad relight`'s syntax (tools/cliargs.h). */
-int rad_cli_reference(int argc, char **argv);
 #endif

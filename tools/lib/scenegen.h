@@ -1,4 +1,4 @@
-/* scenegen.h - generated test scenes for the rad tools: `rad scene rooms` (tools/scenegen.c).
+/* scenegen.h - generated test scenes for the rad tools: `rad scene rooms` (tools/cli/cmd_scene.c).
  *
  * rooms: R rooms, 4 m x 4 m, 2.6 m high (metres), in a row along +x or in a near-square grid,
  * separated by 0.2 m thick walls. Neighbouring rooms are joined by a 0.9 m x 2.1 m door: the
@@ -15,8 +15,10 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#define RAD_ROOMS_MAX 4096u
+
 typedef struct rad_rooms_desc {
-    uint32_t count;       /* rooms, 1..4096 */
+    uint32_t count;       /* rooms, 1..RAD_ROOMS_MAX */
     uint32_t seed;        /* wall colours */
     int grid;             /* 0: a row along +x; 1: a near-square grid (rows along +z) */
     int light_first_only; /* 1: a light panel in room 0 only; 0: one in every room */
@@ -28,9 +30,5 @@ typedef struct rad_rooms_desc {
  * triangle count when triangles != NULL. */
 int rad_rooms_generate(const rad_rooms_desc *desc, char **obj, size_t *obj_len, char **mtl, size_t *mtl_len,
                        size_t *triangles);
-
-/* `rad scene ...` without the "rad scene" prefix. Exit status: 0 ok, 1 failure, 2 bad usage.
- * (Not rad_cli_scene: that name is the scene type of sceneio.h.) */
-int rad_cli_scenegen(int argc, char **argv);
 
 #endif

@@ -4,7 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
-/* Generated from scenes/cornell_box/ by tools/embed.c at build time. */
+/* Generated from scenes/cornell_box/ by tools/lib/embed.c at build time. */
 extern const char rad_cornell_obj[];
 extern const size_t rad_cornell_obj_size;
 extern const char rad_cornell_mtl[];

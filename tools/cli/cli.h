@@ -1,0 +1,132 @@
+/* cli.h - the `rad` command-line program (tools/cli/): one file per command (cmd_<name>.c),
+ * the command table in main.c, and the pieces several commands share, declared here.
+ * Exit status of every command: 0 success, 1 error (one line on stderr), 2 bad usage. */
+#ifndef RAD_TOOLS_CLI_H
+#define RAD_TOOLS_CLI_H
+
+#include "rad.h"
+#include "render.h"
+#include "sceneio.h"
+#include "target.h"
+#ifdef RAD_HAVE_EMBREE
+#include "rad_embree.h"
+#endif
+
+#include <stdint.h>
+
+#define RAD_CLI_EXIT_USAGE 2
+#define RAD_CLI_MAX_LIGHTS 64
+
+/* ------------------------------------------------------------ the commands (argv without "rad NAME") */
+int rad_cli_bake(int argc, char **argv);       /* cmd_bake.c */
+int rad_cli_relight(int argc, char **argv);    /* cmd_relight.c */
+int rad_cli_viewfactor(int argc, char **argv); /* cmd_viewfactor.c */
+int rad_cli_info(int argc, char **argv);       /* cmd_info.c */
+int rad_cli_demo(int argc, char **argv);       /* cmd_demo.c */
+int rad_cli_sweep(int argc, char **argv);      /* cmd_sweep.c */
+int rad_cli_export(int argc, char **argv);     /* cmd_export.c */
+int rad_cli_reference(int argc, char **argv);  /* cmd_reference.c; --light and --camera as relight */
+int rad_cli_compare(int argc, char **argv);    /* cmd_compare.c: `rad compare A.hdr B.hdr` */
+int rad_cli_scenegen(int argc, char **argv);   /* cmd_scene.c: `rad scene` (rad_cli_scene is sceneio.h's type) */
+/* rad_cli_bench: tools/bench/bench.h */
+
+/* ------------------------------------------------------------ messages, help, values (common.c) */
+/* "rad: error: ..." on stderr; returns 1. */
+int rad_cli_fail(const char *fmt, ...);
+/* "rad CMD: ... (see 'rad CMD --help')" on stderr; returns RAD_CLI_EXIT_USAGE. */
+int rad_cli_usage(const char *cmd, const char *fmt, ...);
+/* 1 when an argument is --help or -h. */
+int rad_cli_wants_help(int argc, char **argv);
+int rad_cli_ends_with(const char *s, const char *suffix);
+/* A JSON string on stdout: quotes and backslashes escaped, control characters as \uXXXX. */
+void rad_cli_json_string(const char *s);
+double rad_cli_now(void); /* monotonic seconds */
+/* A bounce count: JSON value (a number, or "inf" quoted) and text (inf). */
+void rad_cli_bounces_json(char buf[32], uint32_t bounces);
+const char *rad_cli_bounces_text(uint32_t bounces); /* a static buffer: single-threaded CLI */
+const char *rad_cli_reorder_name(uint32_t reorder); /* RAD_REORDER_* */
+
+/* ------------------------------------------------------------ progress bar and stage timing (stages.c) */
+typedef struct rad_cli_stages {
+    const char *names[8];
+    double start[8], seconds[8];
+    int count;
+    int bar;            /* draw a progress bar on stderr */
+    double t0, last_draw;
+} rad_cli_stages;
+/* rad_progress_fn; user = rad_cli_stages*. A new stage ends the previous one. */
+int rad_cli_stages_progress(const char *stage, double fraction, void *user);
+double rad_cli_stages_seconds(const rad_cli_stages *sc, const char *stage);
+
+/* ------------------------------------------------------------ visibility and Embree (rays.c) */
+/* voxel|bvh|none|embree -> RAD_VISIBILITY_* (embree = CUSTOM), -1 when unknown. */
+int rad_cli_visibility_from_name(const char *s);
+const char *rad_cli_default_visibility(void); /* "embree" when built with it, else "bvh" */
+typedef struct rad_cli_rays {
+#ifdef RAD_HAVE_EMBREE
+    rad_embree *embree;
+#endif
+    int use_embree;
+} rad_cli_rays;
+/* Sets up Embree for a scene when asked for (vis, optional, gets its visibility callback).
+ * 0, or 1 after a message. */
+int rad_cli_rays_open(rad_cli_rays *cr, const rad_scene *scene, int want_embree, rad_visibility_callback *vis);
+void rad_cli_rays_close(rad_cli_rays *cr);
+#ifdef RAD_HAVE_EMBREE
+/* rad_render_desc.intersect for user = rad_embree*. */
+rad_result rad_cli_embree_intersect(void *user, size_t count, const float *o, const float *d,
+                                    const float *tmax, rad_hit *hits);
+#endif
+
+/* ------------------------------------------------------------ a timed relight on a device (run_relight.c) */
+typedef struct rad_cli_relight_result {
+    uint32_t n;
+    float *direct, *indirect;
+    double t_direct, t_upload, t_multiply_median, t_multiply_min, t_multiply_max, t_render;
+    int backend;
+    int matrix_kind;
+    char device[128]; /* rad_device_info.name, JSON-safe */
+    rad_device *dev;  /* kept for the GL frame (shadow maps, raster image) */
+} rad_cli_relight_result;
+/* Direct light (rays, or GL shadow maps with direct_gl), matrix_kind (0 = the stored form;
+ * naive_k bounces for RAD_MATRIX_FORM_FACTORS_F32) uploaded to backend, repeat multiplies
+ * timed. 0, or 1 after a message with nothing left to free. */
+int rad_cli_relight_compute(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
+                            uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks,
+                            rad_cli_relight_result *rr);
+void rad_cli_relight_free(rad_cli_relight_result *rr);
+
+/* ------------------------------------------------------------ images and per-patch CSV (outputs.c) */
+/* .png (exposure <= 0: automatic) or .hdr by the path's ending. 0, or 1 after a message. */
+int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float exposure);
+/* A ray-traced render (rad_render) into a new *out (free it); *secs its time. */
+int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
+                         const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
+                         float **out, double *secs);
+/* patch,x,y,z,nx,ny,nz,area,direct_rgb,indirect_rgb: written to PATH.tmp, then renamed. */
+int rad_cli_write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect);
+
+/* ------------------------------------------------------------ bake options and the bake step (bake_opts.c) */
+/* What `rad bake` and `rad demo` share. */
+typedef struct rad_cli_bake_opts {
+    const char *scene, *out;
+    uint32_t patches, samples, bounces;
+    float voxel;
+    const char *visibility;
+    int keep_f, json, quiet, threads;
+    double max_memory_mb;
+    rad_compress_desc comp;
+    int no_cull;          /* rad bake --no-cull */
+    int no_balance;       /* rad bake --no-balance */
+    double target_error;  /* rad bake --target-error E; 0 = off */
+} rad_cli_bake_opts;
+/* The bake options of `rad bake --help` but --no-cull, --no-balance and --target-error
+ * (rad bake's own). need_out: SCENE and -o are required. 0, or the usage exit status. */
+int rad_cli_bake_opts_parse(const char *cmd, int argc, char **argv, rad_cli_bake_opts *o, int need_out);
+/* Loads the scene into cs and bakes it (progress into sc, Embree in cr when asked for).
+ * tr: filled when o->target_error > 0 (the voxel size is then chosen by rad_target_choose).
+ * 0, or 1 after a message (the caller frees cs and cr either way). */
+int rad_cli_bake_run(const rad_cli_bake_opts *o, rad_hooks *hooks, rad_cli_scene *cs, rad_bake **out_bake,
+                     rad_cli_stages *sc, rad_cli_rays *cr, double *t_load, rad_target_result *tr);
+
+#endif

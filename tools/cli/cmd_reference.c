@@ -1,0 +1,283 @@
+/* cmd_reference.c - `rad reference`: path-traced ground truth of a relight image (same scene,
+ * lights, camera; tools/lib/reference.h). */
+#include "cli.h"
+#include "cliargs.h"
+#include "image.h"
+#include "reference.h"
+#include "threads.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *reference_help =
+    "usage: rad reference SCENE.obj|cornell|BAKE.radb --image OUT.hdr [options]\n"
+    "  Unbiased path-traced ground truth of the image `rad relight --image` renders: same\n"
+    "  scene, lights, camera, size and radiance units, so `rad compare` can measure the\n"
+    "  radiosity error. Lambertian surfaces, next-event estimation with multiple importance\n"
+    "  sampling, Russian roulette. Without --light the scene's own emitters light it.\n"
+    "  --spp N                 paths per pixel (default 64; noise falls as 1/sqrt(N))\n"
+    "  --image OUT.hdr|OUT.png the image (repeatable); --png OUT.png the same as PNG\n"
+    "  --variance OUT.hdr      per-pixel variance of the estimate (for rad compare --variance-b)\n"
+    "  --indirect-only         only light reflected twice or more (rad_render's indirect term)\n"
+    "  --direct-only           only emission and light reflected once\n"
+    "  --max-depth D           at most D reflections (biased; default 0 = unlimited)\n"
+    "  --seed S                random seed (default 1); the image is deterministic per seed\n"
+    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
+    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    "  --no-emitters           the scene's emitters light nothing (still drawn, as by relight)\n"
+    "  --emitter-samples N     accepted for relight compatibility (emitters are sampled per path)\n"
+    "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's, or the scene's)\n"
+    "  --width W --height H    image size (default 256x256)\n"
+    "  --exposure E            PNG exposure (default automatic)\n"
+    "  --visibility V          bvh|embree ray engine (default: embree when built)\n"
+    "  --threads N             worker threads (default: all cores)\n"
+    "  --json                  machine-readable summary on stdout\n";
+
+static int ref_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
+{
+    char *end;
+    unsigned long long v;
+    if (!s || !*s || *s == '-') return 0;
+    errno = 0;
+    v = strtoull(s, &end, 10);
+    if (errno || *end || v < lo || v > hi) return 0;
+    *out = (uint64_t)v;
+    return 1;
+}
+
+#define REF_MAX_LIGHTS 64
+#define REF_MAX_IMAGES 4
+
+int rad_cli_reference(int argc, char **argv)
+{
+    const char *scene_arg = NULL, *images[REF_MAX_IMAGES], *var_path = NULL;
+    const char *vis = NULL, *mode_name;
+    rad_light lights[REF_MAX_LIGHTS];
+    rad_camera cam;
+    rad_reference_desc rd;
+    rad_reference_stats st;
+    rad_direct_desc dd;
+    rad_cli_scene cs;
+    rad_bake *bake = NULL;
+    const rad_scene *scene = NULL;
+    rad_hooks hooks;
+    uint64_t u, seed = 1, spp = 64, maxd = 0;
+    int nimages = 0, nlights = 0, no_emit = 0, json = 0, has_cam = 0, mode = RAD_REFERENCE_FULL;
+    int width = 256, height = 256, threads = rad_threads_count(), i, rc = 0, written = 0;
+    float exposure = 0.0f, *rgb = NULL, *var = NULL;
+    rad_result r;
+#ifdef RAD_HAVE_EMBREE
+    rad_embree *emb = NULL;
+    vis = "embree";
+#else
+    vis = "bvh";
+#endif
+    memset(&cs, 0, sizeof cs);
+    memset(&cam, 0, sizeof cam);
+    for (i = 0; i < argc; ++i)
+        if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
+            fputs(reference_help, stdout);
+            return 0;
+        }
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--light") == 0) {
+            if (!v || nlights >= REF_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
+                return rad_cli_usage("reference", "%s", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+            nlights++; i++;
+        } else if (strcmp(a, "--camera") == 0) {
+            if (!v || !rad_cli_parse_camera(v, &cam)) return rad_cli_usage("reference", "%s", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            has_cam = 1; i++;
+        } else if (strcmp(a, "--image") == 0 || strcmp(a, "--png") == 0) {
+            if (!v || nimages >= REF_MAX_IMAGES) return rad_cli_usage("reference", "%s needs a path (at most 4 images)", a);
+            if (a[2] == 'p' ? !rad_cli_ends_with(v, ".png") : !rad_cli_ends_with(v, ".png") && !rad_cli_ends_with(v, ".hdr"))
+                return rad_cli_usage("reference", "%s: the image must end in .png or .hdr (--png: .png)", v);
+            images[nimages++] = v; i++;
+        } else if (strcmp(a, "--variance") == 0) {
+            if (!v || !rad_cli_ends_with(v, ".hdr")) return rad_cli_usage("reference", "%s", "--variance needs a .hdr path");
+            var_path = v; i++;
+        } else if (strcmp(a, "--spp") == 0) {
+            if (!ref_parse_u64(v, 1, 1048576, &spp)) return rad_cli_usage("reference", "%s", "--spp needs 1..1048576");
+            i++;
+        } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
+            if (!ref_parse_u64(v, 1, 8192, &u)) return rad_cli_usage("reference", "%s needs 1..8192", a);
+            if (a[2] == 'w') width = (int)u; else height = (int)u;
+            i++;
+        } else if (strcmp(a, "--max-depth") == 0) {
+            if (!ref_parse_u64(v, 0, 1000, &maxd)) return rad_cli_usage("reference", "%s", "--max-depth needs 0..1000 (0 = unlimited)");
+            i++;
+        } else if (strcmp(a, "--seed") == 0) {
+            if (!ref_parse_u64(v, 0, UINT64_MAX, &seed)) return rad_cli_usage("reference", "%s", "--seed needs a non-negative integer");
+            i++;
+        } else if (strcmp(a, "--emitter-samples") == 0) {
+            if (!ref_parse_u64(v, 1, 4096, &u)) return rad_cli_usage("reference", "%s", "--emitter-samples needs 1..4096");
+            i++;
+        } else if (strcmp(a, "--exposure") == 0) {
+            char *end;
+            double e = v ? strtod(v, &end) : 0.0;
+            if (!v || *end || !(e > 0.0) || !(e < 3e38)) return rad_cli_usage("reference", "%s", "--exposure needs a positive number");
+            exposure = (float)e; i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0))
+                return rad_cli_usage("reference", "%s", "--visibility must be bvh or embree (a path tracer needs shadows)");
+            vis = v; i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (!ref_parse_u64(v, 1, 64, &u)) return rad_cli_usage("reference", "%s", "--threads needs 1..64");
+            threads = (int)u; i++;
+        } else if (strcmp(a, "--indirect-only") == 0 || strcmp(a, "--direct-only") == 0) {
+            int m = a[2] == 'i' ? RAD_REFERENCE_INDIRECT : RAD_REFERENCE_DIRECT;
+            if (mode != RAD_REFERENCE_FULL && mode != m) return rad_cli_usage("reference", "%s", "--indirect-only and --direct-only exclude each other");
+            mode = m;
+        } else if (strcmp(a, "--no-emitters") == 0) {
+            no_emit = 1;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return rad_cli_usage("reference", "unknown option '%s'", a);
+        } else if (!scene_arg) {
+            scene_arg = a;
+        } else {
+            return rad_cli_usage("reference", "unexpected argument '%s'", a);
+        }
+    }
+    if (!scene_arg) return rad_cli_usage("reference", "%s", "missing SCENE.obj|cornell|BAKE.radb");
+    if (!nimages && !var_path) return rad_cli_usage("reference", "%s", "nothing to write: give --image (or --png, --variance)");
+    memset(&hooks, 0, sizeof hooks);
+    rad_threads_hooks(&hooks, &threads);
+    if (rad_cli_ends_with(scene_arg, ".radb")) {
+        rad_bake_info info;
+        r = rad_bake_load(scene_arg, &hooks, &bake);
+        if (r) return rad_cli_fail("%s: %s", scene_arg, rad_result_string(r));
+        scene = rad_bake_scene(bake);
+        rad_bake_get_info(bake, &info);
+        /* The default camera of rad relight. */
+        if (!has_cam) {
+            if (info.has_camera) {
+                memcpy(cam.eye, info.camera, sizeof cam.eye);
+                memcpy(cam.target, info.camera + 3, sizeof cam.target);
+                cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
+                cam.fov_deg = info.camera[6];
+            } else {
+                rad_scene_info si;
+                rad_scene_get_info(scene, &si);
+                cam = rad_camera_frame(si.bounds_min, si.bounds_max);
+            }
+        }
+    } else {
+        char err[512];
+        r = rad_cli_scene_load(scene_arg, &hooks, &cs, err, sizeof err);
+        if (r) {
+            fprintf(stderr, "rad: error: %s\n", err);
+            return 1;
+        }
+        scene = cs.scene;
+        /* rad bake stores this camera, so relight of that bake uses the same one. */
+        if (!has_cam) cam = cs.camera;
+    }
+    memset(&dd, 0, sizeof dd);
+    dd.lights = lights;
+    dd.light_count = (size_t)nlights;
+    dd.skip_emitters = no_emit;
+    memset(&rd, 0, sizeof rd);
+    rd.scene = scene;
+    rd.direct = &dd;
+    rd.mode = mode;
+    rd.camera = cam;
+    rd.width = width;
+    rd.height = height;
+    rd.spp = (uint32_t)spp;
+    rd.max_bounces = (uint32_t)maxd;
+    rd.seed = seed;
+    rd.parallel_for = hooks.parallel_for;
+    rd.parallel_user = hooks.parallel_user;
+    if (strcmp(vis, "embree") == 0) {
+#ifdef RAD_HAVE_EMBREE
+        r = rad_embree_create(scene, &emb);
+        if (r) {
+            rc = rad_cli_fail("%s: %s", "embree", rad_result_string(r));
+            goto done;
+        }
+        rd.intersect = rad_cli_embree_intersect;
+        rd.intersect_user = emb;
+#else
+        rc = rad_cli_fail("%s: %s", "--visibility embree", "this build has no Embree (install libembree-dev and rebuild, or use bvh)");
+        goto done;
+#endif
+    }
+    rgb = (float *)malloc((size_t)width * height * 3 * sizeof *rgb);
+    var = (float *)malloc((size_t)width * height * 3 * sizeof *var);
+    if (!rgb || !var) {
+        rc = rad_cli_fail("%s: %s", "reference", "out of memory for the image");
+        goto done;
+    }
+    r = rad_reference_render(&rd, rgb, var, &st);
+    if (r) {
+        rc = rad_cli_fail("%s: %s", "reference", rad_result_string(r));
+        goto done;
+    }
+    for (i = 0; i <= nimages && !rc; ++i) {
+        const char *path = i < nimages ? images[i] : var_path;
+        if (!path) break;
+        if (i == nimages) r = rad_image_write_hdr(path, width, height, var);
+        else if (rad_cli_ends_with(path, ".hdr")) r = rad_image_write_hdr(path, width, height, rgb);
+        else r = rad_image_write_png(path, width, height, rgb, exposure > 0.0f ? exposure : rad_image_auto_exposure(width, height, rgb));
+        if (r) {
+            fprintf(stderr, "rad: error: %s: %s (%s)\n", path, rad_result_string(r), rad_image_last_error());
+            rc = 1;
+        } else {
+            written++;
+        }
+    }
+    if (rc) {
+        /* All or nothing: a failed command removes the outputs it wrote itself. */
+        for (i = 0; i < written; ++i) remove(i < nimages ? images[i] : var_path);
+        goto done;
+    }
+    mode_name = mode == RAD_REFERENCE_FULL ? "full" : mode == RAD_REFERENCE_DIRECT ? "direct" : "indirect";
+    {
+        double mean[3] = {0, 0, 0};
+        size_t p, npix = (size_t)width * height;
+        int k;
+        for (p = 0; p < npix; ++p)
+            for (k = 0; k < 3; ++k) mean[k] += rgb[3 * p + k];
+        for (k = 0; k < 3; ++k) mean[k] /= (double)npix;
+        if (json) {
+            printf("{\"command\":\"reference\",\"scene\":");
+            rad_cli_json_string(scene_arg);
+            printf(",\"mode\":\"%s\",\"width\":%d,\"height\":%d,\"spp\":%llu,\"seed\":%llu,\"max_depth\":%llu,"
+                   "\"lights\":%d,\"emitters\":%s,\"engine\":\"%s\",\"threads\":%d,\"paths\":%llu,\"rays\":%llu,"
+                   "\"mean_vertices\":%.6g,\"mean\":[%.9g,%.9g,%.9g],\"noise_rel\":%.6g,\"seconds\":%.6f,"
+                   "\"mrays_per_s\":%.6g,\"images\":[",
+                   mode_name, width, height, (unsigned long long)spp, (unsigned long long)seed,
+                   (unsigned long long)maxd, nlights, no_emit ? "false" : "true", vis, threads,
+                   (unsigned long long)st.paths, (unsigned long long)st.rays, st.mean_vertices, mean[0],
+                   mean[1], mean[2], st.noise_rel, st.seconds,
+                   st.seconds > 0.0 ? (double)st.rays / st.seconds * 1e-6 : 0.0);
+            for (i = 0; i < nimages; ++i) {
+                if (i) putchar(',');
+                rad_cli_json_string(images[i]);
+            }
+            printf("],\"variance\":");
+            if (var_path) rad_cli_json_string(var_path);
+            else printf("null");
+            printf("}\n");
+        } else {
+            printf("reference %s: %dx%d, %llu spp, %s, %.2fs (%.2f Mrays/s, %.2f vertices/path), "
+                   "noise %.3g%% relative RMS\n",
+                   scene_arg, width, height, (unsigned long long)spp, mode_name, st.seconds,
+                   st.seconds > 0.0 ? (double)st.rays / st.seconds * 1e-6 : 0.0, st.mean_vertices,
+                   100.0 * st.noise_rel);
+        }
+    }
+done:
+    free(rgb);
+    free(var);
+#ifdef RAD_HAVE_EMBREE
+    rad_embree_destroy(emb);
+#endif
+    rad_bake_destroy(bake);
+    rad_cli_scene_free(&cs);
+    return rc;
+}

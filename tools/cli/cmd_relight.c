@@ -1,0 +1,278 @@
+/* cmd_relight.c - `rad relight`: .radb + lights -> per-patch light, images. */
+#include "cli.h"
+#include "cliargs.h"
+#include "threads.h"
+#ifdef RAD_WITH_GL
+#include "gl/rad_gl.h"
+#endif
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+static const char *matrix_name(int kind)
+{
+    switch (kind) {
+    case RAD_MATRIX_RGB_F32: return "float";
+    case RAD_MATRIX_FORM_FACTORS_F32: return "naive";
+    case RAD_MATRIX_BC1: return "bc1";
+    default: return "none";
+    }
+}
+
+static const char *relight_help =
+    "usage: rad relight BAKE.radb [options]\n"
+    "  Direct light on the patches, indirect = S * direct on a backend, and optionally a\n"
+    "  render of the original mesh. Without --light the scene's own emitters light it.\n"
+    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
+    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    "  --no-emitters           ignore the scene's emissive surfaces\n"
+    "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
+    "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
+    "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
+    "  --backend B             cpu|gl|vk|cl|auto (default cpu)\n"
+    "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
+    "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
+    "  --width W --height H    image size (default 256x256)\n"
+    "  --spp N                 samples per pixel (default 4)\n"
+    "  --exposure E            PNG exposure (default automatic)\n"
+    "  --repeat N              time N multiplies (median reported)\n"
+    "  --visibility V          bvh|embree for shadows (default: embree when built)\n"
+    "  --threads N             worker threads\n"
+    "  --direct rays|shadowmap direct light on the patches: shadow rays (default) or, with\n"
+    "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
+    "  --render rays|gl        image: ray-traced on the CPU, or rasterised with GL (default gl\n"
+    "                          with --backend gl, else rays)\n"
+    "  --indirect-only         image of the indirect light only (L = albedo/pi E_indirect)\n"
+    "  --direct-only           image without the indirect light\n"
+    "  --json                  machine-readable summary on stdout\n";
+
+int rad_cli_relight(int argc, char **argv)
+{
+    const char *bake_path = NULL, *images[4], *csv = NULL, *vis = rad_cli_default_visibility();
+    int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
+    int width = 256, height = 256, has_cam = 0, matrix_kind = 0;
+    int direct_gl = 0, render_gl = -1, indirect_only = 0, direct_only = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0;
+    float exposure = 0.0f;
+    rad_light lights[RAD_CLI_MAX_LIGHTS];
+    rad_camera cam;
+    rad_hooks hooks;
+    rad_bake *bake = NULL;
+    rad_bake_info info;
+    rad_direct_desc dd;
+    rad_cli_relight_result rr;
+    rad_cli_rays cr;
+    rad_result r;
+    double t_load, t;
+    float *rgb = NULL;
+    double t_render = 0.0;
+    if (rad_cli_wants_help(argc, argv)) {
+        fputs(relight_help, stdout);
+        return 0;
+    }
+    memset(&cam, 0, sizeof cam);
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--light") == 0) {
+            if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
+                return rad_cli_usage("relight", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+            nlights++; i++;
+        } else if (strcmp(a, "--image") == 0) {
+            if (!v || nimages >= 4) return rad_cli_usage("relight", "--image needs a .png or .hdr path");
+            if (!rad_cli_ends_with(v, ".png") && !rad_cli_ends_with(v, ".hdr")) return rad_cli_usage("relight", "--image must end in .png or .hdr");
+            images[nimages++] = v; i++;
+        } else if (strcmp(a, "--patch-csv") == 0) {
+            if (!v) return rad_cli_usage("relight", "--patch-csv needs a path");
+            csv = v; i++;
+        } else if (strcmp(a, "--backend") == 0) {
+            backend = v ? rad_backend_from_name(v) : -1;
+            if (backend < 0) return rad_cli_usage("relight", "--backend must be cpu, gl, vk, cl or auto");
+            i++;
+        } else if (strcmp(a, "--camera") == 0) {
+            if (!v || !rad_cli_parse_camera(v, &cam)) return rad_cli_usage("relight", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");
+            has_cam = 1; i++;
+        } else if (strcmp(a, "--width") == 0 || strcmp(a, "--height") == 0) {
+            if (!rad_cli_parse_u32(v, 1, 8192, &u)) return rad_cli_usage("relight", "%s needs 1..8192", a);
+            if (a[2] == 'w') width = (int)u; else height = (int)u;
+            i++;
+        } else if (strcmp(a, "--spp") == 0) {
+            if (!rad_cli_parse_u32(v, 1, 1024, &spp)) return rad_cli_usage("relight", "--spp needs 1..1024");
+            i++;
+        } else if (strcmp(a, "--emitter-samples") == 0) {
+            if (!rad_cli_parse_u32(v, 1, 4096, &esamples)) return rad_cli_usage("relight", "--emitter-samples needs 1..4096");
+            i++;
+        } else if (strcmp(a, "--repeat") == 0) {
+            if (!rad_cli_parse_u32(v, 1, 1000, &repeat)) return rad_cli_usage("relight", "--repeat needs 1..1000");
+            i++;
+        } else if (strcmp(a, "--exposure") == 0) {
+            if (!rad_cli_parse_float(v, &exposure) || !(exposure > 0.0f)) return rad_cli_usage("relight", "--exposure needs a positive number");
+            i++;
+        } else if (strcmp(a, "--visibility") == 0) {
+            if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0 && strcmp(v, "none") != 0))
+                return rad_cli_usage("relight", "--visibility must be bvh, embree or none");
+            vis = v; i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            if (!rad_cli_parse_u32(v, 1, 64, &nthreads)) return rad_cli_usage("relight", "--threads needs 1..64");
+            i++;
+        } else if (strcmp(a, "--direct") == 0) {
+            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "shadowmap") != 0))
+                return rad_cli_usage("relight", "--direct must be rays or shadowmap");
+            direct_gl = strcmp(v, "shadowmap") == 0;
+            i++;
+        } else if (strcmp(a, "--render") == 0) {
+            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "gl") != 0))
+                return rad_cli_usage("relight", "--render must be rays or gl");
+            render_gl = strcmp(v, "gl") == 0;
+            i++;
+        } else if (strcmp(a, "--indirect-only") == 0) {
+            indirect_only = 1;
+        } else if (strcmp(a, "--direct-only") == 0) {
+            direct_only = 1;
+        } else if (strcmp(a, "--matrix") == 0) {
+            if (v && strcmp(v, "float") == 0) matrix_kind = RAD_MATRIX_RGB_F32;
+            else if (v && strcmp(v, "bc1") == 0) matrix_kind = RAD_MATRIX_BC1;
+            else if (v && strncmp(v, "naive", 5) == 0) {
+                matrix_kind = RAD_MATRIX_FORM_FACTORS_F32;
+                if (v[5] == ':' && !rad_cli_parse_u32(v + 6, 1, 1000, &naive_k))
+                    return rad_cli_usage("relight", "--matrix naive:K needs K in 1..1000");
+            } else return rad_cli_usage("relight", "--matrix must be float, bc1 or naive[:K]");
+            i++;
+        } else if (strcmp(a, "--no-emitters") == 0) {
+            no_emit = 1;
+        } else if (strcmp(a, "--json") == 0) {
+            json = 1;
+        } else if (a[0] == '-' && a[1]) {
+            return rad_cli_usage("relight", "unknown option '%s'", a);
+        } else if (!bake_path) {
+            bake_path = a;
+        } else {
+            return rad_cli_usage("relight", "unexpected argument '%s'", a);
+        }
+    }
+    if (!bake_path) return rad_cli_usage("relight", "missing BAKE.radb");
+    if (indirect_only && direct_only) return rad_cli_usage("relight", "--indirect-only and --direct-only exclude each other");
+    if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
+    if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
+        return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
+#ifndef RAD_WITH_GL
+    if (direct_gl || (render_gl && nimages))
+        return rad_cli_fail("--direct shadowmap / --render gl: the gl backend is not compiled into this build");
+#endif
+    memset(&hooks, 0, sizeof hooks);
+    threads = nthreads ? (int)nthreads : rad_threads_count();
+    rad_threads_hooks(&hooks, &threads);
+    t = rad_cli_now();
+    r = rad_bake_load(bake_path, &hooks, &bake);
+    if (r) return rad_cli_fail("%s: %s", bake_path, rad_result_string(r));
+    t_load = rad_cli_now() - t;
+    rad_bake_get_info(bake, &info);
+    if (!has_cam) {
+        if (info.has_camera) {
+            memcpy(cam.eye, info.camera, sizeof cam.eye);
+            memcpy(cam.target, info.camera + 3, sizeof cam.target);
+            cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
+            cam.fov_deg = info.camera[6];
+        } else {
+            rad_scene_info si;
+            rad_scene_get_info(rad_bake_scene(bake), &si);
+            cam = rad_camera_frame(si.bounds_min, si.bounds_max);
+        }
+    }
+    memset(&dd, 0, sizeof dd);
+    dd.lights = lights;
+    dd.light_count = (size_t)nlights;
+    dd.skip_emitters = no_emit;
+    dd.emitter_samples = esamples;
+    dd.visibility = strcmp(vis, "none") == 0 ? RAD_VISIBILITY_NONE : RAD_VISIBILITY_BVH;
+    if (rad_cli_rays_open(&cr, rad_bake_scene(bake), strcmp(vis, "embree") == 0, &dd.custom_visibility)) {
+        rad_bake_destroy(bake);
+        return 1;
+    }
+    if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
+    rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, &hooks, &rr);
+    {
+        int csv_written = 0, images_written = 0;
+        if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
+        if (!rc && nimages && render_gl) {
+#ifdef RAD_WITH_GL
+            rad_gl_render_desc gd;
+            double t0 = rad_cli_now();
+            float *patch_light = calloc((size_t)rr.n * 3, sizeof(float));
+            size_t k;
+            memset(&gd, 0, sizeof gd);
+            /* GL draws the lights' direct light per pixel from shadow maps; the emitters' direct
+             * light (constant under relighting) is interpolated from the patches with the
+             * indirect light (rad_gl.h). */
+            if (!patch_light) rc = rad_cli_fail("out of memory");
+            if (!rc && !direct_only) memcpy(patch_light, rr.indirect, (size_t)rr.n * 3 * sizeof(float));
+            if (!indirect_only && !no_emit) {
+                rad_direct_desc emit = dd;
+                float *e = calloc((size_t)rr.n * 3, sizeof(float));
+                emit.lights = NULL;
+                emit.light_count = 0;
+                if (!e || (r = rad_bake_direct(bake, &emit, e)) != RAD_OK) rc = rad_cli_fail("emitter direct light failed");
+                for (k = 0; !rc && k < (size_t)rr.n * 3; ++k) patch_light[k] += e[k];
+                free(e);
+            }
+            gd.bake = bake;
+            gd.direct = &dd;
+            gd.patch_indirect = patch_light;
+            gd.include_direct = !indirect_only;
+            memcpy(gd.camera.eye, cam.eye, sizeof cam.eye);
+            memcpy(gd.camera.target, cam.target, sizeof cam.target);
+            memcpy(gd.camera.up, cam.up, sizeof cam.up);
+            gd.camera.fov_deg = cam.fov_deg;
+            gd.width = width;
+            gd.height = height;
+            rgb = calloc((size_t)width * height * 3, sizeof(float));
+            if (!rgb) rc = rad_cli_fail("out of memory for a %dx%d image", width, height);
+            else if (!rc && (r = rad_gl_render(rr.dev, &gd, rgb)) != RAD_OK) rc = rad_cli_fail("GL render: %s", rad_result_string(r));
+            free(patch_light);
+            t_render = rad_cli_now() - t0;
+#endif
+        } else if (!rc && nimages) {
+            rc = rad_cli_render_image(bake, &dd, direct_only ? NULL : rr.indirect, &cam, width, height, (int)spp, &cr,
+                              !indirect_only, &rgb, &t_render);
+        }
+        for (i = 0; !rc && rgb && i < nimages; ++i)
+            if (!(rc = rad_cli_write_image(images[i], width, height, rgb, exposure))) images_written++;
+        if (rc) {
+            /* All or nothing: a failed command removes the outputs it wrote itself. */
+            if (csv_written) remove(csv);
+            for (i = 0; i < images_written; ++i) remove(images[i]);
+        }
+    }
+    if (!rc) {
+        double sd[3] = {0, 0, 0}, si_[3] = {0, 0, 0};
+        uint32_t p;
+        int c;
+        for (p = 0; p < rr.n; ++p)
+            for (c = 0; c < 3; ++c) {
+                sd[c] += rr.direct[3 * p + c];
+                si_[c] += rr.indirect[3 * p + c];
+            }
+        if (json) {
+            printf("{\"command\":\"relight\",\"bake\":\"%s\",\"patches\":%u,\"backend\":\"%s\",\"device\":\"%s\",\"matrix\":\"%s\",\"lights\":%d,"
+                   "\"emitters\":%s,\"bytes_matrix\":%llu,\"bytes_s\":%llu,\"direct_mean\":[%.9g,%.9g,%.9g],\"indirect_mean\":[%.9g,%.9g,%.9g],"
+                   "\"timings\":{\"load\":%.6f,\"direct\":%.6f,\"upload\":%.6f,\"multiply\":%.6f,"
+                   "\"multiply_min\":%.6f,\"multiply_max\":%.6f,\"render\":%.6f},\"repeat\":%u",
+                   bake_path, rr.n, rad_backend_name(rr.backend), rr.device, matrix_name(rr.matrix_kind), nlights,
+                   no_emit ? "false" : "true", (unsigned long long)info.bytes_matrix, (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
+                   si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
+                   rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
+            printf(",\"images\":[");
+            for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
+            printf("]}\n");
+        } else {
+            printf("relit %s: %u patches, %s matrix on %s, direct %.3fs, multiply %.3f ms (median of %u), render %.2fs\n",
+                   bake_path, rr.n, matrix_name(rr.matrix_kind), rad_backend_name(rr.backend), rr.t_direct,
+                   rr.t_multiply_median * 1e3, repeat, t_render);
+        }
+    }
+    free(rgb);
+    rad_cli_relight_free(&rr);
+    rad_cli_rays_close(&cr);
+    rad_bake_destroy(bake);
+    return rc;
+}
