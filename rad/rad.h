@@ -473,6 +473,35 @@ rad_result rad_device_read_back(rad_device *device, float *y);             /* 3*
 /* upload_vector + multiply + read_back. */
 rad_result rad_device_relight(rad_device *device, const float *direct, float *indirect);
 
+/* ------------------------------------------------------------ compressing a caller's S
+ * (rad/compressed_matrix.c) The compression of rad_bake_compress for a float RGB S that no
+ * bake holds: a matrix from another solver, or a synthetic one (rad bench --synthetic). The
+ * result owns its storage; its RAD_MATRIX_BC1 view goes to rad_device_upload_matrix and
+ * rad_matrix_multiply_reference like a bake's. */
+typedef struct rad_compressed_matrix rad_compressed_matrix;
+
+typedef struct rad_compressed_matrix_desc {
+    rad_matrix source;          /* RAD_MATRIX_RGB_F32 view (kind, n >= 1, rgb[3]); entries finite
+                                   and >= 0; read during the call only */
+    const rad_patch *patches;   /* optional, n entries: position and axis give the patch order
+                                   of RAD_REORDER_CURVE and SKETCH (NULL: CURVE keeps the order) */
+    rad_compress_desc compress; /* as rad_bake_desc.compress; format 0 or RAD_FORMAT_BC1 (BC1 is
+                                   made either way); keep_float is ignored (nothing is kept) */
+    rad_hooks hooks;
+} rad_compressed_matrix_desc;
+
+/* RAD_ERROR_INVALID_ARGUMENT (bad view, negative entry, axis > 5, bad compress settings),
+ * RAD_ERROR_NONFINITE (NaN or Inf in S or a position), RAD_ERROR_OUT_OF_MEMORY, RAD_ERROR_LIMIT. */
+rad_result rad_compressed_matrix_create(const rad_compressed_matrix_desc *desc,
+                                        rad_compressed_matrix **out_matrix);
+void rad_compressed_matrix_destroy(rad_compressed_matrix *matrix);
+/* The compressed S (kind RAD_MATRIX_BC1), valid until rad_compressed_matrix_destroy. */
+rad_result rad_compressed_matrix_get_matrix(const rad_compressed_matrix *matrix, rad_matrix *view);
+/* What a bake compressed this way reports: patch_count, format, bytes_matrix, outlier_count,
+ * shift, log_ref, reorder (the one used), quality, log_rmse, s_rel_rmse and the tile fields of
+ * rad_bake_info; the other fields are 0. */
+rad_result rad_compressed_matrix_get_info(const rad_compressed_matrix *matrix, rad_bake_info *info);
+
 #ifdef __cplusplus
 }
 #endif
