@@ -1,4 +1,4 @@
-/* bench.h - `rad bench`: the benchmark suite behind the paper's Fig. 5 and 6 (tools/bench.c). */
+/* bench.h - `rad bench`: the benchmark suite behind the paper's Fig. 5 and 6 (tools/bench/). */
 #ifndef RAD_TOOLS_BENCH_H
 #define RAD_TOOLS_BENCH_H
 

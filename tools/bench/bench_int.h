@@ -1,0 +1,291 @@
+/* bench_int.h - what the files of `rad bench` (tools/bench/) share: options, rows, cases,
+ * matrices, references and the context of a run, and each file's entry points. Internal to
+ * tools/bench/: the CLI sees only bench.h. */
+#ifndef RAD_TOOLS_BENCH_INT_H
+#define RAD_TOOLS_BENCH_INT_H
+
+#include "bench.h"
+#include "rad.h"
+
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#define BENCH_CACHE_VERSION 1u
+#define BENCH_PATH 1024
+#define BENCH_MAX_LIST 16
+#define BENCH_MAX_SETTINGS 16
+#define BENCH_MAX_REPEAT 101
+#define BENCH_MAX_SLOTS 32
+#define BENCH_MAX_CASES 32
+
+/* ------------------------------------------------------------ options (options.c) */
+typedef struct bench_setting {
+    char label[32];
+    float shift;
+    uint32_t outlier_mode;
+    float outlier_value;
+    uint32_t reorder;
+    uint32_t quality;
+} bench_setting;
+
+typedef struct bench_opts {
+    int quick, check, portable, quiet, threads, scene_set;
+    int json_stdout, csv_stdout;
+    const char *json_path, *csv_path, *md_path, *out_dir, *cache_dir;
+    uint32_t sizes[BENCH_MAX_LIST];
+    int nsizes;
+    uint32_t sweep_sizes[BENCH_MAX_LIST];
+    int nsweep;
+    uint32_t bounces[BENCH_MAX_LIST];
+    int nbounces;
+    uint32_t synthetic[BENCH_MAX_LIST];
+    int nsynthetic;
+    const char *scene;          /* folder name under RAD_SCENES, or "none" */
+    uint32_t scene_patches;
+    int backends[8];
+    int nbackends;
+    uint32_t repeat;
+    double budget_s;            /* 0: none */
+    double group_s;             /* timing budget per case and backend */
+    size_t bw_bytes;
+} bench_opts;
+
+extern const char *const bench_help;
+/* 0, or the usage exit status after a message. */
+int bench_parse_opts(int argc, char **argv, bench_opts *o);
+
+/* ------------------------------------------------------------ rows, machine, limits, the run */
+typedef struct bench_row {
+    int skipped;
+    char reason[256];
+    char scene[32];
+    uint32_t n, n_target;
+    char backend[24];
+    char device[128];
+    const char *variant;        /* "naive", "float", "bc1" */
+    uint32_t bounces;           /* RAD_BOUNCES_INFINITE: "inf" */
+    char setting[32];           /* BC1 setting label */
+    double shift;
+    char threshold[32];
+    char reorder[16];
+    int level;                  /* BC1 encoder level, -1 otherwise */
+    double ms, ms_min, ms_max, upload_ms;
+    int repeat;
+    double bytes, bytes_read, device_bytes;
+    double bound_ms, fraction_of_bound;
+    double rel_error, rel_error_same_bounces, rel_error_vs_float;
+    double log_rmse, s_rel_rmse, outliers, compress_s;
+    const char *reference;      /* what rel_error compares against */
+    int pareto;                 /* on the error-vs-time front of its scene, n and backend */
+} bench_row;
+
+typedef struct bench_cost {
+    char scene[32];
+    uint32_t n, n_target;
+    double voxel, rays, samples;
+    double t_voxelize, t_ff, t_transfer, t_save, t_total;
+    double kb_voxelize, kb_ff, kb_transfer, kb_peak;
+    double t_compress, kb_compress, kb_compress_extra; /* default BC1 setting */
+    int cached;
+} bench_cost;
+
+typedef struct bench_limits {
+    double bw_gbs, bw_median_gbs, bw1_gbs; /* streaming read: best and median of all threads, 1 thread */
+    double fma_gflops;                     /* FMA peak, all threads */
+    double float_gflops;                   /* float S multiply, cache-resident matrix, CPU backend */
+    double bc1_gtexels;                    /* BC1 multiply, cache-resident matrix, CPU backend */
+    uint32_t float_n, bc1_n;
+    size_t bw_bytes;
+    const char *fma_kind;
+} bench_limits;
+
+typedef struct bench_machine {
+    char model[128], flags[96], date[40];
+    int cores;
+    double mem_gib;
+    double load_start[3], load_end[3];
+} bench_machine;
+
+typedef struct bench_log {
+    char last[256];
+} bench_log;
+
+typedef struct bench_ctx {
+    bench_opts o;
+    rad_hooks hooks; /* thread pool + log capture */
+    int threads;
+    bench_log log;
+    bench_row *rows;
+    size_t nrows, caprows;
+    bench_cost costs[BENCH_MAX_CASES];
+    int ncosts;
+    bench_limits lim;
+    bench_machine mach;
+    double t_start;
+    char cache[BENCH_PATH];
+    char scenes_dir[BENCH_PATH];
+    char visibility[16];
+} bench_ctx;
+
+/* machine.c */
+void bench_machine_info(bench_machine *m);
+void bench_read_loadavg(double l[3]);
+/* limits.c: fills cx->lim */
+void bench_measure_limits(bench_ctx *cx);
+
+/* ------------------------------------------------------------ cases and bakes (cases.c) */
+typedef struct bench_case {
+    char scene[32];          /* "cornell", a RAD_SCENES folder, or "synthetic" */
+    char arg[BENCH_PATH];    /* argument for rad_cli_scene_load */
+    uint32_t n_target, n;
+    float voxel;
+    int sweep;               /* every BC1 setting, not only the default */
+    int synthetic;
+    int point_light;         /* the scene has no emitters: light it with a point light */
+    char key[192];           /* cache key: scene, patch target, samples, visibility, version */
+    char radb[BENCH_PATH];
+    int skip;
+    char reason[256];
+} bench_case;
+
+/* Runs fn(cx, a, b) in a forked child; returns its exit status (or -1). */
+typedef int (*bench_child_fn)(const bench_ctx *cx, const void *a, const void *b);
+int bench_run_child(const bench_ctx *cx, bench_child_fn fn, const void *a, const void *b);
+/* The case list of the options: Cornell sizes, the RAD_SCENES scene, synthetic sizes. */
+int bench_list_cases(const bench_ctx *cx, bench_case *cases);
+int bench_prepare_case(bench_ctx *cx, bench_case *bc);
+bench_cost *bench_find_cost(bench_ctx *cx, const char *scene, uint32_t n_target);
+
+/* ------------------------------------------------------------ compressed matrices (compressed.c) */
+typedef struct bench_bc1 {
+    bench_setting set;
+    rad_matrix m;            /* a view of the arrays below */
+    uint8_t *blocks;
+    uint32_t *perm;
+    float *row_scale;
+    rad_outlier *outliers;
+    double log_rmse, s_rel_rmse, bytes_matrix, compress_s, peak_kb, extra_kb;
+    uint32_t reorder_used;
+    int ok;
+    char reason[256];
+} bench_bc1;
+
+typedef struct bench_bc1_header {
+    char magic[8];
+    uint32_t version, n, n4, zero_level, reorder_used, quality, has_row_scale, pad;
+    float shift, log_ref[3];
+    uint64_t block_bytes, outlier_count;
+    double log_rmse, s_rel_rmse, bytes_matrix, compress_s, peak_kb, extra_kb;
+} bench_bc1_header;
+
+void bench_bc1_free(bench_bc1 *c);
+void bench_bc1_view(bench_bc1 *c, const bench_bc1_header *h);
+void bench_bc1_header_from(bench_bc1_header *h, const rad_matrix *m, const rad_bake_info *ci, double secs,
+                           double peak_kb, double extra_kb);
+void bench_setting_desc(const bench_setting *s, rad_compress_desc *cd);
+const char *bench_threshold_text(const bench_setting *s, char *buf, size_t size);
+const char *bench_reorder_text(uint32_t r);
+int bench_settings(int sweep, int quick, uint32_t n, bench_setting *out);
+
+/* ------------------------------------------------------------ synthetic S (synthetic.c) */
+typedef struct bench_synth {
+    uint32_t n;
+    rad_patch *patches; /* the room's patches: position, normal, area, albedo, axis */
+    float *F;           /* n*n row-major form factors */
+    float *rho;         /* 3n albedo */
+    float *S[3];        /* n*n per channel: the synthetic transfer matrix */
+    double *neumann;    /* infinite-bounce solution of F for the direct light, double */
+    rad_hooks hooks;    /* for the compressor (thread pool) */
+} bench_synth;
+
+rad_result bench_synth_build(const rad_hooks *hooks, uint32_t n, bench_synth *out);
+void bench_synth_free(bench_synth *sy);
+/* Views of the synthetic F (naive, 8 bounces unless changed) and S (float RGB); either may be NULL. */
+void bench_synth_views(const bench_synth *sy, rad_matrix *fm, rad_matrix *sm);
+void bench_synth_direct(const bench_synth *sy, float *direct);
+void bench_neumann_solve(const bench_synth *sy, const float *x, double *y);
+/* In process: compress the synthetic S one way (1 ok, 0 with out->reason). */
+int bench_synth_compress(bench_synth *sy, const bench_setting *set, bench_bc1 *out);
+/* A setting's matrix: from the cache, else compressed in a child (sy: synthetic, in process). */
+int bench_load_bc1_setting(bench_ctx *cx, const bench_case *bc, const rad_bake *bake, bench_synth *sy,
+                           const bench_setting *set, bench_bc1 *out);
+
+/* ------------------------------------------------------------ references (refs.c) */
+typedef struct bench_refs {
+    uint32_t n;
+    float *direct;
+    double *exact;        /* float/BC1 rows: exact solve (bakes) or the synthetic S in double */
+    double *exact_naive;  /* naive rows: exact solve (bakes) or the Neumann solution of F */
+    double *sref;         /* float S in double */
+    double *kref[BENCH_MAX_LIST]; /* sum_{i=1..k} (F diag rho)^i direct in double, per bounce count */
+    const char *ref_s, *ref_naive;
+} bench_refs;
+
+void bench_refs_free(bench_refs *r);
+int bench_bounce_refs(bench_ctx *cx, const rad_matrix *fm, const float *x, const uint32_t *ks, int nk, double **out);
+int bench_exact_solution(bench_ctx *cx, const bench_case *bc, const rad_bake *bake, const float *direct, double *out);
+
+/* ------------------------------------------------------------ timing (timing.c) and one case (measure.c) */
+typedef struct bench_slot {
+    const char *variant;
+    uint32_t bounces;
+    int kidx;                 /* index into the bounce list (naive) */
+    const bench_bc1 *bc1;     /* bc1 */
+    int portable;
+    rad_matrix m;
+    rad_device *dev;
+    float *y;
+    double t[BENCH_MAX_REPEAT];
+    int nt;
+    double upload_ms, device_bytes;
+    char device[128];
+    int failed;
+    char reason[256];
+} bench_slot;
+
+void bench_skip_row(bench_ctx *cx, const bench_case *bc, int backend, const char *variant, uint32_t bounces,
+                    const char *setting, const char *reason);
+void bench_emit_slot_row(bench_ctx *cx, const bench_case *bc, int backend, bench_slot *s, const bench_refs *rf);
+void bench_run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_slot *slots, int ns,
+                       const bench_refs *rf);
+int bench_run_case(bench_ctx *cx, bench_case *bc, const int *backends, int nbk);
+
+/* ------------------------------------------------------------ reports (report.c, markdown.c, plots.c) and checks (checks.c) */
+void bench_write_json(const bench_ctx *cx, FILE *f);
+void bench_write_csv(const bench_ctx *cx, FILE *f);
+void bench_write_table(const bench_ctx *cx, FILE *f);
+void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline);
+int bench_write_plot_data(const bench_ctx *cx, const char *dir);
+/* The row of a (scene, n_target, backend, variant, bounces, setting) or NULL. */
+const bench_row *bench_find_row(const bench_ctx *cx, const char *scene, uint32_t n_target, const char *backend,
+                                const char *variant, uint32_t bounces, const char *setting);
+double bench_row_ms(const bench_row *r); /* NAN for NULL */
+const char *bench_bounces_str(uint32_t b, char *buf, size_t size);
+void bench_mark_pareto(bench_ctx *cx);
+void bench_print_summary(const bench_ctx *cx, int failures, double secs);
+int bench_check_rows(const bench_ctx *cx); /* the number of failures */
+
+/* ------------------------------------------------------------ helpers (util.c) */
+double bench_now_s(void);
+/* snprintf that truncates silently (paths and messages here are far below the buffer sizes;
+ * a wrapper keeps GCC's -Wformat-truncation from flagging every bounded call). */
+#if defined(__GNUC__) || defined(__clang__)
+__attribute__((format(printf, 3, 4)))
+#endif
+void bench_sfmt(char *buf, size_t size, const char *fmt, ...);
+int bench_fail(const char *fmt, ...);  /* "rad bench: error: ..."; returns 1 */
+int bench_usage(const char *fmt, ...); /* "rad bench: ... (see 'rad bench --help')"; returns 2 */
+void bench_note(int quiet, const char *fmt, ...); /* progress on stderr */
+int bench_file_exists(const char *path);
+int bench_dir_exists(const char *path);
+double bench_peak_rss_kb(void);    /* this process so far, KiB */
+double bench_current_rss_kb(void); /* KiB (Linux /proc; 0 elsewhere) */
+int bench_cmp_double(const void *a, const void *b);
+int bench_write_file_atomic(const char *path, const void *const *parts, const size_t *sizes, int count);
+int bench_read_exact(FILE *f, void *dst, size_t size);
+uint32_t bench_lcg_next(uint32_t *s);
+bench_row *bench_new_row(bench_ctx *cx); /* NULL when out of memory */
+int bench_over_budget(const bench_ctx *cx);
+
+#endif

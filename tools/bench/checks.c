@@ -1,0 +1,108 @@
+/* checks.c - the Pareto front of each scene, n and backend, the one-line summary, and the
+ * sanity checks of --check (make bench-quick). */
+#include "bench_int.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* A row is on the front of its scene, n and backend when no other timed row there is at
+ * least as fast AND at least as accurate (against the exact solve), one of them strictly. */
+void bench_mark_pareto(bench_ctx *cx)
+{
+    size_t i, j;
+    for (i = 0; i < cx->nrows; ++i) {
+        bench_row *a = &cx->rows[i];
+        if (a->skipped || !isfinite(a->ms) || !isfinite(a->rel_error)) continue;
+        a->pareto = 1;
+        for (j = 0; j < cx->nrows && a->pareto; ++j) {
+            const bench_row *b = &cx->rows[j];
+            if (j == i || b->skipped || !isfinite(b->ms) || !isfinite(b->rel_error)) continue;
+            if (strcmp(a->scene, b->scene) || a->n != b->n || strcmp(a->backend, b->backend)) continue;
+            if (b->ms <= a->ms && b->rel_error <= a->rel_error && (b->ms < a->ms || b->rel_error < a->rel_error))
+                a->pareto = 0;
+        }
+    }
+}
+
+static const bench_row *largest_default(const bench_ctx *cx, const char *variant, uint32_t bounces, const char **scene_out)
+{
+    const char *scenes[2] = {"cornell", "synthetic"};
+    int s;
+    for (s = 0; s < 2; ++s) {
+        const bench_row *best = NULL;
+        size_t j;
+        for (j = 0; j < cx->nrows; ++j) {
+            const bench_row *r = &cx->rows[j];
+            if (r->skipped || strcmp(r->scene, scenes[s]) || strcmp(r->backend, "cpu") || strcmp(r->variant, "bc1") ||
+                strcmp(r->setting, "default"))
+                continue;
+            if (!best || r->n > best->n) best = r;
+        }
+        if (best) {
+            *scene_out = scenes[s];
+            return bench_find_row(cx, scenes[s], best->n_target, "cpu", variant, bounces, strcmp(variant, "bc1") ? NULL : "default");
+        }
+    }
+    return NULL;
+}
+
+void bench_print_summary(const bench_ctx *cx, int failures, double secs)
+{
+    const char *scene = "";
+    const bench_row *bc = largest_default(cx, "bc1", RAD_BOUNCES_INFINITE, &scene);
+    const bench_row *fl = largest_default(cx, "float", RAD_BOUNCES_INFINITE, &scene);
+    const bench_row *n8 = largest_default(cx, "naive", 8, &scene);
+    size_t j, skipped = 0;
+    for (j = 0; j < cx->nrows; ++j) skipped += cx->rows[j].skipped != 0;
+    fprintf(stderr, "rad bench: %s, %lu rows (%lu skipped) in %.0f s", failures ? "FAILED" : "OK", (unsigned long)cx->nrows,
+            (unsigned long)skipped, secs);
+    if (bc && fl) {
+        fprintf(stderr, "; %s n=%u cpu: BC1 %.3f ms = %.2fx float S (%.3f ms)", scene, bc->n, bc->ms, fl->ms / bc->ms, fl->ms);
+        if (n8) fprintf(stderr, ", %.1fx naive k=8 (%.2f ms)", n8->ms / bc->ms, n8->ms);
+        fprintf(stderr, "; BC1 error %.2f%% vs float S, memory %.3f B/element", 100.0 * bc->rel_error_vs_float,
+                bc->bytes / ((double)bc->n * bc->n));
+    }
+    fprintf(stderr, "\n");
+}
+
+/* Sanity of every row (for --check / make bench-quick). Returns the number of failures. */
+int bench_check_rows(const bench_ctx *cx)
+{
+    int fails = 0, seen[3] = {0, 0, 0};
+    size_t j;
+    for (j = 0; j < cx->nrows; ++j) {
+        const bench_row *r = &cx->rows[j];
+        const char *why = NULL;
+        int v = !r->variant ? -1 : !strcmp(r->variant, "naive") ? 0 : !strcmp(r->variant, "float") ? 1 : 2;
+        if (r->skipped) {
+            /* the CPU backend always starts: its rows may only be skipped for a missing scene or the budget */
+            if (!strcmp(r->backend, "cpu") && !strstr(r->reason, "budget")) why = "CPU row skipped";
+            if (why) {
+                fprintf(stderr, "rad bench: CHECK FAILED: %s n=%u %s %s %s: %s (%s)\n", r->scene, r->n, r->backend,
+                        r->variant ? r->variant : "", r->setting, why, r->reason);
+                fails++;
+            }
+            continue;
+        }
+        if (v >= 0 && !strncmp(r->backend, "cpu", 3)) seen[v] = 1;
+        if (!(r->ms > 0) || !(r->ms_min > 0) || !(r->ms_max >= r->ms_min)) why = "time not positive";
+        else if (!(r->bytes > 0) || !(r->bytes_read > 0)) why = "bytes not positive";
+        else if (!isfinite(r->rel_error) || !isfinite(r->rel_error_same_bounces)) why = "error not finite";
+        else if (v == 1 && !(r->rel_error_vs_float < 1e-4)) why = "float S result differs from float S in double";
+        else if (v == 2 && !(r->rel_error_vs_float < 0.05)) why = "BC1 result more than 5% from float S";
+        else if (v == 0 && !(r->rel_error_same_bounces < 1e-4)) why = "naive result differs from the k-bounce reference";
+        else if (v != 0 && !(r->rel_error < 0.05)) why = "error against the exact solution above 5%";
+        if (why) {
+            fprintf(stderr, "rad bench: CHECK FAILED: %s n=%u %s %s %s: %s\n", r->scene, r->n, r->backend, r->variant,
+                    r->setting, why);
+            fails++;
+        }
+    }
+    for (j = 0; j < 3; ++j)
+        if (!seen[j]) {
+            fprintf(stderr, "rad bench: CHECK FAILED: no timed CPU %s row\n", j == 0 ? "naive" : j == 1 ? "float" : "bc1");
+            fails++;
+        }
+    return fails;
+}

@@ -1,0 +1,160 @@
+/* options.c - `rad bench` options: --help text, parsing and the defaults of full and --quick runs. */
+#include "bench_int.h"
+#include "cliargs.h"
+
+#include <stdio.h>
+#include <string.h>
+
+/* "a,b,c" of integers in [lo, hi]; returns the count or -1. */
+static int parse_u32_list(const char *s, uint32_t lo, uint32_t hi, uint32_t *out, int max)
+{
+    char buf[256], *tok, *save = NULL;
+    int n = 0;
+    if (!s || strlen(s) >= sizeof buf) return -1;
+    strcpy(buf, s);
+    for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        if (n >= max || !rad_cli_parse_u32(tok, lo, hi, &out[n])) return -1;
+        n++;
+    }
+    return n > 0 ? n : -1;
+}
+
+const char *const bench_help =
+    "usage: rad bench [options]\n"
+    "  The paper's Fig. 5 and 6 on this machine: for the Cornell box baked at the paper's\n"
+    "  patch counts (and one scene of RAD_SCENES), on every compiled backend, times naive\n"
+    "  radiosity (k bounces with float F), the float RGB S and the compressed BC1 S (several\n"
+    "  quality settings), with bytes held/read, errors against the exact double solve, the\n"
+    "  machine's measured limits, bake costs and Pareto data. Bakes are cached.\n"
+    "  --quick            CI smoke test (< 2 min): a small Cornell bake + synthetic S\n"
+    "  --sizes LIST       Cornell patch counts (default 2048,3840,4864,5888,6656)\n"
+    "  --sweep LIST       of those, the counts that get every BC1 setting (default 2048,6656)\n"
+    "  --bounces LIST     naive bounces (default 2,4,8,16)\n"
+    "  --scene NAME|none  scene folder under $RAD_SCENES (default ../shared/scenes), default sibenik\n"
+    "  --scene-patches N  its patch count (default 2048)\n"
+    "  --synthetic LIST   synthetic S of N patches instead of bakes (add --sizes to bake too)\n"
+    "  --backends LIST    cpu,gl,vk,cl (default: every compiled backend)\n"
+    "  --portable         also time the CPU's portable BC1 loop (RAD_DEVICE_PORTABLE)\n"
+    "  --repeat N         timed relights per row after warm-up (default 11; quick 5)\n"
+    "  --budget S         wall-clock budget: rows of the non-CPU backends not started by then\n"
+    "                     are reported skipped (CPU rows, which carry the targets, always run)\n"
+    "  --threads N        worker threads (default: all cores)\n"
+    "  --cache DIR        bake cache (default build/bench/cache)\n"
+    "  --out DIR          also write bench.json, bench.csv, results.md and plot data there\n"
+    "  --json[=FILE]      the rows as ONE JSON array (stdout, or FILE)\n"
+    "  --csv[=FILE]       the rows as CSV, same columns (stdout, or FILE)\n"
+    "  --md FILE          the tables as Markdown\n"
+    "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
+    "  --quiet            no progress on stderr\n"
+    "JSON rows: variant (naive|float|bc1), backend, n, bounces (k or \"inf\"), ms (median),\n"
+    "ms_min, ms_max, bytes (matrix bytes held), bytes_read (per relight), rel_error (vs exact\n"
+    "infinite bounces), rel_error_same_bounces, rel_error_vs_float, fraction_of_bound, ...;\n"
+    "status \"skipped\" rows carry a reason and null measurements.\n";
+
+int bench_parse_opts(int argc, char **argv, bench_opts *o)
+{
+    int i;
+    memset(o, 0, sizeof *o);
+    o->scene = "sibenik";
+    o->scene_patches = 2048;
+    o->nbackends = -1;
+    for (i = 0; i < argc; ++i) {
+        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        if (strcmp(a, "--quick") == 0) o->quick = 1;
+        else if (strcmp(a, "--check") == 0) o->check = 1;
+        else if (strcmp(a, "--portable") == 0) o->portable = 1;
+        else if (strcmp(a, "--quiet") == 0) o->quiet = 1;
+        else if (strcmp(a, "--json") == 0) o->json_stdout = 1;
+        else if (strncmp(a, "--json=", 7) == 0) o->json_path = a + 7;
+        else if (strcmp(a, "--csv") == 0) o->csv_stdout = 1;
+        else if (strncmp(a, "--csv=", 6) == 0) o->csv_path = a + 6;
+        else if (strcmp(a, "--md") == 0) {
+            if (!v) return bench_usage("--md needs a file");
+            o->md_path = v, i++;
+        } else if (strcmp(a, "--out") == 0) {
+            if (!v) return bench_usage("--out needs a directory");
+            o->out_dir = v, i++;
+        } else if (strcmp(a, "--cache") == 0) {
+            if (!v) return bench_usage("--cache needs a directory");
+            o->cache_dir = v, i++;
+        } else if (strcmp(a, "--sizes") == 0) {
+            if ((o->nsizes = parse_u32_list(v, 16, 100000, o->sizes, BENCH_MAX_LIST)) < 0)
+                return bench_usage("--sizes needs a list of patch counts");
+            i++;
+        } else if (strcmp(a, "--sweep") == 0) {
+            if (v && strcmp(v, "none") == 0) o->nsweep = 0, o->sweep_sizes[0] = 0;
+            else if ((o->nsweep = parse_u32_list(v, 16, 100000, o->sweep_sizes, BENCH_MAX_LIST)) < 0)
+                return bench_usage("--sweep needs a list of patch counts or none");
+            if (o->nsweep == 0) o->nsweep = -2; /* explicitly none */
+            i++;
+        } else if (strcmp(a, "--bounces") == 0) {
+            if ((o->nbounces = parse_u32_list(v, 1, 1000, o->bounces, BENCH_MAX_LIST)) < 0)
+                return bench_usage("--bounces needs a list of integers in 1..1000");
+            i++;
+        } else if (strcmp(a, "--synthetic") == 0) {
+            if ((o->nsynthetic = parse_u32_list(v, 16, 20000, o->synthetic, BENCH_MAX_LIST)) < 0)
+                return bench_usage("--synthetic needs a list of patch counts in 16..20000");
+            i++;
+        } else if (strcmp(a, "--scene") == 0) {
+            if (!v || !*v || strchr(v, '/')) return bench_usage("--scene needs a folder name under RAD_SCENES, or none");
+            o->scene = v, o->scene_set = 1, i++;
+        } else if (strcmp(a, "--scene-patches") == 0) {
+            if (!rad_cli_parse_u32(v, 16, 100000, &o->scene_patches)) return bench_usage("--scene-patches needs 16..100000");
+            i++;
+        } else if (strcmp(a, "--backends") == 0) {
+            char buf[128], *tok, *save = NULL;
+            if (!v || strlen(v) >= sizeof buf) return bench_usage("--backends needs a list");
+            strcpy(buf, v);
+            o->nbackends = 0;
+            for (tok = strtok_r(buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+                int b = rad_backend_from_name(tok);
+                if (b <= RAD_BACKEND_AUTO || o->nbackends >= 8) return bench_usage("unknown backend '%s'", tok);
+                o->backends[o->nbackends++] = b;
+            }
+            i++;
+        } else if (strcmp(a, "--repeat") == 0) {
+            if (!rad_cli_parse_u32(v, 1, BENCH_MAX_REPEAT, &o->repeat)) return bench_usage("--repeat needs 1..%d", BENCH_MAX_REPEAT);
+            i++;
+        } else if (strcmp(a, "--budget") == 0) {
+            if (!rad_cli_parse_double(v, &o->budget_s) || o->budget_s < 0) return bench_usage("--budget needs seconds");
+            i++;
+        } else if (strcmp(a, "--threads") == 0) {
+            uint32_t t;
+            if (!rad_cli_parse_u32(v, 1, 64, &t)) return bench_usage("--threads needs 1..64");
+            o->threads = (int)t, i++;
+        } else {
+            return bench_usage("unknown option '%s'", a);
+        }
+    }
+    if (o->json_stdout && o->csv_stdout) return bench_usage("--json and --csv cannot both go to stdout (use --csv=FILE)");
+    if (o->quick) {
+        if (!o->nsizes && !o->nsynthetic) {
+            o->sizes[0] = 1024, o->nsizes = 1;
+            o->synthetic[0] = 1024, o->nsynthetic = 1;
+        }
+        if (!o->nsweep) o->sweep_sizes[0] = o->sizes[0], o->nsweep = 1;
+        if (!o->nbounces) o->bounces[0] = 2, o->bounces[1] = 8, o->nbounces = 2;
+        if (!o->repeat) o->repeat = 5;
+        o->group_s = 3.0;
+        o->bw_bytes = (size_t)128 << 20;
+        if (!o->scene_set) o->scene = "none";
+    } else {
+        if (!o->nsizes && !o->nsynthetic) {
+            static const uint32_t paper[5] = {2048, 3840, 4864, 5888, 6656};
+            memcpy(o->sizes, paper, sizeof paper);
+            o->nsizes = 5;
+        }
+        if (!o->nsweep) {
+            o->sweep_sizes[0] = o->nsizes ? o->sizes[0] : 0;
+            o->sweep_sizes[1] = o->nsizes ? o->sizes[o->nsizes - 1] : 0;
+            o->nsweep = o->nsizes > 1 ? 2 : 1;
+        }
+        if (!o->nbounces) o->bounces[0] = 2, o->bounces[1] = 4, o->bounces[2] = 8, o->bounces[3] = 16, o->nbounces = 4;
+        if (!o->repeat) o->repeat = 11;
+        o->group_s = 20.0;
+        o->bw_bytes = (size_t)512 << 20;
+    }
+    if (o->nsweep < 0) o->nsweep = 0;
+    if (o->nsynthetic && !o->nsizes && !o->scene_set) o->scene = "none"; /* synthetic mode: no bakes unless asked */
+    return 0;
+}
