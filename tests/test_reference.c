@@ -1,5 +1,5 @@
-/* test_reference.c - the path-traced reference (tools/reference.c) against analytic answers,
- * and the image comparison (tools/compare.c) on images with known errors.
+/* test_reference.c - the path-traced reference (tools/lib/reference.c) against analytic answers,
+ * and the image comparison (tools/lib/compare.c) on images with known errors.
  *
  * Statistical checks use the renderer's own per-pixel variance: an image (or block) mean must
  * lie within Z standard errors of the exact value. The variance from stratified samples

@@ -3,7 +3,7 @@
  * Every case feeds one malformed input to the library and asserts the EXACT rad_result it
  * returns, that nothing is handed back on failure, and that no allocation made through the
  * hooks is still alive afterwards (a counting allocator wraps every call). Cases:
- *   - OBJ/MTL text through tools/obj.c + rad_scene_create (what `rad bake` does),
+ *   - OBJ/MTL text through tools/lib/obj.c + rad_scene_create (what `rad bake` does),
  *   - rad_scene_desc arrays given directly,
  *   - .radb files: a small valid bake (float + F, and BC1) is saved with
  *     rad_bake_save_memory, its section table parsed here, and then truncated at every

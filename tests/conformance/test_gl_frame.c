@@ -3,7 +3,7 @@
  *    point light (cube map) and a narrow spot (one perspective map), relative RMS over
  *    patches: shadow maps miss or add light only on shadow boundaries, at 1024^2 texels the
  *    error is a fraction of a percent; 2048 must not be worse than 1024 (it converges);
- *  - the rasterised image vs the ray-traced one (tools/render.c at 1 sample per pixel) with
+ *  - the rasterised image vs the ray-traced one (tools/lib/render.c at 1 sample per pixel) with
  *    the same patch light: the same L = Le + albedo/pi (E_direct + E_indirect);
  *  - a non-GL device is refused.
  * SKIPPED when the gl backend is not compiled in or cannot start (FAIL when required). */

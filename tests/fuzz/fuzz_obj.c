@@ -1,4 +1,4 @@
-/* fuzz_obj.c - libFuzzer harness for the OBJ/MTL loader (tools/obj.c, rad_obj_load_memory).
+/* fuzz_obj.c - libFuzzer harness for the OBJ/MTL loader (tools/lib/obj.c, rad_obj_load_memory).
  *
  * Input: a 2-byte little-endian length L, then the MTL text (L bytes, clamped to what is
  * there), then the OBJ text (the rest). L = 0xFFFF means no MTL at all (mtl_text NULL, so

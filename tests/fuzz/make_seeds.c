@@ -2,7 +2,7 @@
  *   radb/  small valid bakes: 2-3 quads, a few patches, float S (with and without F, finite
  *          and infinite bounces) and BC1 S (several reorders, levels, outlier modes);
  *   obj/   2-byte MTL length + MTL text + OBJ text (the layout fuzz_obj.c reads), covering
- *          the dialect of tools/obj.h, some errors, and the Cornell box when it is found;
+ *          the dialect of tools/lib/obj.h, some errors, and the Cornell box when it is found;
  *   bc1/   blocks (8 bytes), flags and 16 texels (57 bytes) from the encoder and by hand.
  * Usage: make_seeds DIR [SCENES_DIR]   (run from the repo root: make fuzz-seeds)
  * Every seed is smaller than the harness's -max_len in tests/fuzz/fuzz.mk. */
