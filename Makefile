@@ -51,7 +51,7 @@ WARN := -Wall -Wextra -Werror
 DEPFLAGS := -MMD -MP
 # -fPIC: the same objects make librad.a and librad.so (`make install`).
 CORE_CFLAGS := -std=c99 $(WARN) -pedantic $(OPT) -g -fPIC $(SANFLAGS) $(DEPFLAGS) -Irad
-TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) $(DEPFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools
+TOOL_CFLAGS := -std=c99 $(WARN) $(OPT) -g $(SANFLAGS) $(DEPFLAGS) -D_POSIX_C_SOURCE=200809L -Irad -Ibackends -Iext/embree -Itools/lib -Itools/cli -Itools/bench
 LDFLAGS += $(SANFLAGS)
 LDLIBS := -lm -lpthread
 
@@ -81,7 +81,9 @@ EXT_SRC :=
 ifeq ($(HAVE_EMBREE),1)
 EXT_SRC += $(wildcard ext/embree/*.c)
 endif
-TOOL_SRC := $(filter-out tools/main.c tools/embed.c,$(wildcard tools/*.c))
+# tools/: lib/ (tool library), cli/ (the commands; main.c is the program), bench/ (rad bench).
+# libradtools.a holds all of it but main.c (tests call commands too); embed.c is a build tool.
+TOOL_SRC := $(filter-out tools/cli/main.c tools/lib/embed.c,$(wildcard tools/*/*.c))
 TEST_SRC := $(wildcard tests/test_*.c tests/*/test_*.c)
 TEST_SH := $(wildcard tests/test_*.sh tests/*/test_*.sh)
 
@@ -187,16 +189,16 @@ $(BUILD)/obj/ext/%.o: ext/%.c rad/rad.h rad/internal.h $(wildcard ext/*/*.h) $(C
 	$(CC) -std=c99 $(WARN) $(OPT) -g -fPIC $(SANFLAGS) $(DEPFLAGS) -Irad $(DEFS) -c $< -o $@
 
 # stb_image_write is third-party: compiled on its own, warnings off.
-$(BUILD)/obj/tools/stb_impl.o: tools/stb_impl.c $(CONFIG_STAMP)
+$(BUILD)/obj/tools/lib/stb_impl.o: tools/lib/stb_impl.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(OPT) -g $(SANFLAGS) $(DEPFLAGS) $(DEFS) -w -c $< -o $@
 
-$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*.h) $(CONFIG_STAMP)
+$(BUILD)/obj/tools/%.o: tools/%.c rad/rad.h $(wildcard tools/*/*.h) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -c $< -o $@
 
 # The built-in Cornell box: OBJ + MTL text embedded as C strings.
-$(BUILD)/embed: tools/embed.c
+$(BUILD)/embed: tools/lib/embed.c
 	@mkdir -p $(dir $@)
 	$(CC) -std=c99 $(WARN) -O1 $< -o $@
 
@@ -217,7 +219,7 @@ $(TOOLLIB): $(TOOL_OBJ)
 	rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/obj/tools/main.o $(TOOLLIB) $(LIB)
+$(CLI): $(BUILD)/obj/tools/cli/main.o $(TOOLLIB) $(LIB)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
 # Test programs live in tests/ or one folder below (tests/numerics/, tests/bad/, ...);

@@ -1,10 +1,11 @@
-/* test_reference.c - the path-traced reference (tools/reference.c) against analytic answers,
- * and the image comparison (tools/compare.c) on images with known errors.
+/* test_reference.c - the path-traced reference (tools/lib/reference.c) against analytic answers,
+ * and the image comparison (tools/lib/compare.c) on images with known errors.
  *
  * Statistical checks use the renderer's own per-pixel variance: an image (or block) mean must
  * lie within Z standard errors of the exact value. The variance from stratified samples
  * overestimates the true one, so the bound is conservative; each check also asserts the
  * standard error is small, so a bound cannot pass by being wide. */
+#include "cli.h" /* rad_cli_compare */
 #include "compare.h"
 #include "helpers.h"
 #include "image.h"

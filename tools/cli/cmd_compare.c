@@ -1,86 +1,13 @@
-/* compare.c - see compare.h. */
+/* cmd_compare.c - `rad compare`: the error of one .hdr image against a reference .hdr, with a
+ * false-colour diff (the measures: tools/lib/compare.h). */
+#include "cli.h"
 #include "compare.h"
-
 #include "image.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-
-static int cmp_masked(const rad_compare_desc *d, const float *b)
-{
-    if (d->mask_zero && b[0] == 0.0f && b[1] == 0.0f && b[2] == 0.0f) return 1;
-    return d->mask_above > 0.0 && (b[0] > d->mask_above || b[1] > d->mask_above || b[2] > d->mask_above);
-}
-
-rad_result rad_compare_images(int w, int h, const float *a, const float *b, const float *var_b,
-                              const rad_compare_desc *desc, rad_compare_result *out, float *diff)
-{
-    rad_compare_desc def;
-    size_t n, p;
-    double d2[3] = {0, 0, 0}, b2[3] = {0, 0, 0}, sd = 0.0, sb = 0.0, sv = 0.0, nb = 0.0, rel = 0.0;
-    double td2, tb2;
-    int c;
-    if (!a || !b || !out || w <= 0 || h <= 0 || (size_t)w > ((size_t)-1) / 12 / (size_t)h)
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (!desc) {
-        memset(&def, 0, sizeof def);
-        desc = &def;
-    }
-    memset(out, 0, sizeof *out);
-    n = (size_t)w * (size_t)h;
-    /* First pass: the default threshold needs the mean |b| of the compared pixels. */
-    for (p = 0; p < n; ++p) {
-        const float *pb = b + 3 * p;
-        if (cmp_masked(desc, pb)) continue;
-        nb += sqrt((double)pb[0] * pb[0] + (double)pb[1] * pb[1] + (double)pb[2] * pb[2]);
-        out->pixels++;
-    }
-    out->eps = desc->eps > 0.0 ? desc->eps : out->pixels ? 0.01 * nb / (double)out->pixels : 0.0;
-    for (p = 0; p < n; ++p) {
-        const float *pa = a + 3 * p, *pb = b + 3 * p;
-        double e2 = 0.0, bn2 = 0.0, s = 0.0, en, bn;
-        if (cmp_masked(desc, pb)) {
-            if (diff) diff[p] = 0.0f;
-            continue;
-        }
-        for (c = 0; c < 3; ++c) {
-            double e = (double)pa[c] - pb[c];
-            e2 += e * e;
-            bn2 += (double)pb[c] * pb[c];
-            d2[c] += e * e;
-            b2[c] += (double)pb[c] * pb[c];
-            s += e;
-            sb += pb[c];
-            if (fabs(e) > out->max_abs) out->max_abs = fabs(e);
-            if (var_b) sv += var_b[3 * p + c];
-        }
-        sd += s;
-        en = sqrt(e2);
-        bn = sqrt(bn2);
-        if (bn > out->eps) {
-            rel += en / bn;
-            out->pixels_rel++;
-        }
-        if (diff) {
-            double den = bn > out->eps ? bn : out->eps;
-            double v = den > 0.0 ? en / den : (en > 0.0 ? HUGE_VAL : 0.0);
-            diff[p] = (float)(s < 0.0 ? -v : v);
-        }
-    }
-    td2 = d2[0] + d2[1] + d2[2];
-    tb2 = b2[0] + b2[1] + b2[2];
-    for (c = 0; c < 3; ++c)
-        out->rel_rms_channel[c] = b2[c] > 0.0 ? sqrt(d2[c] / b2[c]) : d2[c] > 0.0 ? HUGE_VAL : 0.0;
-    out->rel_rms = tb2 > 0.0 ? sqrt(td2 / tb2) : td2 > 0.0 ? HUGE_VAL : 0.0;
-    out->mean_rel = out->pixels_rel ? rel / (double)out->pixels_rel : 0.0;
-    out->bias = sb > 0.0 ? sd / sb : 0.0;
-    out->noise_rel = var_b && tb2 > 0.0 ? sqrt(sv / tb2) : 0.0;
-    out->rel_rms_denoised = out->rel_rms;
-    if (var_b && tb2 > 0.0) out->rel_rms_denoised = td2 > sv ? sqrt((td2 - sv) / tb2) : 0.0;
-    return RAD_OK;
-}
 
 /* Box-filters an image into ceil(w/n) x ceil(h/n) blocks (in place of the caller's arrays).
  * scale_sq: variances, whose block value is sum var / count^2 (pixels independent). */
@@ -103,7 +30,6 @@ static float *cmp_block(const float *img, int w, int h, int n, int scale_sq, int
     return out;
 }
 
-/* ------------------------------------------------------------ rad compare */
 static const char *compare_help =
     "usage: rad compare A.hdr B.hdr [options]\n"
     "  Error of image A against the reference B (e.g. rad relight --image A.hdr against\n"
@@ -121,20 +47,6 @@ static const char *compare_help =
     "                      B's own noise and the relative RMS with that noise taken out\n"    "  --block N           compare means of N x N pixel blocks (less noise, coarser detail)\n"
     "  --json              machine-readable summary on stdout\n";
 
-static int cmp_usage(const char *fmt, const char *arg)
-{
-    fprintf(stderr, "rad compare: ");
-    fprintf(stderr, fmt, arg);
-    fprintf(stderr, " (see 'rad compare --help')\n");
-    return 2;
-}
-
-static int cmp_ends_with(const char *s, const char *suffix)
-{
-    size_t a = strlen(s), b = strlen(suffix);
-    return a >= b && strcmp(s + a - b, suffix) == 0;
-}
-
 static int cmp_parse_pos(const char *s, double *out)
 {
     char *end;
@@ -144,18 +56,6 @@ static int cmp_parse_pos(const char *s, double *out)
     if (*end || !(v > 0.0) || !(v < 1e300)) return 0;
     *out = v;
     return 1;
-}
-
-static void cmp_json_string(const char *s)
-{
-    putchar('"');
-    for (; *s; ++s) {
-        unsigned char ch = (unsigned char)*s;
-        if (ch == '"' || ch == '\\') printf("\\%c", ch);
-        else if (ch < 32) printf("\\u%04x", ch);
-        else putchar(ch);
-    }
-    putchar('"');
 }
 
 /* JSON has no Inf: print null for it. */
@@ -204,24 +104,24 @@ int rad_cli_compare(int argc, char **argv)
     for (i = 0; i < argc; ++i) {
         const char *o = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(o, "--diff") == 0) {
-            if (!v || !cmp_ends_with(v, ".png")) return cmp_usage("%s", "--diff needs a .png path");
+            if (!v || !rad_cli_ends_with(v, ".png")) return rad_cli_usage("compare", "%s", "--diff needs a .png path");
             diff_path = v; i++;
         } else if (strcmp(o, "--diff-max") == 0) {
-            if (!cmp_parse_pos(v, &diff_max)) return cmp_usage("%s", "--diff-max needs a positive number");
+            if (!cmp_parse_pos(v, &diff_max)) return rad_cli_usage("compare", "%s", "--diff-max needs a positive number");
             i++;
         } else if (strcmp(o, "--eps") == 0) {
-            if (!cmp_parse_pos(v, &desc.eps)) return cmp_usage("%s", "--eps needs a positive number");
+            if (!cmp_parse_pos(v, &desc.eps)) return rad_cli_usage("compare", "%s", "--eps needs a positive number");
             i++;
         } else if (strcmp(o, "--mask-above") == 0) {
-            if (!cmp_parse_pos(v, &desc.mask_above)) return cmp_usage("%s", "--mask-above needs a positive number");
+            if (!cmp_parse_pos(v, &desc.mask_above)) return rad_cli_usage("compare", "%s", "--mask-above needs a positive number");
             i++;
         } else if (strcmp(o, "--variance-b") == 0) {
-            if (!v) return cmp_usage("%s", "--variance-b needs a .hdr path");
+            if (!v) return rad_cli_usage("compare", "%s", "--variance-b needs a .hdr path");
             var_path = v; i++;
         } else if (strcmp(o, "--block") == 0) {
             char *end;
             long n = v ? strtol(v, &end, 10) : 0;
-            if (!v || *end || n < 1 || n > 256) return cmp_usage("%s", "--block needs 1..256");
+            if (!v || *end || n < 1 || n > 256) return rad_cli_usage("compare", "%s", "--block needs 1..256");
             block = (int)n; i++;
         } else if (strcmp(o, "--signed") == 0) {
             sign = 1;
@@ -230,16 +130,16 @@ int rad_cli_compare(int argc, char **argv)
         } else if (strcmp(o, "--json") == 0) {
             json = 1;
         } else if (o[0] == '-' && o[1]) {
-            return cmp_usage("unknown option '%s'", o);
+            return rad_cli_usage("compare", "unknown option '%s'", o);
         } else if (!pa) {
             pa = o;
         } else if (!pb) {
             pb = o;
         } else {
-            return cmp_usage("unexpected argument '%s'", o);
+            return rad_cli_usage("compare", "unexpected argument '%s'", o);
         }
     }
-    if (!pa || !pb) return cmp_usage("%s", "needs two images: A.hdr B.hdr (B is the reference)");
+    if (!pa || !pb) return rad_cli_usage("compare", "%s", "needs two images: A.hdr B.hdr (B is the reference)");
     if (cmp_read(pa, &wa, &ha, &a) || cmp_read(pb, &wb, &hb, &b) || (var_path && cmp_read(var_path, &wv, &hv, &var))) {
         rc = 1;
         goto done;
@@ -319,9 +219,9 @@ int rad_cli_compare(int argc, char **argv)
     }
     if (json) {
         printf("{\"command\":\"compare\",\"a\":");
-        cmp_json_string(pa);
+        rad_cli_json_string(pa);
         printf(",\"b\":");
-        cmp_json_string(pb);
+        rad_cli_json_string(pb);
         printf(",\"width\":%d,\"height\":%d,\"pixels\":%llu,\"pixels_rel\":%llu", wa, ha,
                (unsigned long long)res.pixels, (unsigned long long)res.pixels_rel);
         cmp_json_num("rel_rms", res.rel_rms);
@@ -342,7 +242,7 @@ int rad_cli_compare(int argc, char **argv)
         printf(",\"block\":%d,\"mask_zero\":%s", block, desc.mask_zero ? "true" : "false");
         cmp_json_num("mask_above", desc.mask_above);
         printf(",\"diff\":");
-        if (diff_path) cmp_json_string(diff_path);
+        if (diff_path) rad_cli_json_string(diff_path);
         else printf("null");
         printf(",\"diff_max\":%.9g}\n", diff_max);
     } else {
