@@ -45,7 +45,7 @@ void rad_bake_destroy(rad_bake *b)
     rad__free(&hooks, b);
 }
 
-static int rad__report(const rad_bake_desc *d, const char *stage, double f)
+static int rad__bake_report(const rad_bake_desc *d, const char *stage, double f)
 {
     return d->progress ? d->progress(stage, f, d->progress_user) : 0;
 }
@@ -101,7 +101,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     r = rad__scene_clone(d->scene, &b->hooks, &b->scene);
     if (r) goto fail;
 
-    if (rad__report(d, "voxelize", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
+    if (rad__bake_report(d, "voxelize", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
     memset(&vd, 0, sizeof vd);
     vd.voxel_size = d->voxel_size;
     vd.target_patches = d->target_patches ? d->target_patches : 1024;
@@ -135,7 +135,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     if (!b->rho || !b->F) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
     memcpy(b->rho, b->patches.albedo, (size_t)n * 3 * sizeof(float));
 
-    if (rad__report(d, "form_factors", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
+    if (rad__bake_report(d, "form_factors", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
     memset(&fd, 0, sizeof fd);
     switch (d->visibility) {
     case RAD_VISIBILITY_VOXEL:
@@ -186,7 +186,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
         b->info.spectral_radius = sr;
     }
 
-    if (rad__report(d, "transfer", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
+    if (rad__bake_report(d, "transfer", 0.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
     for (c = 0; c < 3; ++c) {
         b->S[c] = (float *)rad__calloc(&b->hooks, nn, sizeof(float));
         if (!b->S[c]) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
@@ -208,7 +208,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
         r = RAD_ERROR_INVALID_ARGUMENT;
         goto fail;
     }
-    if (rad__report(d, "done", 1.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
+    if (rad__bake_report(d, "done", 1.0)) { r = RAD_ERROR_CANCELLED; goto fail; }
 
     b->info.patch_count = n;
     b->info.voxel_size = b->patches.h;

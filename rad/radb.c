@@ -406,7 +406,7 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
     return RAD_OK;
 }
 
-static int rad__emit(rad__sink *s, const rad_bake *b, const rad__layout *L)
+static int rad__write_file(rad__sink *s, const rad_bake *b, const rad__layout *L)
 {
     unsigned char h[RAD__RADB_HEADER];
     int i;
@@ -453,7 +453,7 @@ rad_result rad_bake_save_memory(const rad_bake *b, void *buffer, size_t capacity
     s.write = rad__sink_mem;
     s.buf = (unsigned char *)buffer;
     s.cap = capacity;
-    return rad__emit(&s, b, &L) ? RAD_ERROR_IO : RAD_OK;
+    return rad__write_file(&s, b, &L) ? RAD_ERROR_IO : RAD_OK;
 }
 
 rad_result rad_bake_save(const rad_bake *b, const char *path)
@@ -477,7 +477,7 @@ rad_result rad_bake_save(const rad_bake *b, const char *path)
     memset(&s, 0, sizeof s);
     s.write = rad__sink_file;
     s.file = f;
-    bad = rad__emit(&s, b, &L);
+    bad = rad__write_file(&s, b, &L);
     bad |= fflush(f) != 0;
     bad |= ferror(f) != 0;
     bad |= fclose(f) != 0;
