@@ -1,5 +1,6 @@
-/* compress.c - the paper's storage of S (section 2.2): outliers, log scaling to 8 bits,
- * symmetric reordering, BC1 blocks; and the reference decode/multiply of that storage. */
+/* compress.c - the paper's storage of S (section 2.2): outliers split out, the rest log-scaled
+ * to 8 bits (logscale.c), rows and columns permuted together (reorder.c), BC1 blocks (bc1.c),
+ * stored dense or block-sparse (sparse.c); and the reference decode/multiply of that storage. */
 #include "bc1.h"
 #include "internal.h"
 #include "reorder.h"
@@ -12,24 +13,6 @@
 #define RAD__DEFAULT_OUTLIER_FRACTION 0.005f
 #define RAD__HIST_BINS 65536u     /* positive float bits >> 15: ~1/256 relative resolution */
 
-float rad_log_encode(float m, float ref, float shift, uint32_t z)
-{
-    double q;
-    if (!(m > 0.0f) || !(ref > 0.0f) || !(shift > 0.0f) || z >= 255u) return 0.0f;
-    q = z + (255.0 - z) * (log((double)m / ref) + shift) / shift;
-    if (q < z) q = z;
-    if (q > 255.0) q = 255.0;
-    return (float)q;
-}
-
-float rad_log_decode(float d, float ref, float shift, uint32_t z)
-{
-    if (!(d > 0.0f) || !(ref > 0.0f) || z >= 255u) return 0.0f;
-    if (d >= (float)z || z == 0) return (float)(ref * exp(((d - (double)z) / (255.0 - z) - 1.0) * shift));
-    /* Below the smallest level (only interpolants reach here): a ramp down to exact 0. */
-    return (float)(ref * exp(-(double)shift) * d / z);
-}
-
 void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c)
 {
     rad__free(hooks, c->perm);
@@ -41,155 +24,7 @@ void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c)
     memset(c, 0, sizeof *c);
 }
 
-/* ------------------------------------------------------------ block-sparse storage */
-uint32_t rad__tiles_side(uint32_t n4, uint32_t tile_size)
-{
-    return tile_size ? (uint32_t)(((uint64_t)n4 + tile_size - 1u) / tile_size) : 0u;
-}
-
-rad_result rad__tiles_check(uint32_t n4, uint32_t ts, uint32_t count, const uint32_t *rs, const uint32_t *col,
-                            size_t block_bytes)
-{
-    uint32_t T, t, k;
-    size_t per, need;
-    if (ts < 4u || ts % 4u || ts > RAD__TILE_MAX || n4 % 4u || !rs || (count && !col))
-        return RAD_ERROR_INVALID_ARGUMENT;
-    T = rad__tiles_side(n4, ts);
-    if ((uint64_t)count > (uint64_t)T * T) return RAD_ERROR_INVALID_ARGUMENT;
-    per = (size_t)(ts / 4u) * (ts / 4u) * 8u;
-    if (!rad__mul_size(count, per, &need) || need != block_bytes) return RAD_ERROR_INVALID_ARGUMENT;
-    if (rs[0] != 0 || rs[T] != count) return RAD_ERROR_INVALID_ARGUMENT;
-    for (t = 0; t < T; ++t) {
-        /* bound before use: every k below indexes col[] within tile_count */
-        if (rs[t + 1] < rs[t] || rs[t + 1] > count) return RAD_ERROR_INVALID_ARGUMENT;
-        for (k = rs[t]; k < rs[t + 1]; ++k)
-            if (col[k] >= T || (k > rs[t] && col[k] <= col[k - 1])) return RAD_ERROR_INVALID_ARGUMENT;
-    }
-    return RAD_OK;
-}
-
-size_t rad__bc1_row_runs(const rad_matrix *m, size_t by)
-{
-    size_t t;
-    if (!m->tile_row_start) return 1;
-    t = by / (m->tile_size / 4u);
-    return m->tile_row_start[t + 1] - m->tile_row_start[t];
-}
-
-const uint8_t *rad__bc1_row_run(const rad_matrix *m, size_t by, size_t s, size_t *bx0, size_t *len)
-{
-    const uint8_t *blocks = (const uint8_t *)m->blocks;
-    size_t nb = m->n4 / 4u, tb, k;
-    if (!m->tile_row_start) {
-        *bx0 = 0;
-        *len = nb;
-        return blocks + 8 * by * nb;
-    }
-    tb = m->tile_size / 4u;
-    k = m->tile_row_start[by / tb] + s;
-    *bx0 = (size_t)m->tile_col[k] * tb;
-    *len = tb;
-    return blocks + 8 * ((k * tb + by % tb) * tb);
-}
-
-int rad__bc1_block_is_zero(const uint8_t b[8])
-{
-    uint32_t c0 = (uint32_t)b[0] | ((uint32_t)b[1] << 8), c1 = (uint32_t)b[2] | ((uint32_t)b[3] << 8);
-    uint32_t sel = (uint32_t)b[4] | ((uint32_t)b[5] << 8) | ((uint32_t)b[6] << 16) | ((uint32_t)b[7] << 24);
-    int t;
-    if (c0 == 0 && c1 == 0) return 1; /* what the encoder writes for all-zero input */
-    for (t = 0; t < 16; ++t, sel >>= 2) {
-        uint32_t q = sel & 3u;
-        if (q == 0 && c0 != 0) return 0;
-        if (q == 1 && c1 != 0) return 0;
-        if (q == 2) return 0;          /* an interpolant of two endpoints that are not both 0 */
-        if (q == 3 && c0 > c1) return 0; /* 4-colour: the second interpolant */
-    }
-    return 1;
-}
-
-uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c)
-{
-    uint64_t bytes = (uint64_t)c->block_bytes + (uint64_t)c->outlier_count * sizeof(rad_outlier) +
-                     (uint64_t)n * (sizeof(uint32_t) + 3 * sizeof(float));
-    if (c->tile_row_start)
-        bytes += 4u * ((uint64_t)rad__tiles_side(c->n4, c->tile_size) + 1u) + 4u * (uint64_t)c->tile_count;
-    return bytes;
-}
-
-/* A BC1 view of the compressed storage (blocks and tiles only: what the block walkers need). */
-static void rad__compressed_view(const rad__compressed *c, uint32_t n, rad_matrix *m)
-{
-    memset(m, 0, sizeof *m);
-    m->kind = RAD_MATRIX_BC1;
-    m->n = n;
-    m->n4 = c->n4;
-    m->blocks = c->blocks;
-    m->block_bytes = c->block_bytes;
-    m->perm = c->perm;
-    m->tile_size = c->tile_size;
-    m->tile_count = c->tile_count;
-    m->tile_row_start = c->tile_row_start;
-    m->tile_col = c->tile_col;
-}
-
-/* Keeps only the tiles with a texel that decodes to non-zero, when that stores fewer bytes
- * (blocks + index) than the dense blocks. The dropped tiles are exact zeros: level 0 decodes
- * to 0 and the encoder writes all-zero input as zero blocks, so no result changes. */
-static rad_result rad__compress_sparsify(const rad_hooks *hooks, rad__compressed *c, uint32_t tile)
-{
-    size_t nb = c->n4 / 4u, tb = tile / 4u, T = rad__tiles_side(c->n4, tile), tt, by, bx, count = 0, k, per;
-    size_t bytes;
-    uint64_t sparse;
-    uint8_t *keep, *blocks;
-    uint32_t *rs, *col;
-    if (!rad__mul_size(T, T, &tt)) return RAD_ERROR_LIMIT;
-    keep = (uint8_t *)rad__calloc(hooks, tt, 1);
-    if (!keep) return RAD_ERROR_OUT_OF_MEMORY;
-    for (by = 0; by < nb; ++by)
-        for (bx = 0; bx < nb; ++bx)
-            if (!rad__bc1_block_is_zero(c->blocks + 8 * (by * nb + bx))) keep[(by / tb) * T + bx / tb] = 1;
-    for (k = 0; k < tt; ++k) count += keep[k];
-    per = tb * tb * 8u;
-    sparse = (uint64_t)count * per + 4u * (uint64_t)count + 4u * ((uint64_t)T + 1u);
-    if (sparse >= (uint64_t)c->block_bytes || count > 0xffffffffu || !rad__mul_size(count, per, &bytes)) {
-        rad__free(hooks, keep); /* dense stays (the Cornell box: every tile has light) */
-        return RAD_OK;
-    }
-    blocks = (uint8_t *)rad__calloc(hooks, bytes ? bytes : 1u, 1); /* padding blocks are zero */
-    rs = (uint32_t *)rad__calloc(hooks, T + 1u, sizeof(uint32_t));
-    col = (uint32_t *)rad__calloc(hooks, count ? count : 1u, sizeof(uint32_t));
-    if (!blocks || !rs || !col) {
-        rad__free(hooks, keep);
-        rad__free(hooks, blocks);
-        rad__free(hooks, rs);
-        rad__free(hooks, col);
-        return RAD_ERROR_OUT_OF_MEMORY;
-    }
-    k = 0;
-    for (by = 0; by < T; ++by) {
-        rs[by] = (uint32_t)k;
-        for (bx = 0; bx < T; ++bx) {
-            size_t r, len = nb - bx * tb < tb ? nb - bx * tb : tb;
-            if (!keep[by * T + bx]) continue;
-            col[k] = (uint32_t)bx;
-            for (r = 0; r < tb && by * tb + r < nb; ++r)
-                memcpy(blocks + 8 * ((k * tb + r) * tb), c->blocks + 8 * ((by * tb + r) * nb + bx * tb), 8 * len);
-            ++k;
-        }
-    }
-    rs[T] = (uint32_t)k;
-    rad__free(hooks, keep);
-    rad__free(hooks, c->blocks);
-    c->blocks = blocks;
-    c->block_bytes = bytes;
-    c->tile_size = tile;
-    c->tile_count = (uint32_t)count;
-    c->tile_row_start = rs;
-    c->tile_col = col;
-    return RAD_OK;
-}
-
+/* ------------------------------------------------------------ outliers */
 /* Histogram key of a positive float: its bits are monotone in its value. */
 static uint32_t rad__hkey(float v)
 {
@@ -206,7 +41,7 @@ static float rad__hkey_floor(uint32_t key)
     return f;
 }
 
-static float rad__entry_max(const float *const S[3], size_t e)
+float rad__entry_max(const float *const S[3], size_t e)
 {
     float m = S[0][e];
     if (S[1][e] > m) m = S[1][e];
@@ -220,7 +55,7 @@ static float rad__entry(const rad_bake *b, size_t e)
 }
 
 /* Threshold on the entry magnitude (largest channel): entries strictly above are outliers.
- * Works on three n x n planes so the BC4 evaluation (luma.c) shares it. */
+ * Works on three n x n planes so the BC4 evaluation (experiments/luma.c) shares it. */
 rad_result rad__outlier_threshold(const rad_hooks *hooks, uint32_t n, const float *const S[3], uint32_t mode,
                                   float value, float *t)
 {
@@ -271,60 +106,7 @@ rad_result rad__outlier_threshold(const rad_hooks *hooks, uint32_t n, const floa
     return RAD_OK;
 }
 
-typedef struct rad__qctx {
-    const rad_bake *b;
-    float t, ref[3], shift;
-    uint32_t z;
-    uint8_t *q; /* n*n*3 original order */
-} rad__qctx;
-
-static void rad__quantise_rows(void *vctx, size_t begin, size_t end)
-{
-    const rad__qctx *c = (const rad__qctx *)vctx;
-    size_t n = c->b->patches.n, i, j;
-    int k;
-    for (i = begin; i < end; ++i)
-        for (j = 0; j < n; ++j) {
-            size_t e = i * n + j;
-            int outlier = rad__entry(c->b, e) > c->t;
-            for (k = 0; k < 3; ++k) {
-                float v = outlier ? 0.0f : c->b->S[k][e];
-                float q = rad_log_encode(v, c->ref[k], c->shift, c->z);
-                c->q[3 * e + k] = (uint8_t)(q + 0.5f);
-            }
-        }
-}
-
-/* "Zero after log scaling" for a whole tile (tile x tile texels of the permuted n4 x n4 level
- * image): a tile whose every texel is at or below the smallest level z in every channel holds only
- * entries below the log range ref e^-shift (or exact zeros), which each entry-level clamp would
- * round up to the floor anyway; it is set to level 0 (exact zero in every decoder). The per-entry
- * error is bounded by the floor value either way, and the row scales still restore each row's sum.
- * Done for dense and block-sparse storage alike, so both hold the same matrix; a tile with any
- * entry above the floor keeps the usual clamp (no 0 next to non-zero entries in its blocks). In a
- * single room (the Cornell box) no tile is that dark; between rooms that see each other only
- * through several doors most are. */
-static void rad__zero_floor_tiles(uint8_t *tex, uint32_t n4, uint32_t tile, uint32_t z)
-{
-    size_t ty, tx, y, x, y1, x1;
-    for (ty = 0; ty < n4; ty += tile)
-        for (tx = 0; tx < n4; tx += tile) {
-            int dark = 1;
-            y1 = ty + tile < n4 ? ty + tile : n4;
-            x1 = tx + tile < n4 ? tx + tile : n4;
-            for (y = ty; y < y1 && dark; ++y) {
-                const uint8_t *row = tex + (y * n4 + tx) * 3;
-                for (x = 0; x < 3 * (x1 - tx); ++x)
-                    if (row[x] > z) {
-                        dark = 0;
-                        break;
-                    }
-            }
-            if (dark)
-                for (y = ty; y < y1; ++y) memset(tex + (y * n4 + tx) * 3, 0, 3 * (x1 - tx));
-        }
-}
-
+/* ------------------------------------------------------------ the pipeline */
 rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_fn progress,
                          void *progress_user)
 {
@@ -334,7 +116,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     float t, shift;
     uint8_t *q = NULL, *tex = NULL;
     rad_result r;
-    rad__qctx qc;
+    float ref[3] = {0.0f, 0.0f, 0.0f};
     int k, reorder;
     uint32_t tile;
     if (!d || d->format != RAD_FORMAT_BC1) return RAD_ERROR_INVALID_ARGUMENT;
@@ -370,7 +152,6 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     c->outlier_value = d->outlier_value;
 
     /* Outliers (original indices) and the dense reference per channel. */
-    memset(&qc, 0, sizeof qc);
     for (i = 0; i < n; ++i)
         for (j = 0; j < n; ++j) {
             e = (size_t)i * n + j;
@@ -381,17 +162,12 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
                 for (k = 0; k < 3; ++k) o->rgb[k] = b->S[k][e];
             } else {
                 for (k = 0; k < 3; ++k)
-                    if (b->S[k][e] > qc.ref[k]) qc.ref[k] = b->S[k][e];
+                    if (b->S[k][e] > ref[k]) ref[k] = b->S[k][e];
             }
         }
     for (k = 0; k < 3; ++k)
-        if (!(qc.ref[k] > 0.0f)) qc.ref[k] = 1.0f; /* channel all zero or all outliers */
-    qc.b = b;
-    qc.t = t;
-    qc.shift = shift;
-    qc.z = RAD__ZERO_LEVEL;
-    qc.q = q;
-    rad__parallel_for(&b->hooks, rad__quantise_rows, &qc, n);
+        if (!(ref[k] > 0.0f)) ref[k] = 1.0f; /* channel all zero or all outliers */
+    rad__log_quantise(&b->hooks, n, (const float *const *)b->S, t, ref, shift, RAD__ZERO_LEVEL, q);
     if (progress && progress("compress", 0.2, progress_user)) { r = RAD_ERROR_CANCELLED; goto fail; }
 
     /* Symmetric permutation on the 8-bit matrix (what the blocks will see). */
@@ -455,7 +231,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
                         outl = rad__entry(b, oi * n + oj) > t;
                         for (k = 0; k < 3; ++k) {
                             double s = b->S[k][oi * n + oj];
-                            double dec = rad_log_decode(px[3 * tt + k], qc.ref[k], shift, RAD__ZERO_LEVEL);
+                            double dec = rad_log_decode(px[3 * tt + k], ref[k], shift, RAD__ZERO_LEVEL);
                             if (pass == 0) {
                                 double dv = px[3 * tt + k] - (double)tex[(row * n4 + col) * 3 + k];
                                 se += dv * dv;
@@ -485,14 +261,14 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     rad__free(&b->hooks, q);
     q = NULL;
     if (!d->dense) {
-        r = rad__compress_sparsify(&b->hooks, c, tile);
+        r = rad__tiles_sparsify(&b->hooks, c, tile);
         if (r) goto fail;
     }
     c->format = RAD_FORMAT_BC1;
     b->info.format = RAD_FORMAT_BC1;
     b->info.outlier_count = c->outlier_count;
     b->info.shift = shift;
-    for (k = 0; k < 3; ++k) b->info.log_ref[k] = qc.ref[k];
+    for (k = 0; k < 3; ++k) b->info.log_ref[k] = ref[k];
     b->info.reorder = (uint32_t)reorder;
     b->info.quality = d->quality;
     b->info.bytes_matrix = rad__compressed_bytes(n, c);
@@ -628,65 +404,4 @@ rad_result rad_bake_compress(const rad_bake *src, const rad_compress_desc *d, ra
         *out = NULL;
     }
     return r;
-}
-
-rad_result rad_bake_log_image(const rad_bake *b, int decoded, uint8_t *rgb, size_t capacity, uint32_t *side)
-{
-    const rad__compressed *c;
-    size_t n, n4, need, i, j;
-    if (!b || !side) return RAD_ERROR_INVALID_ARGUMENT;
-    c = &b->comp;
-    if (c->format != RAD_FORMAT_BC1) return RAD_ERROR_NO_MATRIX;
-    n = b->patches.n;
-    n4 = c->n4;
-    *side = c->n4;
-    if (!rgb) return RAD_OK;
-    if (!rad__mul_size(n4 * n4, 3, &need)) return RAD_ERROR_LIMIT;
-    if (capacity < need) return RAD_ERROR_SIZE_MISMATCH;
-    memset(rgb, 0, need);
-    if (decoded) {
-        size_t nb = n4 / 4, bx, by, s, j, runs, bx0, len;
-        rad_matrix m;
-        rad__compressed_view(c, (uint32_t)n, &m);
-        for (by = 0; by < nb; ++by) {
-            runs = rad__bc1_row_runs(&m, by);
-            for (s = 0; s < runs; ++s) { /* missing tiles stay 0 (memset above) */
-                const uint8_t *run = rad__bc1_row_run(&m, by, s, &bx0, &len);
-                for (j = 0; j < len && bx0 + j < nb; ++j) {
-                    float px[48];
-                    int tt, k;
-                    bx = bx0 + j;
-                    rad__bc1_decode_block(run + 8 * j, RAD_BC1_DECODE_EXACT, px);
-                    for (tt = 0; tt < 16; ++tt)
-                        for (k = 0; k < 3; ++k)
-                            rgb[((4 * by + (size_t)(tt / 4)) * n4 + 4 * bx + (size_t)(tt % 4)) * 3 + (size_t)k] =
-                                (uint8_t)(px[3 * tt + k] + 0.5f);
-                }
-            }
-        }
-        return RAD_OK;
-    }
-    if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
-    {
-        /* Outliers are zero in the dense part: mark them (they are stored row-major sorted). */
-        size_t o = 0;
-        uint8_t *mark;
-        if (!rad__mul_size(n, n, &need)) return RAD_ERROR_LIMIT;
-        mark = (uint8_t *)rad__calloc(&b->hooks, need, 1);
-        if (!mark) return RAD_ERROR_OUT_OF_MEMORY;
-        for (o = 0; o < c->outlier_count; ++o) mark[(size_t)c->outliers[o].row * n + c->outliers[o].col] = 1;
-        for (i = 0; i < n; ++i)
-            for (j = 0; j < n; ++j) {
-                size_t e = (size_t)c->perm[i] * n + c->perm[j];
-                int k;
-                for (k = 0; k < 3; ++k) {
-                    float q = mark[e] ? 0.0f
-                                      : rad_log_encode(b->S[k][e], b->info.log_ref[k], b->info.shift, c->zero_level);
-                    rgb[(i * n4 + j) * 3 + (size_t)k] = (uint8_t)(q + 0.5f);
-                }
-            }
-        rad__free(&b->hooks, mark);
-        if (c->floor_tile) rad__zero_floor_tiles(rgb, (uint32_t)n4, c->floor_tile, c->zero_level); /* as encoded */
-    }
-    return RAD_OK;
 }

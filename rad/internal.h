@@ -199,7 +199,7 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
 rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
                               uint32_t bounces, const float *x, double *y);
 
-/* ------------------------------------------------------------ compressed S (rad/compress.c) */
+/* ------------------------------------------------------------ compressed S (rad/compress.c, logscale.c, sparse.c) */
 typedef struct rad__compressed {
     uint32_t format;          /* RAD_FORMAT_BC1 */
     uint32_t n4;
@@ -250,7 +250,18 @@ rad_result rad__bc1_multiply_reference_ex(const rad_matrix *m, int decoder, cons
 rad_result rad__compressed_decode(const rad_hooks *hooks, uint32_t n, const rad__compressed *c,
                                   const float ref[3], float shift, float *planes[3]);
 
-/* Block-sparse BC1 (rad/compress.c). Tile edges allowed: multiples of 4 in [4, 65536]. */
+/* The largest channel of entry e of three planes. */
+float rad__entry_max(const float *const S[3], size_t e);
+
+/* Log scaling (rad/logscale.c): the 8-bit levels of the three n x n planes S (original
+ * order) into q (3 per entry, interleaved), entries above t (outliers) as 0; in parallel. */
+void rad__log_quantise(const rad_hooks *hooks, uint32_t n, const float *const S[3], float t, const float ref[3],
+                       float shift, uint32_t z, uint8_t *q);
+/* Sets every tile x tile tile of the n4 x n4 level image (3 per texel) whose texels are all <= z
+ * to level 0 (exact zero in every decoder): entries below the log range. */
+void rad__zero_floor_tiles(uint8_t *tex, uint32_t n4, uint32_t tile, uint32_t z);
+
+/* Block-sparse BC1 (rad/sparse.c). Tile edges allowed: multiples of 4 in [4, 65536]. */
 #define RAD__TILE_MAX 65536u
 #define RAD__TILE_DEFAULT 64u
 /* Tiles per side T = ceil(n4 / tile_size) (tile_size a valid edge). */
@@ -271,6 +282,11 @@ const uint8_t *rad__bc1_row_run(const rad_matrix *m, size_t by, size_t s, size_t
  * (each selector picks an entry that is 0 in all of them: an endpoint equal to 0, the 3-colour
  * midpoint of two zero endpoints, or 3-colour black). */
 int rad__bc1_block_is_zero(const uint8_t block[8]);
+/* A BC1 view of the compressed storage (blocks and tiles only: what the block walkers need). */
+void rad__compressed_view(const rad__compressed *c, uint32_t n, rad_matrix *m);
+/* Keeps only the tiles of c's dense blocks with a texel that decodes to non-zero, when that
+ * stores fewer bytes (blocks + index) than the dense blocks; else leaves c dense. */
+rad_result rad__tiles_sparsify(const rad_hooks *hooks, rad__compressed *c, uint32_t tile);
 /* Bytes of the stored compressed S: blocks, tile index, outliers, permutation, row scales. */
 uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c);
 
