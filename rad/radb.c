@@ -563,28 +563,29 @@ static int rad__all_finite(const float *v, uint64_t count)
     return 1;
 }
 
-rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *hooks_in,
-                                rad_bake **out)
-{
-    const unsigned char *d = (const unsigned char *)data;
-    unsigned char h[RAD__RADB_HEADER];
-    rad_hooks hooks;
-    rad_bake *b = NULL;
-    uint32_t version, hsize, count, i, n = 0, has_f = 0;
+/* ------------------------------------------------------------ the reader, part by part */
+/* What the header, the section table and INFO say, for the section readers after them. */
+typedef struct rad__radb_file {
+    const unsigned char *d;
     uint64_t fsize;
-    const unsigned char *sec[RAD__SEC_MAX + 1] = {0};
-    uint64_t secsize[RAD__SEC_MAX + 1] = {0};
-    uint32_t has_s = 0;
-    uint64_t order_off[RAD__RADB_MAX_SECTIONS];
-    uint64_t order_end[RAD__RADB_MAX_SECTIONS];
-    rad_result r = RAD_ERROR_FORMAT;
-    rad__cursor c;
-    int k;
+    uint32_t version, count;
+    const unsigned char *sec[RAD__SEC_MAX + 1]; /* known sections by type; NULL = absent */
+    uint64_t secsize[RAD__SEC_MAX + 1];
+    uint32_t n, has_s, has_f;                   /* from INFO */
+} rad__radb_file;
 
-    if (!out || (!data && size)) return RAD_ERROR_INVALID_ARGUMENT;
-    *out = NULL;
-    memset(&hooks, 0, sizeof hooks);
-    if (hooks_in) hooks = *hooks_in;
+static void rad__open_section(const rad__radb_file *f, int type, rad__cursor *c)
+{
+    c->p = f->sec[type];
+    c->left = f->secsize[type];
+}
+
+/* Header: magic, version, sizes, flags, the header and table CRCs, reserved bytes. */
+static rad_result rad__read_header(const unsigned char *d, size_t size, rad__radb_file *f)
+{
+    unsigned char h[RAD__RADB_HEADER];
+    uint32_t version, hsize, count, i;
+    uint64_t fsize;
     if (size < 8 || memcmp(d, rad__magic, 8) != 0) return size < 8 ? RAD_ERROR_TRUNCATED : RAD_ERROR_FORMAT;
     if (size < RAD__RADB_HEADER) return RAD_ERROR_TRUNCATED;
     memcpy(h, d, sizeof h);
@@ -605,346 +606,441 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     if (rad__crc32(0, d + RAD__RADB_HEADER, (size_t)count * RAD__RADB_ENTRY) != rad__rd32(h + 36)) return RAD_ERROR_CRC;
     for (i = 40; i < RAD__RADB_HEADER; ++i)
         if (h[i] != 0) return RAD_ERROR_FORMAT;
+    f->d = d;
+    f->fsize = fsize;
+    f->version = version;
+    f->count = count;
+    return RAD_OK;
+}
 
-    /* Section table: bounds, alignment, no overlap, CRCs. */
-    for (i = 0; i < count; ++i) {
-        const unsigned char *e = d + RAD__RADB_HEADER + (size_t)i * RAD__RADB_ENTRY;
+/* Bytes between sections (alignment) must be zero, so every byte is checked. Zero-size
+ * sections are passed over: one at pos would end at pos and the scan would never advance. */
+static rad_result rad__check_padding(const rad__radb_file *f, const uint64_t *off, const uint64_t *end)
+{
+    uint64_t pos = (uint64_t)RAD__RADB_HEADER + (uint64_t)f->count * RAD__RADB_ENTRY;
+    for (;;) {
+        uint64_t next = f->fsize, next_end = f->fsize;
+        uint32_t j;
+        for (j = 0; j < f->count; ++j)
+            if (end[j] > off[j] && off[j] >= pos && off[j] < next) {
+                next = off[j];
+                next_end = end[j];
+            }
+        for (; pos < next; ++pos)
+            if (f->d[pos] != 0) return RAD_ERROR_FORMAT;
+        if (next == f->fsize) break;
+        pos = next_end;
+    }
+    return RAD_OK;
+}
+
+/* Section table: bounds, alignment, no overlap, CRCs, no duplicate known type; the required
+ * sections; then the padding. Unknown types are skipped. */
+static rad_result rad__read_table(rad__radb_file *f)
+{
+    uint64_t order_off[RAD__RADB_MAX_SECTIONS];
+    uint64_t order_end[RAD__RADB_MAX_SECTIONS];
+    uint64_t first = (uint64_t)RAD__RADB_HEADER + (uint64_t)f->count * RAD__RADB_ENTRY;
+    uint32_t i;
+    int k;
+    for (i = 0; i < f->count; ++i) {
+        const unsigned char *e = f->d + RAD__RADB_HEADER + (size_t)i * RAD__RADB_ENTRY;
         uint32_t type = rad__rd32(e);
         uint64_t off = rad__rd64(e + 8), sz = rad__rd64(e + 16);
         uint32_t j;
         if (rad__rd32(e + 4) != 0 || rad__rd32(e + 28) != 0) return RAD_ERROR_FORMAT;
-        if (off < (uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY) return RAD_ERROR_FORMAT;
-        if (off > fsize || sz > fsize - off) return RAD_ERROR_TRUNCATED;
+        if (off < first) return RAD_ERROR_FORMAT;
+        if (off > f->fsize || sz > f->fsize - off) return RAD_ERROR_TRUNCATED;
         for (j = 0; j < i; ++j)
             if (off < order_end[j] && order_off[j] < off + sz) return RAD_ERROR_FORMAT;
         order_off[i] = off;
         order_end[i] = off + sz;
-        if (rad__crc32(0, d + off, (size_t)sz) != rad__rd32(e + 24)) return RAD_ERROR_CRC;
+        if (rad__crc32(0, f->d + off, (size_t)sz) != rad__rd32(e + 24)) return RAD_ERROR_CRC;
         if (type >= 1 && type <= RAD__SEC_MAX) {
-            if (sec[type]) return RAD_ERROR_FORMAT; /* duplicate */
-            sec[type] = d + off;
-            secsize[type] = sz;
+            if (f->sec[type]) return RAD_ERROR_FORMAT; /* duplicate */
+            f->sec[type] = f->d + off;
+            f->secsize[type] = sz;
         }
     }
     for (k = RAD__SEC_INFO; k <= RAD__SEC_SAMPLES; ++k)
-        if (!sec[k]) return RAD_ERROR_FORMAT;
-    /* Bytes between sections (alignment) must be zero, so every byte is checked. */
-    {
-        uint64_t pos = (uint64_t)RAD__RADB_HEADER + (uint64_t)count * RAD__RADB_ENTRY;
-        for (;;) {
-            uint64_t next = fsize, next_end = fsize;
-            uint32_t j;
-            for (j = 0; j < count; ++j)
-                if (order_end[j] > order_off[j] && order_off[j] >= pos && order_off[j] < next) {
-                    next = order_off[j];
-                    next_end = order_end[j];
-                }
-            for (; pos < next; ++pos)
-                if (d[pos] != 0) return RAD_ERROR_FORMAT;
-            if (next == fsize) break;
-            pos = next_end;
+        if (!f->sec[k]) return RAD_ERROR_FORMAT;
+    return rad__check_padding(f, order_off, order_end);
+}
+
+/* INFO: the grid, bounce count, camera and which matrices the file holds; checked against
+ * the sections present. */
+static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
+{
+    rad__patches *p = &b->patches;
+    rad_bake_info *in = &b->info;
+    const unsigned char *q;
+    float mrs = 0.0f, sr = 0.0f;
+    uint32_t has_cam = 0, rays_lo = 0, rays_hi = 0, n = 0, has_f = 0, has_s = 0;
+    rad__cursor c;
+    int k;
+    rad__open_section(f, RAD__SEC_INFO, &c);
+    if (c.left != 4u * RAD__INFO_WORDS) return RAD_ERROR_FORMAT;
+    rad__get_u32(&c, &n);
+    rad__get_f32(&c, &p->h);
+    for (k = 0; k < 3; ++k) rad__get_u32(&c, &p->dims[k]);
+    for (k = 0; k < 3; ++k) rad__get_f32(&c, &p->origin[k]);
+    rad__get_u32(&c, &in->bounces);
+    rad__get_u32(&c, &p->sample_count);
+    rad__get_u32(&c, &rays_lo);
+    rad__get_u32(&c, &rays_hi);
+    rad__get_f32(&c, &mrs);
+    rad__get_f32(&c, &sr);
+    for (k = 0; k < 7; ++k) rad__get_f32(&c, &in->camera[k]);
+    rad__get_u32(&c, &has_cam);
+    rad__get_u32(&c, &has_f);
+    rad__get_u32(&c, &has_s);
+    if (!rad__take(&c, c.left, &q)) return RAD_ERROR_FORMAT;
+    in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
+    in->max_row_sum = mrs;
+    in->spectral_radius = sr;
+    in->has_camera = has_cam ? 1 : 0;
+    if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1 || has_s > 1) return RAD_ERROR_FORMAT;
+    /* n <= 2^30 keeps every n*n*12 product below 2^64; no real bake comes near it. */
+    if (n > 0x40000000u) return RAD_ERROR_LIMIT;
+    if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
+        !rad__all_finite(in->camera, 7))
+        return RAD_ERROR_FORMAT;
+    if (p->dims[0] == 0 || p->dims[1] == 0 || p->dims[2] == 0 ||
+        (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)
+        return RAD_ERROR_FORMAT;
+    /* k is bounded like the CLI's --bounces: a huge k would make the naive view loop. */
+    if (in->bounces == 0 || (in->bounces > 1000000u && in->bounces != RAD_BOUNCES_INFINITE)) return RAD_ERROR_FORMAT;
+    if (has_s ? (!f->sec[RAD__SEC_S_F32] || (uint64_t)n * n * 12u != f->secsize[RAD__SEC_S_F32])
+              : f->sec[RAD__SEC_S_F32] != NULL)
+        return RAD_ERROR_FORMAT;
+    if (!has_s && !f->sec[RAD__SEC_COMP]) return RAD_ERROR_FORMAT; /* no matrix at all */
+    if (!f->sec[RAD__SEC_COMP] && (f->sec[RAD__SEC_PERM] || f->sec[RAD__SEC_BC1] || f->sec[RAD__SEC_OUTLIERS] ||
+                                   f->sec[RAD__SEC_ROW_SCALE] || f->sec[RAD__SEC_TILES]))
+        return RAD_ERROR_FORMAT;
+    if (has_f ? (!f->sec[RAD__SEC_F_F32] || (uint64_t)n * n * 4u != f->secsize[RAD__SEC_F_F32])
+              : f->sec[RAD__SEC_F_F32] != NULL)
+        return RAD_ERROR_FORMAT;
+    p->n = n;
+    f->n = n;
+    f->has_s = has_s;
+    f->has_f = has_f;
+    return RAD_OK;
+}
+
+/* SCENE: triangles and materials, rebuilt through the validating scene constructor. */
+static rad_result rad__read_scene(const rad__radb_file *f, rad_bake *b)
+{
+    const rad_hooks *hooks = &b->hooks;
+    rad_scene *s, *v = NULL;
+    uint32_t tc, mc, i;
+    uint64_t need;
+    rad_result r;
+    rad__cursor c;
+    rad__open_section(f, RAD__SEC_SCENE, &c);
+    if (!rad__get_u32(&c, &tc) || !rad__get_u32(&c, &mc)) return RAD_ERROR_FORMAT;
+    if (tc == 0 || mc == 0 || tc > 0x7fffffffu || mc > 0x7fffffffu) return RAD_ERROR_FORMAT;
+    need = (uint64_t)tc * 40u + (uint64_t)mc * 24u;
+    if (need != c.left) return RAD_ERROR_FORMAT;
+    s = (rad_scene *)rad__calloc(hooks, 1, sizeof *s);
+    if (!s) return RAD_ERROR_OUT_OF_MEMORY;
+    b->scene = s;
+    s->hooks = *hooks;
+    s->tri_count = tc;
+    s->material_count = mc;
+    if ((r = rad__get_words(hooks, &c, (uint64_t)tc * 9u, (void **)&s->tri_verts))) return r;
+    if ((r = rad__get_words(hooks, &c, tc, (void **)&s->tri_material))) return r;
+    if ((r = rad__get_words(hooks, &c, (uint64_t)mc * 6u, (void **)&s->materials))) return r;
+    if (!rad__all_finite(s->tri_verts, (uint64_t)tc * 9u)) return RAD_ERROR_FORMAT;
+    if (!rad__all_finite((const float *)s->materials, (uint64_t)mc * 6u)) return RAD_ERROR_FORMAT;
+    for (i = 0; i < tc; ++i)
+        if (s->tri_material[i] >= mc) return RAD_ERROR_FORMAT;
+    /* Re-derive normals, areas, emitters and the BVH through the validating constructor. */
+    r = rad__scene_clone(s, hooks, &v);
+    if (r == RAD_ERROR_OUT_OF_MEMORY) return r;
+    if (r) return RAD_ERROR_FORMAT;
+    if (v->tri_count != tc) {
+        rad_scene_destroy(v);
+        return RAD_ERROR_FORMAT;
+    }
+    rad_scene_destroy(s);
+    b->scene = v;
+    return RAD_OK;
+}
+
+/* PATCHES: per-patch arrays, their ranges, and the (cell, axis) index rebuilt from them. */
+static rad_result rad__read_patches(const rad__radb_file *f, rad_bake *b)
+{
+    const rad_hooks *hooks = &b->hooks;
+    rad__patches *p = &b->patches;
+    uint32_t n = f->n, n2, *ax = NULL, i;
+    uint64_t ncells = (uint64_t)p->dims[0] * p->dims[1] * p->dims[2];
+    rad_result r;
+    rad__cursor c;
+    rad__open_section(f, RAD__SEC_PATCHES, &c);
+    if (!rad__get_u32(&c, &n2) || n2 != n) return RAD_ERROR_FORMAT;
+    if (c.left != (uint64_t)n * 4u * 15u) return RAD_ERROR_FORMAT;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)n, (void **)&p->pos))) return r;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)n, (void **)&p->nrm))) return r;
+    if ((r = rad__get_words(hooks, &c, n, (void **)&p->area))) return r;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)n, (void **)&p->albedo))) return r;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)n, (void **)&p->emission))) return r;
+    if ((r = rad__get_words(hooks, &c, n, (void **)&p->cell))) return r;
+    if ((r = rad__get_words(hooks, &c, n, (void **)&ax))) return r;
+    p->axis = (uint8_t *)rad__calloc(hooks, n, 1);
+    if (!p->axis) {
+        rad__free(hooks, ax);
+        return RAD_ERROR_OUT_OF_MEMORY;
+    }
+    for (i = 0; i < n; ++i) {
+        if (ax[i] > 5 || p->cell[i] >= ncells) {
+            rad__free(hooks, ax);
+            return RAD_ERROR_FORMAT;
+        }
+        p->axis[i] = (uint8_t)ax[i];
+    }
+    rad__free(hooks, ax);
+    if (!rad__all_finite(p->pos, 3u * (uint64_t)n) || !rad__all_finite(p->nrm, 3u * (uint64_t)n) ||
+        !rad__all_finite(p->area, n) || !rad__all_finite(p->albedo, 3u * (uint64_t)n) ||
+        !rad__all_finite(p->emission, 3u * (uint64_t)n))
+        return RAD_ERROR_FORMAT;
+    for (i = 0; i < 3 * n; ++i)
+        if (p->albedo[i] < 0.0f || p->albedo[i] >= 1.0f || p->emission[i] < 0.0f) return RAD_ERROR_FORMAT;
+    for (i = 0; i < n; ++i)
+        if (!(p->area[i] > 0.0f)) return RAD_ERROR_FORMAT;
+    r = rad__patches_index(hooks, p);
+    if (r == RAD_ERROR_OUT_OF_MEMORY) return r;
+    if (r) return RAD_ERROR_FORMAT;
+    b->rho = (float *)rad__calloc(hooks, n, 3 * sizeof(float));
+    if (!b->rho) return RAD_ERROR_OUT_OF_MEMORY;
+    memcpy(b->rho, p->albedo, (size_t)n * 3 * sizeof(float));
+    return RAD_OK;
+}
+
+/* SAMPLES: the sample points, grouped by patch (ranges from 0, non-decreasing, to the count). */
+static rad_result rad__read_samples(const rad__radb_file *f, rad_bake *b)
+{
+    const rad_hooks *hooks = &b->hooks;
+    rad__patches *p = &b->patches;
+    uint32_t n = f->n, ns, i;
+    rad_result r;
+    rad__cursor c;
+    rad__open_section(f, RAD__SEC_SAMPLES, &c);
+    if (!rad__get_u32(&c, &ns) || ns != p->sample_count || ns == 0 || ns > 0x7fffffffu) return RAD_ERROR_FORMAT;
+    if (c.left != ((uint64_t)n + 1u) * 4u + (uint64_t)ns * 28u) return RAD_ERROR_FORMAT;
+    if ((r = rad__get_words(hooks, &c, (uint64_t)n + 1u, (void **)&p->sample_begin))) return r;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_pos))) return r;
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_nrm))) return r;
+    if ((r = rad__get_words(hooks, &c, ns, (void **)&p->sample_area))) return r;
+    if (p->sample_begin[0] != 0 || p->sample_begin[n] != ns) return RAD_ERROR_FORMAT;
+    for (i = 0; i < n; ++i)
+        if (p->sample_begin[i + 1] < p->sample_begin[i]) return RAD_ERROR_FORMAT;
+    if (!rad__all_finite(p->sample_pos, 3u * (uint64_t)ns) ||
+        !rad__all_finite(p->sample_nrm, 3u * (uint64_t)ns) || !rad__all_finite(p->sample_area, ns))
+        return RAD_ERROR_FORMAT;
+    return RAD_OK;
+}
+
+/* S_F32 and F_F32 (sizes already checked against INFO): finite, non-negative entries. */
+static rad_result rad__read_float_matrices(const rad__radb_file *f, rad_bake *b)
+{
+    const rad_hooks *hooks = &b->hooks;
+    size_t nn = (size_t)f->n * f->n;
+    rad_result r;
+    rad__cursor c;
+    int k;
+    if (f->has_s) {
+        rad__open_section(f, RAD__SEC_S_F32, &c);
+        for (k = 0; k < 3; ++k) {
+            if ((r = rad__get_words(hooks, &c, nn, (void **)&b->S[k]))) return r;
+            if (!rad__all_nonneg(b->S[k], nn)) return RAD_ERROR_FORMAT;
         }
     }
+    if (f->has_f) {
+        rad__open_section(f, RAD__SEC_F_F32, &c);
+        if ((r = rad__get_words(hooks, &c, nn, (void **)&b->F))) return r;
+        if (!rad__all_nonneg(b->F, nn)) return RAD_ERROR_FORMAT;
+    }
+    b->info.patch_count = f->n;
+    b->info.voxel_size = b->patches.h;
+    for (k = 0; k < 3; ++k) {
+        b->info.grid[k] = b->patches.dims[k];
+        b->info.grid_origin[k] = b->patches.origin[k];
+    }
+    b->info.samples_total = b->patches.sample_count;
+    b->info.bytes_s = f->has_s ? (uint64_t)nn * 12u : 0u;
+    b->info.bytes_f = f->has_f ? (uint64_t)nn * 4u : 0u;
+    b->info.bytes_matrix = b->info.bytes_s;
+    return RAD_OK;
+}
+
+/* TILES (block-sparse BC1): the index's sizes first (64-bit, each bounded before the next
+ * product), then its values through the same check the backends use. bbytes: the block bytes
+ * COMP claims. */
+static rad_result rad__read_tiles(const rad__radb_file *f, rad_bake *b, uint32_t n4, uint64_t bbytes)
+{
+    rad__compressed *cp = &b->comp;
+    rad_bake_info *in = &b->info;
+    uint32_t ts = 0, T = 0, tc = 0, zero = 1;
+    uint64_t per;
+    rad_result r;
+    rad__cursor c;
+    rad__open_section(f, RAD__SEC_TILES, &c);
+    if (!rad__get_u32(&c, &ts) || !rad__get_u32(&c, &T) || !rad__get_u32(&c, &tc) || !rad__get_u32(&c, &zero))
+        return RAD_ERROR_FORMAT;
+    if (zero != 0 || ts < 4u || ts % 4u || ts > RAD__TILE_MAX || T != rad__tiles_side(n4, ts)) return RAD_ERROR_FORMAT;
+    if ((uint64_t)tc > (uint64_t)T * T) return RAD_ERROR_FORMAT;
+    if (f->secsize[RAD__SEC_TILES] != RAD__TILES_HEAD + 4u * ((uint64_t)T + 1u) + 4u * (uint64_t)tc)
+        return RAD_ERROR_FORMAT;
+    per = (uint64_t)(ts / 4u) * (ts / 4u) * 8u; /* <= 2^31; tc < 2^32: the product fits */
+    if (bbytes != per * tc) return RAD_ERROR_FORMAT;
+    if (bbytes > (uint64_t)(size_t)-1) return RAD_ERROR_LIMIT;
+    if ((r = rad__get_words(&b->hooks, &c, (uint64_t)T + 1u, (void **)&cp->tile_row_start))) return r;
+    if ((r = rad__get_words(&b->hooks, &c, tc, (void **)&cp->tile_col))) return r;
+    if (rad__tiles_check(n4, ts, tc, cp->tile_row_start, cp->tile_col, (size_t)bbytes) != RAD_OK)
+        return RAD_ERROR_FORMAT;
+    cp->tile_size = ts;
+    cp->tile_count = tc;
+    in->tile_size = ts;
+    in->tiles_stored = tc;
+    in->tiles_total = (uint64_t)T * T > 0xffffffffu ? 0xffffffffu : T * T; /* info only: saturates */
+    return RAD_OK;
+}
+
+/* OUTLIERS: count entries (row, col, RGB), in range, finite and non-negative. */
+static rad_result rad__read_outliers(const rad__radb_file *f, rad_bake *b, uint64_t ocount)
+{
+    rad__compressed *cp = &b->comp;
+    uint32_t n = f->n;
+    size_t o;
+    rad__cursor c;
+    int k;
+    rad__open_section(f, RAD__SEC_OUTLIERS, &c);
+    for (o = 0; o < (size_t)ocount; ++o) {
+        rad_outlier *ol = &cp->outliers[o];
+        rad__get_u32(&c, &ol->row);
+        rad__get_u32(&c, &ol->col);
+        for (k = 0; k < 3; ++k) rad__get_f32(&c, &ol->rgb[k]);
+        if (ol->row >= n || ol->col >= n) return RAD_ERROR_FORMAT;
+        for (k = 0; k < 3; ++k)
+            if (!rad__isfinite(ol->rgb[k]) || ol->rgb[k] < 0.0f) return RAD_ERROR_FORMAT;
+    }
+    cp->outlier_count = (size_t)ocount;
+    return RAD_OK;
+}
+
+/* COMP and the sections of compressed S it implies: TILES (optional), PERM, BC1, OUTLIERS,
+ * ROW_SCALE. */
+static rad_result rad__read_compressed(const rad__radb_file *f, rad_bake *b)
+{
+    const rad_hooks *hooks = &b->hooks;
+    rad__compressed *cp = &b->comp;
+    rad_bake_info *in = &b->info;
+    uint32_t n = f->n, fmt = 0, n4 = 0, zl = 0, om = 0, reo = 0, qual = 0, lo = 0, hi = 0, floor_tile = 0;
+    float ov = 0, sh = 0, lr = 0, sr = 0;
+    uint64_t ocount, bbytes;
+    size_t o;
+    rad_result r;
+    rad__cursor c;
+    int k;
+    rad__open_section(f, RAD__SEC_COMP, &c);
+    if (c.left != 4u * RAD__COMP_WORDS) return RAD_ERROR_FORMAT;
+    rad__get_u32(&c, &fmt);
+    rad__get_u32(&c, &n4);
+    rad__get_u32(&c, &zl);
+    rad__get_u32(&c, &om);
+    rad__get_f32(&c, &ov);
+    rad__get_f32(&c, &sh);
+    for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->log_ref[k]);
+    rad__get_u32(&c, &reo);
+    rad__get_u32(&c, &qual);
+    rad__get_f32(&c, &lr);
+    rad__get_f32(&c, &sr);
+    rad__get_u32(&c, &lo);
+    rad__get_u32(&c, &hi);
+    ocount = (uint64_t)lo | ((uint64_t)hi << 32);
+    rad__get_u32(&c, &lo);
+    rad__get_u32(&c, &hi);
+    bbytes = (uint64_t)lo | ((uint64_t)hi << 32);
+    rad__get_u32(&c, &floor_tile);
+    if (floor_tile && (floor_tile < 4u || floor_tile % 4u || floor_tile > RAD__TILE_MAX)) return RAD_ERROR_FORMAT;
+    if (fmt != RAD_FORMAT_BC1 || n4 != ((n + 3u) & ~3u) || zl == 0 || zl >= 255u || om > RAD_OUTLIERS_NONE ||
+        !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD_REORDER_SKETCH ||
+        qual > RAD_BC1_LEVEL_MAX || !rad__isfinite(lr) || !rad__isfinite(sr))
+        return RAD_ERROR_FORMAT;
+    for (k = 0; k < 3; ++k)
+        if (!(in->log_ref[k] > 0.0f) || !rad__isfinite(in->log_ref[k])) return RAD_ERROR_FORMAT;
+    if (f->sec[RAD__SEC_TILES]) {
+        if ((r = rad__read_tiles(f, b, n4, bbytes))) return r;
+    } else if (bbytes != (uint64_t)(n4 / 4) * (n4 / 4) * 8u) {
+        return RAD_ERROR_FORMAT;
+    }
+    if (!f->sec[RAD__SEC_PERM] || f->secsize[RAD__SEC_PERM] != 4u * (uint64_t)n) return RAD_ERROR_FORMAT;
+    if (!f->sec[RAD__SEC_BC1] || f->secsize[RAD__SEC_BC1] != bbytes) return RAD_ERROR_FORMAT;
+    if (!f->sec[RAD__SEC_OUTLIERS] || ocount > (uint64_t)n * n || f->secsize[RAD__SEC_OUTLIERS] != 20u * ocount)
+        return RAD_ERROR_FORMAT;
+    if (bbytes > (uint64_t)(size_t)-1) return RAD_ERROR_LIMIT;
+    rad__open_section(f, RAD__SEC_PERM, &c);
+    if ((r = rad__get_words(hooks, &c, n, (void **)&cp->perm))) return r;
+    if (!rad__perm_valid(n, cp->perm)) return RAD_ERROR_FORMAT;
+    if (!f->sec[RAD__SEC_ROW_SCALE] || f->secsize[RAD__SEC_ROW_SCALE] != 12u * (uint64_t)n) return RAD_ERROR_FORMAT;
+    rad__open_section(f, RAD__SEC_ROW_SCALE, &c);
+    if ((r = rad__get_words(hooks, &c, 3u * (uint64_t)n, (void **)&cp->row_scale))) return r;
+    for (o = 0; o < 3u * (size_t)n; ++o)
+        if (!(cp->row_scale[o] >= 0.0f) || !rad__isfinite(cp->row_scale[o])) return RAD_ERROR_FORMAT; /* 0: an all-zero row */
+    cp->blocks = (uint8_t *)rad__alloc(hooks, bbytes ? (size_t)bbytes : 1u); /* 0: no tile stored */
+    cp->outliers = (rad_outlier *)rad__calloc(hooks, ocount ? (size_t)ocount : 1u, sizeof(rad_outlier));
+    if (!cp->blocks || !cp->outliers) return RAD_ERROR_OUT_OF_MEMORY;
+    memcpy(cp->blocks, f->sec[RAD__SEC_BC1], (size_t)bbytes);
+    cp->block_bytes = (size_t)bbytes;
+    if ((r = rad__read_outliers(f, b, ocount))) return r;
+    cp->floor_tile = floor_tile;
+    cp->format = fmt;
+    cp->n4 = n4;
+    cp->zero_level = zl;
+    cp->outlier_mode = om;
+    cp->outlier_value = ov;
+    in->format = fmt;
+    in->shift = sh;
+    in->reorder = reo;
+    in->quality = qual;
+    in->log_rmse = lr;
+    in->s_rel_rmse = sr;
+    in->outlier_count = ocount;
+    in->bytes_matrix = rad__compressed_bytes(n, cp);
+    return RAD_OK;
+}
+
+rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *hooks_in,
+                                rad_bake **out)
+{
+    rad__radb_file f;
+    rad_hooks hooks;
+    rad_bake *b;
+    rad_result r;
+    if (!out || (!data && size)) return RAD_ERROR_INVALID_ARGUMENT;
+    *out = NULL;
+    memset(&hooks, 0, sizeof hooks);
+    if (hooks_in) hooks = *hooks_in;
+    memset(&f, 0, sizeof f);
+    r = rad__read_header((const unsigned char *)data, size, &f);
+    if (!r) r = rad__read_table(&f);
+    if (r) return r;
 
     b = (rad_bake *)rad__calloc(&hooks, 1, sizeof *b);
     if (!b) return RAD_ERROR_OUT_OF_MEMORY;
     b->hooks = hooks;
-
-    /* INFO */
-    {
-        rad__patches *p = &b->patches;
-        rad_bake_info *in = &b->info;
-        const unsigned char *q;
-        float mrs = 0.0f, sr = 0.0f;
-        uint32_t has_cam = 0, rays_lo = 0, rays_hi = 0;
-        c.p = sec[RAD__SEC_INFO];
-        c.left = secsize[RAD__SEC_INFO];
-        if (c.left != 4u * RAD__INFO_WORDS) goto bad;
-        rad__get_u32(&c, &n);
-        rad__get_f32(&c, &p->h);
-        for (k = 0; k < 3; ++k) rad__get_u32(&c, &p->dims[k]);
-        for (k = 0; k < 3; ++k) rad__get_f32(&c, &p->origin[k]);
-        rad__get_u32(&c, &in->bounces);
-        rad__get_u32(&c, &p->sample_count);
-        rad__get_u32(&c, &rays_lo);
-        rad__get_u32(&c, &rays_hi);
-        rad__get_f32(&c, &mrs);
-        rad__get_f32(&c, &sr);
-        for (k = 0; k < 7; ++k) rad__get_f32(&c, &in->camera[k]);
-        rad__get_u32(&c, &has_cam);
-        rad__get_u32(&c, &has_f);
-        rad__get_u32(&c, &has_s);
-        if (!rad__take(&c, c.left, &q)) goto bad;
-        in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
-        in->max_row_sum = mrs;
-        in->spectral_radius = sr;
-        in->has_camera = has_cam ? 1 : 0;
-        if (n == 0 || n > 0x7fffffffu || has_f > 1 || has_cam > 1 || has_s > 1) goto bad;
-        /* n <= 2^30 keeps every n*n*12 product below 2^64; no real bake comes near it. */
-        if (n > 0x40000000u) { r = RAD_ERROR_LIMIT; goto fail; }
-        if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
-            !rad__all_finite(in->camera, 7))
-            goto bad;
-        if (p->dims[0] == 0 || p->dims[1] == 0 || p->dims[2] == 0 ||
-            (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)
-            goto bad;
-        /* k is bounded like the CLI's --bounces: a huge k would make the naive view loop. */
-        if (in->bounces == 0 || (in->bounces > 1000000u && in->bounces != RAD_BOUNCES_INFINITE)) goto bad;
-        if (has_s ? (!sec[RAD__SEC_S_F32] || (uint64_t)n * n * 12u != secsize[RAD__SEC_S_F32])
-                  : sec[RAD__SEC_S_F32] != NULL)
-            goto bad;
-        if (!has_s && !sec[RAD__SEC_COMP]) goto bad; /* no matrix at all */
-        if (!sec[RAD__SEC_COMP] && (sec[RAD__SEC_PERM] || sec[RAD__SEC_BC1] || sec[RAD__SEC_OUTLIERS] ||
-                                    sec[RAD__SEC_ROW_SCALE] || sec[RAD__SEC_TILES]))
-            goto bad;
-        if (has_f ? (!sec[RAD__SEC_F_F32] || (uint64_t)n * n * 4u != secsize[RAD__SEC_F_F32])
-                  : sec[RAD__SEC_F_F32] != NULL)
-            goto bad;
-        p->n = n;
-    }
-    /* SCENE */
-    {
-        rad_scene *s;
-        uint32_t tc, mc;
-        uint64_t need;
-        c.p = sec[RAD__SEC_SCENE];
-        c.left = secsize[RAD__SEC_SCENE];
-        if (!rad__get_u32(&c, &tc) || !rad__get_u32(&c, &mc)) goto bad;
-        if (tc == 0 || mc == 0 || tc > 0x7fffffffu || mc > 0x7fffffffu) goto bad;
-        need = (uint64_t)tc * 40u + (uint64_t)mc * 24u;
-        if (need != c.left) goto bad;
-        s = (rad_scene *)rad__calloc(&hooks, 1, sizeof *s);
-        if (!s) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
-        b->scene = s;
-        s->hooks = hooks;
-        s->tri_count = tc;
-        s->material_count = mc;
-        if ((r = rad__get_words(&hooks, &c, (uint64_t)tc * 9u, (void **)&s->tri_verts))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, tc, (void **)&s->tri_material))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, (uint64_t)mc * 6u, (void **)&s->materials))) goto fail;
-        r = RAD_ERROR_FORMAT;
-        if (!rad__all_finite(s->tri_verts, (uint64_t)tc * 9u)) goto bad;
-        if (!rad__all_finite((const float *)s->materials, (uint64_t)mc * 6u)) goto bad;
-        for (i = 0; i < tc; ++i)
-            if (s->tri_material[i] >= mc) goto bad;
-        /* Re-derive normals, areas, emitters and the BVH through the validating constructor. */
-        {
-            rad_scene *v = NULL;
-            r = rad__scene_clone(s, &hooks, &v);
-            if (r == RAD_ERROR_OUT_OF_MEMORY) goto fail;
-            if (r) { r = RAD_ERROR_FORMAT; goto fail; }
-            if (v->tri_count != tc) {
-                rad_scene_destroy(v);
-                goto bad;
-            }
-            rad_scene_destroy(s);
-            b->scene = v;
-        }
-    }
-    /* PATCHES */
-    {
-        rad__patches *p = &b->patches;
-        uint32_t n2, *ax = NULL;
-        uint64_t ncells = (uint64_t)p->dims[0] * p->dims[1] * p->dims[2];
-        c.p = sec[RAD__SEC_PATCHES];
-        c.left = secsize[RAD__SEC_PATCHES];
-        if (!rad__get_u32(&c, &n2) || n2 != n) goto bad;
-        if (c.left != (uint64_t)n * 4u * 15u) goto bad;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->pos))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->nrm))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, n, (void **)&p->area))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->albedo))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&p->emission))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, n, (void **)&p->cell))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, n, (void **)&ax))) goto fail;
-        p->axis = (uint8_t *)rad__calloc(&hooks, n, 1);
-        if (!p->axis) { rad__free(&hooks, ax); r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
-        r = RAD_ERROR_FORMAT;
-        for (i = 0; i < n; ++i) {
-            if (ax[i] > 5 || p->cell[i] >= ncells) { rad__free(&hooks, ax); goto bad; }
-            p->axis[i] = (uint8_t)ax[i];
-        }
-        rad__free(&hooks, ax);
-        if (!rad__all_finite(p->pos, 3u * (uint64_t)n) || !rad__all_finite(p->nrm, 3u * (uint64_t)n) ||
-            !rad__all_finite(p->area, n) || !rad__all_finite(p->albedo, 3u * (uint64_t)n) ||
-            !rad__all_finite(p->emission, 3u * (uint64_t)n))
-            goto bad;
-        for (i = 0; i < 3 * n; ++i)
-            if (p->albedo[i] < 0.0f || p->albedo[i] >= 1.0f || p->emission[i] < 0.0f) goto bad;
-        for (i = 0; i < n; ++i)
-            if (!(p->area[i] > 0.0f)) goto bad;
-        r = rad__patches_index(&hooks, p);
-        if (r == RAD_ERROR_OUT_OF_MEMORY) goto fail;
-        if (r) { r = RAD_ERROR_FORMAT; goto fail; }
-        b->rho = (float *)rad__calloc(&hooks, n, 3 * sizeof(float));
-        if (!b->rho) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
-        memcpy(b->rho, p->albedo, (size_t)n * 3 * sizeof(float));
-    }
-    /* SAMPLES */
-    {
-        rad__patches *p = &b->patches;
-        uint32_t ns;
-        c.p = sec[RAD__SEC_SAMPLES];
-        c.left = secsize[RAD__SEC_SAMPLES];
-        if (!rad__get_u32(&c, &ns) || ns != p->sample_count || ns == 0 || ns > 0x7fffffffu) goto bad;
-        if (c.left != ((uint64_t)n + 1u) * 4u + (uint64_t)ns * 28u) goto bad;
-        if ((r = rad__get_words(&hooks, &c, (uint64_t)n + 1u, (void **)&p->sample_begin))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_pos))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)ns, (void **)&p->sample_nrm))) goto fail;
-        if ((r = rad__get_words(&hooks, &c, ns, (void **)&p->sample_area))) goto fail;
-        r = RAD_ERROR_FORMAT;
-        if (p->sample_begin[0] != 0 || p->sample_begin[n] != ns) goto bad;
-        for (i = 0; i < n; ++i)
-            if (p->sample_begin[i + 1] < p->sample_begin[i]) goto bad;
-        if (!rad__all_finite(p->sample_pos, 3u * (uint64_t)ns) ||
-            !rad__all_finite(p->sample_nrm, 3u * (uint64_t)ns) || !rad__all_finite(p->sample_area, ns))
-            goto bad;
-    }
-    /* MATRICES */
-    {
-        size_t nn = (size_t)n * n;
-        if (has_s) {
-            c.p = sec[RAD__SEC_S_F32];
-            c.left = secsize[RAD__SEC_S_F32];
-            for (k = 0; k < 3; ++k) {
-                if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->S[k]))) goto fail;
-                if (!rad__all_nonneg(b->S[k], nn)) { r = RAD_ERROR_FORMAT; goto fail; }
-            }
-        }
-        if (has_f) {
-            c.p = sec[RAD__SEC_F_F32];
-            c.left = secsize[RAD__SEC_F_F32];
-            if ((r = rad__get_words(&hooks, &c, nn, (void **)&b->F))) goto fail;
-            if (!rad__all_nonneg(b->F, nn)) { r = RAD_ERROR_FORMAT; goto fail; }
-        }
-        b->info.patch_count = n;
-        b->info.voxel_size = b->patches.h;
-        for (k = 0; k < 3; ++k) {
-            b->info.grid[k] = b->patches.dims[k];
-            b->info.grid_origin[k] = b->patches.origin[k];
-        }
-        b->info.samples_total = b->patches.sample_count;
-        b->info.bytes_s = has_s ? (uint64_t)nn * 12u : 0u;
-        b->info.bytes_f = has_f ? (uint64_t)nn * 4u : 0u;
-        b->info.bytes_matrix = b->info.bytes_s;
-    }
-    /* COMPRESSED S */
-    if (sec[RAD__SEC_COMP]) {
-        rad__compressed *cp = &b->comp;
-        rad_bake_info *in = &b->info;
-        uint32_t fmt = 0, n4 = 0, zl = 0, om = 0, reo = 0, qual = 0, lo, hi, floor_tile = 0;
-        float ov = 0, sh = 0, lr = 0, sr = 0;
-        uint64_t ocount, bbytes;
-        size_t o;
-        c.p = sec[RAD__SEC_COMP];
-        c.left = secsize[RAD__SEC_COMP];
-        if (c.left != 4u * RAD__COMP_WORDS) goto bad;
-        rad__get_u32(&c, &fmt);
-        rad__get_u32(&c, &n4);
-        rad__get_u32(&c, &zl);
-        rad__get_u32(&c, &om);
-        rad__get_f32(&c, &ov);
-        rad__get_f32(&c, &sh);
-        for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->log_ref[k]);
-        rad__get_u32(&c, &reo);
-        rad__get_u32(&c, &qual);
-        rad__get_f32(&c, &lr);
-        rad__get_f32(&c, &sr);
-        rad__get_u32(&c, &lo);
-        rad__get_u32(&c, &hi);
-        ocount = (uint64_t)lo | ((uint64_t)hi << 32);
-        rad__get_u32(&c, &lo);
-        rad__get_u32(&c, &hi);
-        bbytes = (uint64_t)lo | ((uint64_t)hi << 32);
-        rad__get_u32(&c, &floor_tile);
-        if (floor_tile && (floor_tile < 4u || floor_tile % 4u || floor_tile > RAD__TILE_MAX)) goto bad;
-        if (fmt != RAD_FORMAT_BC1 || n4 != ((n + 3u) & ~3u) || zl == 0 || zl >= 255u || om > RAD_OUTLIERS_NONE ||
-            !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD_REORDER_SKETCH ||
-            qual > RAD_BC1_LEVEL_MAX || !rad__isfinite(lr) || !rad__isfinite(sr))
-            goto bad;
-        for (k = 0; k < 3; ++k)
-            if (!(in->log_ref[k] > 0.0f) || !rad__isfinite(in->log_ref[k])) goto bad;
-        if (sec[RAD__SEC_TILES]) {
-            /* Block-sparse: the index's sizes first (64-bit, each bounded before the next product),
-             * then its values through the same check the backends use. */
-            uint32_t ts = 0, T = 0, tc = 0, zero = 1;
-            uint64_t per;
-            c.p = sec[RAD__SEC_TILES];
-            c.left = secsize[RAD__SEC_TILES];
-            if (!rad__get_u32(&c, &ts) || !rad__get_u32(&c, &T) || !rad__get_u32(&c, &tc) || !rad__get_u32(&c, &zero))
-                goto bad;
-            if (zero != 0 || ts < 4u || ts % 4u || ts > RAD__TILE_MAX || T != rad__tiles_side(n4, ts)) goto bad;
-            if ((uint64_t)tc > (uint64_t)T * T) goto bad;
-            if (secsize[RAD__SEC_TILES] != RAD__TILES_HEAD + 4u * ((uint64_t)T + 1u) + 4u * (uint64_t)tc) goto bad;
-            per = (uint64_t)(ts / 4u) * (ts / 4u) * 8u; /* <= 2^31; tc < 2^32: the product fits */
-            if (bbytes != per * tc) goto bad;
-            if (bbytes > (uint64_t)(size_t)-1) { r = RAD_ERROR_LIMIT; goto fail; }
-            if ((r = rad__get_words(&hooks, &c, (uint64_t)T + 1u, (void **)&cp->tile_row_start))) goto fail;
-            if ((r = rad__get_words(&hooks, &c, tc, (void **)&cp->tile_col))) goto fail;
-            r = RAD_ERROR_FORMAT;
-            if (rad__tiles_check(n4, ts, tc, cp->tile_row_start, cp->tile_col, (size_t)bbytes) != RAD_OK) goto bad;
-            cp->tile_size = ts;
-            cp->tile_count = tc;
-            in->tile_size = ts;
-            in->tiles_stored = tc;
-            in->tiles_total = (uint64_t)T * T > 0xffffffffu ? 0xffffffffu : T * T; /* info only: saturates */
-        } else if (bbytes != (uint64_t)(n4 / 4) * (n4 / 4) * 8u) {
-            goto bad;
-        }
-        if (!sec[RAD__SEC_PERM] || secsize[RAD__SEC_PERM] != 4u * (uint64_t)n) goto bad;
-        if (!sec[RAD__SEC_BC1] || secsize[RAD__SEC_BC1] != bbytes) goto bad;
-        if (!sec[RAD__SEC_OUTLIERS] || ocount > (uint64_t)n * n || secsize[RAD__SEC_OUTLIERS] != 20u * ocount) goto bad;
-        if (bbytes > (uint64_t)(size_t)-1) { r = RAD_ERROR_LIMIT; goto fail; }
-        c.p = sec[RAD__SEC_PERM];
-        c.left = secsize[RAD__SEC_PERM];
-        if ((r = rad__get_words(&hooks, &c, n, (void **)&cp->perm))) goto fail;
-        if (!rad__perm_valid(n, cp->perm)) goto bad;
-        if (!sec[RAD__SEC_ROW_SCALE] || secsize[RAD__SEC_ROW_SCALE] != 12u * (uint64_t)n) goto bad;
-        c.p = sec[RAD__SEC_ROW_SCALE];
-        c.left = secsize[RAD__SEC_ROW_SCALE];
-        if ((r = rad__get_words(&hooks, &c, 3u * (uint64_t)n, (void **)&cp->row_scale))) goto fail;
-        r = RAD_ERROR_FORMAT;
-        for (o = 0; o < 3u * (size_t)n; ++o)
-            if (!(cp->row_scale[o] >= 0.0f) || !rad__isfinite(cp->row_scale[o])) goto bad; /* 0: an all-zero row */
-        cp->blocks = (uint8_t *)rad__alloc(&hooks, bbytes ? (size_t)bbytes : 1u); /* 0: no tile stored */
-        cp->outliers = (rad_outlier *)rad__calloc(&hooks, ocount ? (size_t)ocount : 1u, sizeof(rad_outlier));
-        if (!cp->blocks || !cp->outliers) { r = RAD_ERROR_OUT_OF_MEMORY; goto fail; }
-        memcpy(cp->blocks, sec[RAD__SEC_BC1], (size_t)bbytes);
-        cp->block_bytes = (size_t)bbytes;
-        c.p = sec[RAD__SEC_OUTLIERS];
-        c.left = secsize[RAD__SEC_OUTLIERS];
-        for (o = 0; o < (size_t)ocount; ++o) {
-            rad_outlier *ol = &cp->outliers[o];
-            rad__get_u32(&c, &ol->row);
-            rad__get_u32(&c, &ol->col);
-            for (k = 0; k < 3; ++k) rad__get_f32(&c, &ol->rgb[k]);
-            if (ol->row >= n || ol->col >= n) goto bad;
-            for (k = 0; k < 3; ++k)
-                if (!rad__isfinite(ol->rgb[k]) || ol->rgb[k] < 0.0f) goto bad;
-        }
-        cp->outlier_count = (size_t)ocount;
-        cp->floor_tile = floor_tile;
-        cp->format = fmt;
-        cp->n4 = n4;
-        cp->zero_level = zl;
-        cp->outlier_mode = om;
-        cp->outlier_value = ov;
-        in->format = fmt;
-        in->shift = sh;
-        in->reorder = reo;
-        in->quality = qual;
-        in->log_rmse = lr;
-        in->s_rel_rmse = sr;
-        in->outlier_count = ocount;
-        in->bytes_matrix = rad__compressed_bytes(n, cp);
+    r = rad__read_info(&f, b);
+    if (!r) r = rad__read_scene(&f, b);
+    if (!r) r = rad__read_patches(&f, b);
+    if (!r) r = rad__read_samples(&f, b);
+    if (!r) r = rad__read_float_matrices(&f, b);
+    if (!r && f.sec[RAD__SEC_COMP]) r = rad__read_compressed(&f, b);
+    if (r) {
+        rad_bake_destroy(b);
+        return r;
     }
     *out = b;
     return RAD_OK;
-bad:
-    r = RAD_ERROR_FORMAT;
-fail:
-    rad_bake_destroy(b);
-    return r;
 }
 
 rad_result rad_bake_load(const char *path, const rad_hooks *hooks_in, rad_bake **out)
