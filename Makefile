@@ -195,6 +195,10 @@ $(BUILD)/tests/test_%.sh: test_%.sh
 	cp $< $@
 	chmod +x $@
 
+# ---------------------------------------------------------------- experiments (not in librad.a)
+#   experiments/experiments.mk: build/libradexp.a and its tests in build/tests/
+include experiments/experiments.mk
+
 # ---------------------------------------------------------------- fuzzing (clang libFuzzer)
 #   make fuzz FUZZ_SECONDS=N   (tests/fuzz/fuzz.mk; make fuzz-quick is the CI variant)
 include tests/fuzz/fuzz.mk

@@ -22,7 +22,8 @@
  * (spec palette, 8-bit units, fractional) maps to rad_log_decode(d, log_ref, shift,
  * zero_level). Exact zeros (outliers, and entries zero in every channel) decode to exactly 0.
  *
- * Internal (not installed); allocation through the hooks; no printing. */
+ * Not part of the library (experiments/, built into libradexp.a); allocation through the hooks;
+ * no printing. */
 #ifndef RAD_LUMA_H
 #define RAD_LUMA_H
 

@@ -1,5 +1,5 @@
-/* bc4.h - BC4 (RGTC1, BC4_UNORM) single-channel codec of the rad core (internal). Used by the
- * luminance + chroma storage experiment (rad/luma.h); GPUs decode it in hardware as
+/* bc4.h - BC4 (RGTC1, BC4_UNORM) single-channel codec (experiments/, not in librad.a). Used by the
+ * luminance + chroma storage experiment (luma.h); GPUs decode it in hardware as
  * GL_COMPRESSED_RED_RGTC1 / VK_FORMAT_BC4_UNORM_BLOCK / DXGI_FORMAT_BC4_UNORM.
  *
  * Block layout (8 bytes, 4x4 texels): red0 (byte 0), red1 (byte 1), then a 48-bit little-endian

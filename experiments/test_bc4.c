@@ -601,20 +601,26 @@ static void test_cornell(void)
 
     /* ---- luma variants */
     {
+        /* relit_max, relit_pt_max: the relit errors (emitters; point light) measured on the
+         * Cornell box at n = 1526 (5.79e-2, 1.39e-1; 3.18e-2, 3.18e-2; 3.07e-2, 2.66e-2;
+         * 3.06e-2, 2.66e-2; 1.17e-2, 1.08e-2; 7.88e-3, 7.58e-3; 4.37e-3, 4.39e-3; 8.27e-3,
+         * 8.01e-3 in table order) times 1.5: deterministic but for summation order, so a
+         * model or codec change that loses accuracy fails here. */
         struct variant {
             const char *name;
             int chroma, level, efloat, own_perm;
             uint32_t z, tile;
             float outliers; /* 0: BC1's threshold; else RAD_OUTLIERS_ENTRIES fraction */
+            double relit_max, relit_pt_max;
         } vars[] = {
-            {"BC4 luma, grey (no chroma)", RAD_LUMA_CHROMA_MEAN, 1, 1, 0, 0, 0, 0.0f},
-            {"BC4 luma, col-sum chroma", RAD_LUMA_CHROMA_COLSUM, 1, 1, 0, 0, 0, 0.0f},
-            {"BC4 luma, ALS chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 0, 0.0f},
-            {"BC4 luma, ALS, own CHAIN on L", RAD_LUMA_CHROMA_ALS, 1, 1, 1, 0, 0, 0.0f},
-            {"BC4 luma, ALS + 16x16 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 16, 0.0f},
-            {"BC4 luma, ALS + 8x8 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 8, 0.0f},
-            {"BC4 luma, ALS + 4x4 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 4, 0.0f},
-            {"BC4 luma, ALS + 8x8 tiles, 0.3% outl.", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 8, 0.003f},
+            {"BC4 luma, grey (no chroma)", RAD_LUMA_CHROMA_MEAN, 1, 1, 0, 0, 0, 0.0f, 0.087, 0.21},
+            {"BC4 luma, col-sum chroma", RAD_LUMA_CHROMA_COLSUM, 1, 1, 0, 0, 0, 0.0f, 0.048, 0.048},
+            {"BC4 luma, ALS chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 0, 0.0f, 0.046, 0.040},
+            {"BC4 luma, ALS, own CHAIN on L", RAD_LUMA_CHROMA_ALS, 1, 1, 1, 0, 0, 0.0f, 0.046, 0.040},
+            {"BC4 luma, ALS + 16x16 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 16, 0.0f, 0.018, 0.016},
+            {"BC4 luma, ALS + 8x8 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 8, 0.0f, 0.012, 0.0114},
+            {"BC4 luma, ALS + 4x4 tile chroma", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 4, 0.0f, 0.0066, 0.0066},
+            {"BC4 luma, ALS + 8x8 tiles, 0.3% outl.", RAD_LUMA_CHROMA_ALS, 1, 1, 0, 0, 8, 0.003f, 0.0124, 0.012},
         };
         size_t v;
         for (v = 0; v < sizeof vars / sizeof vars[0]; ++v) {
@@ -677,10 +683,13 @@ static void test_cornell(void)
             e_ref = rel_rms(tmp, yl, (size_t)3 * n);
             CHECK(e_ref < 1e-5, "fast vs reference %.3g", e_ref);
             rr->relit = rel_rms(tmp, yref, (size_t)3 * n);
-            CHECK(rad__isfinite(rr->relit) && rr->relit < 1.0, "relit error %.3g", rr->relit);
+            CHECK(rad__isfinite(rr->relit) && rr->relit <= vars[v].relit_max, "relit error %.3g > %.3g", rr->relit,
+                  vars[v].relit_max);
             rr->ms1 = time_luma(&lm, &g_serial, dpt, yv, reps / 3);
             for (i = 0; i < 3 * n; ++i) tmp[i] = yv[i];
             rr->relit_pt = rel_rms(tmp, yref_pt, (size_t)3 * n);
+            CHECK(rad__isfinite(rr->relit_pt) && rr->relit_pt <= vars[v].relit_pt_max, "relit error (point light) %.3g > %.3g",
+                  rr->relit_pt, vars[v].relit_pt_max);
             printf("  %s: build %.0f ms, log RMSE vs unrounded log L %.3f, fast vs reference multiply %.2e",
                    vars[v].name, t0, lm.log_rmse_float, e_ref);
             if (lm.tile)
