@@ -536,7 +536,7 @@ static void test_cornell(void)
         memset(&cd, 0, sizeof cd);
         cd.format = RAD_FORMAT_BC1;
         cd.reorder = RAD_REORDER_CHAIN;
-        cd.quality = q ? RAD_BC1_LEVEL_MAX : 0;
+        cd.quality = q ? RAD_QUALITY_BEST : RAD_QUALITY_FAST;
         cd.keep_float = 0;
         if (rad_bake_compress(fb, &cd, &cb) != RAD_OK) {
             CHECK(0, "BC1 compress quality %u", cd.quality);
@@ -545,7 +545,7 @@ static void test_cornell(void)
         rad_bake_get_info(cb, &ci);
         rad_bake_get_matrix(cb, RAD_MATRIX_BC1, &mb);
         memset(rr, 0, sizeof *rr);
-        rr->name = q ? "BC1 RGB, quality 2 (max)" : "BC1 RGB, quality 0 (default desc)";
+        rr->name = q ? "BC1 RGB, level 2 (best)" : "BC1 RGB, level 0 (fast)";
         rr->bytes_el = (double)ci.bytes_matrix / (double)nn;
         rr->log_rmse = ci.log_rmse;
         rr->s_rel = ci.s_rel_rmse;

@@ -220,6 +220,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     b->info.bytes_f = b->F ? (uint64_t)nn * sizeof(float) : 0u;
     for (c = 0; c < 7; ++c) b->info.camera[c] = d->camera[c];
     b->info.has_camera = d->camera[6] > 0.0f;
+    b->info.file_version = RAD_FILE_VERSION; /* what a save writes */
     *out = b;
     return RAD_OK;
 fail:
@@ -310,7 +311,7 @@ rad_result rad_bake_get_matrix(const rad_bake *b, uint32_t kind, rad_matrix *m)
         }
         return RAD_OK;
     default:
-        return RAD_ERROR_NO_MATRIX;
+        return RAD_ERROR_INVALID_ARGUMENT; /* not a RAD_MATRIX_* kind */
     }
 }
 

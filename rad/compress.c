@@ -118,14 +118,15 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     rad_result r;
     float ref[3] = {0.0f, 0.0f, 0.0f};
     int k, reorder;
-    uint32_t tile;
+    uint32_t tile, quality;
     if (!d || d->format != RAD_FORMAT_BC1) return RAD_ERROR_INVALID_ARGUMENT;
     tile = d->tile_size ? d->tile_size : RAD__TILE_DEFAULT;
     if (tile < 4u || tile % 4u || tile > RAD__TILE_MAX) return RAD_ERROR_INVALID_ARGUMENT;
     if (!b->S[0]) return RAD_ERROR_NO_MATRIX;
     shift = d->shift == 0.0f ? RAD__DEFAULT_SHIFT : d->shift;
     if (!(shift > 0.0f && shift <= 80.0f)) return RAD_ERROR_INVALID_ARGUMENT;
-    if (d->quality > RAD_BC1_LEVEL_MAX) return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->quality > RAD_QUALITY_BEST) return RAD_ERROR_INVALID_ARGUMENT;
+    quality = d->quality == RAD_QUALITY_DEFAULT ? RAD_QUALITY_NORMAL : d->quality;
     reorder = d->reorder == RAD_REORDER_DEFAULT ? RAD_REORDER_CHAIN : (int)d->reorder;
     if (reorder < RAD_REORDER_NONE || reorder > RAD_REORDER_SKETCH) return RAD_ERROR_INVALID_ARGUMENT;
     if (progress && progress("compress", 0.0, progress_user)) return RAD_ERROR_CANCELLED;
@@ -195,7 +196,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     }
     rad__zero_floor_tiles(tex, n4, tile, RAD__ZERO_LEVEL);
     c->floor_tile = tile;
-    r = rad__bc1_encode_image(&b->hooks, tex, n4, n4, (int)d->quality, c->blocks);
+    r = rad__bc1_encode_image(&b->hooks, tex, n4, n4, (int)(quality - RAD_QUALITY_FAST), c->blocks);
     if (r) goto fail;
     if (progress && progress("compress", 0.9, progress_user)) { r = RAD_ERROR_CANCELLED; goto fail; }
 
@@ -270,7 +271,7 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
     b->info.shift = shift;
     for (k = 0; k < 3; ++k) b->info.log_ref[k] = ref[k];
     b->info.reorder = (uint32_t)reorder;
-    b->info.quality = d->quality;
+    b->info.quality = quality;
     b->info.bytes_matrix = rad__compressed_bytes(n, c);
     b->info.tile_size = c->tile_row_start ? c->tile_size : 0u;
     b->info.tiles_stored = c->tile_row_start ? c->tile_count : 0u;
@@ -387,7 +388,7 @@ rad_result rad_bake_compress(const rad_bake *src, const rad_compress_desc *d, ra
     if (!src || !d || !out) return RAD_ERROR_INVALID_ARGUMENT;
     *out = NULL;
     if (!src->S[0]) return RAD_ERROR_NO_MATRIX;
-    if (d->format == RAD_FORMAT_BC1 && d->quality > RAD_BC1_LEVEL_MAX) return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->format == RAD_FORMAT_BC1 && d->quality > RAD_QUALITY_BEST) return RAD_ERROR_INVALID_ARGUMENT;
     /* A deep copy through the file format: one well-tested path for every field. */
     r = rad_bake_save_memory(src, NULL, 0, &size);
     if (r) return r;

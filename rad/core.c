@@ -1,10 +1,25 @@
-/* core.c - result strings, allocation through the caller's hooks, logging, parallel loops. */
+/* core.c - the version, result strings, allocation through the caller's hooks, logging, parallel
+ * loops. */
 #include "internal.h"
 
 #include <float.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+
+#define RAD__VERSION_TEXT(x) #x
+#define RAD__VERSION_STR(x) RAD__VERSION_TEXT(x)
+
+const char *rad_version(void)
+{
+    return RAD__VERSION_STR(RAD_VERSION_MAJOR) "." RAD__VERSION_STR(RAD_VERSION_MINOR) "." RAD__VERSION_STR(
+        RAD_VERSION_PATCH);
+}
+
+uint32_t rad_version_number(void)
+{
+    return (uint32_t)RAD_VERSION_NUMBER;
+}
 
 const char *rad_result_string(rad_result result)
 {

@@ -38,6 +38,13 @@ extern "C" {
 #define RAD_VERSION_MAJOR 0
 #define RAD_VERSION_MINOR 1
 #define RAD_VERSION_PATCH 0
+/* MAJOR * 10000 + MINOR * 100 + PATCH, as rad_version_number() returns it. */
+#define RAD_VERSION_NUMBER (RAD_VERSION_MAJOR * 10000 + RAD_VERSION_MINOR * 100 + RAD_VERSION_PATCH)
+
+/* The version of the library linked in (which may differ from the header compiled against):
+ * "MAJOR.MINOR.PATCH" (a static string), and the same as RAD_VERSION_NUMBER computes it. */
+const char *rad_version(void);
+uint32_t rad_version_number(void);
 
 /* ---------------------------------------------------------------- results */
 typedef int32_t rad_result;
@@ -180,11 +187,18 @@ rad_result rad_scene_view_factor(const rad_scene *scene, const rad_view_factor_d
  * and coded as a BC1 (DXT1) texture that GPUs decode in hardware. */
 enum { RAD_FORMAT_FLOAT = 0, RAD_FORMAT_BC1 = 1 };
 enum {
-    RAD_REORDER_NONE = 0,   /* patch generation order (voxel key) */
-    RAD_REORDER_CURVE = 1,  /* normal class, then Hilbert curve on position: milliseconds */
-    RAD_REORDER_CHAIN = 2,  /* nearest-neighbour chain on [row | column] + 2-opt: best */
-    RAD_REORDER_SKETCH = 3, /* the chain on row sketches: large n */
-    RAD_REORDER_DEFAULT = 255 /* CHAIN up to a size, SKETCH above */
+    RAD_REORDER_DEFAULT = 0, /* = CHAIN (which runs SKETCH above a size) */
+    RAD_REORDER_NONE = 1,    /* patch generation order (voxel key) */
+    RAD_REORDER_CURVE = 2,   /* normal class, then Hilbert curve on position: milliseconds */
+    RAD_REORDER_CHAIN = 3,   /* nearest-neighbour chain on [row | column] + 2-opt: best */
+    RAD_REORDER_SKETCH = 4   /* the chain on row sketches: large n */
+};
+/* BC1 encoder effort: its levels 0, 1, 2 (rad/bc1.h; a .radb file stores the level). */
+enum {
+    RAD_QUALITY_DEFAULT = 0, /* = NORMAL */
+    RAD_QUALITY_FAST = 1,    /* level 0: principal-axis fit + least squares (~35 ms per Mtexel) */
+    RAD_QUALITY_NORMAL = 2,  /* level 1: + optimal 5:6:5 rounding (~1.5x FAST) */
+    RAD_QUALITY_BEST = 3     /* level 2: + cluster fit (~20x NORMAL for ~4% less error) */
 };
 enum {
     RAD_OUTLIERS_DEFAULT = 0,   /* fraction of entries 0.5% */
@@ -198,8 +212,8 @@ typedef struct rad_compress_desc {
     float shift;            /* log range in e-folds below the largest dense entry; 0 = 8 */
     uint32_t outlier_mode;  /* RAD_OUTLIERS_* */
     float outlier_value;
-    uint32_t reorder;       /* RAD_REORDER_*; 0 = NONE, use RAD_REORDER_DEFAULT for the default */
-    uint32_t quality;       /* BC1 encoder level 0..2; 0 = fastest */
+    uint32_t reorder;       /* RAD_REORDER_*; 0 = DEFAULT */
+    uint32_t quality;       /* RAD_QUALITY_*; 0 = DEFAULT */
     int keep_float;         /* also keep the float S (for comparisons) */
     uint32_t tile_size;     /* block-sparse BC1: tile edge in texels, a multiple of 4; 0 = 64.
                                Tiles whose every texel is 0 after log scaling are not stored. */
@@ -260,7 +274,7 @@ typedef struct rad_bake_info {
     uint64_t outlier_count;
     float shift;
     float log_ref[3];            /* largest dense entry per channel */
-    uint32_t reorder, quality;
+    uint32_t reorder, quality;   /* RAD_REORDER_* and RAD_QUALITY_* used (never DEFAULT; 0 for float) */
     double log_rmse;             /* BC1 error in 8-bit log levels (dense texels) */
     double s_rel_rmse;           /* ||S_decoded - S||_F / ||S||_F */
     /* hidden-surface culling (0 when no_cull, and in a bake loaded from a file) */
@@ -277,6 +291,9 @@ typedef struct rad_bake_info {
     double row_sum_mean;         /* ... of F as used (after balancing and the cap at 1) */
     uint32_t rows_raised;        /* rows whose sum was raised */
     uint32_t balance_sweeps;     /* symmetric scaling sweeps used */
+    /* .radb format version: of the file a loaded bake came from, else RAD_FILE_VERSION (what
+     * rad_bake_save writes) */
+    uint32_t file_version;
 } rad_bake_info;
 
 /* The whole preprocess: voxelize, form factors, transfer matrix. */
@@ -349,7 +366,8 @@ typedef struct rad_matrix {
 float rad_log_encode(float m, float ref, float shift, uint32_t zero_level);
 float rad_log_decode(float d, float ref, float shift, uint32_t zero_level);
 
-/* A view into the bake's own storage (valid until rad_bake_destroy). */
+/* A view into the bake's own storage (valid until rad_bake_destroy). RAD_ERROR_NO_MATRIX when
+ * the bake does not hold that matrix, RAD_ERROR_INVALID_ARGUMENT for an unknown kind. */
 rad_result rad_bake_get_matrix(const rad_bake *bake, uint32_t kind, rad_matrix *matrix);
 
 /* Reference multiply on the CPU in double accumulation (for tests and error measures). */
@@ -407,6 +425,9 @@ rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *posi
                            const float *normals, const float *patch_values, float *out);
 
 /* ------------------------------------------------------------ files (.radb) */
+/* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
+ * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */
+#define RAD_FILE_VERSION 1
 /* Writes to a temporary file then renames: no partial file, the old file stays on failure. */
 rad_result rad_bake_save(const rad_bake *bake, const char *path);
 /* Size query: buffer == NULL returns the size in *size. */

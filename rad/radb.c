@@ -19,7 +19,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define RAD__RADB_VERSION 1u
+#define RAD__RADB_VERSION ((uint32_t)RAD_FILE_VERSION)
 #define RAD__RADB_HEADER 64u
 #define RAD__RADB_ENTRY 32u
 #define RAD__RADB_MAX_SECTIONS 64u
@@ -44,6 +44,12 @@ enum {
 #define RAD__SEC_MAX 12
 #define RAD__TILES_HEAD 16u
 #define RAD__COMP_WORDS 24u
+/* COMP stores the reordering as 0 none, 1 curve, 2 chain, 3 sketch and the BC1 encoder level
+ * 0..2: the method and level used, as files always have (the API's 0 is DEFAULT for both,
+ * so the API values are these plus RAD_REORDER_NONE and RAD_QUALITY_FAST). */
+#define RAD__FILE_REORDER_MAX 3u
+typedef char rad__radb_reorder_codes[RAD_REORDER_SKETCH - RAD_REORDER_NONE == (int)RAD__FILE_REORDER_MAX ? 1 : -1];
+typedef char rad__radb_quality_codes[RAD_QUALITY_BEST - RAD_QUALITY_FAST == RAD_BC1_LEVEL_MAX ? 1 : -1];
 
 static const unsigned char rad__magic[8] = {'R', 'A', 'D', 'B', '\r', '\n', 0x1a, '\n'};
 
@@ -260,8 +266,8 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         e |= rad__put_f32(s, c->outlier_value);
         e |= rad__put_f32(s, in->shift);
         for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->log_ref[k]);
-        e |= rad__put_u32(s, in->reorder);
-        e |= rad__put_u32(s, in->quality);
+        e |= rad__put_u32(s, in->reorder - RAD_REORDER_NONE);
+        e |= rad__put_u32(s, in->quality - RAD_QUALITY_FAST);
         e |= rad__put_f32(s, (float)in->log_rmse);
         e |= rad__put_f32(s, (float)in->s_rel_rmse);
         e |= rad__put_u64(s, c->outlier_count);
@@ -964,7 +970,7 @@ static rad_result rad__read_compressed(const rad__radb_file *f, rad_bake *b)
     rad__get_u32(&c, &floor_tile);
     if (floor_tile && (floor_tile < 4u || floor_tile % 4u || floor_tile > RAD__TILE_MAX)) return RAD_ERROR_FORMAT;
     if (fmt != RAD_FORMAT_BC1 || n4 != ((n + 3u) & ~3u) || zl == 0 || zl >= 255u || om > RAD_OUTLIERS_NONE ||
-        !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD_REORDER_SKETCH ||
+        !rad__isfinite(ov) || !(sh > 0.0f && sh <= 80.0f) || reo > RAD__FILE_REORDER_MAX ||
         qual > RAD_BC1_LEVEL_MAX || !rad__isfinite(lr) || !rad__isfinite(sr))
         return RAD_ERROR_FORMAT;
     for (k = 0; k < 3; ++k)
@@ -1001,8 +1007,8 @@ static rad_result rad__read_compressed(const rad__radb_file *f, rad_bake *b)
     cp->outlier_value = ov;
     in->format = fmt;
     in->shift = sh;
-    in->reorder = reo;
-    in->quality = qual;
+    in->reorder = reo + RAD_REORDER_NONE;
+    in->quality = qual + RAD_QUALITY_FAST;
     in->log_rmse = lr;
     in->s_rel_rmse = sr;
     in->outlier_count = ocount;
@@ -1039,6 +1045,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         rad_bake_destroy(b);
         return r;
     }
+    b->info.file_version = f.version;
     *out = b;
     return RAD_OK;
 }

@@ -161,7 +161,7 @@ static void test_cornell(void)
     memset(&cd, 0, sizeof cd);
     cd.format = RAD_FORMAT_BC1;
     cd.reorder = RAD_REORDER_DEFAULT;
-    cd.quality = RAD_BC1_LEVEL_MAX;
+    cd.quality = RAD_QUALITY_BEST;
     CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_OK);
     if (cb) {
         rad_matrix m;
@@ -285,7 +285,7 @@ static void test_cornell(void)
             memset(&cd, 0, sizeof cd);
             cd.format = RAD_FORMAT_BC1;
             cd.reorder = (uint32_t)methods[q];
-            cd.quality = 1;
+            cd.quality = RAD_QUALITY_NORMAL;
             if (rad_bake_compress(fb, &cd, &cb) != RAD_OK) {
                 CHECK(0, "compress with reorder %d", methods[q]);
                 continue;

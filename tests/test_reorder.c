@@ -747,7 +747,7 @@ static void run_methods(const room *r, const uint8_t *v, uint32_t C, int nt, dou
         in.block = k == R_BLOCK ? 4 : 0;
         if (k == R_RANDOM) {
             random_perm(n, perm);
-        } else if (rad__reorder(&h, k == R_BLOCK ? RAD_REORDER_CHAIN : k, &in, perm) != RAD_OK ||
+        } else if (rad__reorder(&h, k == R_BLOCK ? RAD_REORDER_CHAIN : RAD_REORDER_NONE + k, &in, perm) != RAD_OK ||
                    !rad__perm_valid(n, perm)) {
             res[k].cost = -2;
             continue;

@@ -120,7 +120,7 @@ static rad_result compress(const rad_bake *b, uint32_t tile, int dense, rad_bake
     memset(&cd, 0, sizeof cd);
     cd.format = RAD_FORMAT_BC1;
     cd.reorder = RAD_REORDER_DEFAULT;
-    cd.quality = 1;
+    cd.quality = RAD_QUALITY_NORMAL;
     cd.tile_size = tile;
     cd.dense = dense;
     return rad_bake_compress(b, &cd, out);

@@ -47,7 +47,7 @@
 #define BENCH_X86 1
 #endif
 
-#define BENCH_CACHE_VERSION 1u
+#define BENCH_CACHE_VERSION 2u
 #define BENCH_PATH 1024
 #define BENCH_MAX_LIST 16
 #define BENCH_MAX_SETTINGS 16
@@ -1270,7 +1270,7 @@ static void setting_desc(const bench_setting *s, rad_compress_desc *cd)
     cd->outlier_mode = s->outlier_mode;
     cd->outlier_value = s->outlier_value;
     cd->reorder = s->reorder;
-    cd->quality = s->quality;
+    cd->quality = RAD_QUALITY_FAST + s->quality; /* s->quality is the encoder level */
     cd->dense = 1; /* the bench's BC1 cache files and views hold the dense block layout */
 }
 

@@ -469,6 +469,7 @@ typedef struct bake_opts {
 static const char *reorder_name(uint32_t r)
 {
     switch (r) {
+    case 0: /* a float bake: nothing reordered */
     case RAD_REORDER_NONE: return "none";
     case RAD_REORDER_CURVE: return "curve";
     case RAD_REORDER_CHAIN: return "chain";
@@ -516,8 +517,6 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
     memset(o, 0, sizeof *o);
     o->keep_f = 1;
     o->visibility = default_visibility();
-    o->comp.reorder = RAD_REORDER_DEFAULT;
-    o->comp.quality = 1;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -570,6 +569,7 @@ static int parse_bake_opts(const char *cmd, int argc, char **argv, bake_opts *o,
             i++;
         } else if (strcmp(a, "--quality") == 0) {
             if (!rad_cli_parse_u32(v, 0, 2, &o->comp.quality)) return usage_error(cmd, "--quality needs 0, 1 or 2");
+            o->comp.quality += RAD_QUALITY_FAST; /* --quality is the encoder level */
             i++;
         } else if (strcmp(a, "--dense") == 0) {
             o->comp.dense = 1;
@@ -753,7 +753,7 @@ static int cmd_bake(int argc, char **argv)
                    info.spectral_radius, info.format == RAD_FORMAT_BC1 ? "bc1" : "float",
                    (unsigned long long)info.bytes_matrix,
                    (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
-                   (unsigned long long)info.outlier_count, info.shift, reorder_name(info.reorder), info.quality,
+                   (unsigned long long)info.outlier_count, info.shift, reorder_name(info.reorder), info.quality ? info.quality - RAD_QUALITY_FAST : 0u,
                    info.log_rmse, info.s_rel_rmse, no_cull ? "false" : "true", info.culled_patches,
                    info.culled_partial, info.culled_area, area_frac,
                    info.closure_mean > 0.0 ? "true" : "false", info.closure_mean, info.row_sum_traced,
@@ -1233,7 +1233,7 @@ static int cmd_info(int argc, char **argv)
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
                in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
-               in.shift, reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse,
+               in.shift, reorder_name(in.reorder), in.quality ? in.quality - RAD_QUALITY_FAST : 0u, in.log_rmse, in.s_rel_rmse,
                in.tile_size, in.tiles_stored, in.tiles_total);
     else {
         double nn = (double)in.patch_count * in.patch_count;
@@ -1247,7 +1247,7 @@ static int cmd_info(int argc, char **argv)
             printf("  bc1: shift %.3g, %llu outliers (%.3f%% of entries), reorder %s, quality %u, "
                    "log RMSE %.3f levels, S rel RMSE %.3e\n",
                    in.shift, (unsigned long long)in.outlier_count, 100.0 * in.outlier_count / nn,
-                   reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+                   reorder_name(in.reorder), in.quality ? in.quality - RAD_QUALITY_FAST : 0u, in.log_rmse, in.s_rel_rmse);
         if (in.tiles_total)
             printf("  block-sparse: %u of %u tiles of %u texels stored (%.1f%%)\n", in.tiles_stored,
                    in.tiles_total, in.tile_size, 100.0 * in.tiles_stored / in.tiles_total);
@@ -1597,7 +1597,7 @@ static int cmd_sweep(int argc, char **argv)
                     else if (strcmp(reorders[c2], "sketch") == 0) cd.reorder = RAD_REORDER_SKETCH;
                     else { rc = usage_error("sweep", "bad reorder '%s'", reorders[c2]); goto done; }
                     if (!rad_cli_parse_u32(qualities[d2], 0, 2, &qv)) { rc = usage_error("sweep", "bad quality '%s'", qualities[d2]); goto done; }
-                    cd.quality = qv;
+                    cd.quality = RAD_QUALITY_FAST + qv;
                     t = now_s();
                     r = rad_bake_compress(bake, &cd, &cb);
                     tcomp = now_s() - t;

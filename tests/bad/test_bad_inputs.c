@@ -928,7 +928,7 @@ static void param_cases(rad_bake *b, const rad_scene *scene, const char *dir)
     COMP_CASE("compress: shift -1", cd.shift = -1.0f, RAD_ERROR_INVALID_ARGUMENT);
     COMP_CASE("compress: shift 81", cd.shift = 81.0f, RAD_ERROR_INVALID_ARGUMENT);
     COMP_CASE("compress: shift NaN", cd.shift = (float)strtod("nan", NULL), RAD_ERROR_INVALID_ARGUMENT);
-    COMP_CASE("compress: quality 3", cd.quality = 3, RAD_ERROR_INVALID_ARGUMENT);
+    COMP_CASE("compress: quality 4", cd.quality = 4, RAD_ERROR_INVALID_ARGUMENT);
     COMP_CASE("compress: reorder 17", cd.reorder = 17, RAD_ERROR_INVALID_ARGUMENT);
     COMP_CASE("compress: outliers entries fraction -1",
               (cd.outlier_mode = RAD_OUTLIERS_ENTRIES, cd.outlier_value = -1.0f), RAD_ERROR_INVALID_ARGUMENT);

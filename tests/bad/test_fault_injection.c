@@ -197,7 +197,7 @@ static void run_sequence(fault *f, outcome *o)
     memset(&cd, 0, sizeof cd);
     cd.format = RAD_FORMAT_BC1;
     cd.reorder = RAD_REORDER_CURVE;
-    cd.quality = 0;
+    cd.quality = RAD_QUALITY_FAST;
     STEP(STEP_COMPRESS, rad_bake_compress(loaded, &cd, &comp));
     /* Beyond the brief's sequence: the compressed matrix on the same device. */
     r = rad_bake_get_matrix(comp, RAD_MATRIX_BC1, &m);

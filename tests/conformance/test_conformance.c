@@ -774,7 +774,7 @@ int main(void)
         memset(&cd, 0, sizeof cd);
         cd.format = RAD_FORMAT_BC1;
         cd.reorder = RAD_REORDER_DEFAULT;
-        cd.quality = RAD_BC1_LEVEL_DEFAULT;
+        cd.quality = RAD_QUALITY_NORMAL;
         if (rad_bake_create(&bd, &fb) == RAD_OK && rad_bake_compress(fb, &cd, &cb) == RAD_OK) {
             rad_bake_info info;
             rad_bake_get_info(fb, &info);

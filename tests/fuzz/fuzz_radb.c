@@ -269,7 +269,7 @@ static void exercise(const rad_bake *b, int depth)
         memset(&cd, 0, sizeof cd);
         cd.format = RAD_FORMAT_BC1;
         cd.reorder = RAD_REORDER_CURVE;
-        cd.quality = 0;
+        cd.quality = RAD_QUALITY_FAST;
         r = rad_bake_compress(b, &cd, &c);
         FUZZ_CHECK(known_error(r) || r == RAD_OK, "compress %d", (int)r);
         if (r == RAD_OK) {

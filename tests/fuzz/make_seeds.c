@@ -151,7 +151,7 @@ static void radb_seeds(void)
         }
         d.compress.format = k->format;
         d.compress.reorder = k->reorder;
-        d.compress.quality = k->quality;
+        d.compress.quality = RAD_QUALITY_FAST + k->quality; /* k->quality: the encoder level */
         d.compress.outlier_mode = k->outlier_mode;
         d.compress.outlier_value = k->outlier_value;
         d.compress.keep_float = k->keep_float;

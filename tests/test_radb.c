@@ -1,0 +1,328 @@
+/* test_radb.c - the .radb format's version and compatibility, and regressions for the two
+ * reader findings of the fuzzing campaign (docs/robustness.md, "Findings"):
+ *  - the format version: RAD_FILE_VERSION is what a save writes (header word at byte 8) and
+ *    what rad_bake_info.file_version reports, for a new bake and a loaded one; a newer
+ *    version is refused with RAD_ERROR_VERSION;
+ *  - files written before the API numbered the reorderings and encoder qualities from 1 (0 =
+ *    default) still load and report the method and level they were made with, and a bake
+ *    saved now stores the same codes as then (tests/fuzz/corpus/radb);
+ *  - finding 1: a zero-size section that is not at the end of the file made the loader's
+ *    padding scan loop forever;
+ *  - finding 2: a BC1 bake with a row whose true dense sum is 0 in a channel (but not its BC1
+ *    decode) saved a row scale of 0 that its own reader refused. */
+#include "rad.h"
+#include "test.h"
+
+#include <stdint.h>
+
+static uint32_t crc_table[256];
+
+static void crc_init(void)
+{
+    uint32_t i, k, c;
+    for (i = 0; i < 256; ++i) {
+        for (c = i, k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+        crc_table[i] = c;
+    }
+}
+
+static uint32_t crc32_buf(const unsigned char *p, size_t n)
+{
+    uint32_t c = 0xFFFFFFFFu;
+    while (n--) c = crc_table[(c ^ *p++) & 255u] ^ (c >> 8);
+    return ~c;
+}
+
+static uint32_t rd32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
+}
+
+static uint64_t rd64(const unsigned char *b)
+{
+    return (uint64_t)rd32(b) | ((uint64_t)rd32(b + 4) << 32);
+}
+
+static void wr32(unsigned char *b, uint32_t v)
+{
+    b[0] = (unsigned char)v;
+    b[1] = (unsigned char)(v >> 8);
+    b[2] = (unsigned char)(v >> 16);
+    b[3] = (unsigned char)(v >> 24);
+}
+
+static void wr64(unsigned char *b, uint64_t v)
+{
+    wr32(b, (uint32_t)v);
+    wr32(b + 4, (uint32_t)(v >> 32));
+}
+
+/* The header CRC (byte 32) over the 64 header bytes with that field zero. */
+static void fix_header_crc(unsigned char *d)
+{
+    wr32(d + 32, 0);
+    wr32(d + 32, crc32_buf(d, 64));
+}
+
+/* Offset of the table entry of section type, or 0. */
+static size_t find_entry(const unsigned char *d, uint32_t type)
+{
+    uint32_t count = rd32(d + 16), i;
+    for (i = 0; i < count; ++i)
+        if (rd32(d + 64 + 32 * (size_t)i) == type) return 64 + 32 * (size_t)i;
+    return 0;
+}
+
+static unsigned char *save_bytes(const rad_bake *b, size_t extra, size_t *size)
+{
+    unsigned char *buf;
+    *size = 0;
+    if (rad_bake_save_memory(b, NULL, 0, size) != RAD_OK) return NULL;
+    buf = (unsigned char *)calloc(1, *size + extra);
+    if (buf && rad_bake_save_memory(b, buf, *size, size) != RAD_OK) {
+        free(buf);
+        buf = NULL;
+    }
+    return buf;
+}
+
+static unsigned char *read_file(const char *path, size_t *size)
+{
+    FILE *f = fopen(path, "rb");
+    unsigned char *buf = NULL;
+    long len;
+    *size = 0;
+    if (!f) return NULL;
+    if (fseek(f, 0, SEEK_END) == 0 && (len = ftell(f)) > 0 && fseek(f, 0, SEEK_SET) == 0) {
+        buf = (unsigned char *)malloc((size_t)len);
+        if (buf && fread(buf, 1, (size_t)len, f) == (size_t)len) {
+            *size = (size_t)len;
+        } else {
+            free(buf);
+            buf = NULL;
+        }
+    }
+    fclose(f);
+    return buf;
+}
+
+/* Two facing unit quads: a floor (y = 0, up) of albedo albedo_floor and a ceiling (y = 1,
+ * down) that emits, of albedo albedo_ceiling. */
+static rad_scene *floor_ceiling(const float albedo_floor[3], const float albedo_ceiling[3])
+{
+    static const float P[] = {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1, 0, 1, 0, 1, 1, 0, 1, 1, 1, 0, 1, 1};
+    static const uint32_t I[] = {0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7};
+    static const uint32_t M[] = {0, 0, 1, 1};
+    rad_material mats[2];
+    rad_scene_desc d;
+    rad_scene *s = NULL;
+    int k;
+    memset(mats, 0, sizeof mats);
+    for (k = 0; k < 3; ++k) {
+        mats[0].albedo[k] = albedo_floor[k];
+        mats[1].albedo[k] = albedo_ceiling[k];
+        mats[1].emission[k] = 1.0f;
+    }
+    memset(&d, 0, sizeof d);
+    d.positions = P;
+    d.vertex_count = 8;
+    d.indices = I;
+    d.triangle_count = 4;
+    d.triangle_materials = M;
+    d.materials = mats;
+    d.material_count = 2;
+    return rad_scene_create(&d, &s) == RAD_OK ? s : NULL;
+}
+
+static rad_bake *bake_bc1(const rad_scene *s, uint32_t bounces, uint32_t reorder, uint32_t outlier_mode, int dense)
+{
+    rad_bake_desc bd;
+    rad_bake *b = NULL;
+    memset(&bd, 0, sizeof bd);
+    bd.scene = s;
+    bd.voxel_size = 0.5f;
+    bd.bounces = bounces;
+    bd.compress.format = RAD_FORMAT_BC1;
+    bd.compress.reorder = reorder;
+    bd.compress.outlier_mode = outlier_mode;
+    bd.compress.dense = dense;
+    return rad_bake_create(&bd, &b) == RAD_OK ? b : NULL;
+}
+
+static void test_file_version(void)
+{
+    static const float grey[3] = {0.6f, 0.6f, 0.6f};
+    rad_scene *s = floor_ceiling(grey, grey);
+    rad_bake *b = s ? bake_bc1(s, 2, RAD_REORDER_DEFAULT, RAD_OUTLIERS_DEFAULT, 0) : NULL, *l = NULL;
+    rad_bake_info info;
+    unsigned char *d;
+    size_t size = 0;
+    TEST_BEGIN("radb: RAD_FILE_VERSION is written, reported by new and loaded bakes, newer refused");
+    CHECK(RAD_FILE_VERSION >= 1, "RAD_FILE_VERSION %d", RAD_FILE_VERSION);
+    CHECK(b != NULL, "bake");
+    if (!b) {
+        TEST_END();
+        rad_scene_destroy(s);
+        return;
+    }
+    rad_bake_get_info(b, &info);
+    CHECK(info.file_version == RAD_FILE_VERSION, "new bake reports file version %u", info.file_version);
+    d = save_bytes(b, 0, &size);
+    CHECK(d && size > 64, "save");
+    if (d) {
+        CHECK(rd32(d + 8) == RAD_FILE_VERSION, "header version word %u", rd32(d + 8));
+        CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_OK);
+        if (l) {
+            rad_bake_get_info(l, &info);
+            CHECK(info.file_version == RAD_FILE_VERSION, "loaded bake reports file version %u", info.file_version);
+            rad_bake_destroy(l);
+            l = NULL;
+        }
+        /* the version word's place is fixed: a newer file is named as such */
+        wr32(d + 8, RAD_FILE_VERSION + 1);
+        fix_header_crc(d);
+        CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_ERROR_VERSION);
+        CHECK(l == NULL, "a refused file gave a bake");
+        wr32(d + 8, 0);
+        fix_header_crc(d);
+        CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_ERROR_FORMAT);
+        free(d);
+    }
+    rad_bake_destroy(b);
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
+/* COMP words 9 and 10: the reordering code and encoder level a file stores. */
+static void comp_codes(const unsigned char *d, uint32_t *reorder_code, uint32_t *level)
+{
+    size_t e = find_entry(d, 7 /* COMP */);
+    *reorder_code = *level = 0xFFFFFFFFu;
+    if (!e) return;
+    *reorder_code = rd32(d + rd64(d + e + 8) + 36);
+    *level = rd32(d + rd64(d + e + 8) + 40);
+}
+
+static void test_old_files(void)
+{
+    /* the seeds were written by earlier versions of rad, with these settings (make_seeds.c) */
+    static const struct {
+        const char *file;
+        uint32_t reorder, quality, reorder_code, level;
+    } seeds[] = {
+        {"tests/fuzz/corpus/radb/bc1-chain-q0.radb", RAD_REORDER_CHAIN, RAD_QUALITY_FAST, 2, 0},
+        {"tests/fuzz/corpus/radb/bc1-curve-q2-float-ff.radb", RAD_REORDER_CURVE, RAD_QUALITY_BEST, 1, 2},
+        {"tests/fuzz/corpus/radb/bc1-none-q1-k3.radb", RAD_REORDER_NONE, RAD_QUALITY_NORMAL, 0, 1},
+        {"tests/fuzz/corpus/radb/bc1-sketch-abs.radb", RAD_REORDER_SKETCH, RAD_QUALITY_NORMAL, 3, 1},
+    };
+    size_t i;
+    TEST_BEGIN("radb: files from before the renumbered enums load, report their method and level, re-save the same");
+    for (i = 0; i < sizeof seeds / sizeof seeds[0]; ++i) {
+        size_t size = 0, size2 = 0;
+        unsigned char *d = read_file(seeds[i].file, &size), *d2;
+        rad_bake *b = NULL;
+        rad_bake_info info;
+        uint32_t code, level;
+        CHECK(d != NULL, "%s not found (run from the repository root)", seeds[i].file);
+        if (!d) continue;
+        comp_codes(d, &code, &level);
+        CHECK(code == seeds[i].reorder_code && level == seeds[i].level, "%s stores %u/%u", seeds[i].file, code, level);
+        CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &b), RAD_OK);
+        if (b) {
+            rad_bake_get_info(b, &info);
+            CHECK(info.format == RAD_FORMAT_BC1 && info.reorder == seeds[i].reorder && info.quality == seeds[i].quality,
+                  "%s: reorder %u quality %u, expected %u %u", seeds[i].file, info.reorder, info.quality,
+                  seeds[i].reorder, seeds[i].quality);
+            CHECK(info.file_version == 1, "%s: file version %u", seeds[i].file, info.file_version);
+            /* saved again: the same codes in COMP (the writer maps back to the file's numbers) */
+            d2 = save_bytes(b, 0, &size2);
+            CHECK(d2 != NULL, "re-save");
+            if (d2) {
+                comp_codes(d2, &code, &level);
+                CHECK(code == seeds[i].reorder_code && level == seeds[i].level, "%s re-saved with %u/%u", seeds[i].file,
+                      code, level);
+            }
+            free(d2);
+            rad_bake_destroy(b);
+        }
+        free(d);
+    }
+    TEST_END();
+}
+
+static void test_finding_zero_size_section(void)
+{
+    static const float grey[3] = {0.6f, 0.6f, 0.6f};
+    rad_scene *s = floor_ceiling(grey, grey);
+    rad_bake *b = s ? bake_bc1(s, 2, RAD_REORDER_CURVE, RAD_OUTLIERS_NONE, 1) : NULL, *l = NULL;
+    unsigned char *d = NULL;
+    size_t size = 0, e;
+    TEST_BEGIN("radb: finding 1, a zero-size section before the end of the file loads (the padding scan ends)");
+    CHECK(b != NULL, "bake");
+    if (b) d = save_bytes(b, 8, &size);
+    CHECK(d != NULL, "save");
+    if (d) {
+        /* BC1 without outliers: OUTLIERS has size 0 and sits at the end of the file. Eight zero
+         * bytes after it put it in the middle (the reproducer of docs/robustness.md). */
+        e = find_entry(d, 10 /* OUTLIERS */);
+        CHECK(e && rd64(d + e + 16) == 0 && rd64(d + e + 8) == size, "OUTLIERS: entry %lu, size %llu at %llu of %lu",
+              (unsigned long)e, e ? (unsigned long long)rd64(d + e + 16) : 0ull,
+              e ? (unsigned long long)rd64(d + e + 8) : 0ull, (unsigned long)size);
+        wr64(d + 24, (uint64_t)size + 8u);
+        fix_header_crc(d);
+        CHECK_RESULT(rad_bake_load_memory(d, size + 8, NULL, &l), RAD_OK);
+        rad_bake_destroy(l);
+        l = NULL;
+        /* a non-zero byte there is refused: the bytes around the empty section are checked */
+        d[size + 3] = 1;
+        CHECK_RESULT(rad_bake_load_memory(d, size + 8, NULL, &l), RAD_ERROR_FORMAT);
+        free(d);
+    }
+    rad_bake_destroy(b);
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
+static void test_finding_zero_row_scale(void)
+{
+    /* the reproducer of docs/robustness.md: grey floor under an emissive red ceiling; the
+     * floor's rows are 0 in G and B, BC1 texels that are 0 in some channels only decode to
+     * small non-zero values there, so those row scales are 0 */
+    static const float floor_albedo[3] = {0.7f, 0.7f, 0.7f}, ceiling_albedo[3] = {0.2f, 0.0f, 0.0f};
+    rad_scene *s = floor_ceiling(floor_albedo, ceiling_albedo);
+    rad_bake *b = s ? bake_bc1(s, 2, RAD_REORDER_CURVE, RAD_OUTLIERS_DEFAULT, 0) : NULL, *l = NULL;
+    unsigned char *d = NULL;
+    size_t size = 0;
+    TEST_BEGIN("radb: finding 2, a BC1 bake with zero row scales saves a file its reader loads");
+    CHECK(b != NULL, "bake");
+    if (b) {
+        rad_matrix m, ml;
+        size_t i, zeros = 0;
+        CHECK_RESULT(rad_bake_get_matrix(b, RAD_MATRIX_BC1, &m), RAD_OK);
+        for (i = 0; m.row_scale && i < 3 * (size_t)m.n; ++i) zeros += m.row_scale[i] == 0.0f;
+        CHECK(zeros > 0, "no row scale is 0: the case is not exercised");
+        d = save_bytes(b, 0, &size);
+        CHECK(d != NULL, "save");
+        if (d) {
+            CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_OK);
+            if (l && rad_bake_get_matrix(l, RAD_MATRIX_BC1, &ml) == RAD_OK)
+                CHECK(ml.n == m.n && memcmp(ml.row_scale, m.row_scale, 3 * (size_t)m.n * sizeof(float)) == 0,
+                      "row scales changed in the round trip");
+            rad_bake_destroy(l);
+        }
+        free(d);
+    }
+    rad_bake_destroy(b);
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
+int main(void)
+{
+    crc_init();
+    test_file_version();
+    test_old_files();
+    test_finding_zero_size_section();
+    test_finding_zero_row_scale();
+    return TEST_EXIT();
+}
