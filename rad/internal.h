@@ -64,7 +64,7 @@ struct rad_scene {
     rad__bvh *bvh;
 };
 
-/* ------------------------------------------------------------ patches (rad/voxel.c) */
+/* ---------------------------------------- patches (rad/voxel.c, cull.c, samples.c, gather.c) */
 /* The simplified scene: one patch per (voxel, axis direction) holding surface.
  * Axis classes: 0 = +x, 1 = -x, 2 = +y, 3 = -y, 4 = +z, 5 = -z; a triangle piece goes to
  * the class of its normal's dominant component. */
@@ -111,7 +111,7 @@ typedef struct rad__voxelize_desc {
     uint32_t samples_per_patch;/* target sample points per patch (>= 1) */
     rad_progress_fn progress;  /* optional, stage "voxelize" */
     void *progress_user;
-    int cull;                  /* 1: no patches for hidden surface (voxel.c, "culling") */
+    int cull;                  /* 1: no patches for hidden surface (rad/cull.c) */
 } rad__voxelize_desc;
 
 rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
@@ -120,7 +120,7 @@ void rad__patches_free(const rad_hooks *hooks, rad__patches *p);
 /* Patch id for (cell coords, axis) or UINT32_MAX. */
 uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32_t z,
                            uint32_t axis);
-/* Transfer back (rad_bake_gather's engine). */
+/* Transfer back (rad_bake_gather's engine, rad/gather.c). */
 void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
                          const float *normals, const float *patch_values, float *out);
 /* Rebuilds lookup and occupancy from cell/axis arrays (used after loading a file). */
@@ -199,7 +199,7 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
 rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
                               uint32_t bounces, const float *x, double *y);
 
-/* ------------------------------------------------------------ compressed S (rad/compress.c, logscale.c, sparse.c) */
+/* ---------------------------------------- compressed S (rad/compress.c, logscale.c, sparse.c) */
 typedef struct rad__compressed {
     uint32_t format;          /* RAD_FORMAT_BC1 */
     uint32_t n4;
