@@ -245,6 +245,10 @@ $(BUILD)/tests/test_%.sh: test_%.sh
 # The headers each object read (from -MMD): touching rad/bc1.h rebuilds what includes it.
 -include $(shell find $(BUILD)/obj $(BUILD)/tests -name '*.d' 2>/dev/null)
 
+# ---------------------------------------------------------------- experiments (not in librad.a)
+#   experiments/experiments.mk: build/libradexp.a and its tests in build/tests/
+include experiments/experiments.mk
+
 # ---------------------------------------------------------------- fuzzing (clang libFuzzer)
 #   make fuzz FUZZ_SECONDS=N   (tests/fuzz/fuzz.mk; make fuzz-quick is the CI variant)
 include tests/fuzz/fuzz.mk

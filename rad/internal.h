@@ -64,7 +64,7 @@ struct rad_scene {
     rad__bvh *bvh;
 };
 
-/* ------------------------------------------------------------ patches (rad/voxel.c) */
+/* ---------------------------------------- patches (rad/voxel.c, cull.c, samples.c, gather.c) */
 /* The simplified scene: one patch per (voxel, axis direction) holding surface.
  * Axis classes: 0 = +x, 1 = -x, 2 = +y, 3 = -y, 4 = +z, 5 = -z; a triangle piece goes to
  * the class of its normal's dominant component. */
@@ -111,7 +111,7 @@ typedef struct rad__voxelize_desc {
     uint32_t samples_per_patch;/* target sample points per patch (>= 1) */
     rad_progress_fn progress;  /* optional, stage "voxelize" */
     void *progress_user;
-    int cull;                  /* 1: no patches for hidden surface (voxel.c, "culling") */
+    int cull;                  /* 1: no patches for hidden surface (rad/cull.c) */
 } rad__voxelize_desc;
 
 rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
@@ -120,7 +120,7 @@ void rad__patches_free(const rad_hooks *hooks, rad__patches *p);
 /* Patch id for (cell coords, axis) or UINT32_MAX. */
 uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32_t z,
                            uint32_t axis);
-/* Transfer back (rad_bake_gather's engine). */
+/* Transfer back (rad_bake_gather's engine, rad/gather.c). */
 void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
                          const float *normals, const float *patch_values, float *out);
 /* Rebuilds lookup and occupancy from cell/axis arrays (used after loading a file). */
@@ -199,7 +199,7 @@ rad_result rad__transfer_matrix(const rad_hooks *hooks, uint32_t n, const float 
 rad_result rad__naive_bounces(const rad_hooks *hooks, uint32_t n, const float *F, const float *rho,
                               uint32_t bounces, const float *x, double *y);
 
-/* ------------------------------------------------------------ compressed S (rad/compress.c) */
+/* ---------------------------------------- compressed S (rad/compress.c, logscale.c, sparse.c) */
 typedef struct rad__compressed {
     uint32_t format;          /* RAD_FORMAT_BC1 */
     uint32_t n4;
@@ -250,7 +250,18 @@ rad_result rad__bc1_multiply_reference_ex(const rad_matrix *m, int decoder, cons
 rad_result rad__compressed_decode(const rad_hooks *hooks, uint32_t n, const rad__compressed *c,
                                   const float ref[3], float shift, float *planes[3]);
 
-/* Block-sparse BC1 (rad/compress.c). Tile edges allowed: multiples of 4 in [4, 65536]. */
+/* The largest channel of entry e of three planes. */
+float rad__entry_max(const float *const S[3], size_t e);
+
+/* Log scaling (rad/logscale.c): the 8-bit levels of the three n x n planes S (original
+ * order) into q (3 per entry, interleaved), entries above t (outliers) as 0; in parallel. */
+void rad__log_quantise(const rad_hooks *hooks, uint32_t n, const float *const S[3], float t, const float ref[3],
+                       float shift, uint32_t z, uint8_t *q);
+/* Sets every tile x tile tile of the n4 x n4 level image (3 per texel) whose texels are all <= z
+ * to level 0 (exact zero in every decoder): entries below the log range. */
+void rad__zero_floor_tiles(uint8_t *tex, uint32_t n4, uint32_t tile, uint32_t z);
+
+/* Block-sparse BC1 (rad/sparse.c). Tile edges allowed: multiples of 4 in [4, 65536]. */
 #define RAD__TILE_MAX 65536u
 #define RAD__TILE_DEFAULT 64u
 /* Tiles per side T = ceil(n4 / tile_size) (tile_size a valid edge). */
@@ -271,6 +282,11 @@ const uint8_t *rad__bc1_row_run(const rad_matrix *m, size_t by, size_t s, size_t
  * (each selector picks an entry that is 0 in all of them: an endpoint equal to 0, the 3-colour
  * midpoint of two zero endpoints, or 3-colour black). */
 int rad__bc1_block_is_zero(const uint8_t block[8]);
+/* A BC1 view of the compressed storage (blocks and tiles only: what the block walkers need). */
+void rad__compressed_view(const rad__compressed *c, uint32_t n, rad_matrix *m);
+/* Keeps only the tiles of c's dense blocks with a texel that decodes to non-zero, when that
+ * stores fewer bytes (blocks + index) than the dense blocks; else leaves c dense. */
+rad_result rad__tiles_sparsify(const rad_hooks *hooks, rad__compressed *c, uint32_t tile);
 /* Bytes of the stored compressed S: blocks, tile index, outliers, permutation, row scales. */
 uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c);
 

@@ -11,7 +11,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#define BENCH_CACHE_VERSION 1u
+#define BENCH_CACHE_VERSION 2u
 #define BENCH_PATH 1024
 #define BENCH_MAX_LIST 16
 #define BENCH_MAX_SETTINGS 16

@@ -116,7 +116,7 @@ void bench_setting_desc(const bench_setting *s, rad_compress_desc *cd)
     cd->outlier_mode = s->outlier_mode;
     cd->outlier_value = s->outlier_value;
     cd->reorder = s->reorder;
-    cd->quality = s->quality;
+    cd->quality = RAD_QUALITY_FAST + s->quality; /* s->quality is the encoder level */
     cd->dense = 1; /* the bench's BC1 cache files and views hold the dense block layout */
 }
 

@@ -20,8 +20,6 @@ int rad_cli_bake_opts_parse(const char *cmd, int argc, char **argv, rad_cli_bake
     memset(o, 0, sizeof *o);
     o->keep_f = 1;
     o->visibility = rad_cli_default_visibility();
-    o->comp.reorder = RAD_REORDER_DEFAULT;
-    o->comp.quality = 1;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i];
         const char *v = i + 1 < argc ? argv[i + 1] : NULL;
@@ -74,6 +72,7 @@ int rad_cli_bake_opts_parse(const char *cmd, int argc, char **argv, rad_cli_bake
             i++;
         } else if (strcmp(a, "--quality") == 0) {
             if (!rad_cli_parse_u32(v, 0, 2, &o->comp.quality)) return rad_cli_usage(cmd, "--quality needs 0, 1 or 2");
+            o->comp.quality += RAD_QUALITY_FAST; /* --quality is the encoder level */
             i++;
         } else if (strcmp(a, "--dense") == 0) {
             o->comp.dense = 1;

@@ -45,6 +45,7 @@ double rad_cli_now(void); /* monotonic seconds */
 void rad_cli_bounces_json(char buf[32], uint32_t bounces);
 const char *rad_cli_bounces_text(uint32_t bounces); /* a static buffer: single-threaded CLI */
 const char *rad_cli_reorder_name(uint32_t reorder); /* RAD_REORDER_* */
+uint32_t rad_cli_quality_level(uint32_t quality);   /* RAD_QUALITY_* -> encoder level 0..2 */
 
 /* ------------------------------------------------------------ progress bar and stage timing (stages.c) */
 typedef struct rad_cli_stages {

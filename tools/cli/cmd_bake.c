@@ -139,7 +139,7 @@ int rad_cli_bake(int argc, char **argv)
                    info.spectral_radius, info.format == RAD_FORMAT_BC1 ? "bc1" : "float",
                    (unsigned long long)info.bytes_matrix,
                    (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
-                   (unsigned long long)info.outlier_count, info.shift, rad_cli_reorder_name(info.reorder), info.quality,
+                   (unsigned long long)info.outlier_count, info.shift, rad_cli_reorder_name(info.reorder), rad_cli_quality_level(info.quality),
                    info.log_rmse, info.s_rel_rmse, no_cull ? "false" : "true", info.culled_patches,
                    info.culled_partial, info.culled_area, area_frac,
                    info.closure_mean > 0.0 ? "true" : "false", info.closure_mean, info.row_sum_traced,

@@ -41,7 +41,7 @@ int rad_cli_info(int argc, char **argv)
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
                in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
-               in.shift, rad_cli_reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse,
+               in.shift, rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse,
                in.tile_size, in.tiles_stored, in.tiles_total);
     else {
         double nn = (double)in.patch_count * in.patch_count;
@@ -55,7 +55,7 @@ int rad_cli_info(int argc, char **argv)
             printf("  bc1: shift %.3g, %llu outliers (%.3f%% of entries), reorder %s, quality %u, "
                    "log RMSE %.3f levels, S rel RMSE %.3e\n",
                    in.shift, (unsigned long long)in.outlier_count, 100.0 * in.outlier_count / nn,
-                   rad_cli_reorder_name(in.reorder), in.quality, in.log_rmse, in.s_rel_rmse);
+                   rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse);
         if (in.tiles_total)
             printf("  block-sparse: %u of %u tiles of %u texels stored (%.1f%%)\n", in.tiles_stored,
                    in.tiles_total, in.tile_size, 100.0 * in.tiles_stored / in.tiles_total);

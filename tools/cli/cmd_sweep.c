@@ -152,7 +152,7 @@ int rad_cli_sweep(int argc, char **argv)
                     else if (strcmp(reorders[c2], "sketch") == 0) cd.reorder = RAD_REORDER_SKETCH;
                     else { rc = rad_cli_usage("sweep", "bad reorder '%s'", reorders[c2]); goto done; }
                     if (!rad_cli_parse_u32(qualities[d2], 0, 2, &qv)) { rc = rad_cli_usage("sweep", "bad quality '%s'", qualities[d2]); goto done; }
-                    cd.quality = qv;
+                    cd.quality = RAD_QUALITY_FAST + qv;
                     t = rad_cli_now();
                     r = rad_bake_compress(bake, &cd, &cb);
                     tcomp = rad_cli_now() - t;

@@ -77,9 +77,17 @@ const char *rad_cli_bounces_text(uint32_t b)
     return buf;
 }
 
+/* rad_bake_info.quality (RAD_QUALITY_*, 0 for float bakes) as the encoder level 0..2 the CLI
+ * prints and takes. */
+uint32_t rad_cli_quality_level(uint32_t quality)
+{
+    return quality ? quality - RAD_QUALITY_FAST : 0u;
+}
+
 const char *rad_cli_reorder_name(uint32_t r)
 {
     switch (r) {
+    case 0: /* a float bake: nothing reordered */
     case RAD_REORDER_NONE: return "none";
     case RAD_REORDER_CURVE: return "curve";
     case RAD_REORDER_CHAIN: return "chain";
