@@ -87,6 +87,9 @@ expect_exit "cli: unavailable backend is an error (1)" 1 env VK_ICD_FILENAMES=/n
 one_line_error "cli: unavailable backend gives a one-line message"
 expect_exit "cli: info --json" 0 "$RAD" info "$tmp/c.radb" --json
 check "cli: info --json valid" python3 -c "import json; d=json.load(open('$tmp/out')); assert d['patches']>0"
+check "cli: info --json file and library versions" python3 -c "import json; d=json.load(open('$tmp/out')); assert d['file_version']==1 and d['library_version'].count('.')==2"
+expect_exit "cli: info prints the .radb format version" 0 "$RAD" info "$tmp/c.radb"
+check "cli: info text names the format version" grep -q 'radb format version 1' "$tmp/out"
 
 # The compressed format: bake, info, relight, export; CSV rows stay in patch order.
 expect_exit "cli: bake --format bc1" 0 "$RAD" bake cornell --patches 300 --format bc1 -o "$tmp/b.radb" --json --quiet

@@ -35,20 +35,22 @@ int rad_cli_info(int argc, char **argv)
                "\"spectral_radius\":%.9g,\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,"
                "\"bytes_per_element_float_f\":4,\"bytes_per_element_float_s\":12,\"outliers\":%llu,\"shift\":%.6g,"
                "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
-               "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u}\n",
+               "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u,\"file_version\":%u,\"library_version\":\"%s\"}\n",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
                in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
                in.shift, rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse,
-               in.tile_size, in.tiles_stored, in.tiles_total);
+               in.tile_size, in.tiles_stored, in.tiles_total, in.file_version, rad_version());
     else {
         double nn = (double)in.patch_count * in.patch_count;
         printf("%s: %u patches, voxel %.6g, grid %ux%ux%u, bounces %s, %lu triangles, max row sum %.6f, "
                "spectral radius %.6f\n",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2], rad_cli_bounces_text(in.bounces),
                (unsigned long)si.triangle_count, in.max_row_sum, in.spectral_radius);
+        printf("  .radb format version %u (this library, %s, reads up to %u)\n", in.file_version, rad_version(),
+               (unsigned)RAD_FILE_VERSION);
         printf("  S stored as %s: %.3f MB = %.3f bytes/element (float F: 4, float RGB S: 12)\n",
                in.format == RAD_FORMAT_BC1 ? "bc1" : "float RGB", in.bytes_matrix / 1e6, in.bytes_matrix / nn);
         if (in.format == RAD_FORMAT_BC1)
