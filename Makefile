@@ -106,10 +106,13 @@ $(shell mkdir -p $(BUILD) && { test "`cat $(CONFIG_STAMP) 2>/dev/null`" = "$(CON
 endif
 CLI := $(BUILD)/rad
 
-.PHONY: all build-all deps demo test test-run bench clean config valgrind install shared
+.PHONY: all build-all deps demo test test-run bench clean config valgrind install shared print-backends
 all: build-all
 
 build-all: config $(LIB) $(CLI) $(TEST_BIN)
+
+print-backends:
+	@echo $(BACKENDS)
 
 config:
 	@echo "rad build: CC=$(CC) SAN=$(SAN) BACKENDS=\"$(strip $(BACKENDS))\" HAVE_EMBREE=$(HAVE_EMBREE) HAVE_BLAS=$(HAVE_BLAS) HAVE_STB=$(HAVE_STB)"
@@ -130,7 +133,7 @@ test: deps
 
 test-run:
 	@LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
-	    RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) bash scripts/run-tests.sh $(BUILD)/tests
+	    RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) RAD_BACKENDS="$(BACKENDS)" bash scripts/run-tests.sh $(BUILD)/tests
 
 # One run of the demo (small) under valgrind memcheck: any error or leaked block fails it.
 valgrind: deps

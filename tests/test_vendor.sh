@@ -68,6 +68,27 @@ for cc in $CC clang; do
     fi
 done
 
+# 3b. the unity build with every GPU backend this build has (compile only: their drivers are
+#     other tests' business); the generated shader/kernel headers come from $BUILD/gen
+gpu_defs=""; gpu_src=""
+for b in gl vk cl; do
+    case " ${RAD_BACKENDS:-$(make --no-print-directory -s -f Makefile print-backends 2>/dev/null)} " in
+        *" $b "*) B=$(echo $b | tr a-z A-Z); gpu_defs="$gpu_defs -DRAD_WITH_$B=1"; gpu_src="$gpu_src backends/$b/*.c";;
+    esac
+done
+if [ -z "$gpu_defs" ]; then
+    skip "unity build with the GPU backends" "no GPU backend in this build"
+else
+    ua="$tmp/unity_all.c"
+    for f in rad/*.c backends/*.c backends/cpu/*.c $gpu_src; do echo "#include \"$PWD/$f\""; done >"$ua"
+    for cc in $CC clang; do
+        command -v $cc >/dev/null 2>&1 || continue
+        for o in -O0 -O2; do
+            run "unity build with$gpu_defs ($cc $o)" $cc -std=c99 $o $WARN $gpu_defs -Irad -Ibackends -I"$BUILD/gen" -c "$ua" -o "$tmp/unity_all.o"
+        done
+    done
+fi
+
 # 4. make install + pkg-config
 if ! command -v pkg-config >/dev/null 2>&1; then
     skip "install" "pkg-config not installed"
