@@ -59,6 +59,8 @@ DEFS :=
 ifeq ($(HAVE_BLAS),1)
 DEFS += -DRAD_HAVE_BLAS=1
 CORE_CFLAGS += $(BLAS_CFLAGS)
+# rad bench and rad demo call cblas_sgemv/sgemm as a peer baseline (tools/bench/blas.c).
+TOOL_CFLAGS += $(BLAS_CFLAGS)
 LDLIBS += $(BLAS_LIBS)
 endif
 ifeq ($(HAVE_EMBREE),1)
@@ -160,21 +162,18 @@ shared: $(SHLIB)
 $(SHLIB): $(CORE_OBJ) $(BACKEND_OBJ) $(EXT_OBJ)
 	$(CC) -shared -Wl,-soname,librad.so.$(RAD_SOMAJOR) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
-$(BUILD)/rad.pc: $(CONFIG_STAMP) rad/rad.h
-	@mkdir -p $(dir $@)
-	@printf '%s\n' 'prefix=$(PREFIX)' 'libdir=$(LIBDIR)' 'includedir=$(INCLUDEDIR)' '' \
-	    'Name: rad' 'Description: real-time radiosity with a precomputed, compressed transfer matrix' \
-	    'Version: $(RAD_VERSION)' 'Cflags: -I$${includedir}' 'Libs: -L$${libdir} -lrad' \
-	    'Libs.private: $(strip $(LDLIBS))' > $@
-
-install: $(LIB) $(SHLIB) $(CLI) $(BUILD)/rad.pc
+# rad.pc is written at install time: it holds PREFIX, which may differ from one install to the next.
+install: $(LIB) $(SHLIB) $(CLI)
 	install -d $(DESTDIR)$(INCLUDEDIR) $(DESTDIR)$(LIBDIR)/pkgconfig $(DESTDIR)$(PREFIX)/bin
 	install -m 644 $(INSTALL_HEADERS) $(DESTDIR)$(INCLUDEDIR)/
 	install -m 644 $(LIB) $(DESTDIR)$(LIBDIR)/
 	install -m 755 $(SHLIB) $(DESTDIR)$(LIBDIR)/
 	ln -sf librad.so.$(RAD_VERSION) $(DESTDIR)$(LIBDIR)/librad.so.$(RAD_SOMAJOR)
 	ln -sf librad.so.$(RAD_SOMAJOR) $(DESTDIR)$(LIBDIR)/librad.so
-	install -m 644 $(BUILD)/rad.pc $(DESTDIR)$(LIBDIR)/pkgconfig/
+	@printf '%s\n' 'prefix=$(PREFIX)' 'libdir=$(LIBDIR)' 'includedir=$(INCLUDEDIR)' '' \
+	    'Name: rad' 'Description: real-time radiosity with a precomputed, compressed transfer matrix' \
+	    'Version: $(RAD_VERSION)' 'Cflags: -I$${includedir}' 'Libs: -L$${libdir} -lrad' \
+	    'Libs.private: $(strip $(LDLIBS))' > $(DESTDIR)$(LIBDIR)/pkgconfig/rad.pc
 	install -m 755 $(CLI) $(DESTDIR)$(PREFIX)/bin/
 
 # ---------------------------------------------------------------- rules
