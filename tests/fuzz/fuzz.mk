@@ -7,8 +7,7 @@
 #   make fuzz-seeds                       regenerate the seeds in tests/fuzz/corpus/
 #   make -f tests/fuzz/fuzz.mk fuzz-quick (the same without the include)
 #   FUZZ_ARGS=...                         extra libFuzzer flags (-jobs=4, -dict=FILE, ...)
-#   FUZZ_HARNESS_DEFS=-DFUZZ_RADB_AVOID_KNOWN  step around the known .radb failures
-#                                         (docs/robustness.md) to look for new ones
+#   FUZZ_HARNESS_DEFS=-D...               extra defines for the harnesses only
 #
 # Everything is built with clang -fsanitize=fuzzer,address,undefined into build/fuzz/ (own
 # objects of the library: never build/librad.a). Each harness runs on a copy of its seed
@@ -36,7 +35,7 @@ endif
 FUZZ_DIR ?= build/fuzz
 # Extra libFuzzer flags for every run (e.g. FUZZ_ARGS=-jobs=2, -dict=...).
 FUZZ_ARGS ?=
-# Extra defines for the harnesses only (e.g. FUZZ_HARNESS_DEFS=-DFUZZ_RADB_AVOID_KNOWN).
+# Extra defines for the harnesses only.
 FUZZ_HARNESS_DEFS ?=
 
 FUZZ_SAN := -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer

@@ -260,9 +260,7 @@ static void exercise(const rad_bake *b, int depth)
     }
 
     /* Re-compression of a small float bake: whatever it returns, a bake it makes must save
-     * and load again (the writer may never produce a file the reader refuses).
-     * -DFUZZ_RADB_AVOID_KNOWN leaves this step out (see known_hang). */
-#ifndef FUZZ_RADB_AVOID_KNOWN
+     * and load again (the writer may never produce a file the reader refuses). */
     if (depth == 0 && info.bytes_s && n <= 32) {
         rad_compress_desc cd;
         rad_bake *c = NULL;
@@ -287,9 +285,6 @@ static void exercise(const rad_bake *b, int depth)
         }
         rad_bake_destroy(c);
     }
-#else
-    (void)depth;
-#endif
 
     free(patches);
     free(pos);
@@ -297,31 +292,6 @@ static void exercise(const rad_bake *b, int depth)
     free(direct);
     free(out);
     free(y);
-}
-
-/* With -DFUZZ_RADB_AVOID_KNOWN the harness steps around the failures it has already found
- * (docs/robustness.md), so that a long run can look for new ones:
- *  - a zero-size section anywhere but at the end of the file made the padding scan of
- *    rad_bake_load_memory loop forever (such inputs are not loaded);
- *  - rad_bake_compress could write a row scale of 0, which the reader refuses (the
- *    re-compression step is left out).
- * The default build checks everything. */
-static int known_hang(const uint8_t *d, size_t size)
-{
-#ifdef FUZZ_RADB_AVOID_KNOWN
-    uint32_t count, i;
-    if (size < 64) return 0;
-    count = rd32(d + 16);
-    if (count == 0 || count > 64 || 64u + (size_t)count * 32u > size) return 0;
-    for (i = 0; i < count; ++i) {
-        const uint8_t *e = d + 64 + (size_t)i * 32;
-        if (rd64(e + 16) == 0 && rd64(e + 8) != rd64(d + 24)) return 1;
-    }
-#else
-    (void)d;
-    (void)size;
-#endif
-    return 0;
 }
 
 static void check_load(const uint8_t *data, size_t size)
@@ -333,7 +303,6 @@ static void check_load(const uint8_t *data, size_t size)
     uint8_t *s1, *s2;
     size_t z1, z2;
 
-    if (known_hang(data, size)) return;
     memset(&hooks, 0, sizeof hooks); /* default allocator */
     r = rad_bake_load_memory(data, size, &hooks, &b);
     if (r != RAD_OK) {
