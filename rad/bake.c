@@ -94,6 +94,12 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     if (d->visibility == RAD_VISIBILITY_CUSTOM && !d->custom_visibility.occluded)
         return RAD_ERROR_INVALID_ARGUMENT;
     if (d->samples_per_patch > 4096 || d->target_patches > 0x7fffffffu) return RAD_ERROR_INVALID_ARGUMENT;
+    /* The saved view: the file stores it and its reader refuses a non-finite one. */
+    for (c = 0; c < 3; ++c)
+        if (!rad__isfinite(d->camera.eye[c]) || !rad__isfinite(d->camera.target[c]) || !rad__isfinite(d->camera.up[c]))
+            return RAD_ERROR_NONFINITE;
+    if (!rad__isfinite(d->camera.fov_deg)) return RAD_ERROR_NONFINITE;
+    if (d->camera.fov_deg >= 180.0f) return RAD_ERROR_INVALID_ARGUMENT;
 
     b = (rad_bake *)rad__calloc(&d->hooks, 1, sizeof *b);
     if (!b) return RAD_ERROR_OUT_OF_MEMORY;
@@ -218,8 +224,10 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     }
     b->info.samples_total = b->patches.sample_count;
     b->info.bytes_f = b->F ? (uint64_t)nn * sizeof(float) : 0u;
-    for (c = 0; c < 7; ++c) b->info.camera[c] = d->camera[c];
-    b->info.has_camera = d->camera[6] > 0.0f;
+    b->info.camera = d->camera;
+    if (d->camera.up[0] == 0.0f && d->camera.up[1] == 0.0f && d->camera.up[2] == 0.0f)
+        b->info.camera.up[1] = 1.0f;
+    b->info.has_camera = d->camera.fov_deg > 0.0f;
     b->info.file_version = RAD_FILE_VERSION; /* what a save writes */
     *out = b;
     return RAD_OK;

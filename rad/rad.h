@@ -227,6 +227,16 @@ typedef struct rad_outlier {
     float rgb[3];
 } rad_outlier;
 
+/* ------------------------------------------------------------ camera */
+/* A pinhole camera: the optional view saved with a bake (rad_bake_desc.camera), the renders of
+ * the tools (tools/lib/render.h) and the GL frame API (backends/gl/rad_gl.h). */
+typedef struct rad_camera {
+    float eye[3], target[3];
+    float up[3];   /* need not be unit, nor orthogonal to target - eye; not parallel to it.
+                      All zero in a bake desc means +y */
+    float fov_deg; /* vertical field of view in degrees, in (0, 180); 0 in a bake desc: none */
+} rad_camera;
+
 /* ------------------------------------------------------------ bake */
 #define RAD_BOUNCES_INFINITE 0xFFFFFFFFu
 
@@ -246,7 +256,7 @@ typedef struct rad_bake_desc {
                                   measured hemisphere closure, reciprocity kept; see
                                   rad_bake_info.closure_mean; needs visibility, not NONE) */
     uint64_t max_memory;       /* refuse when the estimate exceeds this many bytes; 0 = no limit */
-    float camera[7];           /* optional metadata saved with the bake: eye xyz, target xyz, fov deg */
+    rad_camera camera;         /* optional view saved with the bake (fov_deg 0: none; up 0: +y) */
     rad_compress_desc compress;/* storage of S (default float RGB) */
     rad_progress_fn progress;
     void *progress_user;
@@ -267,7 +277,7 @@ typedef struct rad_bake_info {
     double max_row_sum;          /* max_i sum_j F_ij */
     double spectral_radius;      /* estimate of rho(F diag(rho)), max over channels */
     uint64_t rays_traced;        /* visibility segments tested during the bake */
-    float camera[7];
+    rad_camera camera;           /* the bake's view (up +y when the desc gave none) */
     int has_camera;
     /* compression */
     uint32_t format;             /* RAD_FORMAT_* of S */
@@ -424,15 +434,6 @@ rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *de
  * patch_values: 3*n, out: 3*count. Works per vertex or per shading point. */
 rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out);
-
-/* ------------------------------------------------------------ camera */
-/* A pinhole camera, for the renders of the tools (tools/render.h) and of the GL frame API
- * (backends/gl/rad_gl.h). */
-typedef struct rad_camera {
-    float eye[3], target[3];
-    float up[3];   /* need not be unit, nor orthogonal to target - eye; not parallel to it */
-    float fov_deg; /* vertical field of view in degrees, in (0, 180) */
-} rad_camera;
 
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to

@@ -248,11 +248,19 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         e |= rad__put_u64(s, in->rays_traced);
         e |= rad__put_f32(s, (float)in->max_row_sum);
         e |= rad__put_f32(s, (float)in->spectral_radius);
-        for (k = 0; k < 7; ++k) e |= rad__put_f32(s, in->camera[k]);
+        for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->camera.eye[k]);
+        for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->camera.target[k]);
+        e |= rad__put_f32(s, in->camera.fov_deg);
         e |= rad__put_u32(s, (uint32_t)in->has_camera);
         e |= rad__put_u32(s, b->F ? 1u : 0u);
         e |= rad__put_u32(s, b->S[0] ? 1u : 0u);
-        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 24)); /* 24 words written above */
+        /* Words 24..26: the camera's up, written as zeros when it is +y (what files from before
+         * it was stored mean by their zeros, so old and new files read the same). */
+        if (in->camera.up[0] == 0.0f && in->camera.up[1] == 1.0f && in->camera.up[2] == 0.0f)
+            e |= rad__put_zeros(s, 12);
+        else
+            for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->camera.up[k]);
+        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 27)); /* 27 words written above */
         return e;
     }
     case RAD__SEC_COMP: {
@@ -696,10 +704,15 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     rad__get_u32(&c, &rays_hi);
     rad__get_f32(&c, &mrs);
     rad__get_f32(&c, &sr);
-    for (k = 0; k < 7; ++k) rad__get_f32(&c, &in->camera[k]);
+    for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->camera.eye[k]);
+    for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->camera.target[k]);
+    rad__get_f32(&c, &in->camera.fov_deg);
     rad__get_u32(&c, &has_cam);
     rad__get_u32(&c, &has_f);
     rad__get_u32(&c, &has_s);
+    for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->camera.up[k]);
+    if (in->camera.up[0] == 0.0f && in->camera.up[1] == 0.0f && in->camera.up[2] == 0.0f)
+        in->camera.up[1] = 1.0f; /* +y: zeros in every file written before up was stored */
     if (!rad__take(&c, c.left, &q)) return RAD_ERROR_FORMAT;
     in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
     in->max_row_sum = mrs;
@@ -709,7 +722,8 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     /* n <= 2^30 keeps every n*n*12 product below 2^64; no real bake comes near it. */
     if (n > 0x40000000u) return RAD_ERROR_LIMIT;
     if (!(p->h > 0.0f) || !rad__isfinite(p->h) || !rad__all_finite(p->origin, 3) ||
-        !rad__all_finite(in->camera, 7))
+        !rad__all_finite(in->camera.eye, 3) || !rad__all_finite(in->camera.target, 3) ||
+        !rad__all_finite(in->camera.up, 3) || !rad__isfinite(in->camera.fov_deg))
         return RAD_ERROR_FORMAT;
     if (p->dims[0] == 0 || p->dims[1] == 0 || p->dims[2] == 0 ||
         (uint64_t)p->dims[0] * p->dims[1] * p->dims[2] > 0x7fffffffu / 6u)

@@ -317,11 +317,92 @@ static void test_finding_zero_row_scale(void)
     TEST_END();
 }
 
+/* The bake's view is a rad_camera. Its up vector lives in INFO words 24..26, zero for +y, so
+ * files written before it was stored (zeros there) read as +y and re-save byte for byte. */
+static void test_camera(void)
+{
+    static const float grey[3] = {0.5f, 0.5f, 0.5f};
+    rad_scene *s = floor_ceiling(grey, grey);
+    rad_bake_desc d;
+    rad_bake *b = NULL, *l = NULL;
+    rad_bake_info info;
+    unsigned char *buf = NULL, *old = NULL, *again = NULL;
+    size_t size = 0, osize = 0, asize = 0, e;
+    TEST_BEGIN("radb: the bake's camera (rad_camera) saves and loads, up included; old files read +y");
+    CHECK(s != NULL, "scene");
+    memset(&d, 0, sizeof d);
+    d.scene = s;
+    d.voxel_size = 0.5f;
+    d.camera.eye[0] = 0.5f; d.camera.eye[1] = 0.5f; d.camera.eye[2] = 3.0f;
+    d.camera.target[0] = 0.5f; d.camera.target[1] = 0.5f;
+    d.camera.up[0] = 0.25f; d.camera.up[1] = 1.0f; /* tilted: must survive the file */
+    d.camera.fov_deg = 40.0f;
+    CHECK_RESULT(rad_bake_create(&d, &b), RAD_OK);
+    if (b) {
+        buf = save_bytes(b, 0, &size);
+        CHECK(buf && rad_bake_load_memory(buf, size, NULL, &l) == RAD_OK, "load");
+        if (l) {
+            rad_bake_get_info(l, &info);
+            CHECK(info.has_camera && info.camera.up[0] == 0.25f && info.camera.up[1] == 1.0f &&
+                      info.camera.up[2] == 0.0f && info.camera.eye[2] == 3.0f && info.camera.fov_deg == 40.0f,
+                  "loaded camera: up %g %g %g, eye z %g, fov %g", info.camera.up[0], info.camera.up[1],
+                  info.camera.up[2], info.camera.eye[2], info.camera.fov_deg);
+            rad_bake_destroy(l);
+            l = NULL;
+        }
+        rad_bake_destroy(b);
+        b = NULL;
+    }
+    /* a zero up in the desc means +y, and is stored as zeros (the layout of older files) */
+    d.camera.up[0] = d.camera.up[1] = 0.0f;
+    CHECK_RESULT(rad_bake_create(&d, &b), RAD_OK);
+    if (b) {
+        rad_bake_get_info(b, &info);
+        CHECK(info.camera.up[0] == 0.0f && info.camera.up[1] == 1.0f && info.camera.up[2] == 0.0f, "default up");
+        free(buf);
+        buf = save_bytes(b, 0, &size);
+        e = buf ? find_entry(buf, 1) : 0;
+        CHECK(e != 0, "INFO entry");
+        if (e) {
+            const unsigned char *w = buf + rd64(buf + e + 8) + 4 * 24;
+            CHECK(rd32(w) == 0 && rd32(w + 4) == 0 && rd32(w + 8) == 0, "up +y stored as zeros");
+        }
+        rad_bake_destroy(b);
+        b = NULL;
+    }
+    /* an old file with a camera (a seed written before up was stored) */
+    old = read_file("tests/fuzz/corpus/radb/float-k2-ff-camera.radb", &osize);
+    CHECK(old != NULL, "seed not found (run from the repository root)");
+    if (old && rad_bake_load_memory(old, osize, NULL, &l) == RAD_OK) {
+        rad_bake_get_info(l, &info);
+        CHECK(info.has_camera && info.camera.up[1] == 1.0f && info.camera.up[0] == 0.0f, "old file: up +y");
+        again = save_bytes(l, 0, &asize);
+        CHECK(again && asize == osize && memcmp(again, old, osize) == 0, "old file re-saves byte for byte");
+        rad_bake_destroy(l);
+    } else {
+        CHECK(0, "old camera seed does not load");
+    }
+    /* bad views are refused at bake time (the reader would refuse the file) */
+    d.camera.up[1] = 1.0f;
+    d.camera.eye[0] = (float)HUGE_VAL;
+    CHECK_RESULT(rad_bake_create(&d, &b), RAD_ERROR_NONFINITE);
+    d.camera.eye[0] = 0.5f;
+    d.camera.fov_deg = 180.0f;
+    CHECK_RESULT(rad_bake_create(&d, &b), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK(b == NULL, "nothing returned");
+    free(buf);
+    free(old);
+    free(again);
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
 int main(void)
 {
     crc_init();
     test_file_version();
     test_old_files();
+    test_camera();
     test_finding_zero_size_section();
     test_finding_zero_row_scale();
     return TEST_EXIT();

@@ -960,7 +960,7 @@ static int make_bake(const rad_scene *scene, int bc1, rad_bake **out)
     bd.target_patches = 60;
     bd.keep_form_factors = 1;
     bd.hooks = g_hooks;
-    bd.camera[6] = 40.0f;
+    bd.camera.fov_deg = 40.0f;
     r = rad_bake_create(&bd, &b);
     if (r) return r;
     if (bc1) {

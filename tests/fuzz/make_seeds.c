@@ -146,8 +146,8 @@ static void radb_seeds(void)
         d.visibility = k->visibility;
         d.keep_form_factors = k->keep_f;
         if (k->camera) {
-            static const float cam[7] = {0.5f, 0.5f, 3.0f, 0.5f, 0.5f, 0.0f, 40.0f};
-            memcpy(d.camera, cam, sizeof cam);
+            static const rad_camera cam = {{0.5f, 0.5f, 3.0f}, {0.5f, 0.5f, 0.0f}, {0.0f, 0.0f, 0.0f}, 40.0f};
+            d.camera = cam;
         }
         d.compress.format = k->format;
         d.compress.reorder = k->reorder;

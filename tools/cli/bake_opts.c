@@ -124,13 +124,7 @@ int rad_cli_bake_run(const rad_cli_bake_opts *o, rad_hooks *hooks, rad_cli_scene
     bd.no_cull = o->no_cull;
     bd.no_balance = o->no_balance;
     bd.max_memory = o->max_memory_mb > 0 ? (uint64_t)(o->max_memory_mb * 1e6) : physical_memory();
-    bd.camera[0] = cs->camera.eye[0];
-    bd.camera[1] = cs->camera.eye[1];
-    bd.camera[2] = cs->camera.eye[2];
-    bd.camera[3] = cs->camera.target[0];
-    bd.camera[4] = cs->camera.target[1];
-    bd.camera[5] = cs->camera.target[2];
-    bd.camera[6] = cs->camera.fov_deg;
+    bd.camera = cs->camera;
     bd.compress = o->comp;
     bd.progress = rad_cli_stages_progress;
     bd.progress_user = sc;

@@ -155,10 +155,7 @@ int rad_cli_reference(int argc, char **argv)
         /* The default camera of rad relight. */
         if (!has_cam) {
             if (info.has_camera) {
-                memcpy(cam.eye, info.camera, sizeof cam.eye);
-                memcpy(cam.target, info.camera + 3, sizeof cam.target);
-                cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
-                cam.fov_deg = info.camera[6];
+                cam = info.camera;
             } else {
                 rad_scene_info si;
                 rad_scene_get_info(scene, &si);

@@ -169,10 +169,7 @@ int rad_cli_relight(int argc, char **argv)
     rad_bake_get_info(bake, &info);
     if (!has_cam) {
         if (info.has_camera) {
-            memcpy(cam.eye, info.camera, sizeof cam.eye);
-            memcpy(cam.target, info.camera + 3, sizeof cam.target);
-            cam.up[0] = 0.0f; cam.up[1] = 1.0f; cam.up[2] = 0.0f;
-            cam.fov_deg = info.camera[6];
+            cam = info.camera;
         } else {
             rad_scene_info si;
             rad_scene_get_info(rad_bake_scene(bake), &si);
