@@ -569,6 +569,18 @@ static int rad__all_nonneg(const float *v, uint64_t count)
     return 1;
 }
 
+/* count 3-vectors of unit length (the writer stores normalised normals; a crafted huge one would
+ * overflow direct light and the gather's weights to Inf). */
+static int rad__all_unit(const float *v, uint64_t count)
+{
+    uint64_t i;
+    for (i = 0; i < count; ++i) {
+        double l = (double)v[3 * i] * v[3 * i] + (double)v[3 * i + 1] * v[3 * i + 1] + (double)v[3 * i + 2] * v[3 * i + 2];
+        if (!(l > 0.99 && l < 1.01)) return 0;
+    }
+    return 1;
+}
+
 static int rad__all_finite(const float *v, uint64_t count)
 {
     uint64_t i;
@@ -821,7 +833,7 @@ static rad_result rad__read_patches(const rad__radb_file *f, rad_bake *b)
     rad__free(hooks, ax);
     if (!rad__all_finite(p->pos, 3u * (uint64_t)n) || !rad__all_finite(p->nrm, 3u * (uint64_t)n) ||
         !rad__all_finite(p->area, n) || !rad__all_finite(p->albedo, 3u * (uint64_t)n) ||
-        !rad__all_finite(p->emission, 3u * (uint64_t)n))
+        !rad__all_finite(p->emission, 3u * (uint64_t)n) || !rad__all_unit(p->nrm, n))
         return RAD_ERROR_FORMAT;
     for (i = 0; i < 3 * n; ++i)
         if (p->albedo[i] < 0.0f || p->albedo[i] >= 1.0f || p->emission[i] < 0.0f) return RAD_ERROR_FORMAT;
@@ -855,7 +867,8 @@ static rad_result rad__read_samples(const rad__radb_file *f, rad_bake *b)
     for (i = 0; i < n; ++i)
         if (p->sample_begin[i + 1] < p->sample_begin[i]) return RAD_ERROR_FORMAT;
     if (!rad__all_finite(p->sample_pos, 3u * (uint64_t)ns) ||
-        !rad__all_finite(p->sample_nrm, 3u * (uint64_t)ns) || !rad__all_finite(p->sample_area, ns))
+        !rad__all_finite(p->sample_nrm, 3u * (uint64_t)ns) || !rad__all_finite(p->sample_area, ns) ||
+        !rad__all_unit(p->sample_nrm, ns))
         return RAD_ERROR_FORMAT;
     return RAD_OK;
 }

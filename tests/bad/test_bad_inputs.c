@@ -746,6 +746,17 @@ static void field_cases(const file *f, const char *tag, int bc1)
     word_case(f, NAME("SAMPLES begin decreasing"), S_SAMPLES, 8, 0xFFFFFFFFu, RAD_ERROR_FORMAT);
     float_case(f, NAME("SAMPLES position NaN"), S_SAMPLES, 4 + 4 * ((size_t)n + 1), (float)strtod("nan", NULL),
                RAD_ERROR_FORMAT);
+    /* normals must be unit (fuzz_radb: a finite 1e20 normal overflowed direct light to Inf) */
+    float_case(f, NAME("PATCHES normal of length 1e20"), S_PATCHES, 4 + 12 * (size_t)n, 1e20f, RAD_ERROR_FORMAT);
+    float_case(f, NAME("PATCHES normal of length 0.5"), S_PATCHES, 4 + 12 * (size_t)n, 0.5f, RAD_ERROR_FORMAT);
+    {
+        int j = find(f, S_SAMPLES);
+        if (j >= 0) {
+            uint32_t ns = rd32(f->d + f->off[j]);
+            float_case(f, NAME("SAMPLES normal of length 1e20"), S_SAMPLES, 4 + 4 * ((size_t)n + 1) + 12 * (size_t)ns,
+                       1e20f, RAD_ERROR_FORMAT);
+        }
+    }
     if (find(f, S_S) >= 0) float_case(f, NAME("S entry NaN"), S_S, 40, (float)strtod("nan", NULL), RAD_ERROR_FORMAT);
     if (find(f, S_F) >= 0) float_case(f, NAME("F entry Inf"), S_F, 40, (float)strtod("inf", NULL), RAD_ERROR_FORMAT);
     if (!bc1) return;
