@@ -120,6 +120,30 @@ void rad_test_geo_para(rad_test_geo *g, const double o[3], const double u[3], co
     rad_test_geo_tri(g, o, p2, p3, mat);
 }
 
+void rad_test_geo_room_sphere(rad_test_geo *g, uint32_t sphere_mat)
+{
+    /* origin, u, v and cells of the six walls */
+    static const double w[6][9] = {{0, 0, 0, 10, 0, 0, 0, 8, 0}, {0, 0, 3, 0, 8, 0, 10, 0, 0}, {0, 0, 0, 0, 8, 0, 0, 0, 3},
+                                   {10, 0, 0, 0, 0, 3, 0, 8, 0}, {0, 0, 0, 0, 0, 3, 10, 0, 0}, {0, 8, 0, 10, 0, 0, 0, 0, 3}};
+    static const uint32_t cells[6][2] = {{200, 160}, {200, 100}, {100, 30}, {30, 100}, {30, 100}, {100, 30}};
+    int i, j, k, nlat = 240, nlon = 420;
+    for (i = 0; i < 6; ++i) rad_test_geo_grid(g, w[i], w[i] + 3, w[i] + 6, cells[i][0], cells[i][1], 0);
+    for (i = 0; i < nlat; ++i)
+        for (j = 0; j < nlon; ++j) {
+            double p4[4][3];
+            for (k = 0; k < 4; ++k) {
+                double th = 3.14159265358979 * (i + (k >= 2)) / nlat;
+                double ph = 2 * 3.14159265358979 * (j + (k == 1 || k == 2)) / nlon;
+                p4[k][0] = 5 + 1.2 * sin(th) * cos(ph);
+                p4[k][1] = 4 + 1.2 * sin(th) * sin(ph);
+                p4[k][2] = 1.5 + 1.2 * cos(th);
+            }
+            /* outward facing */
+            if (i > 0) rad_test_geo_tri(g, p4[0], p4[2], p4[1], sphere_mat);
+            if (i + 1 < nlat) rad_test_geo_tri(g, p4[0], p4[3], p4[2], sphere_mat);
+        }
+}
+
 void rad_test_geo_grid(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t nu, uint32_t nv,
                        uint32_t mat)
 {

@@ -45,6 +45,9 @@ void rad_test_geo_para(rad_test_geo *g, const double o[3], const double u[3], co
  * triangles each (own vertices), front along u x v. */
 void rad_test_geo_grid(rad_test_geo *g, const double o[3], const double u[3], const double v[3], uint32_t nu, uint32_t nv,
                        uint32_t mat);
+/* The big voxelization scene: a 10 x 8 x 3 room with finely tessellated walls (128k triangles,
+ * material 0) and a sphere of 201k triangles (radius 1.2 at (5, 4, 1.5), sphere_mat). */
+void rad_test_geo_room_sphere(rad_test_geo *g, uint32_t sphere_mat);
 /* Quad q[0..3] (a planar polygon in order) as (0 1 2), (0 2 3) on 4 shared vertices. With
  * toward != NULL the order is reversed when needed so that the normal has a non-negative
  * component along toward; with NULL it is kept (front = CCW). */

@@ -908,30 +908,10 @@ static void test_speed(void)
     rad__patches p;
     rad__voxelize_desc d;
     clock_t t0, t1, t2;
-    double o[3], u[3], v[3];
-    int i, j, k, nlat = 240, nlon = 420;
+    int i, k;
     TEST_BEGIN("voxel_330k_triangles_16k_patches");
     /* a 10 x 8 x 3 room (walls finely tessellated: 128k triangles) and a sphere of 201k */
-    v3(o, 0, 0, 0); v3(u, 10, 0, 0); v3(v, 0, 8, 0); rad_test_geo_grid(&M, o, u, v, 200, 160, 0);
-    v3(o, 0, 0, 3); v3(u, 0, 8, 0); v3(v, 10, 0, 0); rad_test_geo_grid(&M, o, u, v, 200, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 8, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&M, o, u, v, 100, 30, 0);
-    v3(o, 10, 0, 0); v3(u, 0, 0, 3); v3(v, 0, 8, 0); rad_test_geo_grid(&M, o, u, v, 30, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 0, 3); v3(v, 10, 0, 0); rad_test_geo_grid(&M, o, u, v, 30, 100, 0);
-    v3(o, 0, 8, 0); v3(u, 10, 0, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&M, o, u, v, 100, 30, 0);
-    for (i = 0; i < nlat; ++i)
-        for (j = 0; j < nlon; ++j) {
-            double p4[4][3];
-            for (k = 0; k < 4; ++k) {
-                double th = 3.14159265358979 * (i + (k >= 2)) / nlat;
-                double ph = 2 * 3.14159265358979 * (j + (k == 1 || k == 2)) / nlon;
-                p4[k][0] = 5 + 1.2 * sin(th) * cos(ph);
-                p4[k][1] = 4 + 1.2 * sin(th) * sin(ph);
-                p4[k][2] = 1.5 + 1.2 * cos(th);
-            }
-            /* outward facing */
-            if (i > 0) rad_test_geo_tri(&M, p4[0], p4[2], p4[1], 1);
-            if (i + 1 < nlat) rad_test_geo_tri(&M, p4[0], p4[3], p4[2], 1);
-        }
+    rad_test_geo_room_sphere(&M, 1);
     scene_from_mesh(&s, &M);
     memset(&d, 0, sizeof d);
     d.target_patches = 16000;

@@ -71,13 +71,6 @@ static void perf_bvh(void)
     rad_test_geo_free(&g);
 }
 
-static void v3(double *o, double x, double y, double z)
-{
-    o[0] = x;
-    o[1] = y;
-    o[2] = z;
-}
-
 static void perf_voxel(void)
 {
     /* test_voxel's scene: a 10 x 8 x 3 room (walls finely tessellated: 128k triangles) and a
@@ -87,29 +80,10 @@ static void perf_voxel(void)
     rad_scene *s;
     rad__voxelize_desc d;
     rad__patches p;
-    double o[3], u[3], v[3], t0, t;
-    int i, j, k, nlat = 240, nlon = 420;
+    double t0, t;
     char what[128];
     memset(&g, 0, sizeof g);
-    v3(o, 0, 0, 0); v3(u, 10, 0, 0); v3(v, 0, 8, 0); rad_test_geo_grid(&g, o, u, v, 200, 160, 0);
-    v3(o, 0, 0, 3); v3(u, 0, 8, 0); v3(v, 10, 0, 0); rad_test_geo_grid(&g, o, u, v, 200, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 8, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&g, o, u, v, 100, 30, 0);
-    v3(o, 10, 0, 0); v3(u, 0, 0, 3); v3(v, 0, 8, 0); rad_test_geo_grid(&g, o, u, v, 30, 100, 0);
-    v3(o, 0, 0, 0); v3(u, 0, 0, 3); v3(v, 10, 0, 0); rad_test_geo_grid(&g, o, u, v, 30, 100, 0);
-    v3(o, 0, 8, 0); v3(u, 10, 0, 0); v3(v, 0, 0, 3); rad_test_geo_grid(&g, o, u, v, 100, 30, 0);
-    for (i = 0; i < nlat; ++i)
-        for (j = 0; j < nlon; ++j) {
-            double p4[4][3];
-            for (k = 0; k < 4; ++k) {
-                double th = 3.14159265358979 * (i + (k >= 2)) / nlat;
-                double ph = 2 * 3.14159265358979 * (j + (k == 1 || k == 2)) / nlon;
-                p4[k][0] = 5 + 1.2 * sin(th) * cos(ph);
-                p4[k][1] = 4 + 1.2 * sin(th) * sin(ph);
-                p4[k][2] = 1.5 + 1.2 * cos(th);
-            }
-            if (i > 0) rad_test_geo_tri(&g, p4[0], p4[2], p4[1], 0);
-            if (i + 1 < nlat) rad_test_geo_tri(&g, p4[0], p4[3], p4[2], 0);
-        }
+    rad_test_geo_room_sphere(&g, 0);
     s = rad_test_geo_scene(&g, &m, 1, NULL, NULL);
     rad_test_geo_free(&g);
     if (!s) {
