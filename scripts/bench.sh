@@ -6,7 +6,9 @@
 #               results.md into DIR/results.md between "<!-- bench:begin -->" and
 #               "<!-- bench:end -->".
 #   MODE quick: the CI smoke test: rad bench --quick --check; prints the one-line summary
-#               (and any failed check), exits non-zero on failure.
+#               (and any failed check), exits non-zero on failure. Built with OpenBLAS, the
+#               checks include its peer rows (float-blas, naive-blas: the same errors as the
+#               project's float and naive rows); without, the summary says why they are absent.
 # Environment: RAD_CLI (default build/rad), BENCH_CACHE (default OUTDIR/cache), RAD_SCENES.
 set -u
 mode=${1:-}

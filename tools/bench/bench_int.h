@@ -30,7 +30,7 @@ typedef struct bench_setting {
 } bench_setting;
 
 typedef struct bench_opts {
-    int quick, check, portable, quiet, threads, scene_set;
+    int quick, check, portable, quiet, threads, scene_set, no_blas;
     int json_stdout, csv_stdout;
     const char *json_path, *csv_path, *md_path, *out_dir, *cache_dir;
     uint32_t sizes[BENCH_MAX_LIST];
@@ -63,7 +63,7 @@ typedef struct bench_row {
     uint32_t n, n_target;
     char backend[24];
     char device[128];
-    const char *variant;        /* "naive", "float", "bc1" */
+    const char *variant;        /* "naive", "float", "bc1"; OpenBLAS baselines "naive-blas", "float-blas" */
     uint32_t bounces;           /* RAD_BOUNCES_INFINITE: "inf" */
     char setting[32];           /* BC1 setting label */
     double shift;
@@ -90,9 +90,15 @@ typedef struct bench_cost {
     int cached;
 } bench_cost;
 
+#define BENCH_BW_METHODS 5
 typedef struct bench_limits {
-    double bw_gbs, bw_median_gbs, bw1_gbs; /* streaming read: best and median of all threads, 1 thread */
-    double fma_gflops;                     /* FMA peak, all threads */
+    double bw_gbs, bw_median_gbs, bw1_gbs; /* streaming read: the best of every method and thread
+                                              count (the bound), the median of that one, best at 1 thread */
+    double bw_method_gbs[BENCH_BW_METHODS][2]; /* best per read loop, [0] all threads, [1] one; NAN: not run */
+    const char *bw_method_name[BENCH_BW_METHODS];
+    int bw_best_method, bw_best_threads;   /* which gave bw_gbs (-1: none) */
+    float bw_sink;                         /* the loops' sums, kept */
+    double fma_gflops, fma1_gflops;        /* FMA peak, all threads and one */
     double float_gflops;                   /* float S multiply, cache-resident matrix, CPU backend */
     double bc1_gtexels;                    /* BC1 multiply, cache-resident matrix, CPU backend */
     uint32_t float_n, bc1_n;
@@ -233,6 +239,8 @@ typedef struct bench_slot {
     int kidx;                 /* index into the bounce list (naive) */
     const bench_bc1 *bc1;     /* bc1 */
     int portable;
+    int blas;                 /* naive-blas, float-blas: BLAS on the host arrays, no device */
+    struct bench_blas *blas_op;
     rad_matrix m;
     rad_device *dev;
     float *y;
@@ -257,6 +265,11 @@ void bench_write_csv(const bench_ctx *cx, FILE *f);
 void bench_write_table(const bench_ctx *cx, FILE *f);
 void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline);
 int bench_write_plot_data(const bench_ctx *cx, const char *dir);
+/* 1 for "naive" and "naive-blas", 2 for "float" and "float-blas", 3 for "bc1", 0 otherwise. */
+int bench_variant_kind(const char *variant);
+int bench_variant_is_blas(const char *variant);
+/* 1 when this run times the OpenBLAS peers; else 0 and why in why[size]. */
+int bench_blas_wanted(const bench_ctx *cx, char *why, size_t size);
 /* The row of a (scene, n_target, backend, variant, bounces, setting) or NULL. */
 const bench_row *bench_find_row(const bench_ctx *cx, const char *scene, uint32_t n_target, const char *backend,
                                 const char *variant, uint32_t bounces, const char *setting);

@@ -53,28 +53,45 @@ void bench_print_summary(const bench_ctx *cx, int failures, double secs)
     const bench_row *bc = largest_default(cx, "bc1", RAD_BOUNCES_INFINITE, &scene);
     const bench_row *fl = largest_default(cx, "float", RAD_BOUNCES_INFINITE, &scene);
     const bench_row *n8 = largest_default(cx, "naive", 8, &scene);
+    const bench_row *fb = largest_default(cx, "float-blas", RAD_BOUNCES_INFINITE, &scene);
+    const bench_row *nb = largest_default(cx, "naive-blas", 8, &scene);
     size_t j, skipped = 0;
+    char why[256];
     for (j = 0; j < cx->nrows; ++j) skipped += cx->rows[j].skipped != 0;
     fprintf(stderr, "rad bench: %s, %lu rows (%lu skipped) in %.0f s", failures ? "FAILED" : "OK", (unsigned long)cx->nrows,
             (unsigned long)skipped, secs);
     if (bc && fl) {
         fprintf(stderr, "; %s n=%u cpu: BC1 %.3f ms = %.2fx float S (%.3f ms)", scene, bc->n, bc->ms, fl->ms / bc->ms, fl->ms);
         if (n8) fprintf(stderr, ", %.1fx naive k=8 (%.2f ms)", n8->ms / bc->ms, n8->ms);
+        if (fb) fprintf(stderr, ", %.2fx float-blas (%.3f ms)", fb->ms / bc->ms, fb->ms);
+        if (nb) fprintf(stderr, ", %.1fx naive-blas k=8 (%.2f ms)", nb->ms / bc->ms, nb->ms);
+        if (!bench_blas_wanted(cx, why, sizeof why)) fprintf(stderr, " (no OpenBLAS rows: %s)", why);
         fprintf(stderr, "; BC1 error %.2f%% vs float S, memory %.3f B/element", 100.0 * bc->rel_error_vs_float,
                 bc->bytes / ((double)bc->n * bc->n));
     }
     fprintf(stderr, "\n");
 }
 
+/* The project row a BLAS row is the peer of (same scene, n, backend, bounces), or NULL. */
+static const bench_row *blas_twin(const bench_ctx *cx, const bench_row *r)
+{
+    return bench_find_row(cx, r->scene, r->n_target, r->backend, bench_variant_kind(r->variant) == 1 ? "naive" : "float",
+                          r->bounces, NULL);
+}
+
 /* Sanity of every row (for --check / make bench-quick). Returns the number of failures. */
 int bench_check_rows(const bench_ctx *cx)
 {
-    int fails = 0, seen[3] = {0, 0, 0};
+    static const char *const names[5] = {"naive", "float", "bc1", "naive-blas", "float-blas"};
+    int fails = 0, seen[5] = {0, 0, 0, 0, 0}, want = bench_blas_wanted(cx, NULL, 0) ? 5 : 3;
     size_t j;
     for (j = 0; j < cx->nrows; ++j) {
         const bench_row *r = &cx->rows[j];
         const char *why = NULL;
-        int v = !r->variant ? -1 : !strcmp(r->variant, "naive") ? 0 : !strcmp(r->variant, "float") ? 1 : 2;
+        int kind = bench_variant_kind(r->variant), blas = bench_variant_is_blas(r->variant);
+        /* v: index into names (the kind of the row; BLAS rows are checked like their project peer) */
+        int v = kind == 0 ? -1 : blas ? kind + 2 : kind - 1;
+        int w = kind == 1 ? 0 : kind == 2 ? 1 : kind == 3 ? 2 : -1;
         if (r->skipped) {
             /* the CPU backend always starts: its rows may only be skipped for a missing scene or the budget */
             if (!strcmp(r->backend, "cpu") && !strstr(r->reason, "budget")) why = "CPU row skipped";
@@ -89,19 +106,30 @@ int bench_check_rows(const bench_ctx *cx)
         if (!(r->ms > 0) || !(r->ms_min > 0) || !(r->ms_max >= r->ms_min)) why = "time not positive";
         else if (!(r->bytes > 0) || !(r->bytes_read > 0)) why = "bytes not positive";
         else if (!isfinite(r->rel_error) || !isfinite(r->rel_error_same_bounces)) why = "error not finite";
-        else if (v == 1 && !(r->rel_error_vs_float < 1e-4)) why = "float S result differs from float S in double";
-        else if (v == 2 && !(r->rel_error_vs_float < 0.05)) why = "BC1 result more than 5% from float S";
-        else if (v == 0 && !(r->rel_error_same_bounces < 1e-4)) why = "naive result differs from the k-bounce reference";
-        else if (v != 0 && !(r->rel_error < 0.05)) why = "error against the exact solution above 5%";
+        else if (w == 1 && !(r->rel_error_vs_float < 1e-4)) why = "float S result differs from float S in double";
+        else if (w == 2 && !(r->rel_error_vs_float < 0.05)) why = "BC1 result more than 5% from float S";
+        else if (w == 0 && !(r->rel_error_same_bounces < 1e-4)) why = "naive result differs from the k-bounce reference";
+        else if (w != 0 && !(r->rel_error < 0.05)) why = "error against the exact solution above 5%";
+        else if (blas) {
+            /* the peer computes the same thing as the project's row: the same error against the
+             * same references (both are float sums, each within 1e-4 of the double one) */
+            const bench_row *t = blas_twin(cx, r);
+            if (!t) why = "no project row to compare the BLAS row with";
+            else if (!(fabs(r->rel_error - t->rel_error) <= 1e-3 * t->rel_error + 2e-6))
+                why = "BLAS row's error against the exact solve differs from the project row's";
+            else if (!(fabs(r->rel_error_same_bounces - t->rel_error_same_bounces) <= 1e-3 * t->rel_error_same_bounces + 2e-6))
+                why = "BLAS row's error against the same bounces differs from the project row's";
+            else if (!(fabs(r->bytes_read - t->bytes_read) <= 0.0)) why = "BLAS row reads other bytes than the project row";
+        }
         if (why) {
             fprintf(stderr, "rad bench: CHECK FAILED: %s n=%u %s %s %s: %s\n", r->scene, r->n, r->backend, r->variant,
                     r->setting, why);
             fails++;
         }
     }
-    for (j = 0; j < 3; ++j)
+    for (j = 0; j < (size_t)want; ++j)
         if (!seen[j]) {
-            fprintf(stderr, "rad bench: CHECK FAILED: no timed CPU %s row\n", j == 0 ? "naive" : j == 1 ? "float" : "bc1");
+            fprintf(stderr, "rad bench: CHECK FAILED: no timed CPU %s row\n", names[j]);
             fails++;
         }
     return fails;

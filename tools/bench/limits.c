@@ -2,6 +2,7 @@
  * bandwidth, FMA peak, and the CPU backend's float and BC1 multiply rates on cache-resident
  * matrices. */
 #include "bench_int.h"
+#include "blas.h"
 #include "threads.h"
 
 #include <math.h>
@@ -13,69 +14,210 @@
 #define BENCH_X86 1
 #endif
 
+/* The streaming read bound. A kernel's fraction of it is only honest if no kernel beats it, so
+ * several read loops run (scalar integer, AVX2, AVX-512, an sgemv-like multiply-add against a
+ * cached vector, and OpenBLAS's own sgemv when built with it), each with all threads and with
+ * one, and the best of all is the bound. The buffer holds small floats so the arithmetic stays
+ * in normal range; the loops' sums are kept so the loads cannot be dropped. */
 typedef struct bw_job {
-    const uint64_t *buf;
-    size_t chunk_words;
-    uint64_t *part;
+    const float *buf;
+    size_t chunk_floats;
+    int method;
+    float *part;
 } bw_job;
 
-/* XOR of 8 independent streams: integer ops, so no floating-point reassociation limits it;
- * the loads are the whole cost. */
+#define BW_VEC 1024 /* floats of the cached vector of the sgemv-like read (4 KiB, in L1) */
+
+/* XOR of 8 independent 64-bit streams: integer ops, no floating-point dependency chains. */
+static float bw_scalar_xor(const float *pf, size_t nf)
+{
+    const uint64_t *p = (const uint64_t *)(const void *)pf;
+    uint64_t a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
+    size_t i, nw = nf / 2;
+    for (i = 0; i + 8 <= nw; i += 8) {
+        a0 ^= p[i];
+        a1 ^= p[i + 1];
+        a2 ^= p[i + 2];
+        a3 ^= p[i + 3];
+        a4 ^= p[i + 4];
+        a5 ^= p[i + 5];
+        a6 ^= p[i + 6];
+        a7 ^= p[i + 7];
+    }
+    return (float)((a0 ^ a1 ^ a2 ^ a3 ^ a4 ^ a5 ^ a6 ^ a7) & 0xFF);
+}
+
+#ifdef BENCH_X86
+/* 8 independent vector sums of the loads (256 bytes per iteration). */
+__attribute__((target("avx2"))) static float bw_avx2_sum(const float *p, size_t nf)
+{
+    __m256 a0 = _mm256_setzero_ps(), a1 = a0, a2 = a0, a3 = a0, a4 = a0, a5 = a0, a6 = a0, a7 = a0;
+    float o[8];
+    size_t i;
+    for (i = 0; i + 64 <= nf; i += 64) {
+        a0 = _mm256_add_ps(a0, _mm256_loadu_ps(p + i));
+        a1 = _mm256_add_ps(a1, _mm256_loadu_ps(p + i + 8));
+        a2 = _mm256_add_ps(a2, _mm256_loadu_ps(p + i + 16));
+        a3 = _mm256_add_ps(a3, _mm256_loadu_ps(p + i + 24));
+        a4 = _mm256_add_ps(a4, _mm256_loadu_ps(p + i + 32));
+        a5 = _mm256_add_ps(a5, _mm256_loadu_ps(p + i + 40));
+        a6 = _mm256_add_ps(a6, _mm256_loadu_ps(p + i + 48));
+        a7 = _mm256_add_ps(a7, _mm256_loadu_ps(p + i + 56));
+    }
+    a0 = _mm256_add_ps(_mm256_add_ps(_mm256_add_ps(a0, a1), _mm256_add_ps(a2, a3)),
+                       _mm256_add_ps(_mm256_add_ps(a4, a5), _mm256_add_ps(a6, a7)));
+    _mm256_storeu_ps(o, a0);
+    return o[0] + o[1] + o[2] + o[3] + o[4] + o[5] + o[6] + o[7];
+}
+
+/* The same with 64-byte loads (a cache line each). */
+__attribute__((target("avx512f"))) static float bw_avx512_sum(const float *p, size_t nf)
+{
+    __m512 a0 = _mm512_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
+    size_t i;
+    for (i = 0; i + 64 <= nf; i += 64) {
+        a0 = _mm512_add_ps(a0, _mm512_loadu_ps(p + i));
+        a1 = _mm512_add_ps(a1, _mm512_loadu_ps(p + i + 16));
+        a2 = _mm512_add_ps(a2, _mm512_loadu_ps(p + i + 32));
+        a3 = _mm512_add_ps(a3, _mm512_loadu_ps(p + i + 48));
+    }
+    return _mm512_reduce_add_ps(_mm512_add_ps(_mm512_add_ps(a0, a1), _mm512_add_ps(a2, a3)));
+}
+
+/* sgemv-like: each row of BW_VEC floats multiplied into a vector that stays in L1 (FMA). */
+__attribute__((target("avx2,fma"))) static float bw_avx2_dot(const float *p, size_t nf, const float *v)
+{
+    __m256 a0 = _mm256_setzero_ps(), a1 = a0, a2 = a0, a3 = a0;
+    float o[8];
+    size_t i;
+    for (i = 0; i + 32 <= nf; i += 32) {
+        size_t k = i & (BW_VEC - 1);
+        a0 = _mm256_fmadd_ps(_mm256_loadu_ps(p + i), _mm256_loadu_ps(v + k), a0);
+        a1 = _mm256_fmadd_ps(_mm256_loadu_ps(p + i + 8), _mm256_loadu_ps(v + k + 8), a1);
+        a2 = _mm256_fmadd_ps(_mm256_loadu_ps(p + i + 16), _mm256_loadu_ps(v + k + 16), a2);
+        a3 = _mm256_fmadd_ps(_mm256_loadu_ps(p + i + 24), _mm256_loadu_ps(v + k + 24), a3);
+    }
+    a0 = _mm256_add_ps(_mm256_add_ps(a0, a1), _mm256_add_ps(a2, a3));
+    _mm256_storeu_ps(o, a0);
+    return o[0] + o[1] + o[2] + o[3] + o[4] + o[5] + o[6] + o[7];
+}
+#endif
+
+enum { BW_SCALAR, BW_AVX2, BW_AVX512, BW_DOT, BW_SGEMV };
+static const char *const bw_names[BENCH_BW_METHODS] = {"scalar 64-bit XOR, 8 streams", "AVX2 loads + adds, 8 streams",
+                                                        "AVX-512 loads + adds, 4 streams",
+                                                        "AVX2 FMA against a cached vector (sgemv-like)",
+                                                        "OpenBLAS cblas_sgemv"};
+static float bw_vec[BW_VEC];
+
 static void bw_task(void *vctx, size_t begin, size_t end)
 {
     bw_job *j = (bw_job *)vctx;
     size_t c;
     for (c = begin; c < end; ++c) {
-        const uint64_t *p = j->buf + c * j->chunk_words;
-        uint64_t a0 = 0, a1 = 0, a2 = 0, a3 = 0, a4 = 0, a5 = 0, a6 = 0, a7 = 0;
-        size_t i;
-        for (i = 0; i + 8 <= j->chunk_words; i += 8) {
-            a0 ^= p[i];
-            a1 ^= p[i + 1];
-            a2 ^= p[i + 2];
-            a3 ^= p[i + 3];
-            a4 ^= p[i + 4];
-            a5 ^= p[i + 5];
-            a6 ^= p[i + 6];
-            a7 ^= p[i + 7];
+        const float *p = j->buf + c * j->chunk_floats;
+        float r = 0.0f;
+        switch (j->method) {
+#ifdef BENCH_X86
+        case BW_AVX2: r = bw_avx2_sum(p, j->chunk_floats); break;
+        case BW_AVX512: r = bw_avx512_sum(p, j->chunk_floats); break;
+        case BW_DOT: r = bw_avx2_dot(p, j->chunk_floats, bw_vec); break;
+#endif
+        default: r = bw_scalar_xor(p, j->chunk_floats); break;
         }
-        j->part[c] = a0 ^ a1 ^ a2 ^ a3 ^ a4 ^ a5 ^ a6 ^ a7;
+        j->part[c] = r;
     }
 }
 
-static int measure_bandwidth(size_t bytes, int threads, int reps, double *best, double *median)
+static int bw_supported(int method)
 {
-    const size_t chunk = (size_t)1 << 20;
-    size_t nchunks = bytes / chunk, i;
-    uint64_t *buf, *part, sink = 0;
-    double t[16];
+#ifdef BENCH_X86
+    __builtin_cpu_init();
+    if (method == BW_AVX2) return __builtin_cpu_supports("avx2");
+    if (method == BW_AVX512) return __builtin_cpu_supports("avx512f");
+    if (method == BW_DOT) return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+#endif
+    if (method == BW_SCALAR) return 1;
+    if (method == BW_SGEMV) return bench_blas_built(NULL, 0);
+    return 0;
+}
+
+/* One method at one thread count: best and median GB/s over reps passes. */
+static void bw_measure(const float *buf, size_t nchunks, size_t chunk_floats, int method, int threads, int reps,
+                       float *part, double *best, double *median, float *sink)
+{
+    double t[16], bytes = (double)nchunks * (double)chunk_floats * 4.0;
     bw_job j;
+    size_t i;
     int r;
-    if (nchunks < 1) nchunks = 1;
     if (reps > 16) reps = 16;
-    buf = (uint64_t *)malloc(nchunks * chunk);
-    part = (uint64_t *)calloc(nchunks, sizeof(uint64_t));
-    if (!buf || !part) {
-        free(buf);
-        free(part);
-        return -1;
-    }
-    for (i = 0; i < nchunks * chunk / 8; ++i) buf[i] = (uint64_t)i * 0x9E3779B97F4A7C15ull;
     j.buf = buf;
-    j.chunk_words = chunk / 8;
+    j.chunk_floats = chunk_floats;
+    j.method = method;
     j.part = part;
+    if (method == BW_SGEMV) {
+        /* the buffer as a (size / BW_VEC) x BW_VEC row-major matrix times the cached vector */
+        *best = bench_blas_stream_gbs(buf, nchunks * chunk_floats / BW_VEC, BW_VEC, bw_vec, threads, reps, median);
+        return;
+    }
     for (r = 0; r < reps; ++r) {
         double t0 = bench_now_s();
         rad_threads_parallel_for(bw_task, &j, nchunks, &threads);
         t[r] = bench_now_s() - t0;
-        for (i = 0; i < nchunks; ++i) sink ^= part[i];
+        for (i = 0; i < nchunks; ++i) *sink += part[i];
     }
     qsort(t, (size_t)reps, sizeof(double), bench_cmp_double);
-    *best = (double)(nchunks * chunk) / t[0] / 1e9;
-    *median = (double)(nchunks * chunk) / t[reps / 2] / 1e9;
-    free(buf);
+    *best = bytes / t[0] / 1e9;
+    *median = bytes / t[reps / 2] / 1e9;
+}
+
+/* Fills the bandwidth fields of l: every method at all threads and at one; the bound is the
+ * best of them all. 0, or -1 when out of memory. */
+static int measure_bandwidth(bench_limits *l, int threads, int reps)
+{
+    const size_t chunk_floats = (size_t)1 << 18; /* 1 MiB */
+    size_t nchunks = l->bw_bytes / (chunk_floats * 4), i;
+    float *raw, *buf, *part, sink = 0.0f;
+    int m, t;
+    if (nchunks < 1) nchunks = 1;
+    raw = (float *)malloc(nchunks * chunk_floats * 4 + 64);
+    part = (float *)calloc(nchunks, sizeof(float));
+    if (!raw || !part) {
+        free(raw);
+        free(part);
+        return -1;
+    }
+    buf = (float *)(void *)(((uintptr_t)raw + 63) & ~(uintptr_t)63);
+    for (i = 0; i < nchunks * chunk_floats; ++i) buf[i] = (float)(i % 1000u) * 1e-6f;
+    for (i = 0; i < BW_VEC; ++i) bw_vec[i] = 1.0f - (float)i * 1e-4f;
+    l->bw_gbs = l->bw_median_gbs = l->bw1_gbs = 0.0;
+    l->bw_best_method = -1;
+    for (m = 0; m < BENCH_BW_METHODS; ++m) {
+        l->bw_method_name[m] = bw_names[m];
+        for (t = 0; t < 2; ++t) l->bw_method_gbs[m][t] = NAN;
+        if (!bw_supported(m)) continue;
+        for (t = 0; t < 2; ++t) {
+            int th = t == 0 ? threads : 1;
+            double best = NAN, med = NAN;
+            if (t == 1 && threads == 1) {
+                l->bw_method_gbs[m][1] = l->bw_method_gbs[m][0];
+                continue;
+            }
+            bw_measure(buf, nchunks, chunk_floats, m, th, reps, part, &best, &med, &sink);
+            l->bw_method_gbs[m][t] = best;
+            if (best > l->bw_gbs) {
+                l->bw_gbs = best;
+                l->bw_median_gbs = med;
+                l->bw_best_method = m;
+                l->bw_best_threads = th;
+            }
+            if (th == 1 && best > l->bw1_gbs) l->bw1_gbs = best;
+        }
+    }
+    free(raw);
     free(part);
-    return sink == 0x1234567u ? 1 : 0; /* uses the sum so the loads cannot be dropped */
+    l->bw_sink = sink;
+    return 0;
 }
 
 typedef struct fma_job {
@@ -111,6 +253,31 @@ __attribute__((target("avx2,fma"))) static float fma_loop_avx2(long iters)
     _mm256_storeu_ps(o, a0);
     return o[0] + o[7];
 }
+
+/* The same with 16 lanes (cores that split 512-bit FMAs in two reach the AVX2 rate). */
+__attribute__((target("avx512f"))) static float fma_loop_avx512(long iters)
+{
+    __m512 a0 = _mm512_set1_ps(1.0f), a1 = _mm512_set1_ps(1.1f), a2 = _mm512_set1_ps(1.2f), a3 = _mm512_set1_ps(1.3f);
+    __m512 a4 = _mm512_set1_ps(1.4f), a5 = _mm512_set1_ps(1.5f), a6 = _mm512_set1_ps(1.6f), a7 = _mm512_set1_ps(1.7f);
+    __m512 a8 = _mm512_set1_ps(1.8f), a9 = _mm512_set1_ps(1.9f);
+    const __m512 b = _mm512_set1_ps(0.9999999f), c = _mm512_set1_ps(1e-7f);
+    long i;
+    for (i = 0; i < iters; ++i) {
+        a0 = _mm512_fmadd_ps(a0, b, c);
+        a1 = _mm512_fmadd_ps(a1, b, c);
+        a2 = _mm512_fmadd_ps(a2, b, c);
+        a3 = _mm512_fmadd_ps(a3, b, c);
+        a4 = _mm512_fmadd_ps(a4, b, c);
+        a5 = _mm512_fmadd_ps(a5, b, c);
+        a6 = _mm512_fmadd_ps(a6, b, c);
+        a7 = _mm512_fmadd_ps(a7, b, c);
+        a8 = _mm512_fmadd_ps(a8, b, c);
+        a9 = _mm512_fmadd_ps(a9, b, c);
+    }
+    a0 = _mm512_add_ps(_mm512_add_ps(_mm512_add_ps(a0, a1), _mm512_add_ps(a2, a3)),
+                       _mm512_add_ps(_mm512_add_ps(a4, a5), _mm512_add_ps(_mm512_add_ps(a6, a7), _mm512_add_ps(a8, a9))));
+    return _mm512_reduce_add_ps(a0);
+}
 #endif
 
 /* The portable fallback: 10 chains of scalar multiply-adds (counted as 2 flops each). */
@@ -131,7 +298,11 @@ static void fma_task(void *vctx, size_t begin, size_t end)
     size_t t;
     for (t = begin; t < end; ++t) {
 #ifdef BENCH_X86
-        if (j->avx) {
+        if (j->avx == 2) {
+            j->out[t & 255] = fma_loop_avx512(j->iters);
+            continue;
+        }
+        if (j->avx == 1) {
             j->out[t & 255] = fma_loop_avx2(j->iters);
             continue;
         }
@@ -140,26 +311,35 @@ static void fma_task(void *vctx, size_t begin, size_t end)
     }
 }
 
+/* The FMA peak: the widest multiply-add loops this CPU runs (scalar, AVX2, AVX-512), the best. */
 static double measure_fma(int threads, const char **kind)
 {
+    static const char *const kinds[3] = {"scalar multiply-add", "AVX2 FMA, 8 lanes", "AVX-512 FMA, 16 lanes"};
     fma_job j;
     double t0, t, best = 0.0;
     size_t tasks = (size_t)threads * 4;
-    int r;
+    int r, isa, top = 0;
     memset(&j, 0, sizeof j);
 #ifdef BENCH_X86
     __builtin_cpu_init();
-    j.avx = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+    if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) top = 1;
+    if (top == 1 && __builtin_cpu_supports("avx512f")) top = 2;
 #endif
-    *kind = j.avx ? "AVX2 FMA, 8 lanes" : "scalar multiply-add";
-    j.iters = j.avx ? 2000000 : 500000;
-    for (r = 0; r < 3; ++r) {
-        double flops;
-        t0 = bench_now_s();
-        rad_threads_parallel_for(fma_task, &j, tasks, &threads);
-        t = bench_now_s() - t0;
-        flops = (double)tasks * (double)j.iters * 10.0 * 2.0 * (j.avx ? 8.0 : 1.0);
-        if (flops / t / 1e9 > best) best = flops / t / 1e9;
+    *kind = kinds[0];
+    for (isa = top ? 1 : 0; isa <= top; ++isa) {
+        j.avx = isa;
+        j.iters = isa == 2 ? 1000000 : isa == 1 ? 2000000 : 500000;
+        for (r = 0; r < 3; ++r) {
+            double flops;
+            t0 = bench_now_s();
+            rad_threads_parallel_for(fma_task, &j, tasks, &threads);
+            t = bench_now_s() - t0;
+            flops = (double)tasks * (double)j.iters * 10.0 * 2.0 * (isa == 2 ? 16.0 : isa == 1 ? 8.0 : 1.0);
+            if (flops / t / 1e9 > best) {
+                best = flops / t / 1e9;
+                *kind = kinds[isa];
+            }
+        }
     }
     return best;
 }
@@ -210,11 +390,9 @@ void bench_measure_limits(bench_ctx *cx)
     double tmp;
     memset(l, 0, sizeof *l);
     l->bw_bytes = cx->o.bw_bytes;
-    if (measure_bandwidth(l->bw_bytes, cx->threads, cx->o.quick ? 4 : 7, &l->bw_gbs, &l->bw_median_gbs) < 0) {
-        l->bw_gbs = l->bw_median_gbs = NAN;
-    }
-    if (measure_bandwidth(l->bw_bytes, one, cx->o.quick ? 3 : 5, &l->bw1_gbs, &tmp) < 0) l->bw1_gbs = NAN;
+    if (measure_bandwidth(l, cx->threads, cx->o.quick ? 4 : 7) < 0) l->bw_gbs = l->bw_median_gbs = l->bw1_gbs = NAN;
     l->fma_gflops = measure_fma(cx->threads, &l->fma_kind);
+    l->fma1_gflops = cx->threads > 1 ? measure_fma(one, &l->fma_kind) : l->fma_gflops;
     /* float S multiply on a matrix that stays in cache (3 planes of 512^2 floats = 3 MiB) */
     {
         uint32_t n = 512, seed = 1;

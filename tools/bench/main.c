@@ -5,6 +5,9 @@
  *   naive   k bounces of y = F (rho o x) with float F (RAD_MATRIX_FORM_FACTORS_F32);
  *   float   one multiply by the precomputed float RGB S (RAD_MATRIX_RGB_F32);
  *   bc1     one multiply by the compressed S (RAD_MATRIX_BC1 + outliers), per quality setting;
+ * and, built with OpenBLAS, on the CPU their peers as a user would write them with it (blas.c):
+ *   naive-blas  the same k bounces with cblas_sgemm / sgemv on float F;
+ *   float-blas  cblas_sgemv on the three planes of the float S;
  * and reports per row the median time of a relight (upload x + multiply + read back) after
  * warm-up, its spread, the matrix bytes held and read per relight, and the relative RMS error
  * against the exact infinite-bounce solve in double (rad_bake_solve_exact) and against the
@@ -19,13 +22,15 @@
  * keyed by their options; the exact solutions are cached too.
  *
  * Synthetic S (--synthetic N) is built as plain arrays and compressed through the public API
- * (rad_compressed_matrix_create), like everything else here: the bench uses rad.h only.
+ * (rad_compressed_matrix_create), like everything else here: the bench uses rad.h only (and
+ * cblas.h for the peers).
  *
  * The files, by job: options.c (options), cases.c (cases and bakes), compressed.c (BC1
  * settings and their cache), synthetic.c, refs.c (references), machine.c and limits.c (the
- * host and its measured limits), timing.c (timing one backend), measure.c (one case),
- * report.c, markdown.c and plots.c (JSON/CSV/table, Markdown, gnuplot data), checks.c
- * (Pareto front, summary, --check), util.c; bench_int.h declares what they share. */
+ * host and its measured limits), blas.c (the OpenBLAS peers; blas.h, shared with rad demo),
+ * timing.c (timing one backend), measure.c (one case), report.c, markdown.c and plots.c
+ * (JSON/CSV/table, Markdown, gnuplot data), checks.c (Pareto front, summary, --check), util.c;
+ * bench_int.h declares what they share. */
 #include "bench_int.h"
 #include "cliargs.h"
 #include "threads.h"
@@ -121,9 +126,16 @@ int rad_cli_bench(int argc, char **argv)
     /* 2. the machine's limits */
     bench_note(cx->o.quiet, "measuring the machine: bandwidth, FMA, cache-resident multiply rates");
     bench_measure_limits(cx);
-    bench_note(cx->o.quiet, "bandwidth %.1f GB/s (%d threads), %.1f GB/s (1 thread); FMA %.0f GFLOP/s; float S %.1f GFLOP/s, "
-                      "BC1 %.2f Gtexel/s in cache",
-         cx->lim.bw_gbs, cx->threads, cx->lim.bw1_gbs, cx->lim.fma_gflops, cx->lim.float_gflops, cx->lim.bc1_gtexels);
+    bench_note(cx->o.quiet, "bandwidth %.1f GB/s (best of %d read loops: %s, %d thread%s), %.1f GB/s (1 thread); FMA %.0f GFLOP/s "
+                      "(%s; 1 thread %.0f); float S %.1f GFLOP/s, BC1 %.2f Gtexel/s in cache",
+         cx->lim.bw_gbs, BENCH_BW_METHODS, cx->lim.bw_best_method >= 0 ? cx->lim.bw_method_name[cx->lim.bw_best_method] : "none",
+         cx->lim.bw_best_threads, cx->lim.bw_best_threads == 1 ? "" : "s", cx->lim.bw1_gbs, cx->lim.fma_gflops,
+         cx->lim.fma_kind ? cx->lim.fma_kind : "", cx->lim.fma1_gflops, cx->lim.float_gflops, cx->lim.bc1_gtexels);
+    {
+        char why[256];
+        if (bench_blas_wanted(cx, why, sizeof why)) bench_note(cx->o.quiet, "OpenBLAS peers: naive-blas and float-blas rows on the CPU backend");
+        else bench_note(cx->o.quiet, "no naive-blas, float-blas rows: %s", why);
+    }
     /* 3. the cases */
     for (i = 0; i < ncases; ++i)
         if (bench_run_case(cx, &cases[i], backends, nbk) != 0) {

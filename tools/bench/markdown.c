@@ -14,6 +14,14 @@ static void fmt_ms(char *buf, size_t size, double ms)
     else bench_sfmt(buf, size, "%.1f", ms);
 }
 
+/* The faster of a project row and its BLAS peer (either may be NULL). */
+static double fastest_ms(const bench_row *a, const bench_row *b)
+{
+    double ta = bench_row_ms(a), tb = bench_row_ms(b);
+    if (!isfinite(ta)) return tb;
+    return isfinite(tb) && tb < ta ? tb : ta;
+}
+
 /* Least-squares slope of log(y) on log(x): the growth exponent. */
 static double growth(const double *x, const double *y, int n)
 {
@@ -40,6 +48,11 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
     size_t j;
     const char *cpu = "cpu";
     double busy = m->load_start[0] > 0.5 * m->cores || m->load_end[0] > 0.5 * m->cores;
+    int have_blas = 0;
+    char blas_why[256] = "";
+    for (j = 0; j < cx->nrows; ++j) have_blas |= !cx->rows[j].skipped && bench_variant_is_blas(cx->rows[j].variant);
+    if (bench_blas_wanted(cx, blas_why, sizeof blas_why))
+        bench_sfmt(blas_why, sizeof blas_why, "built with BLAS, but no CPU rows of the Cornell box were timed");
     /* Cornell sizes present in the rows */
     for (j = 0; j < cx->nrows; ++j) {
         const bench_row *r = &cx->rows[j];
@@ -59,7 +72,23 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
     fprintf(f, "| streaming read, %d threads (%zu MiB) | %.1f GB/s best, %.1f median |\n", cx->threads, l->bw_bytes >> 20,
             l->bw_gbs, l->bw_median_gbs);
     fprintf(f, "| streaming read, 1 thread | %.1f GB/s |\n", l->bw1_gbs);
+    for (k = 0; k < BENCH_BW_METHODS; ++k)
+        if (l->bw_method_name[k] && isfinite(l->bw_method_gbs[k][0]))
+            fprintf(f, "| streaming read: %s | %.1f GB/s (%d threads), %.1f (1 thread) |\n", l->bw_method_name[k],
+                    l->bw_method_gbs[k][0], cx->threads, l->bw_method_gbs[k][1]);
+    if (l->bw_best_method >= 0)
+        fprintf(f, "| **bound of every \"fraction of bound\"**: the best read above | %.1f GB/s (%s, %d thread%s) |\n", l->bw_gbs,
+                l->bw_method_name[l->bw_best_method], l->bw_best_threads, l->bw_best_threads == 1 ? "" : "s");
     fprintf(f, "| FMA peak, %d threads (%s) | %.1f GFLOP/s |\n", cx->threads, l->fma_kind ? l->fma_kind : "", l->fma_gflops);
+    fprintf(f, "| FMA peak, 1 thread | %.1f GFLOP/s |\n", l->fma1_gflops);
+    {
+        const bench_row *br = NULL;
+        char why[256];
+        for (j = 0; j < cx->nrows && !br; ++j)
+            if (!cx->rows[j].skipped && bench_variant_is_blas(cx->rows[j].variant)) br = &cx->rows[j];
+        if (br) fprintf(f, "| OpenBLAS baseline (naive-blas, float-blas rows) | %s (formulation of the first row; each row's `device` says its own) |\n", br->device);
+        else if (!bench_blas_wanted(cx, why, sizeof why)) fprintf(f, "| OpenBLAS baseline | no naive-blas, float-blas rows: %s |\n", why);
+    }
     fprintf(f, "| float S multiply, cache-resident (n = %u) | %.1f GFLOP/s |\n", l->float_n, l->float_gflops);
     fprintf(f, "| BC1 decode + multiply, cache-resident (best of n = 2048, 4096: n = %u) | %.2f Gtexel/s |\n\n", l->bc1_n, l->bc1_gtexels);
 
@@ -68,8 +97,10 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
         fprintf(f, "### Relight time vs n (Fig. 5), Cornell box, CPU backend, ms (median)\n\n");
         fprintf(f, "| n (paper) |");
         for (k = 0; k < cx->o.nbounces; ++k) fprintf(f, " naive k=%u |", cx->o.bounces[k]);
-        fprintf(f, " float S | BC1 | BC1 vs float S | BC1 vs naive k=8 |\n|---|");
-        for (k = 0; k < cx->o.nbounces + 4; ++k) fprintf(f, "---|");
+        fprintf(f, " float S | BC1 | BC1 vs float S | BC1 vs naive k=8 |");
+        if (have_blas) fprintf(f, " naive-blas k=8 | float-blas | BC1 vs the fastest float S | BC1 vs the fastest naive k=8 |");
+        fprintf(f, "\n|---|");
+        for (k = 0; k < cx->o.nbounces + 4 + (have_blas ? 4 : 0); ++k) fprintf(f, "---|");
         fprintf(f, "\n");
         for (i = 0; i < nsz; ++i) {
             const bench_row *fl = bench_find_row(cx, "cornell", sizes[i], cpu, "float", RAD_BOUNCES_INFINITE, NULL);
@@ -85,13 +116,33 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
             fprintf(f, " %s |", b);
             fmt_ms(b, sizeof b, bench_row_ms(bc));
             fprintf(f, " %s |", b);
-            fprintf(f, " %.2fx | %.1fx |\n", bench_row_ms(fl) / bench_row_ms(bc), bench_row_ms(n8) / bench_row_ms(bc));
+            fprintf(f, " %.2fx | %.1fx |", bench_row_ms(fl) / bench_row_ms(bc), bench_row_ms(n8) / bench_row_ms(bc));
+            if (have_blas) {
+                const bench_row *fb = bench_find_row(cx, "cornell", sizes[i], cpu, "float-blas", RAD_BOUNCES_INFINITE, NULL);
+                const bench_row *nb = bench_find_row(cx, "cornell", sizes[i], cpu, "naive-blas", 8, NULL);
+                fmt_ms(b, sizeof b, bench_row_ms(nb));
+                fprintf(f, " %s |", b);
+                fmt_ms(b, sizeof b, bench_row_ms(fb));
+                fprintf(f, " %s | %.2fx | %.1fx |", b, fastest_ms(fl, fb) / bench_row_ms(bc), fastest_ms(n8, nb) / bench_row_ms(bc));
+            }
+            fprintf(f, "\n");
         }
+        if (have_blas)
+            fprintf(f, "\n\"The fastest\": the faster of the project's row and its OpenBLAS peer (`float-blas`: "
+                       "cblas_sgemv on the three planes of S; `naive-blas`: cblas_sgemm or sgemv per bounce, whichever "
+                       "was faster here), timed in the same round-robin.\n");
+        else
+            fprintf(f, "\nNo OpenBLAS peer rows (`float-blas`, `naive-blas`): %s.\n", blas_why);
         fprintf(f, "\nFraction of the bound (bound = bytes read / streaming bandwidth for naive and float S; "
                    "texels / cache-resident BC1 rate for BC1):\n\n| n |");
         for (k = 0; k < cx->o.nbounces; ++k) fprintf(f, " naive k=%u |", cx->o.bounces[k]);
-        fprintf(f, " float S | BC1 |\n|---|");
-        for (k = 0; k < cx->o.nbounces + 2; ++k) fprintf(f, "---|");
+        fprintf(f, " float S | BC1 |");
+        if (have_blas) {
+            for (k = 0; k < cx->o.nbounces; ++k) fprintf(f, " naive-blas k=%u |", cx->o.bounces[k]);
+            fprintf(f, " float-blas |");
+        }
+        fprintf(f, "\n|---|");
+        for (k = 0; k < cx->o.nbounces + 2 + (have_blas ? cx->o.nbounces + 1 : 0); ++k) fprintf(f, "---|");
         fprintf(f, "\n");
         for (i = 0; i < nsz; ++i) {
             const bench_row *fl = bench_find_row(cx, "cornell", sizes[i], cpu, "float", RAD_BOUNCES_INFINITE, NULL);
@@ -101,7 +152,16 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
                 const bench_row *nv = bench_find_row(cx, "cornell", sizes[i], cpu, "naive", cx->o.bounces[k], NULL);
                 fprintf(f, " %.0f%% |", nv ? 100.0 * nv->fraction_of_bound : NAN);
             }
-            fprintf(f, " %.0f%% | %.0f%% |\n", fl ? 100.0 * fl->fraction_of_bound : NAN, bc ? 100.0 * bc->fraction_of_bound : NAN);
+            fprintf(f, " %.0f%% | %.0f%% |", fl ? 100.0 * fl->fraction_of_bound : NAN, bc ? 100.0 * bc->fraction_of_bound : NAN);
+            if (have_blas) {
+                const bench_row *fb = bench_find_row(cx, "cornell", sizes[i], cpu, "float-blas", RAD_BOUNCES_INFINITE, NULL);
+                for (k = 0; k < cx->o.nbounces; ++k) {
+                    const bench_row *nb = bench_find_row(cx, "cornell", sizes[i], cpu, "naive-blas", cx->o.bounces[k], NULL);
+                    fprintf(f, " %.0f%% |", nb ? 100.0 * nb->fraction_of_bound : NAN);
+                }
+                fprintf(f, " %.0f%% |", fb ? 100.0 * fb->fraction_of_bound : NAN);
+            }
+            fprintf(f, "\n");
         }
 
         fprintf(f, "\n### Matrix memory vs n (Fig. 6), MB held\n\n");
@@ -154,6 +214,15 @@ void bench_write_markdown(const bench_ctx *cx, FILE *f, const char *cmdline)
                         1.0 / mem, bc->bytes / 1e6, n1->bytes / 1e6, mem <= 1.0 / 6.0 ? "yes" : "**no**");
                 fprintf(f, "| BC1 relit error vs float S <= 1%% | %.2f%% | %s |\n", 100.0 * bc->rel_error_vs_float,
                         bc->rel_error_vs_float <= 0.01 ? "yes" : "**no**");
+                if (have_blas) {
+                    const bench_row *fb = bench_find_row(cx, "cornell", big, cpu, "float-blas", RAD_BOUNCES_INFINITE, NULL);
+                    const bench_row *nb = bench_find_row(cx, "cornell", big, cpu, "naive-blas", 8, NULL);
+                    double ff = fastest_ms(fl, fb), fn = fastest_ms(n8, nb);
+                    fprintf(f, "| BC1 against the fastest float S in this run (%s) | %.2fx (%.2f vs %.2f ms) | |\n",
+                            fb && fb->ms < fl->ms ? "OpenBLAS sgemv" : "the project's", ff / bc->ms, bc->ms, ff);
+                    fprintf(f, "| BC1 against the fastest naive k = 8 in this run (%s) | %.1fx (%.2f vs %.2f ms) | |\n",
+                            nb && nb->ms < n8->ms ? "OpenBLAS" : "the project's", fn / bc->ms, bc->ms, fn);
+                }
                 if (isfinite(fl->bound_ms))
                     fprintf(f, "| (reference) BC1 against an ideal float S kernel at the measured bandwidth "
                                "(12 n^2 bytes / %.1f GB/s = %.2f ms) | %.2fx | |\n",

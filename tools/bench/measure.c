@@ -1,6 +1,7 @@
 /* measure.c - one case measured: its bake (or synthetic S), references, BC1 settings, and
  * the rows of every backend. */
 #include "bench_int.h"
+#include "blas.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -146,6 +147,24 @@ int bench_run_case(bench_ctx *cx, bench_case *bc, const int *backends, int nbk)
         slots[ns].variant = "float";
         slots[ns].bounces = RAD_BOUNCES_INFINITE;
         slots[ns++].m = sm;
+        /* the OpenBLAS peers of naive and float, on the CPU, in the same round-robin */
+        if (backend == RAD_BACKEND_CPU && bench_blas_wanted(cx, NULL, 0)) {
+            for (k = 0; k < nk && ns < BENCH_MAX_SLOTS; ++k) {
+                bench_slot *s = &slots[ns++];
+                s->variant = "naive-blas";
+                s->blas = 1;
+                s->bounces = ks[k];
+                s->kidx = k;
+                s->m = fm;
+                s->m.bounces = ks[k];
+            }
+            if (ns < BENCH_MAX_SLOTS) {
+                slots[ns].variant = "float-blas";
+                slots[ns].blas = 1;
+                slots[ns].bounces = RAD_BOUNCES_INFINITE;
+                slots[ns++].m = sm;
+            }
+        }
         for (i = 0; i < nset && ns < BENCH_MAX_SLOTS; ++i) {
             bench_slot *s = &slots[ns++];
             s->variant = "bc1";

@@ -35,6 +35,8 @@ const char *const bench_help =
     "  --synthetic LIST   synthetic S of N patches instead of bakes (add --sizes to bake too)\n"
     "  --backends LIST    comma-separated: " RAD_BACKEND_NAMES " except auto (default: every compiled backend)\n"
     "  --portable         also time the CPU's portable BC1 loop (RAD_DEVICE_PORTABLE)\n"
+    "  --no-blas          no OpenBLAS peer rows (naive-blas, float-blas; built with BLAS they\n"
+    "                     are timed on the CPU beside the project's rows)\n"
     "  --repeat N         timed relights per row after warm-up (default 11; quick 5)\n"
     "  --budget S         wall-clock budget: rows of the non-CPU backends not started by then\n"
     "                     are reported skipped (CPU rows, which carry the targets, always run)\n"
@@ -46,7 +48,7 @@ const char *const bench_help =
     "  --md FILE          the tables as Markdown\n"
     "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
     "  --quiet            no progress on stderr\n"
-    "JSON rows: variant (naive|float|bc1), backend, n, bounces (k or \"inf\"), ms (median),\n"
+    "JSON rows: variant (naive|float|bc1|naive-blas|float-blas), backend, n, bounces (k or \"inf\"), ms (median),\n"
     "ms_min, ms_max, bytes (matrix bytes held), bytes_read (per relight), rel_error (vs exact\n"
     "infinite bounces), rel_error_same_bounces, rel_error_vs_float, fraction_of_bound, ...;\n"
     "status \"skipped\" rows carry a reason and null measurements.\n";
@@ -63,6 +65,7 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         if (strcmp(a, "--quick") == 0) o->quick = 1;
         else if (strcmp(a, "--check") == 0) o->check = 1;
         else if (strcmp(a, "--portable") == 0) o->portable = 1;
+        else if (strcmp(a, "--no-blas") == 0) o->no_blas = 1;
         else if (strcmp(a, "--quiet") == 0) o->quiet = 1;
         else if (strcmp(a, "--json") == 0) o->json_stdout = 1;
         else if (strncmp(a, "--json=", 7) == 0) o->json_path = a + 7;

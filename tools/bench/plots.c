@@ -12,7 +12,7 @@ int bench_write_plot_data(const bench_ctx *cx, const char *dir)
     char path[BENCH_PATH + 32];
     FILE *f;
     uint32_t sizes[BENCH_MAX_CASES];
-    int nsz = 0, i, k, sw;
+    int nsz = 0, i, k, sw, have_blas = 0;
     size_t j;
     const char *cpu = "cpu";
     for (j = 0; j < cx->nrows; ++j) {
@@ -26,7 +26,10 @@ int bench_write_plot_data(const bench_ctx *cx, const char *dir)
     if (!(f = fopen(path, "w"))) return -1;
     fprintf(f, "n");
     for (k = 0; k < cx->o.nbounces; ++k) fprintf(f, " \"naive k=%u\"", cx->o.bounces[k]);
-    fprintf(f, " \"float RGB S\" \"BC1 S\"\n");
+    /* the OpenBLAS peers as two more curves, only when timed (gnuplot refuses an all-empty column) */
+    for (j = 0; j < cx->nrows; ++j) have_blas |= !cx->rows[j].skipped && !strcmp(cx->rows[j].scene, "cornell") &&
+                                                  bench_variant_is_blas(cx->rows[j].variant);
+    fprintf(f, " \"float RGB S\" \"BC1 S\"%s\n", have_blas ? " \"naive k=8 (OpenBLAS)\" \"float S (OpenBLAS sgemv)\"" : "");
     for (i = 0; i < nsz; ++i) {
         const bench_row *fl = bench_find_row(cx, "cornell", sizes[i], cpu, "float", RAD_BOUNCES_INFINITE, NULL);
         const bench_row *bc = bench_find_row(cx, "cornell", sizes[i], cpu, "bc1", RAD_BOUNCES_INFINITE, "default");
@@ -35,7 +38,11 @@ int bench_write_plot_data(const bench_ctx *cx, const char *dir)
             const bench_row *nv = bench_find_row(cx, "cornell", sizes[i], cpu, "naive", cx->o.bounces[k], NULL);
             fprintf(f, " %.6g", bench_row_ms(nv));
         }
-        fprintf(f, " %.6g %.6g\n", bench_row_ms(fl), bench_row_ms(bc));
+        fprintf(f, " %.6g %.6g", bench_row_ms(fl), bench_row_ms(bc));
+        if (have_blas)
+            fprintf(f, " %.6g %.6g", bench_row_ms(bench_find_row(cx, "cornell", sizes[i], cpu, "naive-blas", 8, NULL)),
+                    bench_row_ms(bench_find_row(cx, "cornell", sizes[i], cpu, "float-blas", RAD_BOUNCES_INFINITE, NULL)));
+        fprintf(f, "\n");
     }
     fclose(f);
     bench_sfmt(path, sizeof path, "%s/fig6.dat", dir);

@@ -1,6 +1,7 @@
 /* report.c - the rows written out: one JSON array, CSV with the same columns, and the text
  * table; the row lookups the other reports share. */
 #include "bench_int.h"
+#include "blas.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -145,21 +146,21 @@ const char *bench_bounces_str(uint32_t b, char *buf, size_t size)
 void bench_write_table(const bench_ctx *cx, FILE *f)
 {
     size_t i;
-    fprintf(f, "%-9s %5s %-12s %-5s %3s %-13s %9s %17s %9s %9s %9s %9s %9s %6s\n", "scene", "n", "backend", "var",
+    fprintf(f, "%-9s %5s %-12s %-10s %3s %-13s %9s %17s %9s %9s %9s %9s %9s %6s\n", "scene", "n", "backend", "var",
             "k", "setting", "ms", "(min-max)", "MB", "MB_read", "err", "err_k", "err_vs_S", "bound");
     for (i = 0; i < cx->nrows; ++i) {
         const bench_row *r = &cx->rows[i];
         char kb[16], mm[40], bd[16];
         bench_bounces_str(r->bounces, kb, sizeof kb);
         if (r->skipped) {
-            fprintf(f, "%-9s %5u %-12s %-5s %3s %-13s SKIPPED: %s\n", r->scene, r->n, r->backend, r->variant ? r->variant : "",
+            fprintf(f, "%-9s %5u %-12s %-10s %3s %-13s SKIPPED: %s\n", r->scene, r->n, r->backend, r->variant ? r->variant : "",
                     kb, r->setting, r->reason);
             continue;
         }
         bench_sfmt(mm, sizeof mm, "(%.3f-%.3f)", r->ms_min, r->ms_max);
         if (isfinite(r->fraction_of_bound)) bench_sfmt(bd, sizeof bd, "%5.0f%%", 100.0 * r->fraction_of_bound);
         else bench_sfmt(bd, sizeof bd, "%6s", "-");
-        fprintf(f, "%-9s %5u %-12s %-5s %3s %-13s %9.3f %17s %9.2f %9.2f %9.2e %9.2e %9.2e %s\n", r->scene, r->n,
+        fprintf(f, "%-9s %5u %-12s %-10s %3s %-13s %9.3f %17s %9.2f %9.2f %9.2e %9.2e %9.2e %s\n", r->scene, r->n,
                 r->backend, r->variant, kb, r->setting, r->ms, mm, r->bytes / 1e6, r->bytes_read / 1e6, r->rel_error,
                 r->rel_error_same_bounces, r->rel_error_vs_float, bd);
     }
@@ -179,6 +180,29 @@ const bench_row *bench_find_row(const bench_ctx *cx, const char *scene, uint32_t
         return r;
     }
     return NULL;
+}
+
+int bench_variant_kind(const char *variant)
+{
+    if (!variant) return 0;
+    if (!strcmp(variant, "naive") || !strcmp(variant, "naive-blas")) return 1;
+    if (!strcmp(variant, "float") || !strcmp(variant, "float-blas")) return 2;
+    return !strcmp(variant, "bc1") ? 3 : 0;
+}
+
+int bench_variant_is_blas(const char *variant)
+{
+    return variant && (!strcmp(variant, "naive-blas") || !strcmp(variant, "float-blas"));
+}
+
+int bench_blas_wanted(const bench_ctx *cx, char *why, size_t size)
+{
+    if (!bench_blas_built(why, size)) return 0;
+    if (cx->o.no_blas) {
+        bench_sfmt(why, size, "left out (--no-blas)");
+        return 0;
+    }
+    return 1;
 }
 
 double bench_row_ms(const bench_row *r)

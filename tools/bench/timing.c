@@ -1,6 +1,7 @@
 /* timing.c - timing the variants of one case on one backend (round-robin on the CPU) and
  * turning each into a row: times, bytes, errors, fraction of the bound. */
 #include "bench_int.h"
+#include "blas.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -35,13 +36,25 @@ static void slot_fail(bench_slot *s, const char *what, rad_result r, const bench
     bench_sfmt(s->reason, sizeof s->reason, "%s: %s%s%s", what, rad_result_string(r), log->last[0] ? " - " : "", log->last);
 }
 
-static int slot_open(bench_ctx *cx, bench_slot *s, int backend, rad_device *shared)
+static int slot_open(bench_ctx *cx, bench_slot *s, int backend, rad_device *shared, const float *direct)
 {
     rad_device_desc dd;
     rad_device_info info;
     rad_result r;
     double t0;
     cx->log.last[0] = 0;
+    if (s->blas) {
+        /* the peer baseline: BLAS on the host arrays (no upload); picks its formulation here */
+        s->blas_op = bench_blas_create(&s->m, cx->threads, direct, s->reason, sizeof s->reason);
+        if (!s->blas_op) {
+            s->failed = 1;
+            return 0;
+        }
+        bench_sfmt(s->device, sizeof s->device, "%s", bench_blas_desc(s->blas_op));
+        s->upload_ms = NAN;
+        s->device_bytes = NAN;
+        return 1;
+    }
     if (shared) {
         s->dev = shared;
     } else {
@@ -74,6 +87,11 @@ static int slot_relight(bench_ctx *cx, bench_slot *s, const float *direct, doubl
 {
     double t0 = bench_now_s();
     rad_result r;
+    if (s->blas_op) {
+        bench_blas_relight(s->blas_op, direct, s->y);
+        *secs = bench_now_s() - t0;
+        return 1;
+    }
     cx->log.last[0] = 0;
     r = rad_device_relight(s->dev, direct, (size_t)s->m.n * 3, s->y, (size_t)s->m.n * 3);
     *secs = bench_now_s() - t0;
@@ -145,14 +163,14 @@ void bench_emit_slot_row(bench_ctx *cx, const bench_case *bc, int backend, bench
     row->repeat = s->nt;
     row->upload_ms = s->upload_ms;
     row->device_bytes = s->device_bytes;
-    if (strcmp(s->variant, "naive") == 0) {
+    if (bench_variant_kind(s->variant) == 1) {
         row->bytes = 4.0 * n2 + 12.0 * bc->n;
         row->bytes_read = (double)s->bounces * (4.0 * n2 + 12.0 * bc->n);
         row->rel_error = rel_rms_fd(s->y, rf->exact_naive, n3);
         row->rel_error_same_bounces = rf->kref[s->kidx] ? rel_rms_fd(s->y, rf->kref[s->kidx], n3) : NAN;
         row->reference = rf->ref_naive;
         row->bound_ms = row->bytes_read / (cx->lim.bw_gbs * 1e9) * 1e3;
-    } else if (strcmp(s->variant, "float") == 0) {
+    } else if (bench_variant_kind(s->variant) == 2) {
         row->bytes = 12.0 * n2;
         row->bytes_read = 12.0 * n2;
         row->rel_error = rel_rms_fd(s->y, rf->exact, n3);
@@ -205,7 +223,7 @@ void bench_run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_s
     if (backend == RAD_BACKEND_CPU) {
         double round_s = 0.0;
         for (i = 0; i < ns; ++i)
-            if (!slots[i].failed && slot_open(cx, &slots[i], backend, NULL)) {
+            if (!slots[i].failed && slot_open(cx, &slots[i], backend, NULL, rf->direct)) {
                 int w;
                 for (w = 0; w < 2 && slot_relight(cx, &slots[i], rf->direct, &dt); ++w) {
                 }
@@ -239,6 +257,8 @@ void bench_run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_s
             bench_emit_slot_row(cx, bc, backend, &slots[i], rf);
             rad_device_destroy(slots[i].dev);
             slots[i].dev = NULL;
+            bench_blas_destroy(slots[i].blas_op);
+            slots[i].blas_op = NULL;
         }
     } else {
         rad_device_desc dd;
@@ -256,7 +276,7 @@ void bench_run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_s
             } else if (bench_over_budget(cx)) {
                 s->failed = 1;
                 bench_sfmt(s->reason, sizeof s->reason, "time budget (--budget %.0f s) used up", cx->o.budget_s);
-            } else if (!s->failed && slot_open(cx, s, backend, dev) && slot_relight(cx, s, rf->direct, &dt)) {
+            } else if (!s->failed && slot_open(cx, s, backend, dev, rf->direct) && slot_relight(cx, s, rf->direct, &dt)) {
                 int reps = rounds;
                 if (dt * reps > cx->o.group_s / ns) reps = (int)(cx->o.group_s / ns / dt);
                 if (reps < 1) reps = 1;
