@@ -118,6 +118,49 @@ fi
 expect_exit "cli: export of a float bake is an error (1)" 1 "$RAD" export "$tmp/c.radb" --dds "$tmp/c.dds"
 expect_exit "cli: bad --format is a usage error (2)" 2 "$RAD" bake cornell -o "$tmp/x.radb" --format jpeg
 
+# rad demo --json: the float S, the compressed S (BC1) and the OpenBLAS peer side by side.
+# Measured at 821 patches: BC1 1/19.3 of float S's bytes, 1.19 % from float S (and from the
+# exact solve), its image 0.07 % from the float S image; cblas_sgemv 7e-8 from float S.
+# The demo writes PNG images: it needs stb_image_write.
+if [ ${#images[@]} -eq 0 ]; then
+    echo "SKIP cli: demo: this build has no stb_image_write (HAVE_STB=0)"
+else
+expect_exit "cli: demo --json (821 patches, 1 spp)" 0 "$RAD" demo --out "$tmp/demo" --patches 800 --spp 1 --json --quiet
+cp "$tmp/out" "$tmp/demo.json"
+check "cli: demo --json keeps its fields (float S 1e-6 from exact, naive 8 bounces ~2.7 %)" python3 -c "
+import json; d=json.load(open('$tmp/demo.json'))
+assert d['command'] == 'demo' and d['patches'] > 700 and d['bytes_s'] == 12 * d['patches'] ** 2, d
+assert d['error_vs_exact']['float_s'] < 1e-6 and 0.01 < d['error_vs_exact']['naive8'] < 0.05, d['error_vs_exact']
+assert d['timings']['multiply'] > 0 and len(d['images']) == 2, d"
+check "cli: demo --json bc1: < 1/10 of float S's bytes, < 2 % from float S and exact, image < 1 %" python3 -c "
+import json, os; d=json.load(open('$tmp/demo.json')); b=d['bc1']; f=d['float_s']
+assert 0 < b['bytes'] < f['bytes'] / 10 and f['bytes'] == d['bytes_s'], (b['bytes'], f['bytes'])
+assert abs(b['bytes_per_element'] - b['bytes'] / d['patches'] ** 2) < 1e-4 and b['outliers'] > 0, b
+assert 1e-4 < b['rel_error_vs_float_s'] < 0.02 and 1e-4 < b['rel_error_vs_exact'] < 0.02, b
+assert b['relight_ms'] > 0 and b['relight_min_ms'] <= b['relight_ms'] <= b['relight_max_ms'], b
+assert f['relight_ms'] > 0 and abs(f['relight_ms'] - 1e3 * d['timings']['multiply']) < 1e-3 * f['relight_ms'] + 1e-3, (f, d['timings'])
+assert abs(b['speedup_vs_float_s'] - f['relight_ms'] / b['relight_ms']) < 1e-3 * b['speedup_vs_float_s'], b
+assert 0 < b['image_rel_error_vs_float_s'] < 0.01 and b['compress_s'] > 0, b
+assert b['image'].endswith('/cornell_bc1.png') and open(b['image'], 'rb').read(8) == b'\\x89PNG\\r\\n\\x1a\\n', b"
+if "$RAD" --version | grep -q ' blas'; then
+    check "cli: demo --json float_blas (cblas_sgemv on float S) agrees with float S to 1e-5" python3 -c "
+import json; d=json.load(open('$tmp/demo.json')); f=d['float_blas']
+assert f['available'] is True and (f['device'].startswith('OpenBLAS') or f['device'].startswith('CBLAS')), f
+assert f['rel_error_vs_float_s'] < 1e-5 and f['rel_error_vs_exact'] < 1e-5 and f['bytes'] == d['bytes_s'], f
+assert f['relight_min_ms'] > 0 and f['relight_min_ms'] <= f['relight_ms'] <= f['relight_max_ms'], f
+assert abs(f['bc1_speedup'] - f['relight_ms'] / d['bc1']['relight_ms']) < 1e-3 * f['bc1_speedup'], f"
+else
+    check "cli: demo --json float_blas says why it is absent (no BLAS in this build)" python3 -c "
+import json; d=json.load(open('$tmp/demo.json')); f=d['float_blas']
+assert f['available'] is False and 'BLAS' in f['reason'], f"
+fi
+expect_exit "cli: demo text table (312 patches)" 0 "$RAD" demo --out "$tmp/demo2" --patches 300 --spp 1 --quiet
+for row in 'relight: indirect = S \* direct' 'compress S to BC1' 'relight through BC1 S' 'relight, OpenBLAS on float S' \
+    'render, BC1 S .*cornell_bc1.png' 'relative RMS error of BC1 S' 'memory: BC1 S'; do
+    check "cli: demo table has the row '$row'" grep -q "$row" "$tmp/out"
+done
+fi
+
 # viewfactor on an OBJ of two parallel unit squares one unit apart: F = 0.19982.
 cat >"$tmp/sq.obj" <<'OBJ'
 o bottom
