@@ -84,7 +84,7 @@ bench_blas *bench_blas_create(const rad_matrix *m, int threads, const float *x, 
     bench_blas *b;
     size_t n3;
     int first, last, f, r;
-    double best = 0.0;
+    double t_best[BLAS_FORMS];
     float *y;
     if (!m || !x || m->n < 1 || m->n > 46340 ||
         !(m->kind == RAD_MATRIX_RGB_F32 || (m->kind == RAD_MATRIX_FORM_FACTORS_F32 && m->bounces >= 1 && m->f && m->rho))) {
@@ -112,25 +112,23 @@ bench_blas *bench_blas_create(const rad_matrix *m, int threads, const float *x, 
 #else
     (void)threads;
 #endif
-    /* each formulation: one warm-up, then the best of 3 (one bounce for F: the formulations
-     * differ per bounce only) */
+    /* the formulations in turn, 6 rounds, the first a warm-up; each keeps its best time (one
+     * bounce for F: the formulations differ per bounce only). Taking turns and the best makes
+     * a burst of load from other processes unlikely to decide the choice. */
     first = m->kind == RAD_MATRIX_RGB_F32 ? BLAS_S_STRIDED : BLAS_F_SGEMM;
     last = m->kind == RAD_MATRIX_RGB_F32 ? BLAS_S_PLANES : BLAS_F_SGEMV;
-    b->form = first;
-    for (f = first; f <= last; ++f) {
-        double t_f = 1e30;
-        for (r = 0; r < 4; ++r) {
+    for (f = first; f <= last; ++f) t_best[f] = 1e30;
+    for (r = 0; r < 6; ++r)
+        for (f = first; f <= last; ++f) {
             double t0 = blas_now_s(), dt;
             if (m->kind == RAD_MATRIX_RGB_F32) blas_s_multiply(b, f, x, y);
             else blas_f_bounces(b, f, 1, x, y);
             dt = blas_now_s() - t0;
-            if (r > 0 && dt < t_f) t_f = dt;
+            if (r > 0 && dt < t_best[f]) t_best[f] = dt;
         }
-        if (f == first || t_f < best) {
-            best = t_f;
-            b->form = f;
-        }
-    }
+    b->form = first;
+    for (f = first; f <= last; ++f)
+        if (t_best[f] < t_best[b->form]) b->form = f;
     free(y);
 #ifdef OPENBLAS_VERSION
     {
