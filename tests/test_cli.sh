@@ -138,7 +138,7 @@ assert 0 < b['bytes'] < f['bytes'] / 10 and f['bytes'] == d['bytes_s'], (b['byte
 assert abs(b['bytes_per_element'] - b['bytes'] / d['patches'] ** 2) < 1e-4 and b['outliers'] > 0, b
 assert 1e-4 < b['rel_error_vs_float_s'] < 0.02 and 1e-4 < b['rel_error_vs_exact'] < 0.02, b
 assert b['relight_ms'] > 0 and b['relight_min_ms'] <= b['relight_ms'] <= b['relight_max_ms'], b
-assert f['relight_ms'] > 0 and abs(f['relight_ms'] - 1e3 * d['timings']['multiply']) < 1e-3 * f['relight_ms'] + 1e-3, (f, d['timings'])
+assert f['relight_min_ms'] > 0 and f['relight_min_ms'] <= f['relight_ms'] <= f['relight_max_ms'], f
 assert abs(b['speedup_vs_float_s'] - f['relight_ms'] / b['relight_ms']) < 1e-3 * b['speedup_vs_float_s'], b
 assert 0 < b['image_rel_error_vs_float_s'] < 0.01 and b['compress_s'] > 0, b
 assert b['image'].endswith('/cornell_bc1.png') and open(b['image'], 'rb').read(8) == b'\\x89PNG\\r\\n\\x1a\\n', b"

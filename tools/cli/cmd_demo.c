@@ -44,11 +44,15 @@ static int cmp_secs(const void *a, const void *b)
 #define DEMO_REPEAT 21
 
 /* The compressed S beside the float one: compressed from the loaded bake (the default BC1
- * setting), relit on the same backend DEMO_REPEAT times; and cblas_sgemv on the float S. */
+ * setting) and uploaded to a device of the same backend; built with OpenBLAS, cblas_sgemv on
+ * the float S too. The three relights (float S on the demo's own device, BC1, OpenBLAS) are
+ * timed in DEMO_REPEAT rounds, one of each per round in a rotating order, after two warm-up
+ * rounds: load from other processes then hits them alike, as in rad bench. */
 typedef struct demo_bc1 {
     rad_bake *bake;
     rad_bake_info info;
     double t_compress, t_upload, ms_median, ms_min, ms_max;
+    double s_ms_median, s_ms_min, s_ms_max; /* float S in the same rounds */
     float *indirect;
     /* OpenBLAS peer */
     int blas;
@@ -74,17 +78,19 @@ static void demo_stats(double *t, double *med, double *mn, double *mx)
     *mx = t[DEMO_REPEAT - 1] * 1e3;
 }
 
-static int demo_run_bc1(const rad_bake *loaded, const float *direct, int backend, int threads, const rad_hooks *hooks,
-                        demo_bc1 *b)
+static int demo_run_bc1(const rad_bake *loaded, rad_device *sdev, const float *direct, int backend, int threads,
+                        const rad_hooks *hooks, demo_bc1 *b)
 {
     rad_compress_desc cd;
     rad_device_desc dev_desc;
     rad_device *dev = NULL;
+    bench_blas *bl = NULL;
     rad_matrix m, sm;
     rad_result r;
-    double t, times[DEMO_REPEAT];
+    double t, times[3][DEMO_REPEAT];
+    float *ys;
     size_t n3;
-    int i;
+    int i, k;
     memset(&cd, 0, sizeof cd);
     cd.format = RAD_FORMAT_BC1;
     t = rad_cli_now();
@@ -95,7 +101,11 @@ static int demo_run_bc1(const rad_bake *loaded, const float *direct, int backend
     n3 = (size_t)b->info.patch_count * 3;
     b->indirect = calloc(n3, sizeof(float));
     b->blas_indirect = calloc(n3, sizeof(float));
-    if (!b->indirect || !b->blas_indirect) return rad_cli_fail("out of memory");
+    ys = calloc(n3, sizeof(float));
+    if (!b->indirect || !b->blas_indirect || !ys) {
+        free(ys);
+        return rad_cli_fail("out of memory");
+    }
     memset(&dev_desc, 0, sizeof dev_desc);
     dev_desc.backend = backend;
     dev_desc.hooks = *hooks;
@@ -106,31 +116,37 @@ static int demo_run_bc1(const rad_bake *loaded, const float *direct, int backend
         r = rad_device_upload_matrix(dev, &m);
         b->t_upload = rad_cli_now() - t;
     }
-    /* two warm-up relights, as for the float S (rad_cli_relight_compute times its first too) */
-    for (i = 0; !r && i < DEMO_REPEAT + 2; ++i) {
-        t = rad_cli_now();
-        r = rad_device_relight(dev, direct, n3, b->indirect, n3);
-        if (i >= 2) times[i - 2] = rad_cli_now() - t;
+    if (r) {
+        rad_device_destroy(dev);
+        free(ys);
+        return rad_cli_fail("BC1 on '%s': %s", rad_backend_name(backend), rad_result_string(r));
     }
-    rad_device_destroy(dev);
-    if (r) return rad_cli_fail("BC1 relight on '%s': %s", rad_backend_name(backend), rad_result_string(r));
-    demo_stats(times, &b->ms_median, &b->ms_min, &b->ms_max);
     /* the library a user would reach for: cblas_sgemv on the three planes of the float S */
     if (rad_bake_get_matrix(loaded, RAD_MATRIX_RGB_F32, &sm) == RAD_OK) {
-        bench_blas *bl = bench_blas_create(&sm, threads, direct, b->blas_why, sizeof b->blas_why);
-        if (bl) {
-            snprintf(b->blas_device, sizeof b->blas_device, "%s", bench_blas_desc(bl));
-            for (i = 0; i < DEMO_REPEAT + 2; ++i) {
-                t = rad_cli_now();
-                bench_blas_relight(bl, direct, b->blas_indirect);
-                if (i >= 2) times[i - 2] = rad_cli_now() - t;
-            }
-            bench_blas_destroy(bl);
-            demo_stats(times, &b->blas_ms_median, &b->blas_ms_min, &b->blas_ms_max);
-            b->blas = 1;
-        }
+        bl = bench_blas_create(&sm, threads, direct, b->blas_why, sizeof b->blas_why);
+        if (bl) snprintf(b->blas_device, sizeof b->blas_device, "%s", bench_blas_desc(bl));
     } else {
         snprintf(b->blas_why, sizeof b->blas_why, "the bake holds no float S");
+    }
+    for (i = 0; !r && i < DEMO_REPEAT + 2; ++i)
+        for (k = 0; !r && k < 3; ++k) {
+            int v = (i + k) % 3; /* 0 float S, 1 BC1, 2 OpenBLAS */
+            if (v == 2 && !bl) continue;
+            t = rad_cli_now();
+            if (v == 0) r = rad_device_relight(sdev, direct, n3, ys, n3);
+            else if (v == 1) r = rad_device_relight(dev, direct, n3, b->indirect, n3);
+            else bench_blas_relight(bl, direct, b->blas_indirect);
+            if (i >= 2) times[v][i - 2] = rad_cli_now() - t;
+        }
+    rad_device_destroy(dev);
+    bench_blas_destroy(bl);
+    free(ys);
+    if (r) return rad_cli_fail("relight on '%s': %s", rad_backend_name(backend), rad_result_string(r));
+    demo_stats(times[0], &b->s_ms_median, &b->s_ms_min, &b->s_ms_max);
+    demo_stats(times[1], &b->ms_median, &b->ms_min, &b->ms_max);
+    if (bl) {
+        demo_stats(times[2], &b->blas_ms_median, &b->blas_ms_min, &b->blas_ms_max);
+        b->blas = 1;
     }
     return 0;
 }
@@ -254,7 +270,7 @@ int rad_cli_demo(int argc, char **argv)
         err_naive = rel_rms(nf, exact, (size_t)rr.n * 3);
         free(nf);
     }
-    rc = demo_run_bc1(loaded, rr.direct, rr.backend, threads, &hooks, &bc);
+    rc = demo_run_bc1(loaded, rr.dev, rr.direct, rr.backend, threads, &hooks, &bc);
     if (!rc) {
         size_t n3 = (size_t)rr.n * 3;
         /* errors of float results in float against the double solve */
@@ -316,16 +332,14 @@ int rad_cli_demo(int argc, char **argv)
             /* the float S relight in ms, beside the BC1 one and the OpenBLAS one */
             printf("\"float_s\":{\"bytes\":%llu,\"relight_ms\":%.6g,\"relight_min_ms\":%.6g,\"relight_max_ms\":%.6g,"
                    "\"rel_error_vs_exact\":%.6g},",
-                   (unsigned long long)info.bytes_s, rr.t_multiply_median * 1e3, rr.t_multiply_min * 1e3,
-                   rr.t_multiply_max * 1e3, err_s);
+                   (unsigned long long)info.bytes_s, bc.s_ms_median, bc.s_ms_min, bc.s_ms_max, err_s);
             printf("\"bc1\":{\"bytes\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,\"compress_s\":%.6f,"
                    "\"upload_s\":%.6f,\"relight_ms\":%.6g,\"relight_min_ms\":%.6g,\"relight_max_ms\":%.6g,"
                    "\"rel_error_vs_float_s\":%.6g,\"rel_error_vs_exact\":%.6g,\"image\":\"%s\","
                    "\"image_rel_error_vs_float_s\":%.6g,\"render\":%.6f,\"speedup_vs_float_s\":%.6g},",
                    (unsigned long long)bc.info.bytes_matrix, (double)bc.info.bytes_matrix / ((double)rr.n * rr.n),
                    (unsigned long long)bc.info.outlier_count, bc.t_compress, bc.t_upload, bc.ms_median, bc.ms_min,
-                   bc.ms_max, err_bc1_vs_s, err_bc1, path_bc1, err_img_bc1, t_render_bc1,
-                   rr.t_multiply_median * 1e3 / bc.ms_median);
+                   bc.ms_max, err_bc1_vs_s, err_bc1, path_bc1, err_img_bc1, t_render_bc1, bc.s_ms_median / bc.ms_median);
             if (bc.blas) {
                 char dev[192];
                 demo_json_safe(dev, sizeof dev, bc.blas_device);
@@ -358,11 +372,16 @@ int rad_cli_demo(int argc, char **argv)
             printf("  %-34s %8.1f ms  default setting: %.2f MB = %.3f bytes/element (float S: 12), 1/%.1f of float S\n",
                    "compress S to BC1", bc.t_compress * 1e3, bc.info.bytes_matrix / 1e6,
                    (double)bc.info.bytes_matrix / ((double)rr.n * rr.n), (double)info.bytes_s / (double)bc.info.bytes_matrix);
-            printf("  %-34s %8.3f ms  median of 21 (min %.3f, max %.3f), %.1fx faster than float S above\n",
-                   "relight through BC1 S", bc.ms_median, bc.ms_min, bc.ms_max, rr.t_multiply_median * 1e3 / bc.ms_median);
+            {
+                double q = bc.s_ms_median / bc.ms_median;
+                printf("  %-34s %8.3f ms  median of 21 (min %.3f, max %.3f); float S %.3f ms in the same rounds: "
+                       "BC1 %.1fx %s\n",
+                       "relight through BC1 S", bc.ms_median, bc.ms_min, bc.ms_max, bc.s_ms_median, q >= 1.0 ? q : 1.0 / q,
+                       q >= 1.0 ? "faster" : "slower");
+            }
             if (bc.blas) {
                 double q = bc.blas_ms_median / bc.ms_median;
-                printf("  %-34s %8.3f ms  median of 21 (min %.3f, max %.3f): %s; BC1 %.1fx %s\n",
+                printf("  %-34s %8.3f ms  median of 21 (min %.3f, max %.3f), same rounds: %s; BC1 %.1fx %s\n",
                        "relight, OpenBLAS on float S", bc.blas_ms_median, bc.blas_ms_min, bc.blas_ms_max, bc.blas_device,
                        q >= 1.0 ? q : 1.0 / q, q >= 1.0 ? "faster" : "slower");
             }
