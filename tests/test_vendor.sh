@@ -10,6 +10,9 @@
 set -u
 CC=${RAD_CC:-cc}
 BUILD=${RAD_BUILD:-build}
+# Under `make test SAN=1` the installed library is instrumented: programs linked against it
+# need the same sanitizer flags.
+SANFLAGS=${RAD_SANFLAGS:-}
 tmp=$(mktemp -d /tmp/rad_vendor_XXXXXX)
 trap 'rm -rf "$tmp"' EXIT
 WARN="-Wall -Wextra -Werror -pedantic"
@@ -17,6 +20,12 @@ WARN="-Wall -Wextra -Werror -pedantic"
 pass() { echo "PASS $1"; }
 fail() { echo "FAIL $1"; [ -f "$tmp/log" ] && sed 's/^/    /' "$tmp/log" | head -n 30; }
 skip() { echo "SKIP $1: $2"; }
+host() { # label, program [env...]: runs tests/vendor/host.c's build; its lines relabelled, a crash a FAIL
+    local label=$1; shift
+    "$@" >"$tmp/host.out" 2>&1; local rc=$?
+    sed "s/^\(PASS\|FAIL\) vendor /\1 $label: /" "$tmp/host.out"
+    [ $rc -eq 0 ] || echo "FAIL $label: the program exited with status $rc"
+}
 run() { # name, command...: PASS when it exits 0
     local name=$1; shift
     if "$@" >"$tmp/log" 2>&1; then pass "$name"; else fail "$name"; fi
@@ -49,7 +58,7 @@ for cc in $CC clang; do
     if $cc -std=c99 -O2 $WARN -I"$v/rad" -I"$v/backends" tests/vendor/host.c "$v"/rad/*.c "$v"/backends/*.c \
         "$v"/backends/cpu/*.c -lm -o "$tmp/host" >"$tmp/log" 2>&1; then
         pass "vendored one-line build ($cc)"
-        "$tmp/host" | sed "s/^\(PASS\|FAIL\) vendor /\1 vendored ($cc): /"
+        host "vendored ($cc)" "$tmp/host"
     else
         fail "vendored one-line build ($cc)"
     fi
@@ -62,7 +71,7 @@ for cc in $CC clang; do
     command -v $cc >/dev/null 2>&1 || continue
     if $cc -std=c99 -O1 $WARN -I"$v/rad" -I"$v/backends" "$u" tests/vendor/host.c -lm -o "$tmp/host_unity" >"$tmp/log" 2>&1; then
         pass "unity build ($cc)"
-        "$tmp/host_unity" | sed "s/^\(PASS\|FAIL\) vendor /\1 unity ($cc): /"
+        host "unity ($cc)" "$tmp/host_unity"
     else
         fail "unity build ($cc)"
     fi
@@ -100,17 +109,17 @@ elif make --no-print-directory -s install BUILD="$BUILD" PREFIX="$tmp/prefix" >"
         [ -e "$tmp/prefix/$d/$f" ] || { echo "    missing $d/$f"; fail "installed files"; }
     done
     run "pkg-config --modversion rad" pkg-config --modversion rad
-    if $CC -std=c99 tests/vendor/host.c $(pkg-config --cflags --libs rad) -lm -o "$tmp/host_shared" >"$tmp/log" 2>&1; then
+    if $CC -std=c99 $SANFLAGS tests/vendor/host.c $(pkg-config --cflags --libs rad) -lm -o "$tmp/host_shared" >"$tmp/log" 2>&1; then
         pass "link against librad.so with pkg-config"
-        LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/host_shared" | sed 's/^\(PASS\|FAIL\) vendor /\1 shared: /'
+        host shared env LD_LIBRARY_PATH="$tmp/prefix/lib" "$tmp/host_shared"
     else
         fail "link against librad.so with pkg-config"
     fi
-    if $CC -std=c99 tests/vendor/host.c $(pkg-config --cflags rad) "$tmp/prefix/lib/librad.a" \
+    if $CC -std=c99 $SANFLAGS tests/vendor/host.c $(pkg-config --cflags rad) "$tmp/prefix/lib/librad.a" \
         $(pkg-config --static --libs-only-other --libs-only-L rad) $(pkg-config --static --libs rad | sed 's/-lrad//') \
         -o "$tmp/host_static" >"$tmp/log" 2>&1; then
         pass "link against librad.a with pkg-config --static"
-        "$tmp/host_static" | sed 's/^\(PASS\|FAIL\) vendor /\1 static: /'
+        host static "$tmp/host_static"
     else
         fail "link against librad.a with pkg-config --static"
     fi
