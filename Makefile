@@ -135,7 +135,7 @@ test: deps
 
 test-run:
 	@LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp:print_suppressions=0 \
-	    RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) RAD_BACKENDS="$(BACKENDS)" RAD_SANFLAGS="$(SANFLAGS)" bash scripts/run-tests.sh $(BUILD)/tests
+	    RAD_CLI=$(CLI) RAD_BUILD=$(BUILD) RAD_CC=$(CC) RAD_BACKENDS="$(BACKENDS)" RAD_SAN=$(SAN) RAD_SANFLAGS="$(SANFLAGS)" bash scripts/run-tests.sh $(BUILD)/tests
 
 # One run of the demo (small) under valgrind memcheck: any error or leaked block fails it.
 valgrind: deps

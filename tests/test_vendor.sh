@@ -101,7 +101,7 @@ fi
 # 4. make install + pkg-config
 if ! command -v pkg-config >/dev/null 2>&1; then
     skip "install" "pkg-config not installed"
-elif make --no-print-directory -s install BUILD="$BUILD" PREFIX="$tmp/prefix" >"$tmp/log" 2>&1; then
+elif make --no-print-directory -s install SAN="${RAD_SAN:-0}" BUILD="$BUILD" PREFIX="$tmp/prefix" >"$tmp/log" 2>&1; then
     pass "make install PREFIX=..."
     export PKG_CONFIG_PATH="$tmp/prefix/lib/pkgconfig"
     for f in rad.h librad.a librad.so pkgconfig/rad.pc; do
