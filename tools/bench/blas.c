@@ -14,17 +14,49 @@
 /* Formulations. float S: the planes are row-major n x n and x is interleaved RGB, so either
  * sgemv reads x and writes y with stride 3, or x is split into planes first (unit stride).
  * naive: one bounce is T = F U with U the n x 3 interleaved vector: one sgemm with 3 columns
- * (F read once, but OpenBLAS packs F for it), or three sgemv (F read three times, no copy). */
+ * (F read once, but OpenBLAS packs F for it), or three sgemv (F read three times, no copy).
+ * Each with one thread or with the caller's count. */
 enum { BLAS_S_STRIDED, BLAS_S_PLANES, BLAS_F_SGEMM, BLAS_F_SGEMV, BLAS_FORMS };
 static const char *const blas_form_names[BLAS_FORMS] = {"sgemv x3 (stride 3)", "sgemv x3 (split planes)",
                                                          "sgemm n x 3 per bounce", "sgemv x3 per bounce"};
 
 struct bench_blas {
     rad_matrix m;
-    int form;
+    int form, threads;
     float *t, *u, *p, *q; /* 3n each: bounce vectors, split planes */
     char desc[192];
 };
+
+/* OpenBLAS's idle worker threads busy-wait for about 0.1 s after each call (its
+ * THREAD_TIMEOUT). On a 2-core machine they then hold a core while the next row of the
+ * round-robin runs: measured at n = 1024, the project's naive k = 8 took 12-15 ms right after
+ * BLAS rows against 7.4 ms without them. So after a call with more than one thread the
+ * workers are stopped (blas_thread_shutdown_, what OpenBLAS itself calls before fork; the next
+ * threaded call starts them again, a cost that lands in that call, as the project's thread
+ * pool, which starts its threads per call, pays it too). A weak reference: a BLAS without it
+ * leaves its workers running. */
+#if defined(OPENBLAS_VERSION) && (defined(__GNUC__) || defined(__clang__)) && defined(__ELF__)
+extern int blas_thread_shutdown_(void) __attribute__((weak));
+#define BLAS_CAN_STOP_WORKERS 1
+#endif
+
+static void blas_set_threads(int threads)
+{
+#ifdef OPENBLAS_VERSION
+    if (threads > 0 && openblas_get_num_threads() != threads) openblas_set_num_threads(threads);
+#else
+    (void)threads;
+#endif
+}
+
+static void blas_stop_workers(int threads)
+{
+#ifdef BLAS_CAN_STOP_WORKERS
+    if (threads > 1 && blas_thread_shutdown_) blas_thread_shutdown_();
+#else
+    (void)threads;
+#endif
+}
 
 static double blas_now_s(void)
 {
@@ -83,8 +115,8 @@ bench_blas *bench_blas_create(const rad_matrix *m, int threads, const float *x, 
 {
     bench_blas *b;
     size_t n3;
-    int first, last, f, r;
-    double t_best[BLAS_FORMS];
+    int first, last, f, r, tc, nthr, thr[2];
+    double t_best[BLAS_FORMS][2];
     float *y;
     if (!m || !x || m->n < 1 || m->n > 46340 ||
         !(m->kind == RAD_MATRIX_RGB_F32 || (m->kind == RAD_MATRIX_FORM_FACTORS_F32 && m->bounces >= 1 && m->f && m->rho))) {
@@ -107,28 +139,36 @@ bench_blas *bench_blas_create(const rad_matrix *m, int threads, const float *x, 
         return NULL;
     }
     b->m = *m;
-#ifdef OPENBLAS_VERSION
-    if (threads > 0) openblas_set_num_threads(threads);
-#else
-    (void)threads;
-#endif
-    /* the formulations in turn, 6 rounds, the first a warm-up; each keeps its best time (one
-     * bounce for F: the formulations differ per bounce only). Taking turns and the best makes
-     * a burst of load from other processes unlikely to decide the choice. */
+    /* the candidates: each formulation with one thread and with `threads` (as it will run:
+     * workers stopped after each threaded call), in turn for 6 rounds, the first a warm-up;
+     * each keeps its best time (one bounce for F: the formulations differ per bounce only).
+     * Taking turns and the best makes a burst of load unlikely to decide the choice. */
+    thr[0] = 1;
+    thr[1] = threads;
+    nthr = threads > 1 ? 2 : 1;
     first = m->kind == RAD_MATRIX_RGB_F32 ? BLAS_S_STRIDED : BLAS_F_SGEMM;
     last = m->kind == RAD_MATRIX_RGB_F32 ? BLAS_S_PLANES : BLAS_F_SGEMV;
-    for (f = first; f <= last; ++f) t_best[f] = 1e30;
+    for (f = first; f <= last; ++f) t_best[f][0] = t_best[f][1] = 1e30;
     for (r = 0; r < 6; ++r)
-        for (f = first; f <= last; ++f) {
-            double t0 = blas_now_s(), dt;
-            if (m->kind == RAD_MATRIX_RGB_F32) blas_s_multiply(b, f, x, y);
-            else blas_f_bounces(b, f, 1, x, y);
-            dt = blas_now_s() - t0;
-            if (r > 0 && dt < t_best[f]) t_best[f] = dt;
-        }
+        for (f = first; f <= last; ++f)
+            for (tc = 0; tc < nthr; ++tc) {
+                double t0, dt;
+                blas_set_threads(thr[tc]);
+                t0 = blas_now_s();
+                if (m->kind == RAD_MATRIX_RGB_F32) blas_s_multiply(b, f, x, y);
+                else blas_f_bounces(b, f, 1, x, y);
+                dt = blas_now_s() - t0;
+                blas_stop_workers(thr[tc]);
+                if (r > 0 && dt < t_best[f][tc]) t_best[f][tc] = dt;
+            }
     b->form = first;
+    b->threads = 1;
     for (f = first; f <= last; ++f)
-        if (t_best[f] < t_best[b->form]) b->form = f;
+        for (tc = 0; tc < nthr; ++tc)
+            if (t_best[f][tc] < t_best[b->form][b->threads == 1 ? 0 : 1]) {
+                b->form = f;
+                b->threads = thr[tc];
+            }
     free(y);
 #ifdef OPENBLAS_VERSION
     {
@@ -139,8 +179,8 @@ bench_blas *bench_blas_create(const rad_matrix *m, int threads, const float *x, 
         while (*v == ' ') v++;
         snprintf(ver, sizeof ver, "%s", v);
         for (k = strlen(ver); k > 0 && ver[k - 1] == ' '; --k) ver[k - 1] = 0;
-        snprintf(b->desc, sizeof b->desc, "%s (%s), %d thread%s, %s", ver, openblas_get_corename(),
-                 openblas_get_num_threads(), openblas_get_num_threads() == 1 ? "" : "s", blas_form_names[b->form]);
+        snprintf(b->desc, sizeof b->desc, "%s (%s), %d thread%s, %s", ver, openblas_get_corename(), b->threads,
+                 b->threads == 1 ? "" : "s", blas_form_names[b->form]);
     }
 #else
     snprintf(b->desc, sizeof b->desc, "CBLAS, %s", blas_form_names[b->form]);
@@ -156,8 +196,10 @@ const char *bench_blas_desc(const bench_blas *b)
 
 void bench_blas_relight(bench_blas *b, const float *x, float *y)
 {
+    blas_set_threads(b->threads);
     if (b->m.kind == RAD_MATRIX_RGB_F32) blas_s_multiply(b, b->form, x, y);
     else blas_f_bounces(b, b->form, b->m.bounces, x, y);
+    blas_stop_workers(b->threads);
 }
 
 void bench_blas_destroy(bench_blas *b)
@@ -200,6 +242,7 @@ double bench_blas_stream_gbs(const float *a, size_t rows, size_t cols, const flo
         cblas_sgemv(CblasRowMajor, CblasNoTrans, (int)rows, (int)cols, 1.0f, a, (int)cols, v, 1, 0.0f, y, 1);
         t[r] = blas_now_s() - t0;
     }
+    blas_stop_workers(threads);
 #ifdef OPENBLAS_VERSION
     openblas_set_num_threads(before);
 #endif
