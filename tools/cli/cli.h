@@ -46,6 +46,9 @@ void rad_cli_bounces_json(char buf[32], uint32_t bounces);
 const char *rad_cli_bounces_text(uint32_t bounces); /* a static buffer: single-threaded CLI */
 const char *rad_cli_reorder_name(uint32_t reorder); /* RAD_REORDER_* */
 uint32_t rad_cli_quality_level(uint32_t quality);   /* RAD_QUALITY_* -> encoder level 0..2 */
+/* The default view of a loaded bake (rad relight, rad reference): the one saved with it, else
+ * a camera framing the scene's bounds. */
+rad_camera rad_cli_bake_camera(const rad_bake *bake);
 
 /* ------------------------------------------------------------ progress bar and stage timing (stages.c) */
 typedef struct rad_cli_stages {

@@ -147,21 +147,10 @@ int rad_cli_reference(int argc, char **argv)
     memset(&hooks, 0, sizeof hooks);
     rad_threads_hooks(&hooks, &threads);
     if (rad_cli_ends_with(scene_arg, ".radb")) {
-        rad_bake_info info;
         r = rad_bake_load(scene_arg, &hooks, &bake);
         if (r) return rad_cli_fail("%s: %s", scene_arg, rad_result_string(r));
         scene = rad_bake_scene(bake);
-        rad_bake_get_info(bake, &info);
-        /* The default camera of rad relight. */
-        if (!has_cam) {
-            if (info.has_camera) {
-                cam = info.camera;
-            } else {
-                rad_scene_info si;
-                rad_scene_get_info(scene, &si);
-                cam = rad_camera_frame(si.bounds_min, si.bounds_max);
-            }
-        }
+        if (!has_cam) cam = rad_cli_bake_camera(bake); /* the default camera of rad relight */
     } else {
         char err[512];
         r = rad_cli_scene_load(scene_arg, &hooks, &cs, err, sizeof err);

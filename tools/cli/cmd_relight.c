@@ -167,15 +167,7 @@ int rad_cli_relight(int argc, char **argv)
     if (r) return rad_cli_fail("%s: %s", bake_path, rad_result_string(r));
     t_load = rad_cli_now() - t;
     rad_bake_get_info(bake, &info);
-    if (!has_cam) {
-        if (info.has_camera) {
-            cam = info.camera;
-        } else {
-            rad_scene_info si;
-            rad_scene_get_info(rad_bake_scene(bake), &si);
-            cam = rad_camera_frame(si.bounds_min, si.bounds_max);
-        }
-    }
+    if (!has_cam) cam = rad_cli_bake_camera(bake);
     memset(&dd, 0, sizeof dd);
     dd.lights = lights;
     dd.light_count = (size_t)nlights;

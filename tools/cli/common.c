@@ -77,6 +77,16 @@ const char *rad_cli_bounces_text(uint32_t b)
     return buf;
 }
 
+rad_camera rad_cli_bake_camera(const rad_bake *bake)
+{
+    rad_bake_info info;
+    rad_scene_info si;
+    rad_bake_get_info(bake, &info);
+    if (info.has_camera) return info.camera;
+    rad_scene_get_info(rad_bake_scene(bake), &si);
+    return rad_camera_frame(si.bounds_min, si.bounds_max);
+}
+
 /* rad_bake_info.quality (RAD_QUALITY_*, 0 for float bakes) as the encoder level 0..2 the CLI
  * prints and takes. */
 uint32_t rad_cli_quality_level(uint32_t quality)
