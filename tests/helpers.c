@@ -247,3 +247,48 @@ rad_scene *rad_test_room_scene(float albedo, const rad_hooks *hooks, rad_result 
     rad_test_geo_free(&g);
     return s;
 }
+
+/* ------------------------------------------------------------ file bytes */
+uint32_t rad_test_rd32(const unsigned char *b)
+{
+    return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
+}
+
+uint64_t rad_test_rd64(const unsigned char *b) { return (uint64_t)rad_test_rd32(b) | ((uint64_t)rad_test_rd32(b + 4) << 32); }
+
+void rad_test_wr32(unsigned char *b, uint32_t v)
+{
+    b[0] = (unsigned char)v;
+    b[1] = (unsigned char)(v >> 8);
+    b[2] = (unsigned char)(v >> 16);
+    b[3] = (unsigned char)(v >> 24);
+}
+
+void rad_test_wr64(unsigned char *b, uint64_t v)
+{
+    rad_test_wr32(b, (uint32_t)v);
+    rad_test_wr32(b + 4, (uint32_t)(v >> 32));
+}
+
+uint32_t rad_test_crc32(const unsigned char *p, size_t n)
+{
+    /* a nibble table: small enough to build on every call, 2 steps a byte */
+    uint32_t table[16], c = 0xFFFFFFFFu, i, k;
+    for (i = 0; i < 16; ++i) {
+        uint32_t t = i;
+        for (k = 0; k < 4; ++k) t = (t & 1u) ? 0xEDB88320u ^ (t >> 1) : t >> 1;
+        table[i] = t;
+    }
+    while (n--) {
+        c ^= *p++;
+        c = table[c & 15u] ^ (c >> 4);
+        c = table[c & 15u] ^ (c >> 4);
+    }
+    return ~c;
+}
+
+void rad_test_radb_fix_header_crc(unsigned char *d)
+{
+    rad_test_wr32(d + 32, 0);
+    rad_test_wr32(d + 32, rad_test_crc32(d, 64));
+}

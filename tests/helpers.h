@@ -1,6 +1,6 @@
 /* helpers.h - what several test programs (tests/test_*.c, tests/<dir>/test_*.c) and the
  * benchmarks (tests/perf/) share instead of keeping copies: a monotonic clock, relative error
- * norms, and a growable triangle soup with quads and axis-aligned boxes from which scenes are
+ * norms, little-endian byte access and CRC-32 for tests that edit .radb bytes, and a growable triangle soup with quads and axis-aligned boxes from which scenes are
  * built. The threaded parallel_for hook is tools/threads.h (rad_threads_hooks), already in the
  * tool library every test links. tests/helpers.c is compiled into each test program and
  * benchmark (the Makefile's test rule, scripts/bench.mk's perf rule). */
@@ -22,6 +22,17 @@ double rad_test_now(void);
 double rad_test_rel_rms(const double *a, const double *b, size_t n);
 double rad_test_rel_rms_f(const float *a, const float *b, size_t n);
 double rad_test_rel_rms_fd(const float *a, const double *b, size_t n);
+
+/* ------------------------------------------------------------ file bytes (.radb editing) */
+/* Little-endian reads and writes, as the .radb format stores every word. */
+uint32_t rad_test_rd32(const unsigned char *b);
+uint64_t rad_test_rd64(const unsigned char *b);
+void rad_test_wr32(unsigned char *b, uint32_t v);
+void rad_test_wr64(unsigned char *b, uint64_t v);
+/* CRC-32 (IEEE 802.3, reflected, as zlib): an implementation independent of the library's. */
+uint32_t rad_test_crc32(const unsigned char *p, size_t n);
+/* Recomputes a .radb header's CRC (word at byte 32, over the 64 header bytes with it zero). */
+void rad_test_radb_fix_header_crc(unsigned char *d);
 
 /* ------------------------------------------------------------ triangle soup */
 /* Zero-initialised = empty. An allocation failure sets failed and makes every later add a

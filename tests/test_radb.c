@@ -11,65 +11,17 @@
  *  - finding 2: a BC1 bake with a row whose true dense sum is 0 in a channel (but not its BC1
  *    decode) saved a row scale of 0 that its own reader refused. */
 #include "rad.h"
+#include "helpers.h"
 #include "test.h"
 
 #include <stdint.h>
 
-static uint32_t crc_table[256];
-
-static void crc_init(void)
-{
-    uint32_t i, k, c;
-    for (i = 0; i < 256; ++i) {
-        for (c = i, k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        crc_table[i] = c;
-    }
-}
-
-static uint32_t crc32_buf(const unsigned char *p, size_t n)
-{
-    uint32_t c = 0xFFFFFFFFu;
-    while (n--) c = crc_table[(c ^ *p++) & 255u] ^ (c >> 8);
-    return ~c;
-}
-
-static uint32_t rd32(const unsigned char *b)
-{
-    return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
-}
-
-static uint64_t rd64(const unsigned char *b)
-{
-    return (uint64_t)rd32(b) | ((uint64_t)rd32(b + 4) << 32);
-}
-
-static void wr32(unsigned char *b, uint32_t v)
-{
-    b[0] = (unsigned char)v;
-    b[1] = (unsigned char)(v >> 8);
-    b[2] = (unsigned char)(v >> 16);
-    b[3] = (unsigned char)(v >> 24);
-}
-
-static void wr64(unsigned char *b, uint64_t v)
-{
-    wr32(b, (uint32_t)v);
-    wr32(b + 4, (uint32_t)(v >> 32));
-}
-
-/* The header CRC (byte 32) over the 64 header bytes with that field zero. */
-static void fix_header_crc(unsigned char *d)
-{
-    wr32(d + 32, 0);
-    wr32(d + 32, crc32_buf(d, 64));
-}
-
 /* Offset of the table entry of section type, or 0. */
 static size_t find_entry(const unsigned char *d, uint32_t type)
 {
-    uint32_t count = rd32(d + 16), i;
+    uint32_t count = rad_test_rd32(d + 16), i;
     for (i = 0; i < count; ++i)
-        if (rd32(d + 64 + 32 * (size_t)i) == type) return 64 + 32 * (size_t)i;
+        if (rad_test_rd32(d + 64 + 32 * (size_t)i) == type) return 64 + 32 * (size_t)i;
     return 0;
 }
 
@@ -170,7 +122,7 @@ static void test_file_version(void)
     d = save_bytes(b, 0, &size);
     CHECK(d && size > 64, "save");
     if (d) {
-        CHECK(rd32(d + 8) == RAD_FILE_VERSION, "header version word %u", rd32(d + 8));
+        CHECK(rad_test_rd32(d + 8) == RAD_FILE_VERSION, "header version word %u", rad_test_rd32(d + 8));
         CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_OK);
         if (l) {
             rad_bake_get_info(l, &info);
@@ -179,12 +131,12 @@ static void test_file_version(void)
             l = NULL;
         }
         /* the version word's place is fixed: a newer file is named as such */
-        wr32(d + 8, RAD_FILE_VERSION + 1);
-        fix_header_crc(d);
+        rad_test_wr32(d + 8, RAD_FILE_VERSION + 1);
+        rad_test_radb_fix_header_crc(d);
         CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_ERROR_VERSION);
         CHECK(l == NULL, "a refused file gave a bake");
-        wr32(d + 8, 0);
-        fix_header_crc(d);
+        rad_test_wr32(d + 8, 0);
+        rad_test_radb_fix_header_crc(d);
         CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_ERROR_FORMAT);
         free(d);
     }
@@ -199,8 +151,8 @@ static void comp_codes(const unsigned char *d, uint32_t *reorder_code, uint32_t 
     size_t e = find_entry(d, 7 /* COMP */);
     *reorder_code = *level = 0xFFFFFFFFu;
     if (!e) return;
-    *reorder_code = rd32(d + rd64(d + e + 8) + 36);
-    *level = rd32(d + rd64(d + e + 8) + 40);
+    *reorder_code = rad_test_rd32(d + rad_test_rd64(d + e + 8) + 36);
+    *level = rad_test_rd32(d + rad_test_rd64(d + e + 8) + 40);
 }
 
 static void test_old_files(void)
@@ -265,11 +217,11 @@ static void test_finding_zero_size_section(void)
         /* BC1 without outliers: OUTLIERS has size 0 and sits at the end of the file. Eight zero
          * bytes after it put it in the middle (the reproducer of docs/robustness.md). */
         e = find_entry(d, 10 /* OUTLIERS */);
-        CHECK(e && rd64(d + e + 16) == 0 && rd64(d + e + 8) == size, "OUTLIERS: entry %lu, size %llu at %llu of %lu",
-              (unsigned long)e, e ? (unsigned long long)rd64(d + e + 16) : 0ull,
-              e ? (unsigned long long)rd64(d + e + 8) : 0ull, (unsigned long)size);
-        wr64(d + 24, (uint64_t)size + 8u);
-        fix_header_crc(d);
+        CHECK(e && rad_test_rd64(d + e + 16) == 0 && rad_test_rd64(d + e + 8) == size, "OUTLIERS: entry %lu, size %llu at %llu of %lu",
+              (unsigned long)e, e ? (unsigned long long)rad_test_rd64(d + e + 16) : 0ull,
+              e ? (unsigned long long)rad_test_rd64(d + e + 8) : 0ull, (unsigned long)size);
+        rad_test_wr64(d + 24, (uint64_t)size + 8u);
+        rad_test_radb_fix_header_crc(d);
         CHECK_RESULT(rad_bake_load_memory(d, size + 8, NULL, &l), RAD_OK);
         rad_bake_destroy(l);
         l = NULL;
@@ -364,8 +316,8 @@ static void test_camera(void)
         e = buf ? find_entry(buf, 1) : 0;
         CHECK(e != 0, "INFO entry");
         if (e) {
-            const unsigned char *w = buf + rd64(buf + e + 8) + 4 * 24;
-            CHECK(rd32(w) == 0 && rd32(w + 4) == 0 && rd32(w + 8) == 0, "up +y stored as zeros");
+            const unsigned char *w = buf + rad_test_rd64(buf + e + 8) + 4 * 24;
+            CHECK(rad_test_rd32(w) == 0 && rad_test_rd32(w + 4) == 0 && rad_test_rd32(w + 8) == 0, "up +y stored as zeros");
         }
         rad_bake_destroy(b);
         b = NULL;
@@ -399,7 +351,6 @@ static void test_camera(void)
 
 int main(void)
 {
-    crc_init();
     test_file_version();
     test_old_files();
     test_camera();

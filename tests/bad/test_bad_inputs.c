@@ -15,6 +15,7 @@
 #include "rad.h"
 #include "obj.h"
 #include "sceneio.h"
+#include "helpers.h"
 #include "test.h"
 
 #include <errno.h>
@@ -146,45 +147,6 @@ static void case_parent_end(const char *name, rad_result expected, pid_t pid, in
         case_parent_end((name), (expected), pid_, fd_);                                     \
     } while (0)
 
-/* ------------------------------------------------------------ CRC-32 (IEEE, reflected), independent */
-static uint32_t crc_table[256];
-
-static void crc_init(void)
-{
-    uint32_t i, k, c;
-    for (i = 0; i < 256; ++i) {
-        c = i;
-        for (k = 0; k < 8; ++k) c = (c & 1u) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
-        crc_table[i] = c;
-    }
-}
-
-static uint32_t crc32_buf(const unsigned char *p, size_t n)
-{
-    uint32_t c = 0xFFFFFFFFu;
-    while (n--) c = crc_table[(c ^ *p++) & 0xFFu] ^ (c >> 8);
-    return ~c;
-}
-
-/* ------------------------------------------------------------ little-endian access */
-static uint32_t rd32(const unsigned char *b)
-{
-    return (uint32_t)b[0] | ((uint32_t)b[1] << 8) | ((uint32_t)b[2] << 16) | ((uint32_t)b[3] << 24);
-}
-static uint64_t rd64(const unsigned char *b) { return (uint64_t)rd32(b) | ((uint64_t)rd32(b + 4) << 32); }
-static void wr32(unsigned char *b, uint32_t v)
-{
-    b[0] = (unsigned char)v;
-    b[1] = (unsigned char)(v >> 8);
-    b[2] = (unsigned char)(v >> 16);
-    b[3] = (unsigned char)(v >> 24);
-}
-static void wr64(unsigned char *b, uint64_t v)
-{
-    wr32(b, (uint32_t)v);
-    wr32(b + 4, (uint32_t)(v >> 32));
-}
-
 /* ------------------------------------------------------------ .radb layout (as radb.c documents it) */
 #define HDR 64u
 #define ENTRY 32u
@@ -208,13 +170,13 @@ static int parse(file *f)
 {
     uint32_t i;
     if (f->size < HDR) return 0;
-    f->count = rd32(f->d + 16);
+    f->count = rad_test_rd32(f->d + 16);
     if (f->count == 0 || f->count > 64 || HDR + (size_t)f->count * ENTRY > f->size) return 0;
     for (i = 0; i < f->count; ++i) {
         const unsigned char *e = f->d + HDR + (size_t)i * ENTRY;
-        f->type[i] = rd32(e);
-        f->off[i] = rd64(e + 8);
-        f->len[i] = rd64(e + 16);
+        f->type[i] = rad_test_rd32(e);
+        f->off[i] = rad_test_rd64(e + 8);
+        f->len[i] = rad_test_rd64(e + 16);
     }
     return 1;
 }
@@ -229,20 +191,15 @@ static int find(const file *f, uint32_t type)
 
 static unsigned char *entry(unsigned char *d, uint32_t i) { return d + HDR + (size_t)i * ENTRY; }
 
-static void fix_header_crc(unsigned char *d)
-{
-    wr32(d + 32, 0);
-    wr32(d + 32, crc32_buf(d, HDR));
-}
 static void fix_table_crc(unsigned char *d, uint32_t count)
 {
-    wr32(d + 36, crc32_buf(d + HDR, (size_t)count * ENTRY));
-    fix_header_crc(d);
+    rad_test_wr32(d + 36, rad_test_crc32(d + HDR, (size_t)count * ENTRY));
+    rad_test_radb_fix_header_crc(d);
 }
 /* Recomputes section i's CRC from its bytes, then the table and header CRCs. */
 static void fix_section(const file *f, unsigned char *d, uint32_t i)
 {
-    wr32(entry(d, i) + 24, crc32_buf(d + f->off[i], (size_t)f->len[i]));
+    rad_test_wr32(entry(d, i) + 24, rad_test_crc32(d + f->off[i], (size_t)f->len[i]));
     fix_table_crc(d, f->count);
 }
 
@@ -278,7 +235,7 @@ static void word_case(const file *f, const char *name, uint32_t type, size_t at,
         return;
     }
     c = dup_buf(f);
-    wr32(c + f->off[i] + at, value);
+    rad_test_wr32(c + f->off[i] + at, value);
     fix_section(f, c, (uint32_t)i);
     load_case(name, c, f->size, expected);
     free(c);
@@ -534,8 +491,8 @@ static void truncation_cases(const file *f, const char *tag)
     for (i = 0; i < f->count; ++i) {
         unsigned char *c = dup_buf(f);
         size_t cut = (size_t)(f->off[i] + f->len[i] / 2);
-        wr64(c + 24, cut);
-        fix_header_crc(c);
+        rad_test_wr64(c + 24, cut);
+        rad_test_radb_fix_header_crc(c);
         snprintf(name, sizeof name, "radb %s: cut inside %s, header file size = cut", tag, sec_name(f->type[i]));
         load_case(name, c, cut, RAD_ERROR_TRUNCATED);
         free(c);
@@ -551,7 +508,7 @@ static void header_cases(const file *f, const char *tag)
     do {                                                                                     \
         c = dup_buf(f);                                                                      \
         stmt;                                                                                \
-        if (fixcrc) fix_header_crc(c);                                                       \
+        if (fixcrc) rad_test_radb_fix_header_crc(c);                                                       \
         snprintf(name, sizeof name, "radb %s: %s", tag, label);                              \
         load_case(name, c, f->size, expected);                                               \
         free(c);                                                                             \
@@ -559,29 +516,29 @@ static void header_cases(const file *f, const char *tag)
     MUT("bad magic byte 0", c[0] = 'X', 0, RAD_ERROR_FORMAT);
     MUT("bad magic byte 7 (line-ending mangling)", c[7] = '\r', 0, RAD_ERROR_FORMAT);
     MUT("bad magic, CRC fixed", c[3] = 'C', 1, RAD_ERROR_FORMAT);
-    MUT("future version 2", wr32(c + 8, 2), 0, RAD_ERROR_VERSION);
-    MUT("future version 2, CRC fixed", wr32(c + 8, 2), 1, RAD_ERROR_VERSION);
-    MUT("future version 0xFFFFFFFF", wr32(c + 8, 0xFFFFFFFFu), 0, RAD_ERROR_VERSION);
-    MUT("version 0, header CRC not fixed", wr32(c + 8, 0), 0, RAD_ERROR_CRC);
-    MUT("version 0, CRC fixed", wr32(c + 8, 0), 1, RAD_ERROR_FORMAT);
-    MUT("header size 65, CRC not fixed", wr32(c + 12, 65), 0, RAD_ERROR_CRC);
-    MUT("header size 65, CRC fixed", wr32(c + 12, 65), 1, RAD_ERROR_FORMAT);
-    MUT("header size 0, CRC fixed", wr32(c + 12, 0), 1, RAD_ERROR_FORMAT);
-    MUT("section count 0, CRC fixed", wr32(c + 16, 0), 1, RAD_ERROR_FORMAT);
-    MUT("section count 65 (> max), CRC fixed", wr32(c + 16, 65), 1, RAD_ERROR_FORMAT);
-    MUT("section count 0xFFFFFFFF, CRC fixed", wr32(c + 16, 0xFFFFFFFFu), 1, RAD_ERROR_FORMAT);
-    MUT("section count + 1, header CRC fixed (table CRC differs)", wr32(c + 16, f->count + 1), 1, RAD_ERROR_CRC);
+    MUT("future version 2", rad_test_wr32(c + 8, 2), 0, RAD_ERROR_VERSION);
+    MUT("future version 2, CRC fixed", rad_test_wr32(c + 8, 2), 1, RAD_ERROR_VERSION);
+    MUT("future version 0xFFFFFFFF", rad_test_wr32(c + 8, 0xFFFFFFFFu), 0, RAD_ERROR_VERSION);
+    MUT("version 0, header CRC not fixed", rad_test_wr32(c + 8, 0), 0, RAD_ERROR_CRC);
+    MUT("version 0, CRC fixed", rad_test_wr32(c + 8, 0), 1, RAD_ERROR_FORMAT);
+    MUT("header size 65, CRC not fixed", rad_test_wr32(c + 12, 65), 0, RAD_ERROR_CRC);
+    MUT("header size 65, CRC fixed", rad_test_wr32(c + 12, 65), 1, RAD_ERROR_FORMAT);
+    MUT("header size 0, CRC fixed", rad_test_wr32(c + 12, 0), 1, RAD_ERROR_FORMAT);
+    MUT("section count 0, CRC fixed", rad_test_wr32(c + 16, 0), 1, RAD_ERROR_FORMAT);
+    MUT("section count 65 (> max), CRC fixed", rad_test_wr32(c + 16, 65), 1, RAD_ERROR_FORMAT);
+    MUT("section count 0xFFFFFFFF, CRC fixed", rad_test_wr32(c + 16, 0xFFFFFFFFu), 1, RAD_ERROR_FORMAT);
+    MUT("section count + 1, header CRC fixed (table CRC differs)", rad_test_wr32(c + 16, f->count + 1), 1, RAD_ERROR_CRC);
     MUT("section count + 1, table and header CRC fixed",
-        (wr32(c + 16, f->count + 1), fix_table_crc(c, f->count + 1)), 1, RAD_ERROR_FORMAT);
+        (rad_test_wr32(c + 16, f->count + 1), fix_table_crc(c, f->count + 1)), 1, RAD_ERROR_FORMAT);
     MUT("section count - 1, table and header CRC fixed",
-        (wr32(c + 16, f->count - 1), fix_table_crc(c, f->count - 1)), 1, RAD_ERROR_FORMAT);
-    MUT("flags 1, CRC not fixed", wr32(c + 20, 1), 0, RAD_ERROR_CRC);
-    MUT("flags 1, CRC fixed", wr32(c + 20, 1), 1, RAD_ERROR_FORMAT);
-    MUT("file size + 8, CRC fixed", wr64(c + 24, f->size + 8), 1, RAD_ERROR_TRUNCATED);
-    MUT("file size - 8 (trailing bytes), CRC fixed", wr64(c + 24, f->size - 8), 1, RAD_ERROR_FORMAT);
-    MUT("file size 0xFFFFFFFFFFFFFFF0, CRC fixed", wr64(c + 24, 0xFFFFFFFFFFFFFFF0ull), 1, RAD_ERROR_TRUNCATED);
-    MUT("file size 0, CRC fixed", wr64(c + 24, 0), 1, RAD_ERROR_FORMAT);
-    MUT("file size, CRC not fixed", wr64(c + 24, f->size - 8), 0, RAD_ERROR_CRC);
+        (rad_test_wr32(c + 16, f->count - 1), fix_table_crc(c, f->count - 1)), 1, RAD_ERROR_FORMAT);
+    MUT("flags 1, CRC not fixed", rad_test_wr32(c + 20, 1), 0, RAD_ERROR_CRC);
+    MUT("flags 1, CRC fixed", rad_test_wr32(c + 20, 1), 1, RAD_ERROR_FORMAT);
+    MUT("file size + 8, CRC fixed", rad_test_wr64(c + 24, f->size + 8), 1, RAD_ERROR_TRUNCATED);
+    MUT("file size - 8 (trailing bytes), CRC fixed", rad_test_wr64(c + 24, f->size - 8), 1, RAD_ERROR_FORMAT);
+    MUT("file size 0xFFFFFFFFFFFFFFF0, CRC fixed", rad_test_wr64(c + 24, 0xFFFFFFFFFFFFFFF0ull), 1, RAD_ERROR_TRUNCATED);
+    MUT("file size 0, CRC fixed", rad_test_wr64(c + 24, 0), 1, RAD_ERROR_FORMAT);
+    MUT("file size, CRC not fixed", rad_test_wr64(c + 24, f->size - 8), 0, RAD_ERROR_CRC);
     MUT("header CRC flipped", c[32] ^= 1, 0, RAD_ERROR_CRC);
     MUT("table CRC flipped, header CRC fixed", c[36] ^= 0x80, 1, RAD_ERROR_CRC);
     MUT("table CRC flipped, header CRC not fixed", c[36] ^= 0x80, 0, RAD_ERROR_CRC);
@@ -625,7 +582,7 @@ static void table_cases(const file *f, const char *tag)
         load_case(name, c, f->size, RAD_ERROR_CRC);
         free(c);
         c = dup_buf(f);
-        wr32(entry(c, i) + 24, rd32(entry(c, i) + 24) ^ 1u);
+        rad_test_wr32(entry(c, i) + 24, rad_test_rd32(entry(c, i) + 24) ^ 1u);
         fix_table_crc(c, f->count);
         snprintf(name, sizeof name, "radb %s: stored CRC of %s wrong (table CRC fixed)", tag, sec_name(f->type[i]));
         load_case(name, c, f->size, RAD_ERROR_CRC);
@@ -649,44 +606,44 @@ static void table_cases(const file *f, const char *tag)
     }
     /* Entry fields; offsets and sizes chosen so that unchecked 64-bit sums would wrap. */
     i = (uint32_t)find(f, S_SCENE);
-    TMUT("entry flags 1", wr32(entry(c, i) + 4, 1), RAD_ERROR_FORMAT);
-    TMUT("entry reserved word 1", wr32(entry(c, i) + 28, 1), RAD_ERROR_FORMAT);
-    TMUT("offset 0xFFFFFFFFFFFFFFF0 (wraps with size)", wr64(entry(c, i) + 8, 0xFFFFFFFFFFFFFFF0ull),
+    TMUT("entry flags 1", rad_test_wr32(entry(c, i) + 4, 1), RAD_ERROR_FORMAT);
+    TMUT("entry reserved word 1", rad_test_wr32(entry(c, i) + 28, 1), RAD_ERROR_FORMAT);
+    TMUT("offset 0xFFFFFFFFFFFFFFF0 (wraps with size)", rad_test_wr64(entry(c, i) + 8, 0xFFFFFFFFFFFFFFF0ull),
          RAD_ERROR_TRUNCATED);
-    TMUT("size 0xFFFFFFFFFFFFFFF0 (offset + size wraps)", wr64(entry(c, i) + 16, 0xFFFFFFFFFFFFFFF0ull),
+    TMUT("size 0xFFFFFFFFFFFFFFF0 (offset + size wraps)", rad_test_wr64(entry(c, i) + 16, 0xFFFFFFFFFFFFFFF0ull),
          RAD_ERROR_TRUNCATED);
     TMUT("offset = file size - 8, size 2^64 - 8 (sum wraps to 0)",
-         (wr64(entry(c, i) + 8, f->size - 8), wr64(entry(c, i) + 16, 0xFFFFFFFFFFFFFFF8ull)), RAD_ERROR_TRUNCATED);
+         (rad_test_wr64(entry(c, i) + 8, f->size - 8), rad_test_wr64(entry(c, i) + 16, 0xFFFFFFFFFFFFFFF8ull)), RAD_ERROR_TRUNCATED);
     TMUT("offset 2^63, size 2^63 (sum wraps to 0)",
-         (wr64(entry(c, i) + 8, 0x8000000000000000ull), wr64(entry(c, i) + 16, 0x8000000000000000ull)),
+         (rad_test_wr64(entry(c, i) + 8, 0x8000000000000000ull), rad_test_wr64(entry(c, i) + 16, 0x8000000000000000ull)),
          RAD_ERROR_TRUNCATED);
-    TMUT("offset = file size, size 1", (wr64(entry(c, i) + 8, f->size), wr64(entry(c, i) + 16, 1)),
+    TMUT("offset = file size, size 1", (rad_test_wr64(entry(c, i) + 8, f->size), rad_test_wr64(entry(c, i) + 16, 1)),
          RAD_ERROR_TRUNCATED);
-    TMUT("offset inside the header", wr64(entry(c, i) + 8, 16), RAD_ERROR_FORMAT);
-    TMUT("offset inside the section table", wr64(entry(c, i) + 8, HDR + 8), RAD_ERROR_FORMAT);
+    TMUT("offset inside the header", rad_test_wr64(entry(c, i) + 8, 16), RAD_ERROR_FORMAT);
+    TMUT("offset inside the section table", rad_test_wr64(entry(c, i) + 8, HDR + 8), RAD_ERROR_FORMAT);
     /* Overlaps: SCENE moved onto INFO (same bytes), and SAMPLES grown into the next section. */
-    TMUT("SCENE overlapping INFO", (wr64(entry(c, i) + 8, f->off[0]), wr64(entry(c, i) + 16, f->len[0]),
-                                    wr32(entry(c, i) + 24, crc32_buf(c + f->off[0], (size_t)f->len[0]))),
+    TMUT("SCENE overlapping INFO", (rad_test_wr64(entry(c, i) + 8, f->off[0]), rad_test_wr64(entry(c, i) + 16, f->len[0]),
+                                    rad_test_wr32(entry(c, i) + 24, rad_test_crc32(c + f->off[0], (size_t)f->len[0]))),
          RAD_ERROR_FORMAT);
     {
         uint32_t j = (uint32_t)find(f, S_SAMPLES);
         if (j + 1 < f->count) {
             uint64_t grown = f->off[j + 1] - f->off[j] + 8;
             TMUT("SAMPLES overlapping the next section by 8 bytes",
-                 (wr64(entry(c, j) + 16, grown), wr32(entry(c, j) + 24, crc32_buf(c + f->off[j], (size_t)grown))),
+                 (rad_test_wr64(entry(c, j) + 16, grown), rad_test_wr32(entry(c, j) + 24, rad_test_crc32(c + f->off[j], (size_t)grown))),
                  RAD_ERROR_FORMAT);
         }
     }
-    TMUT("duplicate section (SCENE typed as INFO)", wr32(entry(c, i), S_INFO), RAD_ERROR_FORMAT);
-    TMUT("required section missing (SCENE typed as unknown 200)", wr32(entry(c, i), 200), RAD_ERROR_FORMAT);
-    TMUT("section size 0 (SCENE empty)", (wr64(entry(c, i) + 16, 0), wr32(entry(c, i) + 24, 0)), RAD_ERROR_FORMAT);
+    TMUT("duplicate section (SCENE typed as INFO)", rad_test_wr32(entry(c, i), S_INFO), RAD_ERROR_FORMAT);
+    TMUT("required section missing (SCENE typed as unknown 200)", rad_test_wr32(entry(c, i), 200), RAD_ERROR_FORMAT);
+    TMUT("section size 0 (SCENE empty)", (rad_test_wr64(entry(c, i) + 16, 0), rad_test_wr32(entry(c, i) + 24, 0)), RAD_ERROR_FORMAT);
 #undef TMUT
 }
 
 static void field_cases(const file *f, const char *tag, int bc1)
 {
     char name[160];
-    uint32_t n = rd32(f->d + f->off[find(f, S_INFO)]);
+    uint32_t n = rad_test_rd32(f->d + f->off[find(f, S_INFO)]);
 #define NAME(label) (snprintf(name, sizeof name, "radb %s: %s", tag, label), name)
     /* INFO */
     word_case(f, NAME("INFO patch count n = 2^31 (CRCs fixed)"), S_INFO, 0, 0x80000000u, RAD_ERROR_FORMAT);
@@ -703,11 +660,11 @@ static void field_cases(const file *f, const char *tag, int bc1)
     float_case(f, NAME("INFO grid origin Inf"), S_INFO, 20, (float)strtod("inf", NULL), RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO bounces 0"), S_INFO, 32, 0, RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO bounces 2000000 (above the CLI's bound)"), S_INFO, 32, 2000000u, RAD_ERROR_FORMAT);
-    word_case(f, NAME("INFO sample count + 1"), S_INFO, 36, rd32(f->d + f->off[0] + 36) + 1, RAD_ERROR_FORMAT);
+    word_case(f, NAME("INFO sample count + 1"), S_INFO, 36, rad_test_rd32(f->d + f->off[0] + 36) + 1, RAD_ERROR_FORMAT);
     float_case(f, NAME("INFO camera NaN"), S_INFO, 56, (float)strtod("nan", NULL), RAD_ERROR_FORMAT);
     word_case(f, NAME("INFO has_camera 2"), S_INFO, 84, 2, RAD_ERROR_FORMAT);
-    word_case(f, NAME("INFO has_f flipped"), S_INFO, 88, rd32(f->d + f->off[0] + 88) ^ 1u, RAD_ERROR_FORMAT);
-    word_case(f, NAME("INFO has_s flipped"), S_INFO, 92, rd32(f->d + f->off[0] + 92) ^ 1u, RAD_ERROR_FORMAT);
+    word_case(f, NAME("INFO has_f flipped"), S_INFO, 88, rad_test_rd32(f->d + f->off[0] + 88) ^ 1u, RAD_ERROR_FORMAT);
+    word_case(f, NAME("INFO has_s flipped"), S_INFO, 92, rad_test_rd32(f->d + f->off[0] + 92) ^ 1u, RAD_ERROR_FORMAT);
     /* SCENE */
     word_case(f, NAME("SCENE triangle count 0xFFFFFFFF"), S_SCENE, 0, 0xFFFFFFFFu, RAD_ERROR_FORMAT);
     word_case(f, NAME("SCENE triangle count 0"), S_SCENE, 0, 0, RAD_ERROR_FORMAT);
@@ -715,7 +672,7 @@ static void field_cases(const file *f, const char *tag, int bc1)
     float_case(f, NAME("SCENE vertex NaN"), S_SCENE, 8, (float)strtod("nan", NULL), RAD_ERROR_FORMAT);
     {
         int is = find(f, S_SCENE);
-        uint32_t tc = rd32(f->d + f->off[is]), mc = rd32(f->d + f->off[is] + 4);
+        uint32_t tc = rad_test_rd32(f->d + f->off[is]), mc = rad_test_rd32(f->d + f->off[is] + 4);
         size_t mat0 = 8 + (size_t)tc * 36, mats = 8 + (size_t)tc * 40;
         word_case(f, NAME("SCENE triangle material index out of range"), S_SCENE, mat0, mc, RAD_ERROR_FORMAT);
         float_case(f, NAME("SCENE material albedo 1.5"), S_SCENE, mats, 1.5f, RAD_ERROR_FORMAT);
@@ -752,7 +709,7 @@ static void field_cases(const file *f, const char *tag, int bc1)
     {
         int j = find(f, S_SAMPLES);
         if (j >= 0) {
-            uint32_t ns = rd32(f->d + f->off[j]);
+            uint32_t ns = rad_test_rd32(f->d + f->off[j]);
             float_case(f, NAME("SAMPLES normal of length 1e20"), S_SAMPLES, 4 + 4 * ((size_t)n + 1) + 12 * (size_t)ns,
                        1e20f, RAD_ERROR_FORMAT);
         }
@@ -770,13 +727,13 @@ static void field_cases(const file *f, const char *tag, int bc1)
     float_case(f, NAME("COMP log reference 0"), S_COMP, 24, 0.0f, RAD_ERROR_FORMAT);
     word_case(f, NAME("COMP reorder method 9"), S_COMP, 36, 9, RAD_ERROR_FORMAT);
     word_case(f, NAME("COMP outlier count 2^32 (hi word)"), S_COMP, 56, 1, RAD_ERROR_FORMAT);
-    word_case(f, NAME("COMP block bytes + 8"), S_COMP, 60, rd32(f->d + f->off[find(f, S_COMP)] + 60) + 8,
+    word_case(f, NAME("COMP block bytes + 8"), S_COMP, 60, rad_test_rd32(f->d + f->off[find(f, S_COMP)] + 60) + 8,
               RAD_ERROR_FORMAT);
     /* PERM: a duplicate entry (perm[1] = perm[0]), and an entry >= n. */
     {
         int ip2 = find(f, S_PERM);
         word_case(f, NAME("BC1 permutation with a duplicate entry (CRCs fixed)"), S_PERM, 4,
-                  rd32(f->d + f->off[ip2]), RAD_ERROR_FORMAT);
+                  rad_test_rd32(f->d + f->off[ip2]), RAD_ERROR_FORMAT);
         word_case(f, NAME("BC1 permutation entry = n"), S_PERM, 0, n, RAD_ERROR_FORMAT);
     }
     float_case(f, NAME("ROW_SCALE -1"), S_ROW_SCALE, 0, -1.0f, RAD_ERROR_FORMAT); /* 0 is valid: an all-zero row */
@@ -1008,7 +965,6 @@ int main(void)
     file ff, cf;
     rad_result r;
     uint32_t i;
-    crc_init();
     hooks_init();
     memset(&ff, 0, sizeof ff);
     memset(&cf, 0, sizeof cf);
@@ -1049,9 +1005,9 @@ int main(void)
     {
         unsigned char h[HDR];
         memcpy(h, ff.d, HDR);
-        wr32(h + 32, 0);
-        CHECK(crc32_buf(h, HDR) == rd32(ff.d + 32), "CRC-32 differs from the file's");
-        CHECK(crc32_buf(ff.d + HDR, ff.count * ENTRY) == rd32(ff.d + 36), "table CRC differs");
+        rad_test_wr32(h + 32, 0);
+        CHECK(rad_test_crc32(h, HDR) == rad_test_rd32(ff.d + 32), "CRC-32 differs from the file's");
+        CHECK(rad_test_crc32(ff.d + HDR, ff.count * ENTRY) == rad_test_rd32(ff.d + 36), "table CRC differs");
     }
     TEST_END();
 
