@@ -194,6 +194,8 @@ rad_result rad__compress(rad_bake *b, const rad_compress_desc *d, rad_progress_f
         uint8_t *dst = tex + (size_t)i * n4 * 3;
         for (j = 0; j < n; ++j) memcpy(dst + 3 * j, src + 3 * (size_t)c->perm[j], 3);
     }
+    rad__free(&b->hooks, q); /* the permuted texture replaces it: 3 n^2 bytes less at the encode */
+    q = NULL;
     rad__zero_floor_tiles(tex, n4, tile, RAD__ZERO_LEVEL);
     c->floor_tile = tile;
     r = rad__bc1_encode_image(&b->hooks, tex, n4, n4, (int)(quality - RAD_QUALITY_FAST), c->blocks);
@@ -382,26 +384,37 @@ rad_result rad__bc1_multiply_reference(const rad_matrix *m, const float *x, doub
 
 rad_result rad_bake_compress(const rad_bake *src, const rad_compress_desc *d, rad_bake **out)
 {
-    size_t size = 0;
-    void *buf;
+    rad_compress_desc keep;
+    rad_bake *b;
     rad_result r;
+    int k;
     if (!src || !d || !out) return RAD_ERROR_INVALID_ARGUMENT;
     *out = NULL;
     if (!src->S[0]) return RAD_ERROR_NO_MATRIX;
     if (d->format == RAD_FORMAT_BC1 && d->quality > RAD_QUALITY_BEST) return RAD_ERROR_INVALID_ARGUMENT;
-    /* A deep copy through the file format: one well-tested path for every field. */
-    r = rad_bake_save_memory(src, NULL, 0, &size);
+    if (d->format == RAD_FORMAT_FLOAT) return rad__bake_clone(src, 1, 1, out);
+    if (d->format != RAD_FORMAT_BC1) return RAD_ERROR_INVALID_ARGUMENT;
+    /* Everything but the float and compressed S is copied; the compressor reads the source's
+     * planes in place (borrowed, never written or freed here). */
+    r = rad__bake_clone(src, 0, 0, out);
     if (r) return r;
-    buf = rad__alloc(&src->hooks, size);
-    if (!buf) return RAD_ERROR_OUT_OF_MEMORY;
-    r = rad_bake_save_memory(src, buf, size, &size);
-    if (!r) r = rad_bake_load_memory(buf, size, &src->hooks, out);
-    rad__free(&src->hooks, buf);
-    if (r) return r;
-    if (d->format == RAD_FORMAT_FLOAT) return RAD_OK;
-    r = rad__compress(*out, d, NULL, NULL);
+    b = *out;
+    for (k = 0; k < 3; ++k) b->S[k] = src->S[k];
+    keep = *d;
+    keep.keep_float = 1;
+    r = rad__compress(b, &keep, NULL, NULL);
+    for (k = 0; k < 3; ++k) b->S[k] = NULL;
+    if (!r && d->keep_float) {
+        size_t nn = (size_t)b->patches.n * b->patches.n;
+        for (k = 0; k < 3 && !r; ++k) {
+            b->S[k] = (float *)rad__alloc(&b->hooks, nn * sizeof(float));
+            if (!b->S[k]) r = RAD_ERROR_OUT_OF_MEMORY;
+            else memcpy(b->S[k], src->S[k], nn * sizeof(float));
+        }
+    }
+    if (!r && !d->keep_float) b->info.bytes_s = 0;
     if (r) {
-        rad_bake_destroy(*out);
+        rad_bake_destroy(b);
         *out = NULL;
     }
     return r;

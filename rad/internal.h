@@ -234,6 +234,8 @@ struct rad_bake {
     rad_bake_info info;
 };
 
+/* A deep copy of src (rad/clone.c), with or without the float S planes and the compressed S. */
+rad_result rad__bake_clone(const rad_bake *src, int with_s, int with_comp, rad_bake **out);
 /* Builds b->comp from b->S (float planes) per desc; frees the float S unless keep_float. */
 rad_result rad__compress(rad_bake *b, const rad_compress_desc *desc, rad_progress_fn progress,
                          void *progress_user);

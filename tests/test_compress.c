@@ -305,6 +305,118 @@ static void test_cornell(void)
     rad_cli_scene_free(&cs);
 }
 
+/* ------------------------------------------------------------ rad_bake_compress's copy */
+/* A counting allocator: bytes held now and their high-water mark (a size header per block). */
+typedef struct counter {
+    size_t now, peak;
+} counter;
+
+static void *count_alloc(size_t size, void *user)
+{
+    counter *c = (counter *)user;
+    size_t *p = (size_t *)malloc(size + 16);
+    if (!p) return NULL;
+    p[0] = size;
+    c->now += size;
+    if (c->now > c->peak) c->peak = c->now;
+    return (char *)p + 16;
+}
+
+static void count_free(void *ptr, void *user)
+{
+    counter *c = (counter *)user;
+    size_t *p;
+    if (!ptr) return;
+    p = (size_t *)((char *)ptr - 16);
+    c->now -= p[0];
+    free(p);
+}
+
+static int same_bc1(const rad_bake *a, const rad_bake *b)
+{
+    rad_matrix ma, mb;
+    if (rad_bake_get_matrix(a, RAD_MATRIX_BC1, &ma) || rad_bake_get_matrix(b, RAD_MATRIX_BC1, &mb)) return 0;
+    return ma.n == mb.n && ma.block_bytes == mb.block_bytes && !memcmp(ma.blocks, mb.blocks, ma.block_bytes) &&
+           ma.outlier_count == mb.outlier_count &&
+           !memcmp(ma.outliers, mb.outliers, ma.outlier_count * sizeof *ma.outliers) &&
+           !memcmp(ma.perm, mb.perm, ma.n * sizeof *ma.perm);
+}
+
+static void test_compress_copy(const rad_scene *scene)
+{
+    counter cnt = {0, 0};
+    rad_bake_desc d;
+    rad_compress_desc cd;
+    rad_bake *src = NULL, *bc = NULL, *kept = NULL, *flt = NULL, *viafile = NULL, *bc2 = NULL;
+    rad_matrix ms, mk;
+    size_t before, nn = 0, size = 0;
+    void *mem = NULL;
+    int k;
+    TEST_BEGIN("compress: rad_bake_compress does not copy the float S (peak extra below two float S)");
+    memset(&d, 0, sizeof d);
+    d.scene = scene;
+    d.target_patches = 600;
+    d.keep_form_factors = 1;
+    d.hooks.allocator.alloc = count_alloc;
+    d.hooks.allocator.free = count_free;
+    d.hooks.allocator.user = &cnt;
+    CHECK_RESULT(rad_bake_create(&d, &src), RAD_OK);
+    if (!src) {
+        TEST_END();
+        return;
+    }
+    CHECK_RESULT(rad_bake_get_matrix(src, RAD_MATRIX_RGB_F32, &ms), RAD_OK);
+    nn = (size_t)ms.n * ms.n;
+    memset(&cd, 0, sizeof cd);
+    cd.format = RAD_FORMAT_BC1;
+    before = cnt.now;
+    cnt.peak = cnt.now;
+    CHECK_RESULT(rad_bake_compress(src, &cd, &bc), RAD_OK);
+    printf("  n = %u: float S %.2f MB, held before %.2f MB, peak extra while compressing %.2f MB\n", ms.n,
+           12.0 * nn / 1e6, before / 1e6, (cnt.peak - before) / 1e6);
+    /* 15.8 n^2 at n = 586: the copy of F (4 n^2), the levels (3 n^2), the reorder's work on
+     * them (7 n^2) and the copied scene and patches; the copy through a .radb (save, then load)
+     * held S and F twice: 34 n^2 */
+    CHECK(cnt.peak - before < 24 * nn, "peak extra %zu bytes >= two float S (%zu)", cnt.peak - before, 24 * nn);
+    TEST_END();
+
+    TEST_BEGIN("compress: the direct copy gives the blocks of the copy through a .radb, keep_float keeps S exactly");
+    CHECK_RESULT(rad_bake_save_memory(src, NULL, 0, &size), RAD_OK);
+    mem = malloc(size);
+    CHECK(mem != NULL, "no memory");
+    if (mem) {
+        CHECK_RESULT(rad_bake_save_memory(src, mem, size, &size), RAD_OK);
+        CHECK_RESULT(rad_bake_load_memory(mem, size, NULL, &viafile), RAD_OK);
+    }
+    if (viafile) CHECK_RESULT(rad_bake_compress(viafile, &cd, &bc2), RAD_OK);
+    CHECK(bc && bc2 && same_bc1(bc, bc2), "BC1 blocks, outliers or permutation differ");
+    cd.keep_float = 1;
+    CHECK_RESULT(rad_bake_compress(src, &cd, &kept), RAD_OK);
+    CHECK(kept && same_bc1(bc, kept), "keep_float changed the blocks");
+    if (kept && rad_bake_get_matrix(kept, RAD_MATRIX_RGB_F32, &mk) == RAD_OK)
+        for (k = 0; k < 3; ++k) CHECK(!memcmp(mk.rgb[k], ms.rgb[k], nn * sizeof(float)), "plane %d differs", k);
+    else
+        CHECK(0, "keep_float: no float S");
+    CHECK(bc && rad_bake_get_matrix(bc, RAD_MATRIX_RGB_F32, &mk) == RAD_ERROR_NO_MATRIX, "float S left behind");
+    cd.format = RAD_FORMAT_FLOAT;
+    CHECK_RESULT(rad_bake_compress(src, &cd, &flt), RAD_OK);
+    if (flt && rad_bake_get_matrix(flt, RAD_MATRIX_RGB_F32, &mk) == RAD_OK)
+        for (k = 0; k < 3; ++k) CHECK(!memcmp(mk.rgb[k], ms.rgb[k], nn * sizeof(float)), "float copy plane %d", k);
+    else
+        CHECK(0, "float copy has no float S");
+    TEST_END();
+    free(mem);
+    rad_bake_destroy(bc2);
+    rad_bake_destroy(viafile);
+    rad_bake_destroy(flt);
+    rad_bake_destroy(kept);
+    rad_bake_destroy(bc);
+    rad_bake_destroy(src);
+    TEST_BEGIN("compress: every byte the copies took was given back");
+    CHECK(cnt.now == 0, "%zu bytes still held", cnt.now);
+    TEST_END();
+}
+
 int main(void)
 {
     memset(&g_hooks, 0, sizeof g_hooks);
@@ -312,5 +424,13 @@ int main(void)
     rad_threads_hooks(&g_hooks, &g_threads);
     test_log_scaling();
     test_cornell();
+    {
+        rad_cli_scene cs;
+        char err[256];
+        if (rad_cli_scene_load("cornell", NULL, &cs, err, sizeof err) == RAD_OK) {
+            test_compress_copy(cs.scene);
+            rad_cli_scene_free(&cs);
+        }
+    }
     return TEST_EXIT();
 }
