@@ -41,7 +41,7 @@ const char *rad_result_string(rad_result result)
     case RAD_ERROR_CANCELLED: return "cancelled by the progress callback";
     case RAD_ERROR_LIMIT: return "a size or memory limit would be exceeded";
     case RAD_ERROR_BACKEND: return "the backend's driver reported a failure";
-    case RAD_ERROR_BAD_LIGHT: return "bad light: intensity must be finite and >= 0, direction non-zero";
+    case RAD_ERROR_BAD_LIGHT: return "bad light: an unknown type, or a value not finite, a negative intensity, a zero direction, a size or range out of range, or bad cone angles";
     case RAD_ERROR_SIZE_MISMATCH: return "matrix and vector sizes do not agree";
     case RAD_ERROR_NO_MATRIX: return "that matrix was not kept in this bake";
     case RAD_ERROR_NOT_UPLOADED: return "no matrix uploaded to this device (rad_device_upload_matrix first)";

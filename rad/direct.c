@@ -1,11 +1,11 @@
-/* direct.c - direct irradiance (the paper's incident(1)) from point/spot lights and emissive
- * triangles, with shadows, at surface points and averaged over patches. */
+/* direct.c - direct irradiance (the paper's incident(1)) from the lights (point, spot, sun,
+ * rect, disk: rad/lights.c) and emissive triangles, with shadows, at surface points and
+ * averaged over patches. */
 #include "internal.h"
 
 #include <math.h>
 #include <string.h>
 
-#define RAD__PI 3.14159265358979323846
 #define RAD__SEG_BATCH 256
 
 typedef struct rad__direct_ctx {
@@ -16,6 +16,8 @@ typedef struct rad__direct_ctx {
     uint32_t seed;
     uint32_t samples;
     float *out;
+    const rad__area_light *area; /* per light (rect and disk entries set), or NULL */
+    double sun_far;              /* a sun's shadow rays end this far away: outside the scene */
 } rad__direct_ctx;
 
 typedef struct rad__seg_batch {
@@ -147,13 +149,75 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
         for (l = 0; l < d->light_count; ++l) {
             const rad_light *L = &d->lights[l];
             double v[3], r2, r, cosx, w, c[3];
+            if (L->type == RAD_LIGHT_SUN) {
+                double len = sqrt((double)L->direction[0] * L->direction[0] + (double)L->direction[1] * L->direction[1] +
+                                  (double)L->direction[2] * L->direction[2]);
+                float y[3];
+                cosx = -RAD__DOT(nx, L->direction) / len;
+                if (!(cosx > 0.0)) continue;
+                for (k = 0; k < 3; ++k) {
+                    y[k] = (float)(x[k] - ctx->sun_far * L->direction[k] / len);
+                    c[k] = cosx * L->intensity[k];
+                }
+                rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                continue;
+            }
+            if (L->type == RAD_LIGHT_RECT || L->type == RAD_LIGHT_DISK) {
+                const rad__area_light *A = &ctx->area[l];
+                uint32_t m, count = L->samples ? L->samples : 16u, side, rot;
+                double ff, ru, rv, wsum = 0.0;
+                int pass;
+                for (k = 0; k < 3; ++k) v[k] = A->c[k] - x[k];
+                w = rad__light_window(L, sqrt(RAD__DOT(v, v)));
+                if (!(w > 0.0)) continue;
+                ff = rad__light_area_ff(A, x, nx);
+                if (!(ff > 0.0)) continue;
+                /* Exact unoccluded irradiance times the visible share of stratified points on
+                 * the light, each weighted by its kernel cos_x cos_y / r^2 (a ratio estimator:
+                 * exact when nothing occludes, and in a penumbra the near, bright part of the
+                 * light counts for what it gives; an unweighted share was 1 % low). */
+                side = 1u;
+                while (side * side < count) side++;
+                rot = rad__hash32(ctx->seed * 0x9e3779b9U ^ rad__hash32((uint32_t)i * 2654435761U + 0x6c8e9cf5u * (uint32_t)(l + 1)));
+                ru = (rot & 0xffffu) / 65536.0;
+                rv = (rot >> 16) / 65536.0;
+                for (pass = 0; pass < 2; ++pass)
+                    for (m = 0; m < count; ++m) {
+                        float y[3];
+                        double u = ((m % side) + 0.5) / side + ru, vv = ((m / side) % side + 0.5) / side + rv, dy[3],
+                               r2y, kx, ky;
+                        if (u >= 1.0) u -= 1.0;
+                        if (vv >= 1.0) vv -= 1.0;
+                        rad__light_area_point(A, u, vv, y);
+                        for (k = 0; k < 3; ++k) dy[k] = y[k] - x[k];
+                        r2y = RAD__DOT(dy, dy);
+                        kx = RAD__DOT(dy, nx);
+                        ky = -RAD__DOT(dy, A->n);
+                        if (!(kx > 0.0 && ky > 0.0 && r2y > 0.0)) continue;
+                        if (pass == 0) {
+                            wsum += kx * ky / (r2y * r2y);
+                            continue;
+                        }
+                        for (k = 0; k < 3; ++k) c[k] = w * RAD__PI * ff * L->intensity[k] * (kx * ky / (r2y * r2y)) / wsum;
+                        rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                    }
+                if (!(wsum > 0.0)) { /* only a sliver is in front: one ray to the centre */
+                    float y[3];
+                    for (k = 0; k < 3; ++k) {
+                        y[k] = (float)A->c[k];
+                        c[k] = w * RAD__PI * ff * L->intensity[k];
+                    }
+                    rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                }
+                continue;
+            }
             for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - x[k];
             r2 = RAD__DOT(v, v);
             if (!(r2 > 0.0)) continue;
             r = sqrt(r2);
             cosx = RAD__DOT(nx, v) / r;
             if (cosx <= 0.0) continue;
-            w = cosx / r2;
+            w = cosx / r2 * rad__light_window(L, r);
             if (L->type == RAD_LIGHT_SPOT) {
                 double back[3];
                 for (k = 0; k < 3; ++k) back[k] = -v[k] / r;
@@ -222,27 +286,10 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
 static rad_result rad__check_lights(const rad_direct_desc *d)
 {
     size_t l;
-    int k;
     if (d->light_count && !d->lights) return RAD_ERROR_INVALID_ARGUMENT;
     for (l = 0; l < d->light_count; ++l) {
-        const rad_light *L = &d->lights[l];
-        if (L->type != RAD_LIGHT_POINT && L->type != RAD_LIGHT_SPOT) return RAD_ERROR_BAD_LIGHT;
-        for (k = 0; k < 3; ++k) {
-            if (!rad__isfinite(L->position[k]) || !rad__isfinite(L->intensity[k]) ||
-                !rad__isfinite(L->direction[k]))
-                return RAD_ERROR_BAD_LIGHT;
-            if (L->intensity[k] < 0.0f) return RAD_ERROR_BAD_LIGHT;
-        }
-        if (L->type == RAD_LIGHT_SPOT) {
-            double len = (double)L->direction[0] * L->direction[0] +
-                         (double)L->direction[1] * L->direction[1] +
-                         (double)L->direction[2] * L->direction[2];
-            if (!(len > 0.0)) return RAD_ERROR_BAD_LIGHT;
-            if (!rad__isfinite(L->inner_angle_deg) || !rad__isfinite(L->outer_angle_deg) ||
-                L->inner_angle_deg < 0.0f || L->outer_angle_deg <= L->inner_angle_deg ||
-                L->outer_angle_deg > 180.0f)
-                return RAD_ERROR_BAD_LIGHT;
-        }
+        rad_result r = rad__light_check(&d->lights[l]);
+        if (r) return r;
     }
     return RAD_OK;
 }
@@ -275,7 +322,27 @@ rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size
     ctx.seed = seed;
     ctx.samples = d->emitter_samples ? d->emitter_samples : 16;
     ctx.out = irradiance;
-    rad__parallel_for(&s->hooks, rad__direct_task, &ctx, count);
+    {
+        double dx = (double)s->bmax[0] - s->bmin[0], dy = (double)s->bmax[1] - s->bmin[1],
+               dz = (double)s->bmax[2] - s->bmin[2];
+        /* receivers lie in the scene's box (shading points may sit a little outside it) */
+        ctx.sun_far = 4.0 * sqrt(dx * dx + dy * dy + dz * dz) + 1.0;
+    }
+    {
+        rad__area_light *area = NULL;
+        size_t l;
+        for (l = 0; l < d->light_count && !area; ++l)
+            if (d->lights[l].type == RAD_LIGHT_RECT || d->lights[l].type == RAD_LIGHT_DISK) {
+                area = (rad__area_light *)rad__calloc(&s->hooks, d->light_count, sizeof *area);
+                if (!area) return RAD_ERROR_OUT_OF_MEMORY;
+            }
+        for (l = 0; area && l < d->light_count; ++l)
+            if (d->lights[l].type == RAD_LIGHT_RECT || d->lights[l].type == RAD_LIGHT_DISK)
+                rad__light_area_setup(&d->lights[l], &area[l]);
+        ctx.area = area;
+        rad__parallel_for(&s->hooks, rad__direct_task, &ctx, count);
+        rad__free(&s->hooks, area);
+    }
     return RAD_OK;
 }
 

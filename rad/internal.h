@@ -169,6 +169,29 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
 double rad__ff_point_polygon(const double x[3], const double nx[3], const double *verts,
                              int count);
 
+/* ------------------------------------------------------------ light types (rad/lights.c) */
+#define RAD__PI 3.14159265358979323846
+#define RAD__AREA_SIDES 64 /* a disk light is the regular polygon of its area with this many sides */
+/* A rect or disk light, ready for many receivers: centre, unit frame (t, b, n: counter-
+ * clockwise seen from the emitting side n), half sizes (hw = hh = radius for a disk), area,
+ * and its polygon. */
+typedef struct rad__area_light {
+    double c[3], n[3], t[3], b[3];
+    double hw, hh, area;
+    int disk, count;
+    double poly[3 * RAD__AREA_SIDES];
+} rad__area_light;
+/* RAD_OK or RAD_ERROR_BAD_LIGHT: type, finite fields, signs, sizes, cone angles (rad.h). */
+rad_result rad__light_check(const rad_light *L);
+/* The range window at distance dist: (1 - (dist/range)^4)^2 clamped at 0, or 1 without range. */
+double rad__light_window(const rad_light *L, double dist);
+void rad__light_area_setup(const rad_light *L, rad__area_light *a);
+/* Unoccluded pi-less form factor from the receiver (x, unit nx) to the front-clipped light;
+ * 0 behind the light's emitting side. Irradiance = pi * radiance * this. */
+double rad__light_area_ff(const rad__area_light *a, const double x[3], const double nx[3]);
+/* The light's point at (u, v) in [0,1)^2: uniform by area (concentric map for a disk). */
+void rad__light_area_point(const rad__area_light *a, double u, double v, float y[3]);
+
 /* ------------------------------------------------------------ dense linear algebra (rad/linalg.c) */
 /* C = A * B, all n x n row-major double. Uses BLAS when built with RAD_HAVE_BLAS. */
 void rad__gemm_d(const rad_hooks *hooks, uint32_t n, const double *A, const double *B, double *C);

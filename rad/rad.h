@@ -66,7 +66,7 @@ enum {
     RAD_ERROR_CANCELLED = -14,       /* progress callback asked to stop */
     RAD_ERROR_LIMIT = -15,           /* a size or memory limit would be exceeded */
     RAD_ERROR_BACKEND = -16,         /* the backend's driver reported a failure */
-    RAD_ERROR_BAD_LIGHT = -17,       /* light with negative/NaN intensity or bad direction */
+    RAD_ERROR_BAD_LIGHT = -17,       /* light: bad type, NaN, negative intensity, zero direction, size, range */
     RAD_ERROR_SIZE_MISMATCH = -18,   /* matrix/vector sizes do not agree */
     RAD_ERROR_NO_MATRIX = -19,       /* the requested matrix was not kept in this bake */
     RAD_ERROR_NOT_UPLOADED = -20     /* a device call that needs a matrix before any was uploaded */
@@ -401,14 +401,27 @@ rad_result rad_bake_log_image(const rad_bake *bake, int decoded, uint8_t *rgb, s
                               uint32_t *side);
 
 /* ------------------------------------------------------------ lights, direct light */
-enum { RAD_LIGHT_POINT = 1, RAD_LIGHT_SPOT = 2 };
+/* Light types. Point and spot lights are points with a radiant intensity; a sun is a direction
+ * with an irradiance (parallel rays from outside the scene); rect and disk lights are one-sided
+ * area lights with a radiance, and cast soft shadows. None of them is geometry: they light
+ * surfaces but never block or reflect light themselves. */
+enum { RAD_LIGHT_POINT = 1, RAD_LIGHT_SPOT = 2, RAD_LIGHT_SUN = 3, RAD_LIGHT_RECT = 4, RAD_LIGHT_DISK = 5 };
 typedef struct rad_light {
     uint32_t type;
-    float position[3];
-    float direction[3];   /* spot: axis (need not be unit) */
-    float intensity[3];   /* radiant intensity W/sr, RGB, >= 0 */
+    float position[3];    /* point, spot: the light; rect, disk: the centre */
+    float direction[3];   /* need not be unit. spot: the axis; sun: the way its light travels
+                             (from the sun into the scene); rect, disk: the normal of the side
+                             that emits */
+    float intensity[3];   /* RGB, >= 0. point, spot: radiant intensity W/sr; sun: irradiance
+                             W/m^2 on a surface facing it; rect, disk: radiance W/(m^2 sr) */
     float inner_angle_deg;/* spot: full intensity inside (half-angle) */
     float outer_angle_deg;/* spot: zero outside (half-angle); smooth in between */
+    float range;          /* > 0: no light at or beyond this distance from the light (from the
+                             centre for rect and disk), smoothly: times (1 - (d/range)^4)^2
+                             (clamped at 0); 0: unlimited. Not for a sun (must be 0). */
+    float size[2];        /* rect: width (along tangent) and height; disk: size[0] = radius */
+    float tangent[3];     /* rect: the width axis, made orthogonal to direction; zero: any */
+    uint32_t samples;     /* rect, disk: stratified shadow rays per point; 0 = 16 */
 } rad_light;
 
 typedef struct rad_direct_desc {

@@ -365,6 +365,92 @@ static void test_matches_render(void)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ sun, rect and disk lights */
+/* Direct light only on an open floor with a block: a sun, a rectangle light and a disk light
+ * (soft shadows). The reference samples the area lights uniformly (its own sampling);
+ * rad_render's direct light is exact unoccluded irradiance times a stratified visible
+ * fraction. They must agree to noise plus penumbra error, as for point lights. */
+static void test_new_lights(void)
+{
+    static const double fo[3] = {-1, 0, 1}, fu[3] = {2, 0, 0}, fv[3] = {0, 0, -2};
+    static const double blo[3] = {-0.3f, 0.0f, -0.2f}, bhi[3] = {0.1f, 0.4f, 0.3f};
+    enum { W = 24, H = 24, SPP = 256 }; /* uniform area sampling has a heavy tail near the lights */
+    static float ref[3 * W * H], var[3 * W * H], ren[3 * W * H];
+    rad_test_geo g;
+    rad_material m[2];
+    rad_scene *s;
+    rad_bake *bake = NULL;
+    rad_bake_desc bd;
+    rad_light lights[3];
+    rad_direct_desc dd;
+    rad_reference_desc d;
+    rad_render_desc rd;
+    rad_compare_result cr;
+    rad_camera cam = camera(0.2f, 2.2f, 1.4f, 0.0f, 0.0f, 0.0f, 0, 1, 0, 60.0f);
+    int set;
+    memset(&g, 0, sizeof g);
+    memset(m, 0, sizeof m);
+    rad_test_geo_para(&g, fo, fu, fv, 0);
+    rad_test_geo_box(&g, blo, bhi, 0, 1);
+    m[0].albedo[0] = 0.7f; m[0].albedo[1] = 0.6f; m[0].albedo[2] = 0.5f;
+    m[1].albedo[0] = 0.2f; m[1].albedo[1] = 0.8f; m[1].albedo[2] = 0.3f;
+    s = rad_test_geo_scene(&g, m, 2, NULL, NULL);
+    rad_test_geo_free(&g);
+    memset(lights, 0, sizeof lights);
+    lights[0].type = RAD_LIGHT_SUN;
+    lights[0].direction[0] = 0.5f; lights[0].direction[1] = -1.0f; lights[0].direction[2] = -0.3f;
+    lights[0].intensity[0] = 1.0f; lights[0].intensity[1] = 0.9f; lights[0].intensity[2] = 0.7f;
+    lights[1].type = RAD_LIGHT_RECT;
+    lights[1].position[0] = -0.4f; lights[1].position[1] = 0.9f; lights[1].position[2] = 0.4f;
+    lights[1].direction[0] = 0.3f; lights[1].direction[1] = -1.0f; lights[1].direction[2] = -0.2f;
+    lights[1].tangent[0] = 1.0f;
+    lights[1].size[0] = 0.5f; lights[1].size[1] = 0.3f;
+    lights[1].intensity[0] = 0.8f; lights[1].intensity[1] = 0.8f; lights[1].intensity[2] = 1.2f;
+    lights[2].type = RAD_LIGHT_DISK;
+    lights[2].position[0] = 0.5f; lights[2].position[1] = 0.7f; lights[2].position[2] = -0.3f;
+    lights[2].direction[0] = -0.4f; lights[2].direction[1] = -1.0f; lights[2].direction[2] = 0.2f;
+    lights[2].size[0] = 0.25f;
+    lights[2].range = 1.6f;
+    lights[2].intensity[0] = 2.0f; lights[2].intensity[1] = 1.0f; lights[2].intensity[2] = 0.5f;
+    memset(&bd, 0, sizeof bd);
+    bd.scene = s;
+    bd.target_patches = 64;
+    if (s) rad_bake_create(&bd, &bake);
+    for (set = 0; set < 4; ++set) {
+        static const char *names[4] = {"a sun", "a rectangle light", "a disk light with a range", "all three"};
+        char name[160];
+        snprintf(name, sizeof name, "reference: %s, direct only, matches rad_render (soft shadows of a block)", names[set]);
+        TEST_BEGIN(name);
+        CHECK(s && bake, "scene and bake");
+        if (!s || !bake) {
+            TEST_END();
+            continue;
+        }
+        memset(&dd, 0, sizeof dd);
+        dd.lights = set == 3 ? lights : lights + set;
+        dd.light_count = set == 3 ? 3 : 1;
+        memset(&rd, 0, sizeof rd);
+        rd.bake = bake;
+        rd.direct = &dd;
+        rd.include_direct = 1;
+        rd.camera = cam;
+        rd.width = W;
+        rd.height = H;
+        rd.spp = 64; /* the sun's hard shadow edges need it: 16 leaves 2.8 % per pixel */
+        CHECK_RESULT(rad_render(&rd, ren), RAD_OK);
+        desc_init(&d, rad_bake_scene(bake), &dd, RAD_REFERENCE_DIRECT, cam, W, H, SPP, 11 + (uint64_t)set);
+        CHECK_RESULT(rad_reference_render(&d, ref, var, NULL), RAD_OK);
+        CHECK_RESULT(rad_compare_images(W, H, ren, ref, var, NULL, &cr, NULL), RAD_OK);
+        printf("  rad_render vs reference: relative RMS %.4f (reference noise %.4f, denoised %.4f), bias %+.4f\n",
+               cr.rel_rms, cr.noise_rel, cr.rel_rms_denoised, cr.bias);
+        CHECK(cr.rel_rms_denoised < 0.03 && fabs(cr.bias) < 0.01, "relative RMS %.4f (noise %.4f), bias %.4f", cr.rel_rms,
+              cr.noise_rel, cr.bias);
+        TEST_END();
+    }
+    rad_bake_destroy(bake);
+    rad_scene_destroy(s);
+}
+
 /* ------------------------------------------------------------ determinism, threads, Embree */
 #ifdef RAD_HAVE_EMBREE
 static rad_result embree_cb(void *user, size_t count, const float *o, const float *dd, const float *tmax, rad_hit *hits)
@@ -613,6 +699,7 @@ static void test_compare(void)
 int main(void)
 {
     test_furnace();
+    test_new_lights();
     test_point_light_cube();
     test_reciprocity();
     test_matches_render();

@@ -722,7 +722,11 @@ static rad_result rad__glf_check_lights(const rad_direct_desc *d)
     if (d->visibility < RAD_VISIBILITY_DEFAULT || d->visibility > RAD_VISIBILITY_CUSTOM) return RAD_ERROR_INVALID_ARGUMENT;
     for (l = 0; l < d->light_count; ++l) {
         const rad_light *L = &d->lights[l];
-        if (L->type != RAD_LIGHT_POINT && L->type != RAD_LIGHT_SPOT) return RAD_ERROR_BAD_LIGHT;
+        if (L->type < RAD_LIGHT_POINT || L->type > RAD_LIGHT_DISK) return RAD_ERROR_BAD_LIGHT;
+        /* the shadow-map frame path has point and spot lights only: say so, never drop a light */
+        if (L->type != RAD_LIGHT_POINT && L->type != RAD_LIGHT_SPOT) return RAD_ERROR_UNAVAILABLE;
+        if (!(L->range >= 0.0f) || !rad__isfinite(L->range)) return RAD_ERROR_BAD_LIGHT;
+        if (L->range > 0.0f) return RAD_ERROR_UNAVAILABLE;
         for (k = 0; k < 3; ++k) {
             if (!rad__isfinite(L->position[k]) || !rad__isfinite(L->intensity[k]) || !rad__isfinite(L->direction[k]))
                 return RAD_ERROR_BAD_LIGHT;

@@ -24,8 +24,7 @@ static const char *reference_help =
     "  --direct-only           only emission and light reflected once\n"
     "  --max-depth D           at most D reflections (biased; default 0 = unlimited)\n"
     "  --seed S                random seed (default 1); the image is deterministic per seed\n"
-    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
-    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    RAD_CLI_LIGHT_HELP
     "  --no-emitters           the scene's emitters light nothing (still drawn, as by relight)\n"
     "  --emitter-samples N     accepted for relight compatibility (emitters are sampled per path)\n"
     "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's, or the scene's)\n"
@@ -85,7 +84,7 @@ int rad_cli_reference(int argc, char **argv)
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--light") == 0) {
             if (!v || nlights >= REF_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
-                return rad_cli_usage("reference", "%s", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+                return rad_cli_usage("reference", "%s", RAD_CLI_LIGHT_ERROR);
             nlights++; i++;
         } else if (strcmp(a, "--camera") == 0) {
             if (!v || !rad_cli_parse_camera(v, &cam)) return rad_cli_usage("reference", "%s", "--camera needs EX,EY,EZ:TX,TY,TZ:FOV");

@@ -24,8 +24,7 @@ static const char *relight_help =
     "usage: rad relight BAKE.radb [options]\n"
     "  Direct light on the patches, indirect = S * direct on a backend, and optionally a\n"
     "  render of the original mesh. Without --light the scene's own emitters light it.\n"
-    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n"
-    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light, cone half-angles in degrees\n"
+    RAD_CLI_LIGHT_HELP
     "  --no-emitters           ignore the scene's emissive surfaces\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
@@ -76,7 +75,7 @@ int rad_cli_relight(int argc, char **argv)
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--light") == 0) {
             if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
-                return rad_cli_usage("relight", "--light needs point:X,Y,Z:R,G,B or spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B");
+                return rad_cli_usage("relight", "%s", RAD_CLI_LIGHT_ERROR);
             nlights++; i++;
         } else if (strcmp(a, "--image") == 0) {
             if (!v || nimages >= 4) return rad_cli_usage("relight", "--image needs a .png or .hdr path");

@@ -78,7 +78,7 @@ int rad_cli_sweep(int argc, char **argv)
             if (!v || (nq = split_list(v, qualities, 4)) < 1) return rad_cli_usage("sweep", "--quality needs a list");
             i++;
         } else if (strcmp(o, "--light") == 0) {
-            if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights])) return rad_cli_usage("sweep", "bad --light");
+            if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights])) return rad_cli_usage("sweep", "%s", RAD_CLI_LIGHT_ERROR);
             nlights++;
             i++;
         } else if (strcmp(o, "--repeat") == 0) {

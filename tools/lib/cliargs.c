@@ -99,16 +99,20 @@ static int split_colon(char *s, char **fields, int max)
     return p ? -1 : n;
 }
 
-/* point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B */
+/* RAD_CLI_LIGHT_SYNTAX (cliargs.h), each optionally followed by :range=R */
 int rad_cli_parse_light(const char *arg, rad_light *l)
 {
     char buf[512];
-    char *f[8];
+    char *f[9];
     int n;
     if (strlen(arg) >= sizeof buf) return 0;
     strcpy(buf, arg);
-    n = split_colon(buf, f, 8);
+    n = split_colon(buf, f, 9);
     memset(l, 0, sizeof *l);
+    if (n >= 2 && strncmp(f[n - 1], "range=", 6) == 0) {
+        if (!rad_cli_parse_float(f[n - 1] + 6, &l->range) || !(l->range > 0.0f)) return 0;
+        n--;
+    }
     if (n == 3 && strcmp(f[0], "point") == 0) {
         l->type = RAD_LIGHT_POINT;
         return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->intensity);
@@ -118,6 +122,21 @@ int rad_cli_parse_light(const char *arg, rad_light *l)
         return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->direction) &&
                rad_cli_parse_float(f[3], &l->inner_angle_deg) && rad_cli_parse_float(f[4], &l->outer_angle_deg) &&
                rad_cli_parse_vec(f[5], 3, l->intensity);
+    }
+    if (n == 3 && strcmp(f[0], "sun") == 0) {
+        l->type = RAD_LIGHT_SUN;
+        return l->range == 0.0f && rad_cli_parse_vec(f[1], 3, l->direction) && rad_cli_parse_vec(f[2], 3, l->intensity);
+    }
+    if ((n == 5 || n == 6) && strcmp(f[0], "rect") == 0) {
+        l->type = RAD_LIGHT_RECT;
+        return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->direction) &&
+               (n == 5 || rad_cli_parse_vec(f[3], 3, l->tangent)) && rad_cli_parse_vec(f[n - 2], 2, l->size) &&
+               rad_cli_parse_vec(f[n - 1], 3, l->intensity);
+    }
+    if (n == 5 && strcmp(f[0], "disk") == 0) {
+        l->type = RAD_LIGHT_DISK;
+        return rad_cli_parse_vec(f[1], 3, l->position) && rad_cli_parse_vec(f[2], 3, l->direction) &&
+               rad_cli_parse_float(f[3], &l->size[0]) && rad_cli_parse_vec(f[4], 3, l->intensity);
     }
     return 0;
 }

@@ -20,7 +20,21 @@ int rad_cli_parse_vec(const char *s, int n, float *out);
 /* --threshold (bake, sweep): VALUE, entries:F, energy:F or none into c->outlier_mode and
  * c->outlier_value (1 ok, 0 malformed). */
 int rad_cli_parse_threshold(const char *v, rad_compress_desc *c);
-/* --light: point:X,Y,Z:R,G,B  or  spot:X,Y,Z:DX,DY,DZ:INNER:OUTER:R,G,B (1 ok, 0 malformed). */
+/* The --light syntax for every command's --help (units and meaning: rad_light in rad.h). */
+#define RAD_CLI_LIGHT_HELP \
+    "  --light point:X,Y,Z:R,G,B                 point light, intensity in W/sr (repeatable)\n" \
+    "  --light spot:X,Y,Z:DX,DY,DZ:IN:OUT:R,G,B  spot light along D, cone half-angles in degrees\n" \
+    "  --light sun:DX,DY,DZ:R,G,B                sun whose light travels along D, irradiance in\n" \
+    "                                            W/m^2 on a surface facing it, with shadows\n" \
+    "  --light rect:X,Y,Z:NX,NY,NZ[:TX,TY,TZ]:W,H:R,G,B\n" \
+    "                                            one-sided rectangle: centre, normal of the side\n" \
+    "                                            that emits, width axis (optional), width and\n" \
+    "                                            height, radiance in W/(m^2 sr); soft shadows\n" \
+    "  --light disk:X,Y,Z:NX,NY,NZ:RADIUS:R,G,B  one-sided disk, radiance in W/(m^2 sr)\n" \
+    "                                            every light but a sun may end in :range=R: no\n" \
+    "                                            light at distance >= R, (1-(d/R)^4)^2 fall-off\n"
+#define RAD_CLI_LIGHT_ERROR "--light needs point:, spot:, sun:, rect: or disk: (see --help)"
+/* --light per RAD_CLI_LIGHT_HELP (1 ok, 0 malformed; values are checked by the library). */
 int rad_cli_parse_light(const char *arg, rad_light *light);
 /* --camera: EX,EY,EZ:TX,TY,TZ:FOV, up = +y, 0 < FOV < 180 (1 ok, 0 malformed). */
 int rad_cli_parse_camera(const char *arg, rad_camera *camera);

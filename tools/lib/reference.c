@@ -32,6 +32,7 @@ typedef struct ref_ctx {
     const rad_light *lights;
     size_t nlights;
     double eps;             /* origin offset along the normal, scene units */
+    double far;             /* a sun's shadow rays end this far away: outside the scene */
     float eye[3], fwd[3], right[3], up[3], tanh_, aspect;
     uint32_t min_b, max_b, rr_start;
     float *rgb, *var;
@@ -102,6 +103,40 @@ static rad_result ref_cast(const ref_ctx *c, const float o[3], const float dir[3
     return rad_scene_intersect(c->d->scene, 1, o, dir, &tmax, h);
 }
 
+/* The range window of rad.h: (1 - (d/range)^4)^2, clamped at 0; 1 without a range. */
+static double ref_window(const rad_light *l, double dist)
+{
+    double q = l->range > 0.0f ? dist / l->range : 0.0, w;
+    w = 1.0 - q * q * q * q;
+    return w > 0.0 ? w * w : 0.0;
+}
+
+/* A rect or disk light's frame: unit normal n (emitting side), tangent t, bitangent b = n x t,
+ * from rad.h's definition (tangent made orthogonal to n; zero or parallel: the axis least
+ * aligned with n). */
+static void ref_area_frame(const rad_light *l, double n[3], double t[3], double b[3])
+{
+    double len = sqrt((double)l->direction[0] * l->direction[0] + (double)l->direction[1] * l->direction[1] +
+                      (double)l->direction[2] * l->direction[2]), tl, tn;
+    int k;
+    for (k = 0; k < 3; ++k) {
+        n[k] = l->direction[k] / len;
+        t[k] = l->tangent[k];
+    }
+    tl = sqrt(dot3d(t, t));
+    tn = dot3d(t, n);
+    for (k = 0; k < 3; ++k) t[k] -= tn * n[k];
+    if (!(sqrt(dot3d(t, t)) > 1e-6 * (tl + 1e-30))) {
+        int ax = fabs(n[0]) <= fabs(n[1]) && fabs(n[0]) <= fabs(n[2]) ? 0 : fabs(n[1]) <= fabs(n[2]) ? 1 : 2;
+        for (k = 0; k < 3; ++k) t[k] = (k == ax) - n[ax] * n[k];
+    }
+    tl = sqrt(dot3d(t, t));
+    for (k = 0; k < 3; ++k) t[k] /= tl;
+    b[0] = n[1] * t[2] - n[2] * t[1];
+    b[1] = n[2] * t[0] - n[0] * t[2];
+    b[2] = n[0] * t[1] - n[1] * t[0];
+}
+
 /* Spot cone falloff, the rule of rad/direct.c (kept identical so both renders agree). */
 static double ref_spot(const rad_light *l, const double dir_from_light[3])
 {
@@ -152,13 +187,60 @@ static rad_result ref_nee(const ref_ctx *c, ref_rng *rng, const double p[3], con
         double v[3], r2, rr, cosx, w;
         float sd[3];
         rad_hit h;
+        if (L->type == RAD_LIGHT_SUN) {
+            double len = sqrt((double)L->direction[0] * L->direction[0] + (double)L->direction[1] * L->direction[1] +
+                              (double)L->direction[2] * L->direction[2]);
+            cosx = -(ns[0] * L->direction[0] + ns[1] * L->direction[1] + ns[2] * L->direction[2]) / len;
+            if (!(cosx > 0.0)) continue;
+            for (k = 0; k < 3; ++k) sd[k] = (float)(-c->far * L->direction[k] / len);
+            r = ref_cast(c, xo, sd, 1.0f, &h);
+            (*rays)++;
+            if (r) return r;
+            if (h.triangle != UINT32_MAX) continue;
+            for (k = 0; k < 3; ++k) E[k] += cosx * L->intensity[k];
+            continue;
+        }
+        if (L->type == RAD_LIGHT_RECT || L->type == RAD_LIGHT_DISK) {
+            /* one point uniform on the light's area (pdf 1/area): E = Le cos_x cos_y area / r^2 */
+            double n[3], t[3], b[3], y[3], wv[3], pu, pv, area, cosy, u1 = ref_u01(rng), u2 = ref_u01(rng);
+            ref_area_frame(L, n, t, b);
+            if (L->type == RAD_LIGHT_RECT) {
+                pu = (u1 - 0.5) * L->size[0];
+                pv = (u2 - 0.5) * L->size[1];
+                area = (double)L->size[0] * L->size[1];
+            } else {
+                double rad = L->size[0] * sqrt(u1), phi = 2.0 * REF_PI * u2;
+                pu = rad * cos(phi);
+                pv = rad * sin(phi);
+                area = REF_PI * (double)L->size[0] * L->size[0];
+            }
+            for (k = 0; k < 3; ++k) {
+                y[k] = L->position[k] + pu * t[k] + pv * b[k];
+                wv[k] = y[k] - p[k];
+                v[k] = (double)L->position[k] - p[k];
+            }
+            w = ref_window(L, sqrt(dot3d(v, v)));
+            r2 = dot3d(wv, wv);
+            if (!(w > 0.0) || !(r2 > 0.0)) continue;
+            rr = sqrt(r2);
+            cosx = dot3d(ns, wv) / rr;
+            cosy = -dot3d(n, wv) / rr;
+            if (!(cosx > 0.0 && cosy > 0.0)) continue;
+            for (k = 0; k < 3; ++k) sd[k] = (float)(y[k] - xo[k]);
+            r = ref_cast(c, xo, sd, 1.0f, &h);
+            (*rays)++;
+            if (r) return r;
+            if (h.triangle != UINT32_MAX) continue;
+            for (k = 0; k < 3; ++k) E[k] += w * L->intensity[k] * cosx * cosy * area / r2;
+            continue;
+        }
         for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - p[k];
         r2 = dot3d(v, v);
         if (!(r2 > 0.0)) continue;
         rr = sqrt(r2);
         cosx = dot3d(ns, v) / rr;
         if (cosx <= 0.0) continue;
-        w = cosx / r2;
+        w = cosx / r2 * ref_window(L, rr);
         if (L->type == RAD_LIGHT_SPOT) {
             double back[3];
             for (k = 0; k < 3; ++k) back[k] = -v[k] / rr;
@@ -472,6 +554,7 @@ rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *
     }
     if (sqrt(diag2) > scale) scale = sqrt(diag2);
     c.eps = scale > 0.0 ? 1e-5 * scale : 1e-6;
+    c.far = 4.0 * sqrt(diag2) + 1.0;
     c.d = d;
     c.tris = tris;
     c.ntris = (uint32_t)info.triangle_count;

@@ -7,7 +7,12 @@
  *     (normal) side only, as in rad/direct.c;
  *   - point lights: intensity I (W/sr), E = I cos / r^2; spot lights: times rad/direct.c's
  *     cone falloff (1 inside the inner half-angle, 0 outside the outer, smoothstep between);
- *   - no light arrives from outside the scene (rays that miss carry 0).
+ *     both times the range window of rad.h;
+ *   - sun: E = E_sun cos, a shadow ray to outside the scene; rect and disk lights: one point
+ *     uniform on the light's area per vertex (its own sampling, not rad/direct.c's: an
+ *     independent check), E = Le cos_x cos_y area / r^2, one-sided, times the range window;
+ *     lights are not geometry (nothing hits or is blocked by them);
+ *   - no other light arrives from outside the scene (rays that miss carry 0).
  * Paths are classified by the number of diffuse reflections b between the light and the
  * camera: b = 0 is emission seen by the camera, b = 1 the direct light (rad_render's E_direct
  * term), b >= 2 the indirect light (rad_render's patch_indirect term).
