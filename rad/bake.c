@@ -27,6 +27,19 @@ rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_sc
     d.hooks = *hooks;
     r = rad_scene_create(&d, out);
     rad__free(hooks, idx);
+    if (!r && src->names) {
+        /* names: one pointer per material into the source's block */
+        const char **nm = (const char **)rad__calloc(hooks, src->material_count, sizeof *nm);
+        uint32_t m;
+        if (!nm) r = RAD_ERROR_OUT_OF_MEMORY;
+        for (m = 0; nm && m < src->material_count; ++m) nm[m] = rad__scene_name(src, m);
+        if (!r) r = rad__scene_copy_names(*out, nm);
+        rad__free(hooks, (void *)nm);
+        if (r) {
+            rad_scene_destroy(*out);
+            *out = NULL;
+        }
+    }
     return r;
 }
 

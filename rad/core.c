@@ -45,6 +45,7 @@ const char *rad_result_string(rad_result result)
     case RAD_ERROR_SIZE_MISMATCH: return "matrix and vector sizes do not agree";
     case RAD_ERROR_NO_MATRIX: return "that matrix was not kept in this bake";
     case RAD_ERROR_NOT_UPLOADED: return "no matrix uploaded to this device (rad_device_upload_matrix first)";
+    case RAD_ERROR_NOT_FOUND: return "not found: no material or emitter of that name";
     default: return "unknown error";
     }
 }

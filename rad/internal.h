@@ -54,6 +54,8 @@ struct rad_scene {
     uint32_t *tri_material;   /* 1 per triangle */
     uint32_t material_count;
     rad_material *materials;
+    char *names;              /* material names, each NUL-terminated, or NULL (all unnamed) */
+    uint32_t *name_offset;    /* material_count offsets into names, or NULL */
     uint32_t *emissive;       /* indices of emissive triangles */
     uint32_t emissive_count;
     size_t degenerate_count;
@@ -316,6 +318,10 @@ rad_result rad__tiles_sparsify(const rad_hooks *hooks, rad__compressed *c, uint3
 uint64_t rad__compressed_bytes(uint32_t n, const rad__compressed *c);
 
 rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_scene **out);
+/* Copies names (material_count entries or NULL) into s->names (nothing when all are empty). */
+rad_result rad__scene_copy_names(rad_scene *s, const char *const *names);
+/* Material m's name, "" when unnamed. */
+const char *rad__scene_name(const rad_scene *s, uint32_t m);
 
 /* ------------------------------------------------------------ direct light (rad/direct.c) */
 /* Irradiance at surface points from lights and emissive triangles (with shadows). */

@@ -69,7 +69,8 @@ enum {
     RAD_ERROR_BAD_LIGHT = -17,       /* light: bad type, NaN, negative intensity, zero direction, size, range */
     RAD_ERROR_SIZE_MISMATCH = -18,   /* matrix/vector sizes do not agree */
     RAD_ERROR_NO_MATRIX = -19,       /* the requested matrix was not kept in this bake */
-    RAD_ERROR_NOT_UPLOADED = -20     /* a device call that needs a matrix before any was uploaded */
+    RAD_ERROR_NOT_UPLOADED = -20,    /* a device call that needs a matrix before any was uploaded */
+    RAD_ERROR_NOT_FOUND = -21        /* no material (or emitter) of that name */
 };
 /* A static, human-readable string for a result code (never NULL). */
 const char *rad_result_string(rad_result result);
@@ -117,7 +118,12 @@ typedef struct rad_scene_desc {
     const rad_material *materials;
     size_t material_count;
     rad_hooks hooks;
+    /* optional: material_count names (copied; a NULL entry or NULL array = unnamed), each at
+     * most RAD_NAME_MAX bytes before its NUL; saved in the .radb, found by rad_scene_find_material */
+    const char *const *material_names;
 } rad_scene_desc;
+
+#define RAD_NAME_MAX 255
 
 typedef struct rad_scene rad_scene;
 
@@ -145,6 +151,12 @@ typedef struct rad_hit {
 rad_result rad_scene_intersect(const rad_scene *scene, size_t count, const float *origins,
                                const float *dirs, const float *tmax, rad_hit *hits);
 /* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
+/* Material index's values and name ("" when unnamed; valid while the scene lives). Either
+ * output may be NULL. */
+rad_result rad_scene_get_material(const rad_scene *scene, uint32_t material, rad_material *values,
+                                  const char **name);
+/* The first material called name: RAD_OK, or RAD_ERROR_NOT_FOUND. */
+rad_result rad_scene_find_material(const rad_scene *scene, const char *name, uint32_t *material);
 rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
                                   float normal[3], rad_material *material);
 

@@ -36,12 +36,16 @@ enum {
     RAD__SEC_BC1 = 9,      /* (n4/4)^2 BC1 blocks, 8 bytes each */
     RAD__SEC_OUTLIERS = 10,/* count x (u32 row, u32 col, 3 f32) */
     RAD__SEC_ROW_SCALE = 11,/* 3n f32: dense row sum corrections */
-    RAD__SEC_TILES = 12    /* block-sparse BC1: u32 tile_size, T, tile_count, 0, then the
+    RAD__SEC_TILES = 12,   /* block-sparse BC1: u32 tile_size, T, tile_count, 0, then the
                               T + 1 row starts and tile_count columns (u32); BC1 then holds only
                               the stored tiles. Absent: dense blocks (files before it). A reader
                               without it skips the section and refuses the block count. */
+    RAD__SEC_NAMES = 13    /* material names (optional; absent: all unnamed): u32 count (the
+                              material count), then per material u32 length (<= RAD_NAME_MAX)
+                              and its bytes (no NUL), zero-padded to 4. Readers before it skip
+                              it: the names are lost, nothing else changes. */
 };
-#define RAD__SEC_MAX 12
+#define RAD__SEC_MAX 13
 #define RAD__TILES_HEAD 16u
 #define RAD__COMP_WORDS 24u
 /* COMP stores the reordering as 0 none, 1 curve, 2 chain, 3 sketch and the BC1 encoder level
@@ -323,6 +327,18 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         }
         return e;
     }
+    case RAD__SEC_NAMES: {
+        const rad_scene *sc = b->scene;
+        int e = rad__put_u32(s, sc->material_count);
+        for (i = 0; i < sc->material_count; ++i) {
+            const char *nm = rad__scene_name(sc, i);
+            size_t len = strlen(nm);
+            e |= rad__put_u32(s, (uint32_t)len);
+            if (len) e |= s->write(s, nm, len);
+            e |= rad__put_zeros(s, (4u - len % 4u) % 4u);
+        }
+        return e;
+    }
     case RAD__SEC_PATCHES: {
         int e = 0;
         e |= rad__put_u32(s, p->n);
@@ -362,6 +378,12 @@ static uint64_t rad__section_size(const rad_bake *b, int type)
     switch (type) {
     case RAD__SEC_INFO: return 4u * RAD__INFO_WORDS;
     case RAD__SEC_SCENE: return 8u + (uint64_t)b->scene->tri_count * 40u + (uint64_t)b->scene->material_count * 24u;
+    case RAD__SEC_NAMES: {
+        uint64_t sz = 4u;
+        uint32_t m;
+        for (m = 0; m < b->scene->material_count; ++m) sz += 4u + ((strlen(rad__scene_name(b->scene, m)) + 3u) & ~(uint64_t)3u);
+        return sz;
+    }
     case RAD__SEC_PATCHES: return 4u + n * 4u * (3 + 3 + 1 + 3 + 3 + 1 + 1);
     case RAD__SEC_SAMPLES: return 4u + (n + 1) * 4u + ns * 28u;
     case RAD__SEC_S_F32: return 12u * n * n;
@@ -390,15 +412,17 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
 {
     static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_PATCHES, RAD__SEC_SAMPLES,
                                 RAD__SEC_S_F32, RAD__SEC_F_F32, RAD__SEC_COMP, RAD__SEC_PERM,
-                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS, RAD__SEC_TILES};
+                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS, RAD__SEC_TILES,
+                                RAD__SEC_NAMES};
     uint64_t off;
     int i;
     memset(L, 0, sizeof *L);
     for (i = 0; i < (int)(sizeof order / sizeof order[0]); ++i) {
         if (order[i] == RAD__SEC_F_F32 && !b->F) continue;
         if (order[i] == RAD__SEC_S_F32 && !b->S[0]) continue;
-        if (order[i] >= RAD__SEC_COMP && b->comp.format == RAD_FORMAT_FLOAT) continue;
+        if (order[i] >= RAD__SEC_COMP && order[i] <= RAD__SEC_TILES && b->comp.format == RAD_FORMAT_FLOAT) continue;
         if (order[i] == RAD__SEC_TILES && !b->comp.tile_row_start) continue; /* dense blocks */
+        if (order[i] == RAD__SEC_NAMES && !b->scene->names) continue;       /* all unnamed */
         L->type[L->count++] = order[i];
     }
     if (!b->S[0] && b->comp.format == RAD_FORMAT_FLOAT) return RAD_ERROR_NO_MATRIX;
@@ -799,6 +823,45 @@ static rad_result rad__read_scene(const rad__radb_file *f, rad_bake *b)
     return RAD_OK;
 }
 
+/* NAMES (optional): one name per material, each at most RAD_NAME_MAX bytes without a NUL, the
+ * padding zero, nothing left over. */
+static rad_result rad__read_names(const rad__radb_file *f, rad_bake *b)
+{
+    rad_scene *sc = b->scene;
+    const char **nm;
+    char *text;
+    uint32_t count, m, len;
+    rad_result r = RAD_OK;
+    rad__cursor c;
+    const unsigned char *bytes;
+    size_t total = 0;
+    if (!f->sec[RAD__SEC_NAMES]) return RAD_OK;
+    rad__open_section(f, RAD__SEC_NAMES, &c);
+    if (!rad__get_u32(&c, &count) || count != sc->material_count) return RAD_ERROR_FORMAT;
+    if (c.left > (uint64_t)count * (4u + RAD_NAME_MAX + 3u)) return RAD_ERROR_FORMAT;
+    nm = (const char **)rad__calloc(&b->hooks, count ? count : 1, sizeof *nm);
+    text = (char *)rad__alloc(&b->hooks, (size_t)c.left + count + 1);
+    if (!nm || !text) r = RAD_ERROR_OUT_OF_MEMORY;
+    for (m = 0; !r && m < count; ++m) {
+        uint32_t pad, k;
+        if (!rad__get_u32(&c, &len) || len > RAD_NAME_MAX) { r = RAD_ERROR_FORMAT; break; }
+        pad = (4u - len % 4u) % 4u;
+        if (!rad__take(&c, (uint64_t)len + pad, &bytes)) { r = RAD_ERROR_FORMAT; break; }
+        if (memchr(bytes, 0, len)) { r = RAD_ERROR_FORMAT; break; }
+        for (k = 0; k < pad; ++k)
+            if (bytes[len + k]) r = RAD_ERROR_FORMAT;
+        memcpy(text + total, bytes, len);
+        text[total + len] = 0;
+        nm[m] = text + total;
+        total += (size_t)len + 1;
+    }
+    if (!r && c.left) r = RAD_ERROR_FORMAT;
+    if (!r) r = rad__scene_copy_names(sc, nm);
+    rad__free(&b->hooks, (void *)nm);
+    rad__free(&b->hooks, text);
+    return r;
+}
+
 /* PATCHES: per-patch arrays, their ranges, and the (cell, axis) index rebuilt from them. */
 static rad_result rad__read_patches(const rad__radb_file *f, rad_bake *b)
 {
@@ -1064,6 +1127,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     b->hooks = hooks;
     r = rad__read_info(&f, b);
     if (!r) r = rad__read_scene(&f, b);
+    if (!r) r = rad__read_names(&f, b);
     if (!r) r = rad__read_patches(&f, b);
     if (!r) r = rad__read_samples(&f, b);
     if (!r) r = rad__read_float_matrices(&f, b);

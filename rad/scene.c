@@ -32,6 +32,8 @@ void rad_scene_destroy(rad_scene *s)
     rad__free(&hooks, s->tri_areas);
     rad__free(&hooks, s->tri_material);
     rad__free(&hooks, s->materials);
+    rad__free(&hooks, s->names);
+    rad__free(&hooks, s->name_offset);
     rad__free(&hooks, s->emissive);
     rad__free(&hooks, s->tri_source);
     rad__free(&hooks, s);
@@ -53,6 +55,10 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
         if (!rad__isfinite(d->positions[i])) return RAD_ERROR_NONFINITE;
     r = rad__validate_materials(d);
     if (r) return r;
+    if (d->material_names)
+        for (i = 0; i < d->material_count; ++i)
+            if (d->material_names[i] && !memchr(d->material_names[i], 0, RAD_NAME_MAX + 1))
+                return RAD_ERROR_LIMIT; /* a name longer than RAD_NAME_MAX */
     for (t = 0; t < d->triangle_count; ++t) {
         int k;
         for (k = 0; k < 3; ++k)
@@ -77,6 +83,11 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
     }
     memcpy(s->materials, d->materials, d->material_count * sizeof(rad_material));
     s->material_count = (uint32_t)d->material_count;
+    r = rad__scene_copy_names(s, d->material_names);
+    if (r) {
+        rad_scene_destroy(s);
+        return r;
+    }
     s->input_triangle_count = d->triangle_count;
     for (i = 0; i < 3; ++i) {
         s->bmin[i] = 3.4e38f;
@@ -161,6 +172,55 @@ rad_result rad_scene_get_info(const rad_scene *s, rad_scene_info *info)
     }
     info->total_area = s->total_area;
     return RAD_OK;
+}
+
+rad_result rad__scene_copy_names(rad_scene *s, const char *const *names)
+{
+    size_t total = 0, len;
+    uint32_t m;
+    int any = 0;
+    for (m = 0; names && m < s->material_count; ++m)
+        if (names[m]) {
+            total += strlen(names[m]);
+            any |= names[m][0] != 0;
+        }
+    if (!any) return RAD_OK; /* all unnamed: nothing kept */
+    s->names = (char *)rad__alloc(&s->hooks, total + s->material_count);
+    s->name_offset = (uint32_t *)rad__calloc(&s->hooks, s->material_count, sizeof(uint32_t));
+    if (!s->names || !s->name_offset) return RAD_ERROR_OUT_OF_MEMORY;
+    for (total = 0, m = 0; m < s->material_count; ++m) {
+        len = names[m] ? strlen(names[m]) : 0;
+        s->name_offset[m] = (uint32_t)total;
+        if (len) memcpy(s->names + total, names[m], len);
+        s->names[total + len] = 0;
+        total += len + 1;
+    }
+    return RAD_OK;
+}
+
+const char *rad__scene_name(const rad_scene *s, uint32_t m)
+{
+    return s->names && m < s->material_count ? s->names + s->name_offset[m] : "";
+}
+
+rad_result rad_scene_get_material(const rad_scene *s, uint32_t m, rad_material *values, const char **name)
+{
+    if (!s || m >= s->material_count) return RAD_ERROR_INVALID_ARGUMENT;
+    if (values) *values = s->materials[m];
+    if (name) *name = rad__scene_name(s, m);
+    return RAD_OK;
+}
+
+rad_result rad_scene_find_material(const rad_scene *s, const char *name, uint32_t *material)
+{
+    uint32_t m;
+    if (!s || !name || !material) return RAD_ERROR_INVALID_ARGUMENT;
+    for (m = 0; m < s->material_count; ++m)
+        if (strcmp(rad__scene_name(s, m), name) == 0 && name[0]) {
+            *material = m;
+            return RAD_OK;
+        }
+    return RAD_ERROR_NOT_FOUND;
 }
 
 rad_result rad_scene_get_triangle(const rad_scene *s, uint32_t t, float verts[9], float normal[3],

@@ -349,6 +349,144 @@ static void test_camera(void)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ material names */
+static rad_scene *named_scene(const char *const *names)
+{
+    static const float P[] = {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1, 0, 1, 0, 1, 1, 0, 1, 1, 1, 0, 1, 1};
+    static const uint32_t I[] = {0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7};
+    static const uint32_t M[] = {0, 0, 1, 1};
+    rad_material mats[3];
+    rad_scene_desc d;
+    rad_scene *s = NULL;
+    int k;
+    memset(mats, 0, sizeof mats);
+    for (k = 0; k < 3; ++k) {
+        mats[0].albedo[k] = mats[1].albedo[k] = mats[2].albedo[k] = 0.5f;
+        mats[1].emission[k] = 1.0f;
+    }
+    memset(&d, 0, sizeof d);
+    d.positions = P;
+    d.vertex_count = 8;
+    d.indices = I;
+    d.triangle_count = 4;
+    d.triangle_materials = M;
+    d.materials = mats;
+    d.material_count = 3;
+    d.material_names = names;
+    return rad_scene_create(&d, &s) == RAD_OK ? s : NULL;
+}
+
+/* Recomputes the CRC of the section at table entry e, then the table and header CRCs. */
+static void fix_all_crcs(unsigned char *d, size_t e)
+{
+    uint32_t count = rad_test_rd32(d + 16);
+    rad_test_wr32(d + e + 24, rad_test_crc32(d + rad_test_rd64(d + e + 8), (size_t)rad_test_rd64(d + e + 16)));
+    rad_test_wr32(d + 36, rad_test_crc32(d + 64, (size_t)count * 32));
+    rad_test_radb_fix_header_crc(d);
+}
+
+static void test_names(void)
+{
+    static const char *names[3] = {"floor", "lamp \xc3\xa9", NULL};
+    char longname[RAD_NAME_MAX + 2];
+    const char *too_long[3];
+    rad_scene *s = named_scene(names), *u = named_scene(NULL), *bad;
+    rad_bake_desc bd;
+    rad_bake *b = NULL, *l = NULL, *ub = NULL, *ul = NULL;
+    unsigned char *d = NULL, *ud = NULL;
+    size_t size = 0, usize = 0, e;
+    const char *nm = NULL;
+    uint32_t m = 99;
+    TEST_BEGIN("radb: material names are kept by the scene, the bake and the file; unnamed files have no NAMES");
+    CHECK(s && u, "scenes");
+    if (s) {
+        CHECK_RESULT(rad_scene_find_material(s, "lamp \xc3\xa9", &m), RAD_OK);
+        CHECK(m == 1, "found %u", m);
+        CHECK_RESULT(rad_scene_find_material(s, "lamp", &m), RAD_ERROR_NOT_FOUND);
+        CHECK_RESULT(rad_scene_find_material(s, "", &m), RAD_ERROR_NOT_FOUND);
+        CHECK_RESULT(rad_scene_get_material(s, 2, NULL, &nm), RAD_OK);
+        CHECK(nm && nm[0] == 0, "a NULL name reads as empty");
+        CHECK_RESULT(rad_scene_get_material(s, 3, NULL, &nm), RAD_ERROR_INVALID_ARGUMENT);
+        memset(&bd, 0, sizeof bd);
+        bd.scene = s;
+        bd.voxel_size = 0.5f;
+        CHECK_RESULT(rad_bake_create(&bd, &b), RAD_OK);
+        bd.scene = u;
+        if (u) CHECK_RESULT(rad_bake_create(&bd, &ub), RAD_OK);
+    }
+    if (b) {
+        d = save_bytes(b, 0, &size);
+        CHECK(d && find_entry(d, 13) != 0, "a named bake writes NAMES");
+        if (d) CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_OK);
+        if (l) {
+            CHECK_RESULT(rad_scene_get_material(rad_bake_scene(l), 0, NULL, &nm), RAD_OK);
+            CHECK(nm && strcmp(nm, "floor") == 0, "name 0 '%s'", nm ? nm : "(null)");
+            CHECK_RESULT(rad_scene_find_material(rad_bake_scene(l), "lamp \xc3\xa9", &m), RAD_OK);
+            CHECK(m == 1, "loaded: found %u", m);
+        }
+    }
+    if (ub) {
+        ud = save_bytes(ub, 0, &usize);
+        CHECK(ud && find_entry(ud, 13) == 0, "an unnamed bake writes no NAMES");
+        if (ud) CHECK_RESULT(rad_bake_load_memory(ud, usize, NULL, &ul), RAD_OK);
+        if (ul) CHECK_RESULT(rad_scene_find_material(rad_bake_scene(ul), "floor", &m), RAD_ERROR_NOT_FOUND);
+    }
+    memset(longname, 'x', sizeof longname - 1);
+    longname[sizeof longname - 1] = 0; /* RAD_NAME_MAX + 1 bytes */
+    too_long[0] = "a";
+    too_long[1] = longname;
+    too_long[2] = "c";
+    bad = named_scene(too_long);
+    CHECK(bad == NULL, "a name longer than RAD_NAME_MAX was accepted");
+    rad_scene_destroy(bad);
+    longname[RAD_NAME_MAX] = 0;
+    bad = named_scene(too_long);
+    CHECK(bad != NULL, "a name of RAD_NAME_MAX bytes was refused");
+    rad_scene_destroy(bad);
+    TEST_END();
+
+    TEST_BEGIN("radb: corrupted NAMES sections are refused with RAD_ERROR_FORMAT (CRCs fixed up)");
+    e = d ? find_entry(d, 13) : 0;
+    CHECK(e != 0, "no NAMES section");
+    if (e) {
+        size_t off = (size_t)rad_test_rd64(d + e + 8);
+        int t, wrong = 0;
+        for (t = 0; t < 6; ++t) {
+            unsigned char *c = (unsigned char *)malloc(size);
+            rad_bake *x = NULL;
+            rad_result r;
+            if (!c) continue;
+            memcpy(c, d, size);
+            switch (t) {
+            case 0: rad_test_wr32(c + off, 2); break;                   /* count != material count */
+            case 1: rad_test_wr32(c + off + 4, RAD_NAME_MAX + 1); break; /* length above the limit */
+            case 2: c[off + 8 + 2] = 0; break;                           /* a NUL inside "floor" */
+            case 3: c[off + 8 + 7] = 'z'; break;                         /* padding after "floor" */
+            case 4: rad_test_wr32(c + off + 4, 4); break;                /* shorter: bytes left over */
+            case 5: rad_test_wr32(c + off + 4, 200); break;              /* longer than the section */
+            }
+            fix_all_crcs(c, e);
+            r = rad_bake_load_memory(c, size, NULL, &x);
+            if (r != RAD_ERROR_FORMAT || x) {
+                wrong++;
+                printf("  case %d: %d\n", t, (int)r);
+            }
+            rad_bake_destroy(x);
+            free(c);
+        }
+        CHECK(wrong == 0, "%d corruptions not refused", wrong);
+    }
+    TEST_END();
+    free(d);
+    free(ud);
+    rad_bake_destroy(l);
+    rad_bake_destroy(b);
+    rad_bake_destroy(ul);
+    rad_bake_destroy(ub);
+    rad_scene_destroy(s);
+    rad_scene_destroy(u);
+}
+
 int main(void)
 {
     test_file_version();
@@ -356,5 +494,6 @@ int main(void)
     test_camera();
     test_finding_zero_size_section();
     test_finding_zero_row_scale();
+    test_names();
     return TEST_EXIT();
 }

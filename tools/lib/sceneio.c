@@ -32,6 +32,7 @@ rad_result rad_cli_scene_load(const char *arg, const rad_hooks *hooks, rad_cli_s
     d.triangle_materials = out->obj.tri_material;
     d.materials = out->obj.materials;
     d.material_count = out->obj.material_count;
+    d.material_names = (const char *const *)out->obj.material_names;
     if (hooks) d.hooks = *hooks;
     r = rad_scene_create(&d, &out->scene);
     if (r) {
