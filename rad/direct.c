@@ -17,6 +17,9 @@ typedef struct rad__direct_ctx {
     uint32_t samples;
     float *out;
     const rad__area_light *area; /* per light (rect and disk entries set), or NULL */
+    const uint32_t *emissive;    /* the emitting triangles: the scene's, or one material's */
+    uint32_t emissive_count;
+    int unit_radiance;           /* 1: every emitter has radiance (1, 1, 1) (emitter bases) */
     double sun_far;              /* a sun's shadow rays end this far away: outside the scene */
 } rad__direct_ctx;
 
@@ -140,7 +143,7 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
         const float *nf = ctx->nrm + 3 * i;
         double x[3], nx[3], acc[3] = {0.0, 0.0, 0.0};
         size_t l;
-        uint32_t e, n_emit = d->skip_emitters ? 0u : s->emissive_count;
+        uint32_t e, n_emit = ctx->emissive_count;
         int k;
         for (k = 0; k < 3; ++k) {
             x[k] = xf[k];
@@ -228,10 +231,11 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
             rad__push(&ctx->vis, &batch, xf, L->position, c, acc);
         }
         for (e = 0; e < n_emit; ++e) {
-            uint32_t t = s->emissive[e];
+            uint32_t t = ctx->emissive[e];
             const float *tv = s->tri_verts + 9 * (size_t)t;
             const float *tn = s->tri_normals + 3 * (size_t)t;
-            const float *Le = s->materials[s->tri_material[t]].emission;
+            static const float unit[3] = {1.0f, 1.0f, 1.0f};
+            const float *Le = ctx->unit_radiance ? unit : s->materials[s->tri_material[t]].emission;
             double verts[9], F, side, c[3];
             uint32_t m, rot;
             double ru, rv;
@@ -294,9 +298,12 @@ static rad_result rad__check_lights(const rad_direct_desc *d)
     return RAD_OK;
 }
 
-rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size_t count,
-                              const float *positions, const float *normals, uint32_t seed,
-                              float *irradiance)
+/* Direct light at points from d's lights and the emitting triangles (emissive, count; with
+ * unit_radiance each emits (1, 1, 1) instead of its material's emission). */
+static rad_result rad__direct_points_emit(const rad_scene *s, const rad_direct_desc *d, size_t count,
+                                         const float *positions, const float *normals, uint32_t seed,
+                                         const uint32_t *emissive, uint32_t emissive_count, int unit_radiance,
+                                         float *irradiance)
 {
     rad__direct_ctx ctx;
     rad_result r;
@@ -322,6 +329,9 @@ rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size
     ctx.seed = seed;
     ctx.samples = d->emitter_samples ? d->emitter_samples : 16;
     ctx.out = irradiance;
+    ctx.emissive = emissive;
+    ctx.emissive_count = emissive_count;
+    ctx.unit_radiance = unit_radiance;
     {
         double dx = (double)s->bmax[0] - s->bmin[0], dy = (double)s->bmax[1] - s->bmin[1],
                dz = (double)s->bmax[2] - s->bmin[2];
@@ -346,6 +356,15 @@ rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size
     return RAD_OK;
 }
 
+rad_result rad__direct_points(const rad_scene *s, const rad_direct_desc *d, size_t count,
+                              const float *positions, const float *normals, uint32_t seed,
+                              float *irradiance)
+{
+    if (!s || !d) return RAD_ERROR_INVALID_ARGUMENT;
+    return rad__direct_points_emit(s, d, count, positions, normals, seed, s->emissive,
+                                   d->skip_emitters ? 0u : s->emissive_count, 0, irradiance);
+}
+
 rad_result rad_scene_direct_at(const rad_scene *s, const rad_direct_desc *d, size_t count,
                                const float *positions, const float *normals, uint32_t seed,
                                float *irradiance)
@@ -353,30 +372,51 @@ rad_result rad_scene_direct_at(const rad_scene *s, const rad_direct_desc *d, siz
     return rad__direct_points(s, d, count, positions, normals, seed, irradiance);
 }
 
+/* Patch values = area-weighted means of per-sample values e (3 per sample). */
+static void rad__patch_means(const rad__patches *p, const float *e, float *direct)
+{
+    uint32_t i, k;
+    for (i = 0; i < p->n; ++i) {
+        double acc[3] = {0.0, 0.0, 0.0}, a = 0.0;
+        int c;
+        for (k = p->sample_begin[i]; k < p->sample_begin[i + 1]; ++k) {
+            double w = p->sample_area[k];
+            a += w;
+            for (c = 0; c < 3; ++c) acc[c] += w * e[3 * (size_t)k + c];
+        }
+        for (c = 0; c < 3; ++c) direct[3 * (size_t)i + c] = a > 0.0 ? (float)(acc[c] / a) : 0.0f;
+    }
+}
+
 rad_result rad_bake_direct(const rad_bake *b, const rad_direct_desc *d, float *direct)
 {
     const rad__patches *p;
     float *e;
-    uint32_t i, k;
     rad_result r;
     if (!b || !d || !direct) return RAD_ERROR_INVALID_ARGUMENT;
     p = &b->patches;
     e = (float *)rad__calloc(&b->hooks, p->sample_count ? p->sample_count : 1, 3 * sizeof(float));
     if (!e) return RAD_ERROR_OUT_OF_MEMORY;
     r = rad__direct_points(b->scene, d, p->sample_count, p->sample_pos, p->sample_nrm, 1u, e);
-    if (!r) {
-        /* Patch irradiance = area-weighted mean over its sample points. */
-        for (i = 0; i < p->n; ++i) {
-            double acc[3] = {0.0, 0.0, 0.0}, a = 0.0;
-            int c;
-            for (k = p->sample_begin[i]; k < p->sample_begin[i + 1]; ++k) {
-                double w = p->sample_area[k];
-                a += w;
-                for (c = 0; c < 3; ++c) acc[c] += w * e[3 * (size_t)k + c];
-            }
-            for (c = 0; c < 3; ++c) direct[3 * (size_t)i + c] = a > 0.0 ? (float)(acc[c] / a) : 0.0f;
-        }
-    }
+    if (!r) rad__patch_means(p, e, direct);
+    rad__free(&b->hooks, e);
+    return r;
+}
+
+rad_result rad__bake_direct_unit(const rad_bake *b, const rad_direct_desc *d, const uint32_t *tris, uint32_t tri_count,
+                                 float *direct)
+{
+    const rad__patches *p = &b->patches;
+    rad_direct_desc none = *d;
+    float *e;
+    rad_result r;
+    none.lights = NULL;
+    none.light_count = 0;
+    e = (float *)rad__calloc(&b->hooks, p->sample_count ? p->sample_count : 1, 3 * sizeof(float));
+    if (!e) return RAD_ERROR_OUT_OF_MEMORY;
+    /* seed 1 as rad_bake_direct: the basis times the baked radiance is its emitter term */
+    r = rad__direct_points_emit(b->scene, &none, p->sample_count, p->sample_pos, p->sample_nrm, 1u, tris, tri_count, 1, e);
+    if (!r) rad__patch_means(p, e, direct);
     rad__free(&b->hooks, e);
     return r;
 }

@@ -171,6 +171,11 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
 double rad__ff_point_polygon(const double x[3], const double nx[3], const double *verts,
                              int count);
 
+/* Patch direct light (3n, all channels equal) from the triangles tris emitting radiance 1 and
+ * no lights, with d's samples and visibility (rad/direct.c; the emitter bases). */
+rad_result rad__bake_direct_unit(const rad_bake *b, const rad_direct_desc *d, const uint32_t *tris, uint32_t tri_count,
+                                 float *direct);
+
 /* ------------------------------------------------------------ light types (rad/lights.c) */
 #define RAD__PI 3.14159265358979323846
 #define RAD__AREA_SIDES 64 /* a disk light is the regular polygon of its area with this many sides */

@@ -155,6 +155,8 @@ rad_result rad_scene_intersect(const rad_scene *scene, size_t count, const float
  * output may be NULL. */
 rad_result rad_scene_get_material(const rad_scene *scene, uint32_t material, rad_material *values,
                                   const char **name);
+/* The material index of a kept triangle. */
+rad_result rad_scene_get_triangle_material(const rad_scene *scene, uint32_t triangle, uint32_t *material);
 /* The first material called name: RAD_OK, or RAD_ERROR_NOT_FOUND. */
 rad_result rad_scene_find_material(const rad_scene *scene, const char *name, uint32_t *material);
 rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
@@ -459,6 +461,37 @@ rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *de
  * patch_values: 3*n, out: 3*count. Works per vertex or per shading point. */
 rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out);
+
+/* ------------------------------------------------------------ emitters that change at run time */
+/* Emissive surfaces whose radiance changes every frame at no ray-tracing cost. Each emitter
+ * (one material) has its direct light on every patch precomputed once, for radiance 1, with
+ * shadows; a frame then adds sum_e radiance_e * basis_e to the lights' direct light (taken
+ * with skip_emitters set). A material that does not emit in the scene can be an emitter too
+ * (a screen switched on). Memory: 4 n bytes per emitter (n patches); a frame costs 3 n
+ * multiply-adds per emitter. Immutable after creation; thread safe to read. */
+typedef struct rad_emitters rad_emitters;
+typedef struct rad_emitters_desc {
+    const rad_bake *bake;        /* must outlive the emitters */
+    const uint32_t *materials;   /* the emitters' materials; NULL: every material that emits */
+    size_t material_count;
+    uint32_t emitter_samples;    /* shadow rays per emissive triangle, as rad_direct_desc; 0 = 16 */
+    int visibility;              /* RAD_VISIBILITY_* as rad_direct_desc */
+    rad_visibility_callback custom_visibility;
+} rad_emitters_desc;
+rad_result rad_emitters_create(const rad_emitters_desc *desc, rad_emitters **out_emitters);
+void rad_emitters_destroy(rad_emitters *emitters);
+size_t rad_emitters_count(const rad_emitters *emitters);
+/* Emitter e's material index; UINT32_MAX when e is out of range. */
+uint32_t rad_emitters_material(const rad_emitters *emitters, size_t e);
+/* Bytes the bases hold. */
+size_t rad_emitters_bytes(const rad_emitters *emitters);
+/* The scene's own radiance of every emitter (its material's emission): 3 per emitter. */
+rad_result rad_emitters_default_radiance(const rad_emitters *emitters, float *radiance, size_t radiance_count);
+/* direct (3n) = (accumulate ? direct : 0) + sum_e radiance[3e + c] basis_e, radiance 3 per
+ * emitter: finite (else RAD_ERROR_NONFINITE) and >= 0 (else RAD_ERROR_BAD_MATERIAL); on an
+ * error direct is left alone. */
+rad_result rad_emitters_apply(const rad_emitters *emitters, const float *radiance, size_t radiance_count, float *direct,
+                              size_t direct_count, int accumulate);
 
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to

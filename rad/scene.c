@@ -211,6 +211,13 @@ rad_result rad_scene_get_material(const rad_scene *s, uint32_t m, rad_material *
     return RAD_OK;
 }
 
+rad_result rad_scene_get_triangle_material(const rad_scene *s, uint32_t t, uint32_t *material)
+{
+    if (!s || !material || t >= s->tri_count) return RAD_ERROR_INVALID_ARGUMENT;
+    *material = s->tri_material[t];
+    return RAD_OK;
+}
+
 rad_result rad_scene_find_material(const rad_scene *s, const char *name, uint32_t *material)
 {
     uint32_t m;

@@ -82,6 +82,33 @@ if [ ${#images[@]} -gt 0 ]; then
 fi
 expect_exit "cli: bad light spec is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light point:1,2:3
 expect_exit "cli: negative light intensity is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light point:1,2,3:-1,1,1
+# new light types and runtime emitters (issue 13)
+for L in "sun:0.1,-0.3,1:2,2,2" "rect:278,540,280:0,-1,0:100,80:5,5,5" "rect:278,540,280:0,-1,0:1,0,0:100,80:5,5,5" \
+         "disk:278,540,280:0,-1,0:60:5,5,5" "point:278,400,280:2e4,2e4,2e4:range=300"; do
+    expect_exit "cli: --light ${L%%:*} (${L}) relights (0)" 0 "$RAD" relight "$tmp/c.radb" --no-emitters --light "$L" --json
+done
+expect_exit "cli: a sun with a range is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light "sun:0,-1,0:1,1,1:range=5"
+expect_exit "cli: a disk of radius 0 is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light "disk:0,0,0:0,1,0:0:1,1,1"
+expect_exit "cli: relight with the lamp's own radiance through --emitter" 0 "$RAD" relight "$tmp/c.radb" --json \
+    --emitter light:20.7467,10.8234,2.7646
+cp "$tmp/out" "$tmp/em.json"
+expect_exit "cli: relight without --emitter" 0 "$RAD" relight "$tmp/c.radb" --json
+check "cli: --emitter NAME with the scene's radiance gives the traced direct and indirect light (1e-5)" python3 -c "
+import json; a=json.load(open('$tmp/em.json')); b=json.load(open('$tmp/out'))
+assert a['emitter_bases']['count']==1 and a['emitter_bases']['bytes']==4*a['patches']
+for k in ('direct_mean','indirect_mean'):
+    assert all(abs(x-y)<=1e-5*abs(y) for x,y in zip(a[k],b[k])), (k,a[k],b[k])"
+expect_exit "cli: --emitter switches the lamp off and a block on" 0 "$RAD" relight "$tmp/c.radb" --json \
+    --emitter light:0,0,0 --emitter shortBlock:2,2,2
+check "cli: the block lights the room instead (grey direct light, two bases)" python3 -c "
+import json; a=json.load(open('$tmp/out')); d=a['direct_mean']
+assert a['emitter_bases']['count']==2 and d[0]>0 and abs(d[0]-d[1])<1e-6*d[0] and abs(d[1]-d[2])<1e-6*d[0]"
+expect_exit "cli: --emitter of an unknown material is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --emitter nope:1,1,1
+check "cli: the error lists the bake's materials" grep -q "no material 'nope'.*'light'" "$tmp/err"
+one_line_error "cli: unknown --emitter gives a one-line message"
+expect_exit "cli: a negative --emitter radiance is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --emitter light:-1,1,1
+expect_exit "cli: --emitter with --no-emitters is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --emitter light:1,1,1 --no-emitters
+expect_exit "cli: a malformed --emitter is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --emitter light
 # no Vulkan driver (an ICD list that does not exist): the vk backend must refuse, not fall back
 expect_exit "cli: unavailable backend is an error (1)" 1 env VK_ICD_FILENAMES=/nonexistent.json VK_DRIVER_FILES=/nonexistent.json "$RAD" relight "$tmp/c.radb" --backend vk
 one_line_error "cli: unavailable backend gives a one-line message"

@@ -16,6 +16,7 @@
 
 #define RAD_CLI_EXIT_USAGE 2
 #define RAD_CLI_MAX_LIGHTS 64
+#define RAD_CLI_MAX_EMITTERS 64
 
 /* ------------------------------------------------------------ the commands (argv without "rad NAME") */
 int rad_cli_bake(int argc, char **argv);       /* cmd_bake.c */
@@ -95,18 +96,40 @@ typedef struct rad_cli_relight_result {
 /* Direct light (rays, or GL shadow maps with direct_gl), matrix_kind (0 = the stored form;
  * naive_k bounces for RAD_MATRIX_FORM_FACTORS_F32) uploaded to backend, repeat multiplies
  * timed. 0, or 1 after a message with nothing left to free. */
+/* --emitter NAME:R,G,B (tools/cli/emitters.c) */
+typedef struct rad_cli_emitters {
+    int count;
+    char name[RAD_CLI_MAX_EMITTERS][RAD_NAME_MAX + 1];
+    float rgb[RAD_CLI_MAX_EMITTERS][3];
+} rad_cli_emitters;
+typedef struct rad_cli_emitters_stats {
+    int count;        /* bases made */
+    size_t bytes;     /* they held */
+    double t_basis;   /* seconds to make them (once per bake) */
+    double t_apply;   /* seconds to combine them (per frame) */
+} rad_cli_emitters_stats;
+/* Appends one --emitter value (the name is everything before the last ':'); 1 ok, 0 malformed. */
+int rad_cli_parse_emitter(const char *arg, rad_cli_emitters *set);
+/* The emitters' patch direct light (3n, malloc'd) with the named radiances and the scene's for
+ * the other emitters, and the radiance each material shows (3 per material, malloc'd). Prints
+ * the error (an unknown name lists the bake's materials) and returns 1 on failure. */
+int rad_cli_emitters_direct(const rad_bake *bake, const rad_cli_emitters *set, const rad_direct_desc *dd,
+                            float **direct, float **emission, rad_cli_emitters_stats *st);
+
+/* extra_direct: 3n added to the direct light before the multiply (runtime emitters), or NULL. */
 int rad_cli_relight_compute(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
-                            uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks,
-                            rad_cli_relight_result *rr);
+                            uint32_t naive_k, int repeat, int direct_gl, const float *extra_direct,
+                            const rad_hooks *hooks, rad_cli_relight_result *rr);
 void rad_cli_relight_free(rad_cli_relight_result *rr);
 
 /* ------------------------------------------------------------ images and per-patch CSV (outputs.c) */
 /* .png (exposure <= 0: automatic) or .hdr by the path's ending. 0, or 1 after a message. */
 int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float exposure);
 /* A ray-traced render (rad_render) into a new *out (free it); *secs its time. */
+/* emission: 3 per material shown by emitters (rad_render_desc.emission), or NULL. */
 int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
                          const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
-                         float **out, double *secs);
+                         const float *emission, float **out, double *secs);
 /* patch,x,y,z,nx,ny,nz,area,direct_rgb,indirect_rgb: written to PATH.tmp, then renamed. */
 int rad_cli_write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect);
 

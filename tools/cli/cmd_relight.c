@@ -26,6 +26,9 @@ static const char *relight_help =
     "  render of the original mesh. Without --light the scene's own emitters light it.\n"
     RAD_CLI_LIGHT_HELP
     "  --no-emitters           ignore the scene's emissive surfaces\n"
+    "  --emitter NAME:R,G,B    set the radiance (W/(m^2 sr)) of material NAME's surfaces, emitting\n"
+    "                          in the bake or not (0,0,0 switches one off; repeatable): through\n"
+    "                          per-emitter direct-light bases made once, no tracing per frame\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
@@ -55,6 +58,9 @@ int rad_cli_relight(int argc, char **argv)
     uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0;
     float exposure = 0.0f;
     rad_light lights[RAD_CLI_MAX_LIGHTS];
+    static rad_cli_emitters emitters; /* large: not on the stack */
+    rad_cli_emitters_stats est;
+    float *edirect = NULL, *emission = NULL;
     rad_camera cam;
     rad_hooks hooks;
     rad_bake *bake = NULL;
@@ -77,6 +83,10 @@ int rad_cli_relight(int argc, char **argv)
             if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
                 return rad_cli_usage("relight", "%s", RAD_CLI_LIGHT_ERROR);
             nlights++; i++;
+        } else if (strcmp(a, "--emitter") == 0) {
+            if (!v || !rad_cli_parse_emitter(v, &emitters))
+                return rad_cli_usage("relight", "--emitter needs NAME:R,G,B (at most %d)", RAD_CLI_MAX_EMITTERS);
+            i++;
         } else if (strcmp(a, "--image") == 0) {
             if (!v || nimages >= 4) return rad_cli_usage("relight", "--image needs a .png or .hdr path");
             if (!rad_cli_ends_with(v, ".png") && !rad_cli_ends_with(v, ".hdr")) return rad_cli_usage("relight", "--image must end in .png or .hdr");
@@ -151,6 +161,7 @@ int rad_cli_relight(int argc, char **argv)
     }
     if (!bake_path) return rad_cli_usage("relight", "missing BAKE.radb");
     if (indirect_only && direct_only) return rad_cli_usage("relight", "--indirect-only and --direct-only exclude each other");
+    if (emitters.count && no_emit) return rad_cli_usage("relight", "--emitter and --no-emitters exclude each other");
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
     if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
         return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
@@ -178,7 +189,17 @@ int rad_cli_relight(int argc, char **argv)
         return 1;
     }
     if (cr.use_embree) dd.visibility = RAD_VISIBILITY_CUSTOM;
-    rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, &hooks, &rr);
+    memset(&est, 0, sizeof est);
+    if (emitters.count) {
+        /* the emitters' part from their bases; the lights' part traced as usual */
+        if (rad_cli_emitters_direct(bake, &emitters, &dd, &edirect, &emission, &est)) {
+            rad_cli_rays_close(&cr);
+            rad_bake_destroy(bake);
+            return 1;
+        }
+        dd.skip_emitters = 1;
+    }
+    rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, edirect, &hooks, &rr);
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
@@ -194,7 +215,9 @@ int rad_cli_relight(int argc, char **argv)
              * indirect light (rad_gl.h). */
             if (!patch_light) rc = rad_cli_fail("out of memory");
             if (!rc && !direct_only) memcpy(patch_light, rr.indirect, (size_t)rr.n * 3 * sizeof(float));
-            if (!indirect_only && !no_emit) {
+            if (!indirect_only && edirect) {
+                for (k = 0; k < (size_t)rr.n * 3; ++k) patch_light[k] += edirect[k];
+            } else if (!indirect_only && !no_emit) {
                 rad_direct_desc emit = dd;
                 float *e = calloc((size_t)rr.n * 3, sizeof(float));
                 emit.lights = NULL;
@@ -216,9 +239,20 @@ int rad_cli_relight(int argc, char **argv)
             free(patch_light);
             t_render = rad_cli_now() - t0;
 #endif
+        } else if (!rc && nimages && edirect) {
+            /* the emitters' direct light comes from the patches (their bases), the lights' per pixel */
+            float *patch_light = calloc((size_t)rr.n * 3, sizeof(float));
+            size_t k;
+            if (!patch_light) rc = rad_cli_fail("out of memory");
+            for (k = 0; patch_light && k < (size_t)rr.n * 3; ++k)
+                patch_light[k] = (direct_only ? 0.0f : rr.indirect[k]) + (indirect_only ? 0.0f : edirect[k]);
+            if (!rc)
+                rc = rad_cli_render_image(bake, &dd, patch_light, &cam, width, height, (int)spp, &cr, !indirect_only, emission,
+                                          &rgb, &t_render);
+            free(patch_light);
         } else if (!rc && nimages) {
             rc = rad_cli_render_image(bake, &dd, direct_only ? NULL : rr.indirect, &cam, width, height, (int)spp, &cr,
-                              !indirect_only, &rgb, &t_render);
+                              !indirect_only, NULL, &rgb, &t_render);
         }
         for (i = 0; !rc && rgb && i < nimages; ++i)
             if (!(rc = rad_cli_write_image(images[i], width, height, rgb, exposure))) images_written++;
@@ -246,6 +280,9 @@ int rad_cli_relight(int argc, char **argv)
                    no_emit ? "false" : "true", (unsigned long long)info.bytes_matrix, (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
                    si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
                    rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
+            if (emitters.count)
+                printf(",\"emitter_bases\":{\"count\":%d,\"bytes\":%zu,\"basis_s\":%.6f,\"apply_s\":%.6f}", est.count, est.bytes,
+                       est.t_basis, est.t_apply);
             printf(",\"images\":[");
             for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
             printf("]}\n");
@@ -256,6 +293,8 @@ int rad_cli_relight(int argc, char **argv)
         }
     }
     free(rgb);
+    free(edirect);
+    free(emission);
     rad_cli_relight_free(&rr);
     rad_cli_rays_close(&cr);
     rad_bake_destroy(bake);

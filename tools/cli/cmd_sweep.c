@@ -109,7 +109,7 @@ int rad_cli_sweep(int argc, char **argv)
     dd.lights = lights;
     dd.light_count = (size_t)nlights;
     dd.skip_emitters = nlights > 0;
-    rc = rad_cli_relight_compute(bake, &dd, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, 8, (int)repeat, 0, &hooks, &base);
+    rc = rad_cli_relight_compute(bake, &dd, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, 8, (int)repeat, 0, NULL, &hooks, &base);
     if (rc) {
         rad_bake_destroy(bake);
         return rc;
@@ -158,7 +158,7 @@ int rad_cli_sweep(int argc, char **argv)
                     tcomp = rad_cli_now() - t;
                     if (r) { rc = rad_cli_fail("compress: %s", rad_result_string(r)); goto done; }
                     rad_bake_get_info(cb, &ci);
-                    rc = rad_cli_relight_compute(cb, &dd, RAD_BACKEND_CPU, RAD_MATRIX_BC1, 8, (int)repeat, 0, &hooks, &rr);
+                    rc = rad_cli_relight_compute(cb, &dd, RAD_BACKEND_CPU, RAD_MATRIX_BC1, 8, (int)repeat, 0, NULL, &hooks, &rr);
                     if (rc) { rad_bake_destroy(cb); goto done; }
                     {
                         double num = 0, den = 0, ne = 0, de = 0;

@@ -24,7 +24,7 @@ int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float 
 
 int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
                          const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
-                         float **out, double *secs)
+                         const float *emission, float **out, double *secs)
 {
     rad_render_desc rd;
     rad_result r;
@@ -36,6 +36,7 @@ int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const 
     rd.direct = dd;
     rd.patch_indirect = indirect;
     rd.include_direct = include_direct;
+    rd.emission = emission;
     rd.camera = *cam;
     rd.width = w;
     rd.height = h;

@@ -14,7 +14,7 @@ static int cmp_double(const void *a, const void *b)
     return x < y ? -1 : x > y;
 }
 
-static int relight_compute_impl(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
+static int relight_compute_impl(const rad_bake *bake, const rad_direct_desc *dd, const float *extra_direct, int backend, int matrix_kind,
                                 uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks, rad_cli_relight_result *rr)
 {
     rad_device_desc dev_desc;
@@ -59,6 +59,10 @@ static int relight_compute_impl(const rad_bake *bake, const rad_direct_desc *dd,
         r = rad_bake_direct(bake, dd, rr->direct);
     }
     if (r) return rad_cli_fail("direct light%s: %s", direct_gl ? " (GL shadow maps)" : "", rad_result_string(r));
+    if (extra_direct) {
+        size_t k;
+        for (k = 0; k < (size_t)rr->n * 3; ++k) rr->direct[k] += extra_direct[k];
+    }
     rr->t_direct = rad_cli_now() - t;
     {
         rad_device_info di;
@@ -102,9 +106,10 @@ static int relight_compute_impl(const rad_bake *bake, const rad_direct_desc *dd,
 
 /* On failure nothing is left to free: the device and the buffers go with the error. */
 int rad_cli_relight_compute(const rad_bake *bake, const rad_direct_desc *dd, int backend, int matrix_kind,
-                            uint32_t naive_k, int repeat, int direct_gl, const rad_hooks *hooks, rad_cli_relight_result *rr)
+                            uint32_t naive_k, int repeat, int direct_gl, const float *extra_direct,
+                            const rad_hooks *hooks, rad_cli_relight_result *rr)
 {
-    int rc = relight_compute_impl(bake, dd, backend, matrix_kind, naive_k, repeat, direct_gl, hooks, rr);
+    int rc = relight_compute_impl(bake, dd, extra_direct, backend, matrix_kind, naive_k, repeat, direct_gl, hooks, rr);
     if (rc) rad_cli_relight_free(rr);
     return rc;
 }

@@ -9,6 +9,8 @@ typedef struct rad_render_desc {
     const rad_direct_desc *direct;   /* lights; emitters unless skip_emitters */
     const float *patch_indirect;     /* 3n indirect irradiance per patch, or NULL */
     int include_direct;              /* 0: indirect only (for comparisons) */
+    const float *emission;           /* optional: 3 per material, the radiance emitters show
+                                        (runtime emitters); NULL: the scene's */
     rad_camera camera;
     int width, height, spp;
     /* optional closest-hit override (e.g. Embree); NULL = rad_scene_intersect */
