@@ -133,6 +133,8 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     b->info.culled_patches = b->patches.culled_patches;
     b->info.culled_partial = b->patches.culled_partial;
     b->info.culled_area = b->patches.culled_area;
+    r = rad__patch_materials(&b->hooks, b->scene, &b->patches);
+    if (r) goto fail;
     n = b->patches.n;
     if (n == 0) { r = RAD_ERROR_EMPTY_SCENE; goto fail; }
     if (!rad__estimate_memory(n, d->bounces == 0 ? RAD_BOUNCES_INFINITE : d->bounces,

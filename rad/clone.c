@@ -34,6 +34,8 @@ static rad_result rad__clone_patches(const rad_hooks *h, const rad__patches *s, 
     d->piece_verts = d->piece_nrm = d->sample_pos = d->sample_nrm = d->sample_area = NULL;
     d->axis = d->occupied = NULL;
     d->key_sorted = NULL;
+    d->mat_begin = d->mat_id = NULL;
+    d->mat_frac = NULL;
     ok = ok && rad__clone_array(h, s->pos, 3 * n, sizeof(float), &d->pos);
     ok = ok && rad__clone_array(h, s->nrm, 3 * n, sizeof(float), &d->nrm);
     ok = ok && rad__clone_array(h, s->area, n, sizeof(float), &d->area);
@@ -50,6 +52,12 @@ static rad_result rad__clone_patches(const rad_hooks *h, const rad__patches *s, 
     ok = ok && rad__clone_array(h, s->sample_pos, 3 * samples, sizeof(float), &d->sample_pos);
     ok = ok && rad__clone_array(h, s->sample_nrm, 3 * samples, sizeof(float), &d->sample_nrm);
     ok = ok && rad__clone_array(h, s->sample_area, samples, sizeof(float), &d->sample_area);
+    if (s->mat_begin) {
+        size_t pairs = s->mat_begin[n];
+        ok = ok && rad__clone_array(h, s->mat_begin, n + 1, sizeof(uint32_t), &d->mat_begin);
+        ok = ok && rad__clone_array(h, s->mat_id, pairs, sizeof(uint32_t), &d->mat_id);
+        ok = ok && rad__clone_array(h, s->mat_frac, pairs, sizeof(float), &d->mat_frac);
+    }
     if (!ok) return RAD_ERROR_OUT_OF_MEMORY;
     /* the (cell, axis) lookup and the occupancy bits are derived data: rebuilt, not copied */
     return rad__patches_index(h, d);

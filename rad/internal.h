@@ -101,6 +101,12 @@ typedef struct rad__patches {
     uint32_t *key_patch;
     /* occupancy bitset over cells (any patch), for the DDA */
     uint8_t *occupied;        /* (dims[0]*dims[1]*dims[2] + 7) / 8 bytes */
+    /* the materials of each patch's surface: pairs [mat_begin[i], mat_begin[i+1]) of material
+     * and area fraction (summing to 1), from the pieces at bake time, kept in the file; NULL
+     * for files from before it (runtime albedo changes need them) */
+    uint32_t *mat_begin;      /* n+1 */
+    uint32_t *mat_id;
+    float *mat_frac;
     /* hidden-surface culling at voxelization (0 when off or after loading a file) */
     uint32_t culled_patches;  /* (cell, class) pairs whose surface was all hidden */
     uint32_t culled_partial;  /* patches that lost part of their surface */
@@ -119,6 +125,8 @@ typedef struct rad__voxelize_desc {
 rad_result rad__voxelize(const rad_scene *scene, const rad__voxelize_desc *desc,
                          rad__patches *out);
 void rad__patches_free(const rad_hooks *hooks, rad__patches *p);
+/* Fills p->mat_begin/mat_id/mat_frac from the pieces (rad/patchmat.c). */
+rad_result rad__patch_materials(const rad_hooks *hooks, const rad_scene *s, rad__patches *p);
 /* Patch id for (cell coords, axis) or UINT32_MAX. */
 uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32_t z,
                            uint32_t axis);

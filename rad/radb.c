@@ -40,12 +40,16 @@ enum {
                               T + 1 row starts and tile_count columns (u32); BC1 then holds only
                               the stored tiles. Absent: dense blocks (files before it). A reader
                               without it skips the section and refuses the block count. */
-    RAD__SEC_NAMES = 13    /* material names (optional; absent: all unnamed): u32 count (the
+    RAD__SEC_NAMES = 13,   /* material names (optional; absent: all unnamed): u32 count (the
                               material count), then per material u32 length (<= RAD_NAME_MAX)
                               and its bytes (no NUL), zero-padded to 4. Readers before it skip
                               it: the names are lost, nothing else changes. */
+    RAD__SEC_PATCH_MATS = 14 /* each patch's materials (optional; absent: files before it):
+                              u32 pair count P, u32 begin[n + 1] (0 ... P, non-decreasing, at
+                              least one pair per patch), then P pairs (u32 material, f32 area
+                              fraction in [0, 1], a patch's summing to 1 within 1e-4) */
 };
-#define RAD__SEC_MAX 13
+#define RAD__SEC_MAX 14
 #define RAD__TILES_HEAD 16u
 #define RAD__COMP_WORDS 24u
 /* COMP stores the reordering as 0 none, 1 curve, 2 chain, 3 sketch and the BC1 encoder level
@@ -339,6 +343,13 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         }
         return e;
     }
+    case RAD__SEC_PATCH_MATS: {
+        uint32_t q, np = p->mat_begin[n];
+        int e = rad__put_u32(s, np);
+        e |= rad__put_words(s, p->mat_begin, n + 1);
+        for (q = 0; q < np && !e; ++q) e |= rad__put_u32(s, p->mat_id[q]) || rad__put_f32(s, p->mat_frac[q]);
+        return e;
+    }
     case RAD__SEC_PATCHES: {
         int e = 0;
         e |= rad__put_u32(s, p->n);
@@ -378,6 +389,7 @@ static uint64_t rad__section_size(const rad_bake *b, int type)
     switch (type) {
     case RAD__SEC_INFO: return 4u * RAD__INFO_WORDS;
     case RAD__SEC_SCENE: return 8u + (uint64_t)b->scene->tri_count * 40u + (uint64_t)b->scene->material_count * 24u;
+    case RAD__SEC_PATCH_MATS: return 4u + 4u * (n + 1) + 8u * (uint64_t)p->mat_begin[n];
     case RAD__SEC_NAMES: {
         uint64_t sz = 4u;
         uint32_t m;
@@ -410,10 +422,11 @@ typedef struct rad__layout {
 
 static rad_result rad__plan(const rad_bake *b, rad__layout *L)
 {
-    static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_PATCHES, RAD__SEC_SAMPLES,
-                                RAD__SEC_S_F32, RAD__SEC_F_F32, RAD__SEC_COMP, RAD__SEC_PERM,
-                                RAD__SEC_ROW_SCALE, RAD__SEC_BC1, RAD__SEC_OUTLIERS, RAD__SEC_TILES,
-                                RAD__SEC_NAMES};
+    /* the small optional sections early: files keep ending with the matrix sections */
+    static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_NAMES, RAD__SEC_PATCHES,
+                                RAD__SEC_PATCH_MATS, RAD__SEC_SAMPLES, RAD__SEC_S_F32, RAD__SEC_F_F32,
+                                RAD__SEC_COMP, RAD__SEC_PERM, RAD__SEC_ROW_SCALE, RAD__SEC_BC1,
+                                RAD__SEC_OUTLIERS, RAD__SEC_TILES};
     uint64_t off;
     int i;
     memset(L, 0, sizeof *L);
@@ -423,6 +436,7 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
         if (order[i] >= RAD__SEC_COMP && order[i] <= RAD__SEC_TILES && b->comp.format == RAD_FORMAT_FLOAT) continue;
         if (order[i] == RAD__SEC_TILES && !b->comp.tile_row_start) continue; /* dense blocks */
         if (order[i] == RAD__SEC_NAMES && !b->scene->names) continue;       /* all unnamed */
+        if (order[i] == RAD__SEC_PATCH_MATS && !b->patches.mat_begin) continue; /* an old file's */
         L->type[L->count++] = order[i];
     }
     if (!b->S[0] && b->comp.format == RAD_FORMAT_FLOAT) return RAD_ERROR_NO_MATRIX;
@@ -862,6 +876,35 @@ static rad_result rad__read_names(const rad__radb_file *f, rad_bake *b)
     return r;
 }
 
+/* PATCH_MATS (optional): the ranges, the material indices and fractions that sum to 1. */
+static rad_result rad__read_patch_mats(const rad__radb_file *f, rad_bake *b)
+{
+    rad__patches *p = &b->patches;
+    uint32_t np, i, q, n = f->n;
+    rad__cursor c;
+    rad_result r;
+    if (!f->sec[RAD__SEC_PATCH_MATS]) return RAD_OK;
+    rad__open_section(f, RAD__SEC_PATCH_MATS, &c);
+    if (!rad__get_u32(&c, &np)) return RAD_ERROR_FORMAT;
+    if (c.left != 4u * ((uint64_t)n + 1u) + 8u * (uint64_t)np) return RAD_ERROR_FORMAT;
+    if ((r = rad__get_words(&b->hooks, &c, (uint64_t)n + 1u, (void **)&p->mat_begin))) return r;
+    p->mat_id = (uint32_t *)rad__calloc(&b->hooks, np ? np : 1, sizeof(uint32_t));
+    p->mat_frac = (float *)rad__calloc(&b->hooks, np ? np : 1, sizeof(float));
+    if (!p->mat_id || !p->mat_frac) return RAD_ERROR_OUT_OF_MEMORY;
+    for (q = 0; q < np; ++q)
+        if (!rad__get_u32(&c, &p->mat_id[q]) || !rad__get_f32(&c, &p->mat_frac[q]) ||
+            p->mat_id[q] >= b->scene->material_count || !(p->mat_frac[q] >= 0.0f && p->mat_frac[q] <= 1.0f))
+            return RAD_ERROR_FORMAT;
+    if (p->mat_begin[0] != 0 || p->mat_begin[n] != np) return RAD_ERROR_FORMAT;
+    for (i = 0; i < n; ++i) {
+        double sum = 0.0;
+        if (p->mat_begin[i + 1] <= p->mat_begin[i] || p->mat_begin[i + 1] > np) return RAD_ERROR_FORMAT;
+        for (q = p->mat_begin[i]; q < p->mat_begin[i + 1]; ++q) sum += p->mat_frac[q];
+        if (!(sum >= 1.0 - 1e-4 && sum <= 1.0 + 1e-4)) return RAD_ERROR_FORMAT;
+    }
+    return RAD_OK;
+}
+
 /* PATCHES: per-patch arrays, their ranges, and the (cell, axis) index rebuilt from them. */
 static rad_result rad__read_patches(const rad__radb_file *f, rad_bake *b)
 {
@@ -1130,6 +1173,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     if (!r) r = rad__read_names(&f, b);
     if (!r) r = rad__read_patches(&f, b);
     if (!r) r = rad__read_samples(&f, b);
+    if (!r) r = rad__read_patch_mats(&f, b);
     if (!r) r = rad__read_float_matrices(&f, b);
     if (!r && f.sec[RAD__SEC_COMP]) r = rad__read_compressed(&f, b);
     if (r) {

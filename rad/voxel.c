@@ -565,6 +565,9 @@ void rad__patches_free(const rad_hooks *hooks, rad__patches *p)
     rad__free(hooks, p->key_sorted);
     rad__free(hooks, p->key_patch);
     rad__free(hooks, p->occupied);
+    rad__free(hooks, p->mat_begin);
+    rad__free(hooks, p->mat_id);
+    rad__free(hooks, p->mat_frac);
     memset(p, 0, sizeof *p);
 }
 

@@ -477,6 +477,41 @@ static void test_names(void)
         CHECK(wrong == 0, "%d corruptions not refused", wrong);
     }
     TEST_END();
+
+    TEST_BEGIN("radb: patch materials (PATCH_MATS) are written, and corrupted ones refused with RAD_ERROR_FORMAT");
+    e = d ? find_entry(d, 14) : 0;
+    CHECK(e != 0, "no PATCH_MATS section");
+    if (e) {
+        size_t off = (size_t)rad_test_rd64(d + e + 8);
+        uint32_t np = rad_test_rd32(d + off), n = (uint32_t)((rad_test_rd64(d + e + 16) - 4 - 8 * (uint64_t)np) / 4 - 1);
+        size_t pairs = off + 4 + 4 * ((size_t)n + 1);
+        int t, wrong = 0;
+        CHECK(n > 0 && np >= n, "%u patches, %u pairs", n, np);
+        for (t = 0; t < 5; ++t) {
+            unsigned char *c = (unsigned char *)malloc(size);
+            rad_bake *x = NULL;
+            rad_result r;
+            if (!c) continue;
+            memcpy(c, d, size);
+            switch (t) {
+            case 0: rad_test_wr32(c + pairs, 3); break;                          /* material 3 of 3 */
+            case 1: rad_test_wr32(c + pairs + 4, 0x3f000000u); break;            /* fraction 0.5: sum != 1 */
+            case 2: rad_test_wr32(c + pairs + 4, 0x7fc00000u); break;            /* NaN */
+            case 3: rad_test_wr32(c + off + 8, 0); break;                        /* patch 0 gets no pair */
+            case 4: rad_test_wr32(c + off, np + 1); break;                       /* pair count vs size */
+            }
+            fix_all_crcs(c, e);
+            r = rad_bake_load_memory(c, size, NULL, &x);
+            if (r != RAD_ERROR_FORMAT || x) {
+                wrong++;
+                printf("  case %d: %d\n", t, (int)r);
+            }
+            rad_bake_destroy(x);
+            free(c);
+        }
+        CHECK(wrong == 0, "%d corruptions not refused", wrong);
+    }
+    TEST_END();
     free(d);
     free(ud);
     rad_bake_destroy(l);
