@@ -493,6 +493,41 @@ rad_result rad_emitters_default_radiance(const rad_emitters *emitters, float *ra
 rad_result rad_emitters_apply(const rad_emitters *emitters, const float *radiance, size_t radiance_count, float *direct,
                               size_t direct_count, int accumulate);
 
+/* ------------------------------------------------------------ albedo at run time */
+/* Materials repainted after the bake, without re-baking: a low-rank (Woodbury) correction of
+ * S over the k patches whose albedo changes (a patch made of several materials changes by
+ * their area-weighted share). With rho' = rho + Delta on those patches P,
+ *     S' d = S d + S[:,P] R (I - S[P,P] R)^-1 (d + S d)[P],   R = diag(Delta / rho)
+ * exactly (a patch whose old albedo is 0 uses (I + S) F[:,P] Delta instead and needs the
+ * bake's F). A frame runs the usual multiply S d on any backend, then apply: 2 n k + k^2
+ * multiply-adds per channel on the host. Creation reads the k columns of the stored S (float,
+ * or decoded BC1: then the correction carries BC1's error) and inverts three k x k matrices:
+ * O(n k + k^3). Memory 12 n k + 24 k^2 bytes. Folding the change into S (re-baking) costs
+ * O(n^3): worth it once the per-frame 6 n k exceeds what the frame can spare. Needs a bake
+ * with patch materials (files from before them: RAD_ERROR_UNAVAILABLE). Immutable. */
+typedef struct rad_albedo_change {
+    uint32_t material;
+    float albedo[3];             /* the new albedo, each in [0, 1) */
+} rad_albedo_change;
+typedef struct rad_albedo_desc {
+    const rad_bake *bake;        /* must outlive the update */
+    const rad_albedo_change *changes;
+    size_t change_count;         /* each material at most once */
+    uint32_t matrix_kind;        /* the S whose columns are read: 0 = the stored form (BC1 when
+                                    compressed, else float), RAD_MATRIX_RGB_F32 or RAD_MATRIX_BC1 */
+} rad_albedo_desc;
+typedef struct rad_albedo rad_albedo;
+rad_result rad_albedo_create(const rad_albedo_desc *desc, rad_albedo **out_albedo);
+void rad_albedo_destroy(rad_albedo *albedo);
+/* k, the patches whose albedo changed. */
+size_t rad_albedo_patch_count(const rad_albedo *albedo);
+size_t rad_albedo_bytes(const rad_albedo *albedo);
+/* The patches' albedo after the change (3n). */
+rad_result rad_albedo_get_patch_albedo(const rad_albedo *albedo, float *rho, size_t count);
+/* indirect (3n, = S direct from any backend on entry) becomes S' direct. */
+rad_result rad_albedo_apply(const rad_albedo *albedo, const float *direct, size_t direct_count, float *indirect,
+                            size_t indirect_count);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */

@@ -109,6 +109,27 @@ one_line_error "cli: unknown --emitter gives a one-line message"
 expect_exit "cli: a negative --emitter radiance is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --emitter light:-1,1,1
 expect_exit "cli: --emitter with --no-emitters is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --emitter light:1,1,1 --no-emitters
 expect_exit "cli: a malformed --emitter is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --emitter light
+# runtime albedo (issue 13): the contract; the match with re-bakes is tests/test_albedo.c
+expect_exit "cli: --albedo repaints the left wall" 0 "$RAD" relight "$tmp/c.radb" --json --albedo leftWall:0.2,0.5,0.7
+cp "$tmp/out" "$tmp/alb.json"
+expect_exit "cli: relight without --albedo" 0 "$RAD" relight "$tmp/c.radb" --json
+check "cli: --albedo reports the update and changes the indirect light (blue up, red down)" python3 -c "
+import json; a=json.load(open('$tmp/alb.json')); b=json.load(open('$tmp/out')); u=a['albedo_update']
+assert 0 < u['patches'] < a['patches'] and u['bytes'] > 0 and u['apply_s'] >= 0
+assert a['indirect_mean'][2] > b['indirect_mean'][2] and a['indirect_mean'][0] < b['indirect_mean'][0]
+assert a['direct_mean'] == b['direct_mean']"
+"$RAD" info "$tmp/c.radb" --json > "$tmp/info.json"
+check "cli: info --json lists the materials by name (albedo, emission)" python3 -c "
+import json; m={x['name']:x for x in json.load(open('$tmp/info.json'))['materials']}
+assert 'floor' in m and 'light' in m and m['light']['emission'][0] > 0 and 0 < m['floor']['albedo'][0] < 1"
+floor_albedo=$(python3 -c "
+import json; m={x['name']:x for x in json.load(open('$tmp/info.json'))['materials']}; print(','.join('%.9g' % v for v in m['floor']['albedo']))")
+expect_exit "cli: --albedo with the material's own albedo" 0 "$RAD" relight "$tmp/c.radb" --json --albedo "floor:$floor_albedo"
+check "cli: the same albedo changes nothing (no patch to correct)" python3 -c "
+import json; a=json.load(open('$tmp/out')); assert a['albedo_update']['patches'] == 0, a['albedo_update']"
+expect_exit "cli: --albedo of an unknown material is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --albedo nope:0.5,0.5,0.5
+expect_exit "cli: --albedo of 1 is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --albedo floor:1,0.5,0.5
+expect_exit "cli: a malformed --albedo is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --albedo floor:0.5
 # no Vulkan driver (an ICD list that does not exist): the vk backend must refuse, not fall back
 expect_exit "cli: unavailable backend is an error (1)" 1 env VK_ICD_FILENAMES=/nonexistent.json VK_DRIVER_FILES=/nonexistent.json "$RAD" relight "$tmp/c.radb" --backend vk
 one_line_error "cli: unavailable backend gives a one-line message"

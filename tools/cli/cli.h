@@ -126,10 +126,10 @@ void rad_cli_relight_free(rad_cli_relight_result *rr);
 /* .png (exposure <= 0: automatic) or .hdr by the path's ending. 0, or 1 after a message. */
 int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float exposure);
 /* A ray-traced render (rad_render) into a new *out (free it); *secs its time. */
-/* emission: 3 per material shown by emitters (rad_render_desc.emission), or NULL. */
+/* emission, albedo: 3 per material (rad_render_desc.emission / .albedo), or NULL. */
 int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
                          const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
-                         const float *emission, float **out, double *secs);
+                         const float *emission, const float *albedo, float **out, double *secs);
 /* patch,x,y,z,nx,ny,nz,area,direct_rgb,indirect_rgb: written to PATH.tmp, then renamed. */
 int rad_cli_write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect);
 

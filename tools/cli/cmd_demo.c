@@ -285,12 +285,12 @@ int rad_cli_demo(int argc, char **argv)
     free(naive);
     if (rc) goto out_rr;
     rc = rad_cli_write_patch_csv(path_csv, loaded, rr.direct, rr.indirect);
-    if (!rc) rc = rad_cli_render_image(loaded, &dd, rr.indirect, &cs.camera, 256, 256, spp, &cr, 1, NULL, &rgb, &t_render);
+    if (!rc) rc = rad_cli_render_image(loaded, &dd, rr.indirect, &cs.camera, 256, 256, spp, &cr, 1, NULL, NULL, &rgb, &t_render);
     if (!rc) rc = rad_cli_write_image(path_png, 256, 256, rgb, 0.0f);
     if (!rc) rc = rad_cli_write_image(path_hdr, 256, 256, rgb, 0.0f);
     /* the same render with the indirect light of the BC1 S: the image a user of the
      * compressed matrix sees, and its difference from the float S image */
-    if (!rc) rc = rad_cli_render_image(loaded, &dd, bc.indirect, &cs.camera, 256, 256, spp, &cr, 1, NULL, &rgb_bc1, &t_render_bc1);
+    if (!rc) rc = rad_cli_render_image(loaded, &dd, bc.indirect, &cs.camera, 256, 256, spp, &cr, 1, NULL, NULL, &rgb_bc1, &t_render_bc1);
     if (!rc) rc = rad_cli_write_image(path_bc1, 256, 256, rgb_bc1, 0.0f);
     if (!rc) err_img_bc1 = rel_rms_ff(rgb_bc1, rgb, (size_t)256 * 256 * 3);
     if (!rc) {

@@ -29,6 +29,8 @@ static const char *relight_help =
     "  --emitter NAME:R,G,B    set the radiance (W/(m^2 sr)) of material NAME's surfaces, emitting\n"
     "                          in the bake or not (0,0,0 switches one off; repeatable): through\n"
     "                          per-emitter direct-light bases made once, no tracing per frame\n"
+    "  --albedo NAME:R,G,B     repaint material NAME (each in [0,1); repeatable) without a re-bake:\n"
+    "                          a low-rank correction of S over the patches it covers\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
@@ -60,7 +62,10 @@ int rad_cli_relight(int argc, char **argv)
     rad_light lights[RAD_CLI_MAX_LIGHTS];
     static rad_cli_emitters emitters; /* large: not on the stack */
     rad_cli_emitters_stats est;
-    float *edirect = NULL, *emission = NULL;
+    float *edirect = NULL, *emission = NULL, *albedo_mat = NULL;
+    static rad_cli_emitters repaint; /* --albedo: the same NAME:R,G,B lists */
+    rad_albedo *alb = NULL;
+    double t_alb_create = 0.0, t_alb_apply = 0.0;
     rad_camera cam;
     rad_hooks hooks;
     rad_bake *bake = NULL;
@@ -86,6 +91,10 @@ int rad_cli_relight(int argc, char **argv)
         } else if (strcmp(a, "--emitter") == 0) {
             if (!v || !rad_cli_parse_emitter(v, &emitters))
                 return rad_cli_usage("relight", "--emitter needs NAME:R,G,B (at most %d)", RAD_CLI_MAX_EMITTERS);
+            i++;
+        } else if (strcmp(a, "--albedo") == 0) {
+            if (!v || !rad_cli_parse_emitter(v, &repaint))
+                return rad_cli_usage("relight", "--albedo needs NAME:R,G,B (at most %d)", RAD_CLI_MAX_EMITTERS);
             i++;
         } else if (strcmp(a, "--image") == 0) {
             if (!v || nimages >= 4) return rad_cli_usage("relight", "--image needs a .png or .hdr path");
@@ -162,6 +171,8 @@ int rad_cli_relight(int argc, char **argv)
     if (!bake_path) return rad_cli_usage("relight", "missing BAKE.radb");
     if (indirect_only && direct_only) return rad_cli_usage("relight", "--indirect-only and --direct-only exclude each other");
     if (emitters.count && no_emit) return rad_cli_usage("relight", "--emitter and --no-emitters exclude each other");
+    if (repaint.count && render_gl > 0 && nimages)
+        return rad_cli_fail("--albedo with --render gl: the GL renderer takes the baked albedo (use --render cpu)");
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
     if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
         return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
@@ -199,7 +210,59 @@ int rad_cli_relight(int argc, char **argv)
         }
         dd.skip_emitters = 1;
     }
+    if (repaint.count) {
+        rad_albedo_change ch[RAD_CLI_MAX_EMITTERS];
+        rad_albedo_desc ad;
+        const rad_scene *sc = rad_bake_scene(bake);
+        rad_scene_info si;
+        int k2;
+        rad_scene_get_info(sc, &si);
+        albedo_mat = calloc(si.material_count * 3, sizeof(float));
+        for (k2 = 0; albedo_mat && k2 < (int)si.material_count; ++k2) {
+            rad_material mv;
+            rad_scene_get_material(sc, (uint32_t)k2, &mv, NULL);
+            memcpy(albedo_mat + 3 * k2, mv.albedo, sizeof mv.albedo);
+        }
+        for (k2 = 0; k2 < repaint.count && albedo_mat; ++k2) {
+            if (rad_scene_find_material(sc, repaint.name[k2], &ch[k2].material) != RAD_OK) {
+                rc = rad_cli_fail("--albedo: no material '%s' in this bake", repaint.name[k2]);
+                break;
+            }
+            memcpy(ch[k2].albedo, repaint.rgb[k2], sizeof ch[k2].albedo);
+            memcpy(albedo_mat + 3 * ch[k2].material, repaint.rgb[k2], 3 * sizeof(float));
+        }
+        if (!albedo_mat) rc = rad_cli_fail("out of memory");
+        if (!rc) {
+            memset(&ad, 0, sizeof ad);
+            ad.bake = bake;
+            ad.changes = ch;
+            ad.change_count = (size_t)repaint.count;
+            ad.matrix_kind = (uint32_t)(matrix_kind == RAD_MATRIX_FORM_FACTORS_F32 ? 0 : matrix_kind);
+            t = rad_cli_now();
+            r = rad_albedo_create(&ad, &alb);
+            t_alb_create = rad_cli_now() - t;
+            if (r == RAD_ERROR_UNAVAILABLE)
+                rc = rad_cli_fail("--albedo: %s was baked before patch materials were saved: bake it again", bake_path);
+            else if (r)
+                rc = rad_cli_fail("--albedo: %s", rad_result_string(r));
+        }
+        if (rc) {
+            free(albedo_mat);
+            free(edirect);
+            free(emission);
+            rad_cli_rays_close(&cr);
+            rad_bake_destroy(bake);
+            return rc;
+        }
+    }
     rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, edirect, &hooks, &rr);
+    if (!rc && alb) {
+        /* the repaint: S' direct from the multiply's S direct */
+        t = rad_cli_now();
+        r = rad_albedo_apply(alb, rr.direct, (size_t)rr.n * 3, rr.indirect, (size_t)rr.n * 3);
+        t_alb_apply = rad_cli_now() - t;
+        if (r) rc = rad_cli_fail("--albedo: %s", rad_result_string(r));
+    }
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
@@ -248,11 +311,11 @@ int rad_cli_relight(int argc, char **argv)
                 patch_light[k] = (direct_only ? 0.0f : rr.indirect[k]) + (indirect_only ? 0.0f : edirect[k]);
             if (!rc)
                 rc = rad_cli_render_image(bake, &dd, patch_light, &cam, width, height, (int)spp, &cr, !indirect_only, emission,
-                                          &rgb, &t_render);
+                                          albedo_mat, &rgb, &t_render);
             free(patch_light);
         } else if (!rc && nimages) {
             rc = rad_cli_render_image(bake, &dd, direct_only ? NULL : rr.indirect, &cam, width, height, (int)spp, &cr,
-                              !indirect_only, NULL, &rgb, &t_render);
+                              !indirect_only, NULL, albedo_mat, &rgb, &t_render);
         }
         for (i = 0; !rc && rgb && i < nimages; ++i)
             if (!(rc = rad_cli_write_image(images[i], width, height, rgb, exposure))) images_written++;
@@ -283,6 +346,9 @@ int rad_cli_relight(int argc, char **argv)
             if (emitters.count)
                 printf(",\"emitter_bases\":{\"count\":%d,\"bytes\":%zu,\"basis_s\":%.6f,\"apply_s\":%.6f}", est.count, est.bytes,
                        est.t_basis, est.t_apply);
+            if (alb)
+                printf(",\"albedo_update\":{\"patches\":%zu,\"bytes\":%zu,\"create_s\":%.6f,\"apply_s\":%.6f}",
+                       rad_albedo_patch_count(alb), rad_albedo_bytes(alb), t_alb_create, t_alb_apply);
             printf(",\"images\":[");
             for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
             printf("]}\n");
@@ -295,6 +361,8 @@ int rad_cli_relight(int argc, char **argv)
     free(rgb);
     free(edirect);
     free(emission);
+    free(albedo_mat);
+    rad_albedo_destroy(alb);
     rad_cli_relight_free(&rr);
     rad_cli_rays_close(&cr);
     rad_bake_destroy(bake);

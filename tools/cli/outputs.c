@@ -24,7 +24,7 @@ int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float 
 
 int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
                          const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
-                         const float *emission, float **out, double *secs)
+                         const float *emission, const float *albedo, float **out, double *secs)
 {
     rad_render_desc rd;
     rad_result r;
@@ -37,6 +37,7 @@ int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const 
     rd.patch_indirect = indirect;
     rd.include_direct = include_direct;
     rd.emission = emission;
+    rd.albedo = albedo;
     rd.camera = *cam;
     rd.width = w;
     rd.height = h;

@@ -147,10 +147,11 @@ rad_result rad_render(const rad_render_desc *d, float *rgb)
                         rad_material mat;
                         if (!valid[i]) continue;
                         rad_scene_get_triangle(scene, hits[i].triangle, NULL, NULL, &mat);
-                        if (d->emission) {
+                        if (d->emission || d->albedo) {
                             uint32_t mi = 0;
                             rad_scene_get_triangle_material(scene, hits[i].triangle, &mi);
-                            memcpy(mat.emission, d->emission + 3 * (size_t)mi, sizeof mat.emission);
+                            if (d->emission) memcpy(mat.emission, d->emission + 3 * (size_t)mi, sizeof mat.emission);
+                            if (d->albedo) memcpy(mat.albedo, d->albedo + 3 * (size_t)mi, sizeof mat.albedo);
                         }
                         for (k = 0; k < 3; ++k) {
                             double L = mat.albedo[k] / RAD_PI * ((double)ed[3 * hi + k] + ei[3 * hi + k]);

@@ -11,6 +11,7 @@ typedef struct rad_render_desc {
     int include_direct;              /* 0: indirect only (for comparisons) */
     const float *emission;           /* optional: 3 per material, the radiance emitters show
                                         (runtime emitters); NULL: the scene's */
+    const float *albedo;             /* optional: 3 per material (runtime albedo); NULL: the scene's */
     rad_camera camera;
     int width, height, spp;
     /* optional closest-hit override (e.g. Embree); NULL = rad_scene_intersect */
