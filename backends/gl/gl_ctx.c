@@ -4,7 +4,8 @@
  * surfaceless, desktop GL core), then OSMesa (Mesa's software renderer), then an EGL
  * software device. Both libraries are opened with dlopen so a machine that lacks one still
  * works with the other, and no GL library is a link-time dependency. All GL entry points go
- * through a per-device table.
+ * through a per-device table. RAD_GL_CONTEXT=egl|osmesa (environment) narrows the order to one
+ * path (rad__gl_context_create).
  *
  * Build switches (backend.mk): RAD__GL_NO_EGL / RAD__GL_NO_OSMESA compile a path out (tests
  * use them to force the other path; a system without EGL headers gets RAD__GL_NO_EGL). */
@@ -13,6 +14,7 @@
 
 #include <dlfcn.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #ifndef RAD__GL_NO_EGL
@@ -36,19 +38,6 @@ static rad__gl_proc rad__gl_dlsym(void *lib, const char *name)
     rad__gl_proc f = NULL;
     if (p) memcpy(&f, &p, sizeof f < sizeof p ? sizeof f : sizeof p);
     return f;
-}
-
-/* Whole-word search in a space-separated extension string. */
-static int rad__gl_has_word(const char *list, const char *word)
-{
-    size_t len = strlen(word);
-    const char *p = list;
-    if (!list) return 0;
-    while ((p = strstr(p, word)) != NULL) {
-        if ((p == list || p[-1] == ' ') && (p[len] == ' ' || p[len] == 0)) return 1;
-        p += len;
-    }
-    return 0;
 }
 
 /* ---------------------------------------------------------------- OSMesa (declared here:
@@ -154,7 +143,7 @@ static void APIENTRY rad__gl_debug_cb(GLenum source, GLenum type, GLuint id, GLe
 /* With a context current: GL table, version, extensions, limits, name. */
 static rad_result rad__gl_finish_setup(rad__gl *g, char *why, size_t why_size)
 {
-    const char *missing = NULL, *renderer;
+    const char *missing = NULL, *renderer, *version;
     GLint next = 0, i;
 #define RAD__GL_LOAD(type, name)                                            \
     g->gl.name = (type)rad__gl_get_proc(g, "gl" #name);                     \
@@ -187,8 +176,15 @@ static rad_result rad__gl_finish_setup(rad__gl *g, char *why, size_t why_size)
         return RAD_ERROR_UNAVAILABLE;
     }
     renderer = (const char *)g->gl.GetString(GL_RENDERER);
-    snprintf(g->name, sizeof g->name, "%s (OpenGL %d.%d, %s)", renderer ? renderer : "unknown",
-             g->gl_major, g->gl_minor, g->sys.api == RAD__GL_API_EGL ? "EGL device" : "OSMesa");
+    version = (const char *)g->gl.GetString(GL_VERSION);
+    /* GL_VERSION carries the driver's own version ("4.6.0 NVIDIA 580.x", "4.5 (Core Profile)
+     * Mesa 22.3.6"): a GPU run's report names the driver it measured */
+    if (version && *version)
+        snprintf(g->name, sizeof g->name, "%s (OpenGL %.48s, %s)", renderer ? renderer : "unknown", version,
+                 g->sys.api == RAD__GL_API_EGL ? "EGL device" : "OSMesa");
+    else
+        snprintf(g->name, sizeof g->name, "%s (OpenGL %d.%d, %s)", renderer ? renderer : "unknown", g->gl_major,
+                 g->gl_minor, g->sys.api == RAD__GL_API_EGL ? "EGL device" : "OSMesa");
     if (g->flags & RAD_DEVICE_DEBUG) {
         g->gl.Enable(GL_DEBUG_OUTPUT);
         /* synchronous: messages arrive inside the call that caused them, on its thread */
@@ -256,6 +252,20 @@ fail:
 
 /* ---------------------------------------------------------------- EGL path */
 #ifndef RAD__GL_NO_EGL
+/* Whole-word search in a space-separated extension string (EGL only: a build without the EGL
+ * headers must not carry it unused). */
+static int rad__gl_has_word(const char *list, const char *word)
+{
+    size_t len = strlen(word);
+    const char *p = list;
+    if (!list) return 0;
+    while ((p = strstr(p, word)) != NULL) {
+        if ((p == list || p[-1] == ' ') && (p[len] == ' ' || p[len] == 0)) return 1;
+        p += len;
+    }
+    return 0;
+}
+
 typedef EGLBoolean (*rad__egl_query_devices_fn)(EGLint, EGLDeviceEXT *, EGLint *);
 typedef const char *(*rad__egl_query_device_string_fn)(EGLDeviceEXT, EGLint);
 typedef EGLDisplay (*rad__egl_get_platform_display_fn)(EGLenum, void *, const EGLint *);
@@ -405,17 +415,35 @@ fail:
 }
 #endif
 
+/* RAD_GL_CONTEXT picks the context path at run time: unset, empty or "auto" keeps the order
+ * above; "egl" tries only EGL devices (hardware, then software), "osmesa" only OSMesa. It is an
+ * environment variable, like Mesa's own switches, because the choice belongs to the machine a
+ * program runs on (a GPU box without OSMesa, a CI box whose EGL lacks a device), not to the
+ * program; an unknown value is refused rather than guessed at. */
 rad_result rad__gl_context_create(rad__gl *g)
 {
     char why_hw[160] = "compiled out", why_osm[160] = "compiled out", why_sw[160] = "compiled out";
+    const char *want = getenv("RAD_GL_CONTEXT");
+    int egl = 1, osmesa = 1;
+    if (want && *want && strcmp(want, "auto") != 0) {
+        egl = strcmp(want, "egl") == 0;
+        osmesa = strcmp(want, "osmesa") == 0;
+        if (!egl && !osmesa) {
+            rad__log(&g->hooks, RAD_LOG_ERROR, "gl: RAD_GL_CONTEXT=%.40s: expected auto, egl or osmesa", want);
+            return RAD_ERROR_UNAVAILABLE;
+        }
+        if (!egl) snprintf(why_hw, sizeof why_hw, "not tried (RAD_GL_CONTEXT=osmesa)");
+        if (!egl) snprintf(why_sw, sizeof why_sw, "not tried (RAD_GL_CONTEXT=osmesa)");
+        if (!osmesa) snprintf(why_osm, sizeof why_osm, "not tried (RAD_GL_CONTEXT=egl)");
+    }
 #ifndef RAD__GL_NO_EGL
-    if (rad__gl_try_egl(g, 0, why_hw, sizeof why_hw) == RAD_OK) return RAD_OK;
+    if (egl && rad__gl_try_egl(g, 0, why_hw, sizeof why_hw) == RAD_OK) return RAD_OK;
 #endif
 #ifndef RAD__GL_NO_OSMESA
-    if (rad__gl_try_osmesa(g, why_osm, sizeof why_osm) == RAD_OK) return RAD_OK;
+    if (osmesa && rad__gl_try_osmesa(g, why_osm, sizeof why_osm) == RAD_OK) return RAD_OK;
 #endif
 #ifndef RAD__GL_NO_EGL
-    if (rad__gl_try_egl(g, 1, why_sw, sizeof why_sw) == RAD_OK) return RAD_OK;
+    if (egl && rad__gl_try_egl(g, 1, why_sw, sizeof why_sw) == RAD_OK) return RAD_OK;
 #endif
     rad__log(&g->hooks, RAD_LOG_ERROR,
              "gl: no OpenGL 4.3 core context (EGL hardware device: %s; OSMesa: %s; EGL software device: %s)",

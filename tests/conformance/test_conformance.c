@@ -433,9 +433,10 @@ typedef struct backend_slot {
  * failure there, a SKIP only for a backend that does not claim them. */
 static int must_sparse(int kind) { return (rad__backend_caps(kind) & RAD__CAP_BC1_SPARSE) != 0; }
 
-static int required(const char *name)
+/* Whether name is in the comma/space-separated list of environment variable var. */
+static int listed(const char *var, const char *name)
 {
-    const char *req = getenv("RAD_REQUIRE_BACKENDS");
+    const char *req = getenv(var);
     size_t len = strlen(name);
     while (req && *req) {
         while (*req == ' ' || *req == ',') ++req;
@@ -443,6 +444,16 @@ static int required(const char *name)
         while (*req && *req != ' ' && *req != ',') ++req;
     }
     return 0;
+}
+
+static int required(const char *name) { return listed("RAD_REQUIRE_BACKENDS", name); }
+
+/* RAD_TEST_BACKENDS limits the run to the backends it names (scripts/gpu-check.sh runs the GL
+ * backend once per context path); unset: every compiled backend. */
+static int selected(const char *name)
+{
+    const char *sel = getenv("RAD_TEST_BACKENDS");
+    return !sel || !*sel || listed("RAD_TEST_BACKENDS", name);
 }
 
 static rad_result open_device(backend_slot *s, uint32_t max_tile, uint32_t flags, rad_device **dev)
@@ -822,6 +833,10 @@ int main(void)
         s.hooks.log = count_log;
         s.hooks.log_user = &s.log;
         snprintf(name, sizeof name, "conformance %s: device starts", s.name);
+        if (!selected(s.name)) {
+            TEST_SKIP(name, "not selected (RAD_TEST_BACKENDS)");
+            continue;
+        }
         if (!rad_backend_compiled(s.kind)) {
             if (required(s.name)) {
                 TEST_BEGIN(name);
@@ -925,6 +940,43 @@ int main(void)
             CHECK(run_auto_case(dev, &cases[9]), "auto device result differs from the reference");
             rad_device_destroy(dev);
         }
+        TEST_END();
+    }
+    if (rad_backend_compiled(RAD_BACKEND_GL) && selected("gl")) {
+        /* RAD_GL_CONTEXT: each path gives a device of that path or none; others are refused */
+        static const char *const want[3] = {"egl", "osmesa", "bogus"}, *const tag[3] = {"EGL device", "OSMesa", ""};
+        const char *prev = getenv("RAD_GL_CONTEXT");
+        char saved[64];
+        int k;
+        snprintf(saved, sizeof saved, "%s", prev ? prev : "");
+        TEST_BEGIN("conformance gl: RAD_GL_CONTEXT picks the context path");
+        for (k = 0; k < 3; ++k) {
+            backend_slot s;
+            rad_device *dev = NULL;
+            rad_result r;
+            memset(&s, 0, sizeof s);
+            s.kind = RAD_BACKEND_GL;
+            s.hooks = g_hooks;
+            s.hooks.log = count_log;
+            s.hooks.log_user = &s.log;
+            setenv("RAD_GL_CONTEXT", want[k], 1);
+            r = open_device(&s, 0, 0, &dev);
+            if (k == 2) {
+                CHECK_RESULT(r, RAD_ERROR_UNAVAILABLE);
+                CHECK(strstr(s.log.last, "RAD_GL_CONTEXT") != NULL, "refusal not logged: %s", s.log.last);
+            } else if (r == RAD_OK) {
+                rad_device_info info;
+                rad_device_get_info(dev, &info);
+                printf("  RAD_GL_CONTEXT=%s: %s\n", want[k], info.name);
+                CHECK(strstr(info.name, tag[k]) != NULL, "RAD_GL_CONTEXT=%s gave %s", want[k], info.name);
+            } else {
+                printf("  RAD_GL_CONTEXT=%s: no device (%s)\n", want[k], s.log.last);
+                CHECK_RESULT(r, RAD_ERROR_UNAVAILABLE);
+            }
+            rad_device_destroy(dev);
+        }
+        if (prev) setenv("RAD_GL_CONTEXT", saved, 1);
+        else unsetenv("RAD_GL_CONTEXT");
         TEST_END();
     }
     for (i = 0; i < nc; ++i) case_free(&cases[i]);
