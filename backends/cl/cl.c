@@ -396,7 +396,7 @@ static rad_result rad__cl_create(const rad_device_desc *desc, void **impl)
     cl_context_properties props[3];
     cl_device_type type = 0;
     size_t max_wg = 0, items[3] = {0, 0, 0}, wg;
-    char dev_name[96] = "?", plat_name[96] = "?";
+    char dev_name[96] = "?", plat_name[96] = "?", driver[48] = "?";
     cl_int e;
     rad_result r;
     *impl = NULL;
@@ -414,8 +414,10 @@ static rad_result rad__cl_create(const rad_device_desc *desc, void **impl)
     if (r) goto fail;
     clGetDeviceInfo(c->device, CL_DEVICE_NAME, sizeof dev_name, dev_name, NULL);
     clGetPlatformInfo(c->platform, CL_PLATFORM_NAME, sizeof plat_name, plat_name, NULL);
-    dev_name[sizeof dev_name - 1] = plat_name[sizeof plat_name - 1] = 0;
-    if (snprintf(c->name, sizeof c->name, "%s (%s)", dev_name, plat_name) >= (int)sizeof c->name)
+    /* the driver's version too: a GPU run's report names the driver it measured */
+    clGetDeviceInfo(c->device, CL_DRIVER_VERSION, sizeof driver, driver, NULL);
+    dev_name[sizeof dev_name - 1] = plat_name[sizeof plat_name - 1] = driver[sizeof driver - 1] = 0;
+    if (snprintf(c->name, sizeof c->name, "%s (%s, driver %s)", dev_name, plat_name, driver) >= (int)sizeof c->name)
         rad__log(&c->hooks, RAD_LOG_DEBUG, "cl: device name cut to %u bytes", (unsigned)sizeof c->name - 1);
     e = clGetDeviceInfo(c->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof c->max_alloc, &c->max_alloc, NULL);
     if (e == CL_SUCCESS) e = clGetDeviceInfo(c->device, CL_DEVICE_TYPE, sizeof type, &type, NULL);

@@ -25,6 +25,7 @@
 #include <vulkan/vulkan.h>
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "vk/prep.h"
@@ -884,10 +885,19 @@ static rad_result rad__vk_init_device(rad__vk *vk)
             if (vk->image_side < 4 || vk->image_layers < 1) vk->bc1_image = 0;
         }
         {
-            size_t len = strlen(vk->props.deviceName);
-            if (len > sizeof vk->name - 1) len = sizeof vk->name - 1;
-            memcpy(vk->name, vk->props.deviceName, len);
-            vk->name[len] = 0;
+            /* the API and driver versions too (a GPU run's report names the driver it measured);
+             * NVIDIA packs driverVersion as 10.8.8.6 bits, Mesa and most others as VK_MAKE_VERSION */
+            uint32_t v = vk->props.driverVersion, a = vk->props.apiVersion;
+            char drv[32];
+            if (vk->props.vendorID == 0x10DE)
+                (void)snprintf(drv, sizeof drv, "%u.%u.%02u", (unsigned)(v >> 22), (unsigned)((v >> 14) & 0xff),
+                         (unsigned)((v >> 6) & 0xff));
+            else
+                (void)snprintf(drv, sizeof drv, "%u.%u.%u", (unsigned)(v >> 22), (unsigned)((v >> 12) & 0x3ff),
+                         (unsigned)(v & 0xfff));
+            if (snprintf(vk->name, sizeof vk->name, "%.80s (Vulkan %u.%u, driver %.16s)", vk->props.deviceName,
+                         (unsigned)(a >> 22), (unsigned)((a >> 12) & 0x3ff), drv) >= (int)sizeof vk->name)
+                rad__log(&vk->hooks, RAD_LOG_DEBUG, "vk: device name cut to %u bytes", (unsigned)sizeof vk->name - 1);
         }
         if (!vk->bc1_image) {
             size_t len = strlen(vk->name);
