@@ -31,6 +31,7 @@ typedef struct bench_setting {
 
 typedef struct bench_opts {
     int quick, check, portable, quiet, threads, scene_set, no_blas;
+    int sweep_set; /* --sweep given: it also picks the synthetic sizes that get the sweep */
     int json_stdout, csv_stdout;
     const char *json_path, *csv_path, *md_path, *out_dir, *cache_dir;
     uint32_t sizes[BENCH_MAX_LIST];

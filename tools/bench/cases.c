@@ -359,10 +359,12 @@ int bench_list_cases(const bench_ctx *cx, bench_case *cases)
     }
     for (i = 0; i < cx->o.nsynthetic && ncases < BENCH_MAX_CASES; ++i) {
         bench_case *bc = &cases[ncases++];
+        int s;
         strcpy(bc->scene, "synthetic");
         bc->synthetic = 1;
         bc->n = bc->n_target = cx->o.synthetic[i];
-        bc->sweep = cx->o.quick || i == 0;
+        bc->sweep = cx->o.quick || (!cx->o.sweep_set && i == 0);
+        for (s = 0; cx->o.sweep_set && s < cx->o.nsweep; ++s) bc->sweep |= cx->o.sweep_sizes[s] == bc->n;
         bench_sfmt(bc->key, sizeof bc->key, "synthetic-%u", bc->n);
     }
     return ncases;

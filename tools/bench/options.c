@@ -28,7 +28,8 @@ const char *const bench_help =
     "  machine's measured limits, bake costs and Pareto data. Bakes are cached.\n"
     "  --quick            CI smoke test (< 2 min): a small Cornell bake + synthetic S\n"
     "  --sizes LIST       Cornell patch counts (default 2048,3840,4864,5888,6656)\n"
-    "  --sweep LIST       of those, the counts that get every BC1 setting (default 2048,6656)\n"
+    "  --sweep LIST|none  of those, the counts that get every BC1 setting (default 2048,6656;\n"
+    "                     synthetic: the first size, or those of LIST)\n"
     "  --bounces LIST     naive bounces (default 2,4,8,16)\n"
     "  --scene NAME|none  scene folder under $RAD_SCENES (default ../shared/scenes), default sibenik\n"
     "  --scene-patches N  its patch count (default 2048)\n"
@@ -89,6 +90,7 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
             else if ((o->nsweep = parse_u32_list(v, 16, 100000, o->sweep_sizes, BENCH_MAX_LIST)) < 0)
                 return bench_usage("--sweep needs a list of patch counts or none");
             if (o->nsweep == 0) o->nsweep = -2; /* explicitly none */
+            o->sweep_set = 1;
             i++;
         } else if (strcmp(a, "--bounces") == 0) {
             if ((o->nbounces = parse_u32_list(v, 1, 1000, o->bounces, BENCH_MAX_LIST)) < 0)
