@@ -258,3 +258,13 @@ include tests/fuzz/fuzz.mk
 # ---------------------------------------------------------------- benchmarks
 #   make bench (full, < 15 min), make bench-quick (CI smoke test, < 2 min): scripts/bench.mk
 -include scripts/bench.mk
+
+# ---------------------------------------------------------------- the GPU run (issue 14 §4)
+#   make gpu-check [GPU_CHECK_OUT=dir] [GPU_CHECK_ARGS="--quick" / "--kit .gpu-kit"]: builds in
+#   $(BUILD)/gpucheck, conformance on every backend whose driver starts, BC1 / float S / naive
+#   timings at n = 2048..16384 (synthetic S), < 10 min; gpu-check.json + gpu-check.md in OUT
+GPU_CHECK_OUT ?= $(BUILD)/gpu-check
+GPU_CHECK_ARGS ?=
+.PHONY: gpu-check
+gpu-check:
+	bash scripts/gpu-check.sh --build $(BUILD)/gpucheck $(GPU_CHECK_ARGS) $(GPU_CHECK_OUT)
