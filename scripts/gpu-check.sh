@@ -144,7 +144,7 @@ if [ -n "$KIT" ]; then
         note "kit: $KIT has no include/ folder (make one with scripts/gpu-kit.sh); ignored"
     fi
 fi
-NV=/usr/local/nvidia
+NV=${RAD_NVIDIA_DIR:-/usr/local/nvidia} # the driver folder the device machine mounts (override: tests)
 for d in "$NV/lib64" "$NV/lib"; do
     [ -d "$d" ] && case ":${LD_LIBRARY_PATH:-}:" in *":$d:"*) ;; *) export LD_LIBRARY_PATH="${LD_LIBRARY_PATH:+$LD_LIBRARY_PATH:}$d" ;; esac
 done
@@ -160,12 +160,15 @@ if [ -z "${__EGL_VENDOR_LIBRARY_FILENAMES:-}${__EGL_VENDOR_LIBRARY_DIRS:-}" ] &&
     export __EGL_VENDOR_LIBRARY_FILENAMES="$NV/share/glvnd/egl_vendor.d/10_nvidia.json"
     note "egl: __EGL_VENDOR_LIBRARY_FILENAMES=$__EGL_VENDOR_LIBRARY_FILENAMES"
 fi
-# OpenCL: the ICD loader reads /etc/OpenCL/vendors; a driver's ICD library elsewhere gets a
-# vendors file of its own (OCL_ICD_VENDORS: ocl-icd; OCL_ICD_FILENAMES: the Khronos loader).
-if [ -z "${OCL_ICD_VENDORS:-}${OCL_ICD_FILENAMES:-}" ] && ! ls /etc/OpenCL/vendors/*.icd >/dev/null 2>&1; then
+# OpenCL: the ICD loader reads /etc/OpenCL/vendors; NVIDIA's ICD library elsewhere gets a
+# vendors folder of its own, beside the system's (OCL_ICD_VENDORS: ocl-icd; OCL_ICD_FILENAMES:
+# the Khronos loader).
+if [ -z "${OCL_ICD_VENDORS:-}${OCL_ICD_FILENAMES:-}" ] && ! grep -qil nvidia /etc/OpenCL/vendors/*.icd 2>/dev/null; then
+    cp /etc/OpenCL/vendors/*.icd "$TMP/icd/" 2>/dev/null
     icd=$(ls "$NV"/etc/OpenCL/vendors/*.icd 2>/dev/null | head -1)
     if [ -n "$icd" ]; then
-        export OCL_ICD_VENDORS=$(dirname "$icd") OCL_ICD_FILENAMES=$(head -1 "$icd")
+        cp "$icd" "$TMP/icd/"
+        export OCL_ICD_VENDORS="$TMP/icd" OCL_ICD_FILENAMES=$(head -1 "$icd")
     else
         lib=$(ldconfig -p 2>/dev/null | awk '/libnvidia-opencl\.so\.1 / {print $NF; exit}')
         [ -z "$lib" ] && lib=$(find "$NV" /usr/lib/x86_64-linux-gnu /usr/lib64 -maxdepth 2 -name 'libnvidia-opencl.so.1' 2>/dev/null | head -1)
