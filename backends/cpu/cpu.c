@@ -1,17 +1,17 @@
 /* cpu.c - the reference CPU backend: y = S x with float S, and the naive k-bounce variant.
  *
- * Accumulation: each row is summed in float over blocks of RAD__CPU_BLOCK entries with 8
- * independent partial sums (vectorisable), and the block sums are added in double. The
- * float rounding error is then bounded by about (BLOCK/8) * eps * sum |S_ij x_j| per block
- * instead of n * eps for a plain running sum, independent of n. */
+ * Accumulation (float S and naive, cpu_kernels.h): each row is summed in float over blocks of
+ * RAD__CPU_BLOCK entries in several independent lanes (8 here, 8 or 16 in the SIMD kernels of
+ * cpu_dense_simd.c), and the block sums are added in double. The float rounding error is then
+ * bounded by about (BLOCK/lanes) * eps * sum |S_ij x_j| per block instead of n * eps for a
+ * plain running sum, independent of n. The matrices are stored with a row stride padded to
+ * RAD__CPU_PAD floats (zeros past n) and 64-byte aligned, so every kernel runs full vectors. */
 #include "backend.h"
 #include "cpu_kernels.h"
 #include "internal.h"
 
 #include <stdio.h>
 #include <string.h>
-
-#define RAD__CPU_BLOCK 512
 
 typedef struct rad__cpu {
     rad_hooks hooks;
@@ -33,48 +33,135 @@ typedef struct rad__cpu {
     float *xp[3];        /* permuted, padded input */
     float *yp;           /* permuted output, 3 * n4 interleaved */
     int use_avx2;        /* the SIMD kernels (compiled in and supported by this CPU) */
+    int simd_level;      /* rad__cpu_simd_level(), 0 with RAD_DEVICE_PORTABLE */
     const char *simd;    /* their name, or NULL */
+    /* float S and naive: rows of stride floats (n rounded up to RAD__CPU_PAD, zero-padded), all
+     * 64-byte aligned inside the allocations base[] */
+    size_t stride;
     float *m[3];      /* RGB planes, or m[0] = F */
     float *rho;       /* 3n (naive) */
     float *x[3];      /* planar input */
     float *y;         /* interleaved output, 3n */
     float *t[3];      /* naive scratch: current bounce */
     float *u[3];      /* naive scratch: rho o current bounce */
+    void *base[12];   /* the allocations behind m, x, t, u */
 } rad__cpu;
 
-static double rad__cpu_dot(const float *a, const float *x, uint32_t n)
+/* The portable dense rows (cpu_kernels.h): per row and right-hand side 8 float lanes, as two
+ * 4-lane halves. With gcc and clang a half is a generic 16-byte vector (vector_size, no
+ * instruction set named: SSE2 on any x86-64, NEON on ARM); written as scalar code or loops gcc
+ * did not vectorise them or kept them in memory, and so it did 32-byte vectors without AVX.
+ * Other compilers get the same lanes as plain C. Float S: 4 rows of a plane share each load of
+ * x (8 accumulator registers with SSE2). Naive: one row of F at a time for the three
+ * right-hand sides (6 accumulators and the loads fit the 16 SSE registers). Loads go through
+ * memcpy (no alignment or aliasing assumed); lanes are read by subscript (taking the address
+ * keeps an accumulator in memory). */
+#if defined(__GNUC__) || defined(__clang__)
+typedef float rad__cpu_f4 __attribute__((vector_size(16)));
+#define RAD__CPU_MADD4(s, a, x)                                                                           \
+    do {                                                                                                  \
+        rad__cpu_f4 a_, x_;                                                                               \
+        memcpy(&a_, (a), sizeof a_);                                                                      \
+        memcpy(&x_, (x), sizeof x_);                                                                      \
+        (s) += a_ * x_;                                                                                   \
+    } while (0)
+#else
+typedef float rad__cpu_f4[4];
+#define RAD__CPU_MADD4(s, a, x)                                                                           \
+    ((s)[0] += (a)[0] * (x)[0], (s)[1] += (a)[1] * (x)[1], (s)[2] += (a)[2] * (x)[2], (s)[3] += (a)[3] * (x)[3])
+#endif
+/* 8 lanes: lanes 0-3 in lo, 4-7 in hi. */
+#define RAD__CPU_MADD8(lo, hi, a, x) \
+    do {                             \
+        RAD__CPU_MADD4(lo, a, x);    \
+        RAD__CPU_MADD4(hi, (a) + 4, (x) + 4); \
+    } while (0)
+/* The 8 lanes added pairwise, the two halves in double. */
+#define RAD__CPU_LANES_SUM(lo, hi, out) \
+    ((out) += (double)(((lo)[0] + (lo)[1]) + ((lo)[2] + (lo)[3])) + (double)(((hi)[0] + (hi)[1]) + ((hi)[2] + (hi)[3])))
+
+static void rad__cpu_planes_c(const rad__cpu_dense_view *v, size_t i0, size_t rows)
 {
-    double total = 0.0;
-    uint32_t j0;
-    for (j0 = 0; j0 < n; j0 += RAD__CPU_BLOCK) {
-        uint32_t j1 = j0 + RAD__CPU_BLOCK < n ? j0 + RAD__CPU_BLOCK : n, j = j0;
-        float s[8] = {0, 0, 0, 0, 0, 0, 0, 0};
-        for (; j + 8 <= j1; j += 8) {
-            s[0] += a[j] * x[j];
-            s[1] += a[j + 1] * x[j + 1];
-            s[2] += a[j + 2] * x[j + 2];
-            s[3] += a[j + 3] * x[j + 3];
-            s[4] += a[j + 4] * x[j + 4];
-            s[5] += a[j + 5] * x[j + 5];
-            s[6] += a[j + 6] * x[j + 6];
-            s[7] += a[j + 7] * x[j + 7];
+    int c;
+    for (c = 0; c < 3; ++c) {
+        const float *p0, *p1, *p2, *p3, *x = v->x[c];
+        double d0 = 0.0, d1 = 0.0, d2 = 0.0, d3 = 0.0;
+        size_t j0, last = i0 + rows - 1;
+        p0 = v->a[c] + i0 * v->stride;
+        p1 = v->a[c] + (rows > 1 ? i0 + 1 : last) * v->stride;
+        p2 = v->a[c] + (rows > 2 ? i0 + 2 : last) * v->stride;
+        p3 = v->a[c] + (rows > 3 ? i0 + 3 : last) * v->stride;
+        for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK) {
+            size_t j1 = j0 + RAD__CPU_BLOCK < v->stride ? j0 + RAD__CPU_BLOCK : v->stride, j;
+            rad__cpu_f4 s0 = {0}, t0 = {0}, s1 = {0}, t1 = {0}, s2 = {0}, t2 = {0}, s3 = {0}, t3 = {0};
+            for (j = j0; j < j1; j += 8) {
+                RAD__CPU_MADD8(s0, t0, p0 + j, x + j);
+                RAD__CPU_MADD8(s1, t1, p1 + j, x + j);
+                RAD__CPU_MADD8(s2, t2, p2 + j, x + j);
+                RAD__CPU_MADD8(s3, t3, p3 + j, x + j);
+            }
+            RAD__CPU_LANES_SUM(s0, t0, d0);
+            RAD__CPU_LANES_SUM(s1, t1, d1);
+            RAD__CPU_LANES_SUM(s2, t2, d2);
+            RAD__CPU_LANES_SUM(s3, t3, d3);
         }
-        for (; j < j1; ++j) s[0] += a[j] * x[j];
-        total += (double)((s[0] + s[1]) + (s[2] + s[3])) + (double)((s[4] + s[5]) + (s[6] + s[7]));
+        v->y[c][i0 * v->ystep] = (float)d0;
+        if (rows > 1) v->y[c][(i0 + 1) * v->ystep] = (float)d1;
+        if (rows > 2) v->y[c][(i0 + 2) * v->ystep] = (float)d2;
+        if (rows > 3) v->y[c][(i0 + 3) * v->ystep] = (float)d3;
     }
-    return total;
+}
+
+static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i)
+{
+    const float *p = v->a[0] + i * v->stride, *x0 = v->x[0], *x1 = v->x[1], *x2 = v->x[2];
+    double d0 = 0.0, d1 = 0.0, d2 = 0.0;
+    size_t j0;
+    for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK) {
+        size_t j1 = j0 + RAD__CPU_BLOCK < v->stride ? j0 + RAD__CPU_BLOCK : v->stride, j;
+        rad__cpu_f4 s0 = {0}, t0 = {0}, s1 = {0}, t1 = {0}, s2 = {0}, t2 = {0};
+        for (j = j0; j < j1; j += 8) {
+            RAD__CPU_MADD8(s0, t0, p + j, x0 + j);
+            RAD__CPU_MADD8(s1, t1, p + j, x1 + j);
+            RAD__CPU_MADD8(s2, t2, p + j, x2 + j);
+        }
+        RAD__CPU_LANES_SUM(s0, t0, d0);
+        RAD__CPU_LANES_SUM(s1, t1, d1);
+        RAD__CPU_LANES_SUM(s2, t2, d2);
+    }
+    v->y[0][i * v->ystep] = (float)d0;
+    v->y[1][i * v->ystep] = (float)d1;
+    v->y[2][i * v->ystep] = (float)d2;
+}
+
+static void rad__cpu_dense_rows_c(const rad__cpu_dense_view *v, size_t g0, size_t g1)
+{
+    int shared = v->a[0] == v->a[1] && v->a[1] == v->a[2];
+    size_t g, r;
+    for (g = g0; g < g1; ++g) {
+        size_t i0 = RAD__CPU_ROWS * g, rows = v->n - i0 < RAD__CPU_ROWS ? v->n - i0 : RAD__CPU_ROWS;
+        if (!shared) rad__cpu_planes_c(v, i0, rows);
+        else
+            for (r = 0; r < rows; ++r) rad__cpu_shared_c(v, i0 + r);
+    }
+}
+
+static void rad__cpu_dense_task(void *vv, size_t g0, size_t g1)
+{
+    const rad__cpu_dense_view *v = (const rad__cpu_dense_view *)vv;
+    if (v->simd) rad__cpu_dense_rows_simd(v, g0, g1);
+    else rad__cpu_dense_rows_c(v, g0, g1);
 }
 
 static void rad__cpu_free_all(rad__cpu *c)
 {
     int k;
-    for (k = 0; k < 3; ++k) {
-        rad__free(&c->hooks, c->m[k]);
-        rad__free(&c->hooks, c->x[k]);
-        rad__free(&c->hooks, c->t[k]);
-        rad__free(&c->hooks, c->u[k]);
-        c->m[k] = c->x[k] = c->t[k] = c->u[k] = NULL;
+    for (k = 0; k < 12; ++k) {
+        rad__free(&c->hooks, c->base[k]);
+        c->base[k] = NULL;
     }
+    for (k = 0; k < 3; ++k) c->m[k] = c->x[k] = c->t[k] = c->u[k] = NULL;
+    c->stride = 0;
     rad__free(&c->hooks, c->rho);
     rad__free(&c->hooks, c->y);
     c->rho = c->y = NULL;
@@ -246,7 +333,8 @@ static rad_result rad__cpu_create(const rad_device_desc *desc, void **impl)
     rad__cpu *c = (rad__cpu *)rad__calloc(&desc->hooks, 1, sizeof *c);
     if (!c) return RAD_ERROR_OUT_OF_MEMORY;
     c->hooks = desc->hooks;
-    c->simd = desc->flags & RAD_DEVICE_PORTABLE ? NULL : rad__cpu_simd();
+    c->simd_level = desc->flags & RAD_DEVICE_PORTABLE ? 0 : rad__cpu_simd_level();
+    c->simd = c->simd_level ? rad__cpu_simd() : NULL;
     c->use_avx2 = c->simd != NULL;
     *impl = c;
     return RAD_OK;
@@ -262,25 +350,44 @@ static void rad__cpu_destroy(void *impl)
     rad__free(&hooks, c);
 }
 
+/* count floats, 64-byte aligned, in allocation slot (c->base[slot]); zeroed when zero is set. */
+static float *rad__cpu_aligned(rad__cpu *c, int slot, size_t count, int zero)
+{
+    size_t pad = 64 / sizeof(float);
+    uintptr_t p;
+    c->base[slot] = zero ? rad__calloc(&c->hooks, count + pad, sizeof(float))
+                         : (count + pad <= (size_t)-1 / sizeof(float) ? rad__alloc(&c->hooks, (count + pad) * sizeof(float)) : NULL);
+    if (!c->base[slot]) return NULL;
+    p = ((uintptr_t)c->base[slot] + 63u) & ~(uintptr_t)63u;
+    return (float *)p;
+}
+
 static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
 {
     rad__cpu *c = (rad__cpu *)impl;
-    size_t nn = (size_t)m->n * m->n, n = m->n; /* rad__matrix_prepare checked the product */
+    size_t n = m->n, stride, i;
     int k, planes;
     rad__cpu_free_all(c);
     if (m->kind == RAD_MATRIX_BC1) return rad__cpu_upload_bc1(c, m, p);
     planes = m->kind == RAD_MATRIX_RGB_F32 ? 3 : 1;
+    stride = (n + RAD__CPU_PAD - 1) / RAD__CPU_PAD * RAD__CPU_PAD;
+    if (stride > (size_t)-1 / sizeof(float) / n) return RAD_ERROR_OUT_OF_MEMORY;
     for (k = 0; k < planes; ++k) {
-        c->m[k] = (float *)rad__calloc(&c->hooks, nn, sizeof(float));
+        const float *src = m->kind == RAD_MATRIX_RGB_F32 ? m->rgb[k] : m->f;
+        c->m[k] = rad__cpu_aligned(c, k, n * stride, 0);
         if (!c->m[k]) goto oom;
-        memcpy(c->m[k], m->kind == RAD_MATRIX_RGB_F32 ? m->rgb[k] : m->f, nn * sizeof(float));
+        for (i = 0; i < n; ++i) {
+            float *row = c->m[k] + i * stride;
+            memcpy(row, src + i * n, n * sizeof(float));
+            memset(row + n, 0, (stride - n) * sizeof(float));
+        }
     }
     for (k = 0; k < 3; ++k) {
-        c->x[k] = (float *)rad__calloc(&c->hooks, n, sizeof(float));
+        c->x[k] = rad__cpu_aligned(c, 3 + k, stride, 1);
         if (!c->x[k]) goto oom;
         if (planes == 1) {
-            c->t[k] = (float *)rad__calloc(&c->hooks, n, sizeof(float));
-            c->u[k] = (float *)rad__calloc(&c->hooks, n, sizeof(float));
+            c->t[k] = rad__cpu_aligned(c, 6 + k, stride, 1);
+            c->u[k] = rad__cpu_aligned(c, 9 + k, stride, 1);
             if (!c->t[k] || !c->u[k]) goto oom;
         }
     }
@@ -292,6 +399,7 @@ static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m, rad__p
         memcpy(c->rho, m->rho, n * 3 * sizeof(float));
         c->bounces = m->bounces;
     }
+    c->stride = stride;
     c->kind = m->kind;
     c->n = m->n;
     return RAD_OK;
@@ -321,34 +429,12 @@ static rad_result rad__cpu_upload_vector(void *impl, const float *x)
     return RAD_OK;
 }
 
-typedef struct rad__cpu_job {
-    rad__cpu *c;
-    float *const *m;     /* planes (or F thrice) */
-    float *const *x;     /* planar inputs */
-    float *out[3];       /* planar outputs (naive) or NULL */
-    int interleaved;     /* write c->y */
-} rad__cpu_job;
-
-static void rad__cpu_rows(void *vjob, size_t begin, size_t end)
-{
-    const rad__cpu_job *job = (const rad__cpu_job *)vjob;
-    uint32_t n = job->c->n;
-    size_t i;
-    int k;
-    for (i = begin; i < end; ++i)
-        for (k = 0; k < 3; ++k) {
-            double v = rad__cpu_dot(job->m[k] + i * n, job->x[k], n);
-            if (job->interleaved) job->c->y[3 * i + k] = (float)v;
-            else job->out[k][i] = (float)v;
-        }
-}
-
 static rad_result rad__cpu_multiply(void *impl)
 {
     rad__cpu *c = (rad__cpu *)impl;
-    rad__cpu_job job;
-    memset(&job, 0, sizeof job);
-    job.c = c;
+    rad__cpu_dense_view v;
+    size_t groups;
+    int k;
     if (c->kind == RAD_MATRIX_BC1) {
         size_t o, a, row;
         rad__parallel_for(&c->hooks, rad__cpu_bc1_rows, c, c->n4 / 4);
@@ -374,29 +460,35 @@ static rad_result rad__cpu_multiply(void *impl)
         }
         return RAD_OK;
     }
+    memset(&v, 0, sizeof v);
+    v.n = c->n;
+    v.stride = c->stride;
+    v.simd = c->simd_level;
+    groups = (c->n + RAD__CPU_ROWS - 1) / RAD__CPU_ROWS;
     if (c->kind == RAD_MATRIX_RGB_F32) {
-        job.m = c->m;
-        job.x = c->x;
-        job.interleaved = 1;
-        rad__parallel_for(&c->hooks, rad__cpu_rows, &job, c->n);
+        for (k = 0; k < 3; ++k) {
+            v.a[k] = c->m[k];
+            v.x[k] = c->x[k];
+            v.y[k] = c->y + k;
+        }
+        v.ystep = 3;
+        rad__parallel_for(&c->hooks, rad__cpu_dense_task, &v, groups);
     } else {
-        /* Naive radiosity: k products t_{i+1} = F (rho o t_i), y = sum of the t_i. */
-        float *fm[3];
+        /* Naive radiosity: k products t_{i+1} = F (rho o t_i), y = sum of the t_i; F is read
+         * once per bounce for the three channels (the kernels' shared path). */
         uint32_t b, j;
-        int k;
-        fm[0] = fm[1] = fm[2] = c->m[0];
+        for (k = 0; k < 3; ++k) {
+            v.a[k] = c->m[0];
+            v.x[k] = c->u[k];
+            v.y[k] = c->t[k];
+        }
+        v.ystep = 1;
         memset(c->y, 0, (size_t)c->n * 3 * sizeof(float));
         for (k = 0; k < 3; ++k) memcpy(c->t[k], c->x[k], (size_t)c->n * sizeof(float));
         for (b = 0; b < c->bounces; ++b) {
             for (k = 0; k < 3; ++k)
                 for (j = 0; j < c->n; ++j) c->u[k][j] = c->rho[3 * (size_t)j + k] * c->t[k][j];
-            job.m = fm;
-            job.x = c->u;
-            job.out[0] = c->t[0];
-            job.out[1] = c->t[1];
-            job.out[2] = c->t[2];
-            job.interleaved = 0;
-            rad__parallel_for(&c->hooks, rad__cpu_rows, &job, c->n);
+            rad__parallel_for(&c->hooks, rad__cpu_dense_task, &v, groups);
             for (k = 0; k < 3; ++k)
                 for (j = 0; j < c->n; ++j) c->y[3 * (size_t)j + k] += c->t[k][j];
         }
@@ -424,7 +516,7 @@ static void rad__cpu_get_info(void *impl, rad_device_info *info)
     }
     else
         for (k = 0; k < 3; ++k)
-            if (c->m[k]) bytes += (size_t)c->n * c->n * sizeof(float);
+            if (c->m[k]) bytes += (size_t)c->n * c->stride * sizeof(float);
     info->device_bytes = bytes;
 }
 

@@ -29,22 +29,7 @@
  * Block-sparse matrices: a block row walks only the stored tiles of its tile row (cpu_kernels.h),
  * tile_size/4 consecutive blocks each; the float accumulators carry over from one tile to the
  * next, so the flushes stay one per RAD__BC1_RUN blocks (tests/test_sparse.c: = dense to 1e-6). */
-#include "cpu_kernels.h"
-
-/* gcc >= 5 and clang >= 4 compile intrinsics inside target-attributed functions without -m
- * flags; AVX-512 needs gcc 7 / clang 6. RAD_CPU_NO_SIMD=1 leaves every kernel out. */
-#if (defined(__x86_64__) || defined(__i386__)) && !defined(RAD_CPU_NO_SIMD) && \
-    ((defined(__clang__) && __clang_major__ >= 4) || (defined(__GNUC__) && !defined(__clang__) && __GNUC__ >= 5))
-#define RAD__CPU_AVX2 1
-#define RAD__AVX2_TARGET __attribute__((target("avx2,fma")))
-#if ((defined(__clang__) && __clang_major__ >= 6) || (!defined(__clang__) && __GNUC__ >= 7)) && !defined(RAD_CPU_NO_AVX512)
-#define RAD__CPU_AVX512 1
-#endif
-#elif defined(_MSC_VER) && defined(_M_X64) && !defined(__clang__) && !defined(RAD_CPU_NO_SIMD)
-#define RAD__CPU_AVX2 1
-#define RAD__AVX2_TARGET
-#include <intrin.h>
-#endif
+#include "cpu_kernels.h" /* also which compilers get the kernels (RAD__CPU_AVX2, RAD__CPU_AVX512) */
 
 #ifdef RAD__CPU_AVX2
 #include <immintrin.h>
@@ -190,7 +175,6 @@ RAD__AVX2_TARGET static void rad__cpu_bc1_rows_256(const rad__cpu_bc1_view *v, s
 }
 
 #ifdef RAD__CPU_AVX512
-#define RAD__AVX512_TARGET __attribute__((target("avx512f,avx512bw,avx512vl,avx2,fma")))
 #define RAD__LEVELS512(e, w) _mm512_srli_epi32(_mm512_add_epi32(_mm512_madd_epi16((e), (w)), _mm512_set1_epi32(128)), 8)
 
 /* Table look-up without gathers: for levels >= 16 the decode table is exponential,
@@ -376,13 +360,19 @@ static int rad__cpu_has_avx512(void)
 }
 #endif
 
+int rad__cpu_simd_level(void)
+{
+    if (!rad__cpu_has_avx2()) return 0;
+#ifdef RAD__CPU_AVX512
+    if (rad__cpu_has_avx512()) return 2;
+#endif
+    return 1;
+}
+
 const char *rad__cpu_simd(void)
 {
-    if (!rad__cpu_has_avx2()) return NULL;
-#ifdef RAD__CPU_AVX512
-    if (rad__cpu_has_avx512()) return "AVX-512";
-#endif
-    return "AVX2+FMA";
+    static const char *const names[3] = {NULL, "AVX2+FMA", "AVX-512"};
+    return names[rad__cpu_simd_level()];
 }
 
 void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end)
@@ -396,6 +386,11 @@ void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end
     rad__cpu_bc1_rows_256(v, begin, end);
 }
 #else
+int rad__cpu_simd_level(void)
+{
+    return 0;
+}
+
 const char *rad__cpu_simd(void)
 {
     return NULL;
