@@ -140,7 +140,8 @@ static void rad__cpu_dense_rows_c(const rad__cpu_dense_view *v, size_t g0, size_
     size_t g, r;
     for (g = g0; g < g1; ++g) {
         size_t i0 = RAD__CPU_ROWS * g, rows = v->n - i0 < RAD__CPU_ROWS ? v->n - i0 : RAD__CPU_ROWS;
-        if (!shared) rad__cpu_planes_c(v, i0, rows);
+        if (!shared)
+            for (r = 0; r < rows; r += 4) rad__cpu_planes_c(v, i0 + r, rows - r < 4 ? rows - r : 4);
         else
             for (r = 0; r < rows; ++r) rad__cpu_shared_c(v, i0 + r);
     }

@@ -61,7 +61,7 @@ void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end
  * fixed sequence of operations, whichever task or thread computes it. */
 #define RAD__CPU_BLOCK 512 /* a multiple of RAD__CPU_PAD */
 #define RAD__CPU_PAD 16    /* floats: row stride and vector lengths are multiples of it */
-#define RAD__CPU_ROWS 4
+#define RAD__CPU_ROWS 8 /* the SIMD kernels assume 8 */
 typedef struct rad__cpu_dense_view {
     size_t n;          /* rows (and columns that count) */
     size_t stride;     /* floats per stored row: n rounded up to RAD__CPU_PAD, zero past n */
