@@ -1,10 +1,11 @@
 /* cpu.c - the reference CPU backend: y = S x with float S, and the naive k-bounce variant.
  *
  * Accumulation (float S and naive, cpu_kernels.h): each row is summed in float over blocks of
- * RAD__CPU_BLOCK entries in several independent lanes (8 here, 8 or 16 in the SIMD kernels of
- * cpu_dense_simd.c), and the block sums are added in double. The float rounding error is then
- * bounded by about (BLOCK/lanes) * eps * sum |S_ij x_j| per block instead of n * eps for a
- * plain running sum, independent of n. The matrices are stored with a row stride padded to
+ * columns in several independent lanes, at most RAD__CPU_BLOCK / 8 = 64 terms per lane (the
+ * SIMD kernels of cpu_dense_simd.c: 8 or 16 lanes over blocks of RAD__CPU_BLOCK; the portable
+ * loop here: 4 lanes over half blocks), and the block sums are added in double. The float
+ * rounding error is then bounded by about 64 eps sum |S_ij x_j| instead of n eps for a plain
+ * running sum, independent of n. The matrices are stored with a row stride padded to
  * RAD__CPU_PAD floats (zeros past n) and 64-byte aligned, so every kernel runs full vectors. */
 #include "backend.h"
 #include "cpu_kernels.h"
@@ -47,15 +48,14 @@ typedef struct rad__cpu {
     void *base[12];   /* the allocations behind m, x, t, u */
 } rad__cpu;
 
-/* The portable dense rows (cpu_kernels.h): per row and right-hand side 8 float lanes, as two
- * 4-lane halves. With gcc and clang a half is a generic 16-byte vector (vector_size, no
+/* The portable dense rows (cpu_kernels.h): 4 float lanes per row and right-hand side over half
+ * blocks (RAD__CPU_BLOCK / 8 terms per lane, as in the SIMD kernels' 8 or 16 lanes over whole
+ * blocks). With gcc and clang the lanes are a generic 16-byte vector (vector_size, no
  * instruction set named: SSE2 on any x86-64, NEON on ARM); written as scalar code or loops gcc
  * did not vectorise them or kept them in memory, and so it did 32-byte vectors without AVX.
- * Other compilers get the same lanes as plain C. Float S: 4 rows of a plane share each load of
- * x (8 accumulator registers with SSE2). Naive: one row of F at a time for the three
- * right-hand sides (6 accumulators and the loads fit the 16 SSE registers). Loads go through
- * memcpy (no alignment or aliasing assumed); lanes are read by subscript (taking the address
- * keeps an accumulator in memory). */
+ * Other compilers get the same lanes as plain C. Loads go through memcpy (no alignment or
+ * aliasing assumed); lanes are read by subscript (taking the address keeps an accumulator in
+ * memory). Row counts and lanes were chosen by timing variants at n = 2048 and 6656 (SSE2). */
 #if defined(__GNUC__) || defined(__clang__)
 typedef float rad__cpu_f4 __attribute__((vector_size(16)));
 #define RAD__CPU_MADD4(s, a, x)                                                                           \
@@ -70,68 +70,86 @@ typedef float rad__cpu_f4[4];
 #define RAD__CPU_MADD4(s, a, x)                                                                           \
     ((s)[0] += (a)[0] * (x)[0], (s)[1] += (a)[1] * (x)[1], (s)[2] += (a)[2] * (x)[2], (s)[3] += (a)[3] * (x)[3])
 #endif
-/* 8 lanes: lanes 0-3 in lo, 4-7 in hi. */
-#define RAD__CPU_MADD8(lo, hi, a, x) \
-    do {                             \
-        RAD__CPU_MADD4(lo, a, x);    \
-        RAD__CPU_MADD4(hi, (a) + 4, (x) + 4); \
-    } while (0)
-/* The 8 lanes added pairwise, the two halves in double. */
-#define RAD__CPU_LANES_SUM(lo, hi, out) \
-    ((out) += (double)(((lo)[0] + (lo)[1]) + ((lo)[2] + (lo)[3])) + (double)(((hi)[0] + (hi)[1]) + ((hi)[2] + (hi)[3])))
+/* The 4 lanes of s added pairwise, in double. */
+#define RAD__CPU_SUM4(s) ((double)(((s)[0] + (s)[1]) + ((s)[2] + (s)[3])))
 
+/* Float S: 8 rows of a plane x 4 lanes (8 accumulators) over half blocks, so that a lane sums at
+ * most RAD__CPU_BLOCK / 8 terms; measured 1.1-1.5x faster than 4 rows x 8 lanes. */
 static void rad__cpu_planes_c(const rad__cpu_dense_view *v, size_t i0, size_t rows)
 {
     int c;
     for (c = 0; c < 3; ++c) {
-        const float *p0, *p1, *p2, *p3, *x = v->x[c];
-        double d0 = 0.0, d1 = 0.0, d2 = 0.0, d3 = 0.0;
-        size_t j0, last = i0 + rows - 1;
-        p0 = v->a[c] + i0 * v->stride;
-        p1 = v->a[c] + (rows > 1 ? i0 + 1 : last) * v->stride;
-        p2 = v->a[c] + (rows > 2 ? i0 + 2 : last) * v->stride;
-        p3 = v->a[c] + (rows > 3 ? i0 + 3 : last) * v->stride;
-        for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK) {
-            size_t j1 = j0 + RAD__CPU_BLOCK < v->stride ? j0 + RAD__CPU_BLOCK : v->stride, j;
-            rad__cpu_f4 s0 = {0}, t0 = {0}, s1 = {0}, t1 = {0}, s2 = {0}, t2 = {0}, s3 = {0}, t3 = {0};
-            for (j = j0; j < j1; j += 8) {
-                RAD__CPU_MADD8(s0, t0, p0 + j, x + j);
-                RAD__CPU_MADD8(s1, t1, p1 + j, x + j);
-                RAD__CPU_MADD8(s2, t2, p2 + j, x + j);
-                RAD__CPU_MADD8(s3, t3, p3 + j, x + j);
+        const float *p[8], *x = v->x[c];
+        double d[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+        size_t j0, r;
+        for (r = 0; r < 8; ++r) p[r] = v->a[c] + (i0 + (r < rows ? r : rows - 1)) * v->stride;
+        for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK / 2) {
+            size_t j1 = j0 + RAD__CPU_BLOCK / 2 < v->stride ? j0 + RAD__CPU_BLOCK / 2 : v->stride, j;
+            rad__cpu_f4 s0 = {0}, s1 = {0}, s2 = {0}, s3 = {0}, s4 = {0}, s5 = {0}, s6 = {0}, s7 = {0};
+            for (j = j0; j < j1; j += 4) {
+                RAD__CPU_MADD4(s0, p[0] + j, x + j);
+                RAD__CPU_MADD4(s1, p[1] + j, x + j);
+                RAD__CPU_MADD4(s2, p[2] + j, x + j);
+                RAD__CPU_MADD4(s3, p[3] + j, x + j);
+                RAD__CPU_MADD4(s4, p[4] + j, x + j);
+                RAD__CPU_MADD4(s5, p[5] + j, x + j);
+                RAD__CPU_MADD4(s6, p[6] + j, x + j);
+                RAD__CPU_MADD4(s7, p[7] + j, x + j);
             }
-            RAD__CPU_LANES_SUM(s0, t0, d0);
-            RAD__CPU_LANES_SUM(s1, t1, d1);
-            RAD__CPU_LANES_SUM(s2, t2, d2);
-            RAD__CPU_LANES_SUM(s3, t3, d3);
+            d[0] += RAD__CPU_SUM4(s0);
+            d[1] += RAD__CPU_SUM4(s1);
+            d[2] += RAD__CPU_SUM4(s2);
+            d[3] += RAD__CPU_SUM4(s3);
+            d[4] += RAD__CPU_SUM4(s4);
+            d[5] += RAD__CPU_SUM4(s5);
+            d[6] += RAD__CPU_SUM4(s6);
+            d[7] += RAD__CPU_SUM4(s7);
         }
-        v->y[c][i0 * v->ystep] = (float)d0;
-        if (rows > 1) v->y[c][(i0 + 1) * v->ystep] = (float)d1;
-        if (rows > 2) v->y[c][(i0 + 2) * v->ystep] = (float)d2;
-        if (rows > 3) v->y[c][(i0 + 3) * v->ystep] = (float)d3;
+        for (r = 0; r < rows; ++r) v->y[c][(i0 + r) * v->ystep] = (float)d[r];
     }
 }
 
-static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i)
+/* Naive: 4 rows of F x 3 right-hand sides in 4 lanes each (12 accumulators, with the 3 loads of x
+ * and one of F 16 SSE registers), over half blocks so that a lane still sums at most
+ * RAD__CPU_BLOCK / 8 terms. Measured at n = 6656: 2.2x faster than one row x 3 x 8 lanes, which
+ * reads all three x (80 KB, past L1) per row. */
+static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i0, size_t rows)
 {
-    const float *p = v->a[0] + i * v->stride, *x0 = v->x[0], *x1 = v->x[1], *x2 = v->x[2];
-    double d0 = 0.0, d1 = 0.0, d2 = 0.0;
-    size_t j0;
-    for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK) {
-        size_t j1 = j0 + RAD__CPU_BLOCK < v->stride ? j0 + RAD__CPU_BLOCK : v->stride, j;
-        rad__cpu_f4 s0 = {0}, t0 = {0}, s1 = {0}, t1 = {0}, s2 = {0}, t2 = {0};
-        for (j = j0; j < j1; j += 8) {
-            RAD__CPU_MADD8(s0, t0, p + j, x0 + j);
-            RAD__CPU_MADD8(s1, t1, p + j, x1 + j);
-            RAD__CPU_MADD8(s2, t2, p + j, x2 + j);
+    const float *p0, *p1, *p2, *p3, *x0 = v->x[0], *x1 = v->x[1], *x2 = v->x[2];
+    double d[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    size_t j0, last = i0 + rows - 1, r;
+    int c;
+    p0 = v->a[0] + i0 * v->stride;
+    p1 = v->a[0] + (rows > 1 ? i0 + 1 : last) * v->stride;
+    p2 = v->a[0] + (rows > 2 ? i0 + 2 : last) * v->stride;
+    p3 = v->a[0] + (rows > 3 ? i0 + 3 : last) * v->stride;
+    for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK / 2) {
+        size_t j1 = j0 + RAD__CPU_BLOCK / 2 < v->stride ? j0 + RAD__CPU_BLOCK / 2 : v->stride, j;
+        rad__cpu_f4 s00 = {0}, s01 = {0}, s02 = {0}, s10 = {0}, s11 = {0}, s12 = {0};
+        rad__cpu_f4 s20 = {0}, s21 = {0}, s22 = {0}, s30 = {0}, s31 = {0}, s32 = {0};
+        for (j = j0; j < j1; j += 4) {
+#define RAD__CPU_SHARED4(k, p)                \
+    RAD__CPU_MADD4(s##k##0, (p) + j, x0 + j); \
+    RAD__CPU_MADD4(s##k##1, (p) + j, x1 + j); \
+    RAD__CPU_MADD4(s##k##2, (p) + j, x2 + j)
+            RAD__CPU_SHARED4(0, p0);
+            RAD__CPU_SHARED4(1, p1);
+            RAD__CPU_SHARED4(2, p2);
+            RAD__CPU_SHARED4(3, p3);
+#undef RAD__CPU_SHARED4
         }
-        RAD__CPU_LANES_SUM(s0, t0, d0);
-        RAD__CPU_LANES_SUM(s1, t1, d1);
-        RAD__CPU_LANES_SUM(s2, t2, d2);
+#define RAD__CPU_SUM3(k)                  \
+    d[k][0] += RAD__CPU_SUM4(s##k##0); \
+    d[k][1] += RAD__CPU_SUM4(s##k##1); \
+    d[k][2] += RAD__CPU_SUM4(s##k##2)
+        RAD__CPU_SUM3(0);
+        RAD__CPU_SUM3(1);
+        RAD__CPU_SUM3(2);
+        RAD__CPU_SUM3(3);
+#undef RAD__CPU_SUM3
     }
-    v->y[0][i * v->ystep] = (float)d0;
-    v->y[1][i * v->ystep] = (float)d1;
-    v->y[2][i * v->ystep] = (float)d2;
+    for (r = 0; r < rows; ++r)
+        for (c = 0; c < 3; ++c) v->y[c][(i0 + r) * v->ystep] = (float)d[r][c];
 }
 
 static void rad__cpu_dense_rows_c(const rad__cpu_dense_view *v, size_t g0, size_t g1)
@@ -140,10 +158,9 @@ static void rad__cpu_dense_rows_c(const rad__cpu_dense_view *v, size_t g0, size_
     size_t g, r;
     for (g = g0; g < g1; ++g) {
         size_t i0 = RAD__CPU_ROWS * g, rows = v->n - i0 < RAD__CPU_ROWS ? v->n - i0 : RAD__CPU_ROWS;
-        if (!shared)
-            for (r = 0; r < rows; r += 4) rad__cpu_planes_c(v, i0 + r, rows - r < 4 ? rows - r : 4);
+        if (!shared) rad__cpu_planes_c(v, i0, rows);
         else
-            for (r = 0; r < rows; ++r) rad__cpu_shared_c(v, i0 + r);
+            for (r = 0; r < rows; r += 4) rad__cpu_shared_c(v, i0 + r, rows - r < 4 ? rows - r : 4);
     }
 }
 
