@@ -368,16 +368,12 @@ static void rad__cpu_destroy(void *impl)
     rad__free(&hooks, c);
 }
 
-/* count floats, 64-byte aligned, in allocation slot (c->base[slot]); zeroed when zero is set. */
-static float *rad__cpu_aligned(rad__cpu *c, int slot, size_t count, int zero)
+/* count zeroed floats, 64-byte aligned, held by allocation slot c->base[slot]. */
+static float *rad__cpu_aligned(rad__cpu *c, int slot, size_t count)
 {
-    size_t pad = 64 / sizeof(float);
-    uintptr_t p;
-    c->base[slot] = zero ? rad__calloc(&c->hooks, count + pad, sizeof(float))
-                         : (count + pad <= (size_t)-1 / sizeof(float) ? rad__alloc(&c->hooks, (count + pad) * sizeof(float)) : NULL);
+    c->base[slot] = rad__calloc(&c->hooks, count + 64 / sizeof(float), sizeof(float));
     if (!c->base[slot]) return NULL;
-    p = ((uintptr_t)c->base[slot] + 63u) & ~(uintptr_t)63u;
-    return (float *)p;
+    return (float *)(((uintptr_t)c->base[slot] + 63u) & ~(uintptr_t)63u);
 }
 
 static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m, rad__prepared *p)
@@ -388,24 +384,20 @@ static rad_result rad__cpu_upload_matrix(void *impl, const rad_matrix *m, rad__p
     rad__cpu_free_all(c);
     if (m->kind == RAD_MATRIX_BC1) return rad__cpu_upload_bc1(c, m, p);
     planes = m->kind == RAD_MATRIX_RGB_F32 ? 3 : 1;
-    stride = (n + RAD__CPU_PAD - 1) / RAD__CPU_PAD * RAD__CPU_PAD;
-    if (stride > (size_t)-1 / sizeof(float) / n) return RAD_ERROR_OUT_OF_MEMORY;
+    stride = (n + RAD__CPU_PAD - 1) / RAD__CPU_PAD * RAD__CPU_PAD; /* rows padded with zeros */
+    if (stride > ((size_t)-1 - 64) / n) return RAD_ERROR_OUT_OF_MEMORY;
     for (k = 0; k < planes; ++k) {
         const float *src = m->kind == RAD_MATRIX_RGB_F32 ? m->rgb[k] : m->f;
-        c->m[k] = rad__cpu_aligned(c, k, n * stride, 0);
+        c->m[k] = rad__cpu_aligned(c, k, n * stride);
         if (!c->m[k]) goto oom;
-        for (i = 0; i < n; ++i) {
-            float *row = c->m[k] + i * stride;
-            memcpy(row, src + i * n, n * sizeof(float));
-            memset(row + n, 0, (stride - n) * sizeof(float));
-        }
+        for (i = 0; i < n; ++i) memcpy(c->m[k] + i * stride, src + i * n, n * sizeof(float));
     }
     for (k = 0; k < 3; ++k) {
-        c->x[k] = rad__cpu_aligned(c, 3 + k, stride, 1);
+        c->x[k] = rad__cpu_aligned(c, 3 + k, stride);
         if (!c->x[k]) goto oom;
         if (planes == 1) {
-            c->t[k] = rad__cpu_aligned(c, 6 + k, stride, 1);
-            c->u[k] = rad__cpu_aligned(c, 9 + k, stride, 1);
+            c->t[k] = rad__cpu_aligned(c, 6 + k, stride);
+            c->u[k] = rad__cpu_aligned(c, 9 + k, stride);
             if (!c->t[k] || !c->u[k]) goto oom;
         }
     }

@@ -5,8 +5,9 @@
  *
  * Both products stream a matrix that does not fit in any cache, so what counts is reading it
  * at the memory's speed: RAD__CPU_ROWS = 8 rows at a time (one load of x serves them all, and
- * the hardware prefetchers see 8 streams: 4 rows at a time read 5-20 % slower here, 16 no faster,
- * and the three planes at once, 12 streams, 1.5x slower), full-width loads of rows whose stride is a
+ * the hardware prefetchers see 8 streams; timed single-threaded here, 4 rows at a time were
+ * 5-20 % slower, 16 slower at n = 2048 and no faster at 6656, the three planes at once (12
+ * streams) 1.5x slower, software prefetch no help), full-width loads of rows whose stride is a
  * multiple of RAD__CPU_PAD floats and zero-padded (no tails, no masks), one FMA chain per row
  * and right-hand side. Float S: the three planes one after the other, 8 rows each. Naive: the
  * three right-hand sides at once, so each row of F is read once per bounce, not three times

@@ -56,12 +56,12 @@ void rad__cpu_bc1_rows_avx2(const rad__cpu_bc1_view *v, size_t begin, size_t end
 /* Dense rows (float S and naive bounces): y_c[i] = sum_j a_c[i][j] x_c[j], c = 0..2. Each row is
  * summed in float in several lanes over blocks of columns, at most RAD__CPU_BLOCK / 8 terms per
  * lane, and the block sums are added in double: the float rounding error is bounded by about
- * (RAD__CPU_BLOCK / 8 + log2 lanes) eps sum_j |a_ij x_j| whatever n is. Rows go RAD__CPU_ROWS at a time (task g is rows
- * RAD__CPU_ROWS g ..), so that each x load serves several rows; every output element is one
- * fixed sequence of operations, whichever task or thread computes it. */
+ * (RAD__CPU_BLOCK / 8 + log2 lanes) eps sum_j |a_ij x_j| whatever n is. Task g is rows
+ * RAD__CPU_ROWS g .. (each load of x serves several rows); every output element is one fixed
+ * sequence of operations, whichever task or thread computes it. */
 #define RAD__CPU_BLOCK 512 /* a multiple of RAD__CPU_PAD */
 #define RAD__CPU_PAD 16    /* floats: row stride and vector lengths are multiples of it */
-#define RAD__CPU_ROWS 8 /* the SIMD kernels assume 8 */
+#define RAD__CPU_ROWS 8    /* the kernels are written for 8 */
 typedef struct rad__cpu_dense_view {
     size_t n;          /* rows (and columns that count) */
     size_t stride;     /* floats per stored row: n rounded up to RAD__CPU_PAD, zero past n */
