@@ -109,24 +109,22 @@ static void rad__cpu_planes_c(const rad__cpu_dense_view *v, size_t i0, size_t ro
     }
 }
 
-/* Naive: 4 rows of F x 3 right-hand sides in 4 lanes each (12 accumulators, with the 3 loads of x
- * and one of F 16 SSE registers), over half blocks so that a lane still sums at most
- * RAD__CPU_BLOCK / 8 terms. Measured at n = 6656: 2.2x faster than one row x 3 x 8 lanes, which
- * reads all three x (80 KB, past L1) per row. */
+/* Naive: 3 rows of F x 3 right-hand sides in 4 lanes each (9 accumulators; with the 3 loads of x,
+ * one of F and a product 14 SSE registers: 4 rows spilled), over half blocks so that a lane still
+ * sums at most RAD__CPU_BLOCK / 8 terms. Timed at n = 2048 / 6656: as fast as / 1.4x faster than
+ * one row x 3 x 8 lanes, which rereads all three x (80 KB at 6656, past L1) per row. */
 static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i0, size_t rows)
 {
-    const float *p0, *p1, *p2, *p3, *x0 = v->x[0], *x1 = v->x[1], *x2 = v->x[2];
-    double d[4][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+    const float *p0, *p1, *p2, *x0 = v->x[0], *x1 = v->x[1], *x2 = v->x[2];
+    double d[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
     size_t j0, last = i0 + rows - 1, r;
     int c;
     p0 = v->a[0] + i0 * v->stride;
     p1 = v->a[0] + (rows > 1 ? i0 + 1 : last) * v->stride;
     p2 = v->a[0] + (rows > 2 ? i0 + 2 : last) * v->stride;
-    p3 = v->a[0] + (rows > 3 ? i0 + 3 : last) * v->stride;
     for (j0 = 0; j0 < v->stride; j0 += RAD__CPU_BLOCK / 2) {
         size_t j1 = j0 + RAD__CPU_BLOCK / 2 < v->stride ? j0 + RAD__CPU_BLOCK / 2 : v->stride, j;
-        rad__cpu_f4 s00 = {0}, s01 = {0}, s02 = {0}, s10 = {0}, s11 = {0}, s12 = {0};
-        rad__cpu_f4 s20 = {0}, s21 = {0}, s22 = {0}, s30 = {0}, s31 = {0}, s32 = {0};
+        rad__cpu_f4 s00 = {0}, s01 = {0}, s02 = {0}, s10 = {0}, s11 = {0}, s12 = {0}, s20 = {0}, s21 = {0}, s22 = {0};
         for (j = j0; j < j1; j += 4) {
 #define RAD__CPU_SHARED4(k, p)                \
     RAD__CPU_MADD4(s##k##0, (p) + j, x0 + j); \
@@ -135,7 +133,6 @@ static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i0, size_t ro
             RAD__CPU_SHARED4(0, p0);
             RAD__CPU_SHARED4(1, p1);
             RAD__CPU_SHARED4(2, p2);
-            RAD__CPU_SHARED4(3, p3);
 #undef RAD__CPU_SHARED4
         }
 #define RAD__CPU_SUM3(k)                  \
@@ -145,7 +142,6 @@ static void rad__cpu_shared_c(const rad__cpu_dense_view *v, size_t i0, size_t ro
         RAD__CPU_SUM3(0);
         RAD__CPU_SUM3(1);
         RAD__CPU_SUM3(2);
-        RAD__CPU_SUM3(3);
 #undef RAD__CPU_SUM3
     }
     for (r = 0; r < rows; ++r)
@@ -160,7 +156,7 @@ static void rad__cpu_dense_rows_c(const rad__cpu_dense_view *v, size_t g0, size_
         size_t i0 = RAD__CPU_ROWS * g, rows = v->n - i0 < RAD__CPU_ROWS ? v->n - i0 : RAD__CPU_ROWS;
         if (!shared) rad__cpu_planes_c(v, i0, rows);
         else
-            for (r = 0; r < rows; r += 4) rad__cpu_shared_c(v, i0 + r, rows - r < 4 ? rows - r : 4);
+            for (r = 0; r < rows; r += 3) rad__cpu_shared_c(v, i0 + r, rows - r < 3 ? rows - r : 3);
     }
 }
 
