@@ -268,3 +268,18 @@ GPU_CHECK_ARGS ?=
 .PHONY: gpu-check
 gpu-check:
 	bash scripts/gpu-check.sh --build $(BUILD)/gpucheck $(GPU_CHECK_ARGS) $(GPU_CHECK_OUT)
+
+# The engine loop of examples/ (issue 13): built as an engine vendors the library, with one
+# compiler line and nothing but rad.h, then run; `make example-anim` turns its frames into
+# docs/engine_loop.webp (img2webp, Debian's webp package).
+EXAMPLE_FRAMES ?= 48
+.PHONY: example example-anim
+example:
+	@mkdir -p $(BUILD)/example
+	$(CC) -std=c99 -O2 -Irad -Ibackends examples/engine_loop.c rad/*.c backends/*.c backends/cpu/*.c -lm \
+	    -o $(BUILD)/engine_loop
+	$(BUILD)/engine_loop $(BUILD)/example $(EXAMPLE_FRAMES)
+
+example-anim: example
+	@command -v img2webp >/dev/null || apt-get install -y -q webp
+	img2webp -loop 0 -lossy -q 60 -m 6 -d 100 $(BUILD)/example/frame_*.ppm -o docs/engine_loop.webp

@@ -150,7 +150,6 @@ typedef struct rad_hit {
 /* count rays: origins/dirs 3 floats each; tmax may be NULL (infinite). */
 rad_result rad_scene_intersect(const rad_scene *scene, size_t count, const float *origins,
                                const float *dirs, const float *tmax, rad_hit *hits);
-/* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
 /* Material index's values and name ("" when unnamed; valid while the scene lives). Either
  * output may be NULL. */
 rad_result rad_scene_get_material(const rad_scene *scene, uint32_t material, rad_material *values,
@@ -159,6 +158,7 @@ rad_result rad_scene_get_material(const rad_scene *scene, uint32_t material, rad
 rad_result rad_scene_get_triangle_material(const rad_scene *scene, uint32_t triangle, uint32_t *material);
 /* The first material called name: RAD_OK, or RAD_ERROR_NOT_FOUND. */
 rad_result rad_scene_find_material(const rad_scene *scene, const char *name, uint32_t *material);
+/* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
 rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
                                   float normal[3], rad_material *material);
 
