@@ -175,13 +175,19 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                 if (!(w > 0.0)) continue;
                 ff = rad__light_area_ff(A, x, nx);
                 if (!(ff > 0.0)) continue;
+                if (!ctx->vis.occluded) { /* no shadows: the exact value, no sample points */
+                    for (k = 0; k < 3; ++k) acc[k] += w * RAD__PI * ff * L->intensity[k];
+                    continue;
+                }
                 /* Exact unoccluded irradiance times the visible share of stratified points on
                  * the light, each weighted by its kernel cos_x cos_y / r^2 (a ratio estimator:
                  * exact when nothing occludes, and in a penumbra the near, bright part of the
                  * light counts for what it gives; an unweighted share was 1 % low). */
                 side = 1u;
                 while (side * side < count) side++;
-                rot = rad__hash32(ctx->seed * 0x9e3779b9U ^ rad__hash32((uint32_t)i * 2654435761U + 0x6c8e9cf5u * (uint32_t)(l + 1)));
+                /* the rotation depends on the point and the light's centre, not its index: the same
+                 * light gives the same estimate alone or among others (rad_direct_cache) */
+                rot = rad__hash32(ctx->seed * 0x9e3779b9U ^ rad__hash32((uint32_t)i * 2654435761U + A->salt));
                 ru = (rot & 0xffffu) / 65536.0;
                 rv = (rot >> 16) / 65536.0;
                 for (pass = 0; pass < 2; ++pass)
@@ -255,6 +261,10 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                 if (nv < 3) continue;
                 F = fabs(rad__ff_point_polygon(x, nx, poly, (uint32_t)nv));
                 if (!(F > 0.0)) continue;
+                if (!ctx->vis.occluded) { /* no shadows: the exact value, no sample points */
+                    for (k = 0; k < 3; ++k) acc[k] += RAD__PI * Le[k] * F;
+                    continue;
+                }
                 rot = rad__hash32(ctx->seed * 0x9e3779b9U ^ rad__hash32((uint32_t)i * 2654435761U + t));
                 ru = (rot & 0xffffu) / 65536.0;
                 rv = (rot >> 16) / 65536.0;
@@ -373,7 +383,7 @@ rad_result rad_scene_direct_at(const rad_scene *s, const rad_direct_desc *d, siz
 }
 
 /* Patch values = area-weighted means of per-sample values e (3 per sample). */
-static void rad__patch_means(const rad__patches *p, const float *e, float *direct)
+void rad__patch_means(const rad__patches *p, const float *e, float *direct)
 {
     uint32_t i, k;
     for (i = 0; i < p->n; ++i) {

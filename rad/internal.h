@@ -179,6 +179,8 @@ rad_result rad__ff_balance(const rad_hooks *hooks, const rad__patches *p,
 double rad__ff_point_polygon(const double x[3], const double nx[3], const double *verts,
                              int count);
 
+/* Patch values (3n) = area-weighted means of per-sample values e (3 per sample). */
+void rad__patch_means(const rad__patches *p, const float *e, float *direct);
 /* Patch direct light (3n, all channels equal) from the triangles tris emitting radiance 1 and
  * no lights, with d's samples and visibility (rad/direct.c; the emitter bases). */
 rad_result rad__bake_direct_unit(const rad_bake *b, const rad_direct_desc *d, const uint32_t *tris, uint32_t tri_count,
@@ -186,7 +188,7 @@ rad_result rad__bake_direct_unit(const rad_bake *b, const rad_direct_desc *d, co
 
 /* ------------------------------------------------------------ light types (rad/lights.c) */
 #define RAD__PI 3.14159265358979323846
-#define RAD__AREA_SIDES 64 /* a disk light is the regular polygon of its area with this many sides */
+#define RAD__AREA_SIDES 32 /* a disk light is the regular polygon of its area with this many sides */
 /* A rect or disk light, ready for many receivers: centre, unit frame (t, b, n: counter-
  * clockwise seen from the emitting side n), half sizes (hw = hh = radius for a disk), area,
  * and its polygon. */
@@ -194,6 +196,7 @@ typedef struct rad__area_light {
     double c[3], n[3], t[3], b[3];
     double hw, hh, area;
     int disk, count;
+    uint32_t salt;             /* a hash of the centre: decorrelates lights' sample patterns */
     double poly[3 * RAD__AREA_SIDES];
 } rad__area_light;
 /* RAD_OK or RAD_ERROR_BAD_LIGHT: type, finite fields, signs, sizes, cone angles (rad.h). */

@@ -78,6 +78,11 @@ void rad__light_area_setup(const rad_light *L, rad__area_light *a)
     b[0] = n[1] * t[2] - n[2] * t[1];
     b[1] = n[2] * t[0] - n[0] * t[2];
     b[2] = n[0] * t[1] - n[1] * t[0];
+    {
+        uint32_t bits[3];
+        memcpy(bits, L->position, sizeof bits);
+        a->salt = rad__hash32(bits[0] ^ rad__hash32(bits[1] ^ rad__hash32(bits[2] + L->type)));
+    }
     memcpy(a->n, n, sizeof n);
     memcpy(a->t, t, sizeof t);
     memcpy(a->b, b, sizeof b);
@@ -91,8 +96,9 @@ void rad__light_area_setup(const rad_light *L, rad__area_light *a)
         for (i = 0; i < 4; ++i)
             for (k = 0; k < 3; ++k) a->poly[3 * i + k] = a->c[k] + su[i] * a->hw * t[k] + sv[i] * a->hh * b[k];
     } else {
-        /* A regular polygon of the disk's area: at 64 sides its irradiance is within 1e-7 of
-         * the disk's on the axis and 2e-6 off it (tests/test_lights.c). */
+        /* A regular polygon of the disk's area: at 32 sides its irradiance is within 2e-6 of
+         * the disk's on the axis and 5e-6 off it (tests/test_lights.c); 64 sides cost 1.6x
+         * the time of a disk light for 1e-7. */
         double r = L->size[0], rp = r * sqrt(2.0 * RAD__PI / (RAD__AREA_SIDES * sin(2.0 * RAD__PI / RAD__AREA_SIDES)));
         a->disk = 1;
         a->hw = a->hh = r;

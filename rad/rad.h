@@ -450,6 +450,22 @@ typedef struct rad_direct_desc {
 /* Direct irradiance on every patch (3*n floats), averaged over the patch's sample points. */
 rad_result rad_bake_direct(const rad_bake *bake, const rad_direct_desc *desc, float *direct);
 
+/* Shadows kept between frames: rad_bake_direct_cached reuses, for every light that did not
+ * move since the previous call with the same cache (the same rad_light at the same index but
+ * for its intensity, which may change freely; the same visibility and emitter settings), its
+ * shadows on the patches' sample points, and traces only the lights that moved (and the
+ * emitters once). A reused light costs its
+ * unshadowed irradiance, no rays. Memory: 12 bytes per sample point per light (and for the
+ * emitters). A cache is used by one call at a time. */
+typedef struct rad_direct_cache rad_direct_cache;
+rad_result rad_direct_cache_create(const rad_bake *bake, rad_direct_cache **out_cache);
+void rad_direct_cache_destroy(rad_direct_cache *cache);
+/* rad_bake_direct with the cache; the result equals rad_bake_direct's within float rounding. */
+rad_result rad_bake_direct_cached(const rad_bake *bake, const rad_direct_desc *desc, rad_direct_cache *cache,
+                                  float *direct);
+/* Bytes the cache holds now. */
+size_t rad_direct_cache_bytes(const rad_direct_cache *cache);
+
 /* Direct irradiance at arbitrary surface points (position, unit normal), count*3 out.
  * Used per shading point in renders. seed decorrelates the stratification. */
 rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *desc, size_t count,

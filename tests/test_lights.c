@@ -116,7 +116,7 @@ static void test_area_analytic(const rad_scene *s)
         CHECK_REL(e, ex, 1e-5);
         if (fabs(e / ex - 1.0) > worst) worst = fabs(e / ex - 1.0);
     }
-    printf("  worst relative error %.2e (the 64-gon of the disk's area; float output)\n", worst);
+    printf("  worst relative error %.2e (the 32-gon of the disk's area)\n", worst);
     TEST_END();
 
     TEST_BEGIN("lights: rectangle light below its centre: the closed form (4 corner terms)");

@@ -1,0 +1,118 @@
+/* perf_lights.c - many lights (issue 13 §3), run by `make bench-perf`: direct light on the
+ * patches of a Cornell box bake of about 4000 patches with 64 point lights with ranges, against
+ * 2 point lights without, and the cost of each light type, timed round-robin (medians and
+ * min/max of 9 rounds). Exits 1 when 64 ranged lights take more than 4x the time of 2 lights
+ * (the issue's target). Optional argument: the patch count (default 4000). */
+#include "helpers.h"
+#include "sceneio.h"
+#include "threads.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+enum { ROUNDS = 9, SETS = 6 };
+
+static int cmp(const void *a, const void *b)
+{
+    double x = *(const double *)a, y = *(const double *)b;
+    return x < y ? -1 : x > y;
+}
+
+int main(int argc, char **argv)
+{
+    static rad_light many[64], two[2], sun, rect, disk;
+    rad_cli_scene cs;
+    rad_hooks hooks;
+    rad_bake_desc bd;
+    rad_bake *b = NULL;
+    rad_bake_info info;
+    rad_direct_desc dd[SETS];
+    const char *names[SETS] = {"2 point lights, no range", "64 point lights, range 120", "64 point lights, no range",
+                               "1 sun", "1 rect light (16 rays)", "1 disk light (16 rays)"};
+    double t[SETS][ROUNDS], med[SETS];
+    char err[256];
+    int threads = rad_threads_count(), i, r, s;
+    uint32_t target = argc > 1 ? (uint32_t)atoi(argv[1]) : 4000u;
+    float *direct;
+    memset(&hooks, 0, sizeof hooks);
+    rad_threads_hooks(&hooks, &threads);
+    if (rad_cli_scene_load("cornell", &hooks, &cs, err, sizeof err)) {
+        fprintf(stderr, "perf_lights: %s\n", err);
+        return 1;
+    }
+    memset(&bd, 0, sizeof bd);
+    bd.scene = cs.scene;
+    bd.target_patches = target;
+    bd.hooks = hooks;
+    bd.bounces = 1; /* only the patches matter here: the cheapest S */
+    if (rad_bake_create(&bd, &b)) {
+        fprintf(stderr, "perf_lights: bake failed\n");
+        return 1;
+    }
+    rad_bake_get_info(b, &info);
+    direct = (float *)calloc(3 * (size_t)info.patch_count, sizeof(float));
+    /* 64 lights on an 8 x 8 grid under the ceiling of the 556 mm box; a range of 120 mm */
+    for (i = 0; i < 64; ++i) {
+        memset(&many[i], 0, sizeof many[i]);
+        many[i].type = RAD_LIGHT_POINT;
+        many[i].position[0] = 40.0f + 68.0f * (float)(i % 8);
+        many[i].position[1] = 60.0f + 60.0f * (float)((i / 8) % 8);
+        many[i].position[2] = 40.0f + 68.0f * (float)((i * 5) % 8);
+        many[i].intensity[0] = many[i].intensity[1] = many[i].intensity[2] = 500.0f;
+        many[i].range = 120.0f;
+    }
+    for (i = 0; i < 2; ++i) {
+        two[i] = many[i * 37];
+        two[i].range = 0.0f;
+    }
+    memset(&sun, 0, sizeof sun);
+    sun.type = RAD_LIGHT_SUN;
+    sun.direction[0] = 0.1f, sun.direction[1] = -0.3f, sun.direction[2] = 1.0f;
+    sun.intensity[0] = sun.intensity[1] = sun.intensity[2] = 1.0f;
+    memset(&rect, 0, sizeof rect);
+    rect.type = RAD_LIGHT_RECT;
+    rect.position[0] = 278.0f, rect.position[1] = 540.0f, rect.position[2] = 280.0f;
+    rect.direction[1] = -1.0f;
+    rect.size[0] = 130.0f, rect.size[1] = 105.0f;
+    rect.intensity[0] = rect.intensity[1] = rect.intensity[2] = 10.0f;
+    disk = rect;
+    disk.type = RAD_LIGHT_DISK;
+    disk.size[0] = 60.0f;
+    for (s = 0; s < SETS; ++s) {
+        memset(&dd[s], 0, sizeof dd[s]);
+        dd[s].skip_emitters = 1;
+    }
+    dd[0].lights = two, dd[0].light_count = 2;
+    dd[1].lights = many, dd[1].light_count = 64;
+    dd[3].lights = &sun, dd[3].light_count = 1;
+    dd[4].lights = &rect, dd[4].light_count = 1;
+    dd[5].lights = &disk, dd[5].light_count = 1;
+    {
+        static rad_light unranged[64];
+        for (i = 0; i < 64; ++i) {
+            unranged[i] = many[i];
+            unranged[i].range = 0.0f;
+        }
+        dd[2].lights = unranged, dd[2].light_count = 64;
+        for (r = 0; r < ROUNDS; ++r)
+            for (s = 0; s < SETS; ++s) {
+                double t0 = rad_test_now();
+                rad_bake_direct(b, &dd[s], direct);
+                t[s][r] = rad_test_now() - t0;
+            }
+    }
+    printf("perf_lights: Cornell box, %u patches, %llu sample points, %d threads, ms (median [min, max] of %d rounds):\n",
+           info.patch_count, (unsigned long long)info.samples_total, threads, ROUNDS);
+    for (s = 0; s < SETS; ++s) {
+        qsort(t[s], ROUNDS, sizeof(double), cmp);
+        med[s] = t[s][ROUNDS / 2];
+        printf("  %-28s %8.2f [%.2f, %.2f]\n", names[s], 1e3 * med[s], 1e3 * t[s][0], 1e3 * t[s][ROUNDS - 1]);
+    }
+    printf("perf lights64 x%.2f of 2 lights (bound x4)%s\n", med[1] / med[0], med[1] / med[0] <= 4.0 ? "" : "  REGRESSION");
+    free(direct);
+    rad_bake_destroy(b);
+    rad_cli_scene_free(&cs);
+    return med[1] / med[0] <= 4.0 ? 0 : 1;
+}
