@@ -3,10 +3,16 @@
 #   make bench         the paper's Fig. 5/6 on this machine: Cornell box at 2048..6656 patches
 #                      (+ one scene of RAD_SCENES), every compiled backend, all BC1 settings at
 #                      the smallest and (a subset at) the largest size; tables, JSON, CSV and
-#                      PNG plots in $(BENCH_DIR). Under 15 minutes on the 2-core dev machine
-#                      (bakes are cached in $(BENCH_CACHE): reruns take a few minutes).
-#   make bench-quick   CI smoke test (< 2 min): a small bake + a synthetic S, sanity checks on
-#                      every row, a one-line summary; exits non-zero on failure.
+#                      PNG plots in $(BENCH_DIR); then the whole frame (direct light + upload +
+#                      multiply + read back + output to the mesh) per stage, Cornell box and
+#                      Sibenik at 1000, 4000, 8000 patches, in frame.json / frame.csv and the
+#                      Markdown. Under 15 minutes on the 2-core dev machine once the bakes are
+#                      cached in $(BENCH_CACHE) (a first run also bakes: the frame cases add
+#                      about 10 minutes of bakes there, the 8000-patch ones most of it).
+#   make bench-quick   CI smoke test (< 2 min): a small bake + a synthetic S + one frame case
+#                      (Cornell, 1024 patches, the same bake), sanity checks on every row (the
+#                      frame's output against one computed separately), a one-line summary;
+#                      exits non-zero on failure.
 #   make bench-docs    make bench, then copy the plots to docs/ and the tables into
 #                      docs/results.md (between its bench markers).
 #   BENCH_ARGS="..."   extra `rad bench` options (rad bench --help), e.g. --backends cpu

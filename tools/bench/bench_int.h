@@ -49,6 +49,14 @@ typedef struct bench_opts {
     double budget_s;            /* 0: none */
     double group_s;             /* timing budget per case and backend */
     size_t bw_bytes;
+    /* the whole frame (frame.c): patch targets and scenes ("cornell" or a RAD_SCENES folder) */
+    uint32_t frame_sizes[BENCH_MAX_LIST];
+    int nframe_sizes;           /* -1 while unset (the defaults apply), 0 for none */
+    char frame_scene_buf[256];
+    const char *frame_scenes[BENCH_MAX_LIST];
+    int nframe_scenes;          /* -1 while unset */
+    int frame_only;             /* --frame-only: no relight cases */
+    const char *frame_json_path, *frame_csv_path;
 } bench_opts;
 
 extern const char *const bench_help;
@@ -132,6 +140,7 @@ typedef struct bench_ctx {
     char cache[BENCH_PATH];
     char scenes_dir[BENCH_PATH];
     char visibility[16];
+    struct bench_frames *frames; /* frame.c; NULL when no frame rows are wanted */
 } bench_ctx;
 
 /* machine.c */
@@ -278,6 +287,47 @@ const char *bench_bounces_str(uint32_t b, char *buf, size_t size);
 void bench_mark_pareto(bench_ctx *cx);
 void bench_print_summary(const bench_ctx *cx, int failures, double secs);
 int bench_check_rows(const bench_ctx *cx); /* the number of failures */
+
+/* ------------------------------------------------------------ the whole frame (frame.c, frame_report.c) */
+/* Stages of one frame, in order; FRAME_TOTAL = direct + upload + multiply + read back + output
+ * (per frame, then the median), FRAME_LIGHTMAP is timed in the same frame but kept out of it. */
+enum { FRAME_DIRECT, FRAME_UPLOAD, FRAME_MULTIPLY, FRAME_READ_BACK, FRAME_OUTPUT, FRAME_LIGHTMAP, FRAME_TOTAL, FRAME_STAGES };
+extern const char *const bench_frame_stage_names[FRAME_STAGES];
+
+typedef struct bench_frame_row {
+    int skipped;
+    char reason[256];
+    char scene[32];
+    uint32_t n, n_target;
+    char backend[24];
+    char device[128];
+    const char *matrix;        /* "bc1" (default setting), "float", "float-blas" */
+    char lights[96];           /* what lit the direct stage */
+    char visibility[16];       /* shadow rays of the direct stage */
+    uint32_t vertices, lightmap_points;
+    int repeat;
+    double ms[FRAME_STAGES], ms_min[FRAME_STAGES], ms_max[FRAME_STAGES]; /* NAN: the stage does not exist */
+    double matrix_bytes, bytes_read;   /* held, read per multiply */
+    double rel_error_output;   /* vertices: against gather(direct + S direct) computed separately in double */
+    double rel_error_lightmap; /* the same at the lightmap points */
+    double rel_error_vs_float; /* vertices: against the float S frame's reference */
+    double out_mean;           /* mean of the vertex output (a lit frame is not black) */
+    double bake_s;             /* wall clock of the bake (this run or the cache's record) */
+    int bake_cached;
+} bench_frame_row;
+
+/* Bakes the frame cases (before any BLAS thread starts, like the relight cases). 0 or 1. */
+int bench_frame_prepare(bench_ctx *cx);
+/* Times every frame case on every backend into cx->frames. 0 or 1. */
+int bench_frame_run(bench_ctx *cx, const int *backends, int nbk);
+void bench_frame_free(bench_ctx *cx);
+size_t bench_frame_count(const bench_ctx *cx);
+const bench_frame_row *bench_frame_get(const bench_ctx *cx, size_t i);
+void bench_frame_write_json(const bench_ctx *cx, FILE *f);
+void bench_frame_write_csv(const bench_ctx *cx, FILE *f);
+void bench_frame_write_table(const bench_ctx *cx, FILE *f);
+void bench_frame_write_markdown(const bench_ctx *cx, FILE *f);
+int bench_check_frames(const bench_ctx *cx); /* checks.c: the number of failures */
 
 /* ------------------------------------------------------------ helpers (util.c) */
 double bench_now_s(void);

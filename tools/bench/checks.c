@@ -127,10 +127,67 @@ int bench_check_rows(const bench_ctx *cx)
             fails++;
         }
     }
-    for (j = 0; j < (size_t)want; ++j)
+    for (j = 0; j < (size_t)want && !cx->o.frame_only; ++j)
         if (!seen[j]) {
             fprintf(stderr, "rad bench: CHECK FAILED: no timed CPU %s row\n", names[j]);
             fails++;
         }
+    return fails;
+}
+
+/* The frame rows (--check): every stage timed and positive, the total no less than its
+ * stages' minima, and the frame's result right: the vertex and lightmap output equal
+ * gather(direct + S direct) computed separately in double with the same matrix (float
+ * rounding only; BC1: decoder rounding), the OpenBLAS float S frame equals the float S frame, the BC1 frame stays
+ * within 5 % of it, and a lit frame is not black. Returns the number of failures. */
+int bench_check_frames(const bench_ctx *cx)
+{
+    size_t i, nr = bench_frame_count(cx);
+    int fails = 0, timed_cpu = 0;
+    for (i = 0; i < nr; ++i) {
+        const bench_frame_row *r = bench_frame_get(cx, i);
+        const char *why = NULL;
+        int k, blas = r->matrix && !strcmp(r->matrix, "float-blas"), bc1 = r->matrix && !strcmp(r->matrix, "bc1");
+        double sum_min = 0.0;
+        /* float: float rounding of the sums. BC1: the public reference decodes the blocks
+         * exactly, the backends as their hardware or software decoder rounds the two
+         * interpolated palette entries (one 8-bit level apart at most, ~3 % of an entry on the
+         * log scale, on a fraction of the texels): measured 4e-4 at n = 1018 on the CPU. */
+        double tol = bc1 ? 2e-3 : 1e-4;
+        if (r->skipped) {
+            if (!strcmp(r->backend, "cpu") && !strstr(r->reason, "budget")) why = "CPU frame row skipped";
+        } else {
+            if (!strcmp(r->backend, "cpu")) timed_cpu++;
+            for (k = 0; k < FRAME_STAGES && !why; ++k) {
+                int absent = blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK);
+                if (absent ? isfinite(r->ms[k]) : !(r->ms[k] >= 0 && r->ms_min[k] >= 0 && r->ms_max[k] >= r->ms_min[k]))
+                    why = "a stage time is missing or not in order";
+                if (!absent && k != FRAME_LIGHTMAP && k != FRAME_TOTAL) sum_min += r->ms_min[k];
+            }
+            if (why) {
+            } else if (!(r->ms[FRAME_DIRECT] > 0 && r->ms[FRAME_MULTIPLY] > 0 && r->ms[FRAME_OUTPUT] > 0 && r->ms[FRAME_TOTAL] > 0))
+                why = "direct, multiply, output or total not positive";
+            else if (!(r->ms_max[FRAME_TOTAL] >= 0.999 * sum_min)) why = "the frame took less than its stages";
+            else if (!(r->vertices > 0 && r->lightmap_points > 0)) why = "no receivers";
+            else if (!(r->rel_error_output < tol)) why = "vertex output differs from gather(direct + S direct) in double";
+            else if (!(r->rel_error_lightmap < tol)) why = "lightmap output differs from gather(direct + S direct) in double";
+            else if (!(r->out_mean > 0)) why = "the frame is black";
+            else if (!bc1 && !(r->rel_error_vs_float < 1e-4)) why = "float S frame differs from the float S reference frame";
+            else if (bc1 && !(r->rel_error_vs_float < 0.05)) why = "BC1 frame more than 5% from the float S frame";
+        }
+        if (why) {
+            fprintf(stderr, "rad bench: CHECK FAILED: frame %s n=%u %s %s: %s%s%s\n", r->scene, r->n, r->backend,
+                    r->matrix ? r->matrix : "", why, r->skipped ? " - " : "", r->skipped ? r->reason : "");
+            fails++;
+        }
+    }
+    if (cx->o.nframe_sizes > 0 && cx->o.nframe_scenes > 0 && !timed_cpu) {
+        int any_case = 0;
+        for (i = 0; i < nr; ++i) any_case |= strstr(bench_frame_get(cx, i)->reason, "scene not found") == NULL;
+        if (any_case || !nr) {
+            fprintf(stderr, "rad bench: CHECK FAILED: no timed CPU frame row\n");
+            fails++;
+        }
+    }
     return fails;
 }

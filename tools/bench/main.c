@@ -29,8 +29,9 @@
  * settings and their cache), synthetic.c, refs.c (references), machine.c and limits.c (the
  * host and its measured limits), blas.c (the OpenBLAS peers; blas.h, shared with rad demo),
  * timing.c (timing one backend), measure.c (one case), report.c, markdown.c and plots.c
- * (JSON/CSV/table, Markdown, gnuplot data), checks.c (Pareto front, summary, --check), util.c;
- * bench_int.h declares what they share. */
+ * (JSON/CSV/table, Markdown, gnuplot data), checks.c (Pareto front, summary, --check), util.c,
+ * frame.c and frame_report.c (the whole frame: direct light + multiply + output, per stage,
+ * in frame.json / frame.csv and a section of the Markdown); bench_int.h declares what they share. */
 #include "bench_int.h"
 #include "cliargs.h"
 #include "threads.h"
@@ -115,7 +116,7 @@ int rad_cli_bench(int argc, char **argv)
     }
 
     /* the cases */
-    ncases = bench_list_cases(cx, cases);
+    ncases = cx->o.frame_only ? 0 : bench_list_cases(cx, cases);
 
     /* 1. bakes first, in child processes, before this process starts any BLAS threads */
     for (i = 0; i < ncases; ++i)
@@ -123,6 +124,10 @@ int rad_cli_bench(int argc, char **argv)
             rc = 1;
             goto out;
         }
+    if (bench_frame_prepare(cx) != 0) {
+        rc = 1;
+        goto out;
+    }
     /* 2. the machine's limits */
     bench_note(cx->o.quiet, "measuring the machine: bandwidth, FMA, cache-resident multiply rates");
     bench_measure_limits(cx);
@@ -142,23 +147,32 @@ int rad_cli_bench(int argc, char **argv)
             rc = 1;
             goto out;
         }
+    if (bench_frame_run(cx, backends, nbk) != 0) {
+        rc = 1;
+        goto out;
+    }
     bench_read_loadavg(cx->mach.load_end);
     bench_mark_pareto(cx);
 
     /* outputs */
     if (cx->o.json_stdout) bench_write_json(cx, stdout);
     else if (cx->o.csv_stdout) bench_write_csv(cx, stdout);
-    else bench_write_table(cx, stdout);
+    else {
+        bench_write_table(cx, stdout);
+        bench_frame_write_table(cx, stdout);
+    }
     fflush(stdout);
     {
-        const char *paths[3] = {cx->o.json_path, cx->o.csv_path, cx->o.md_path};
-        char extra[3][BENCH_PATH + 32];
+        const char *paths[5] = {cx->o.json_path, cx->o.csv_path, cx->o.md_path, cx->o.frame_json_path, cx->o.frame_csv_path};
+        static const char *const names[5] = {"bench.json", "bench.csv", "results.md", "frame.json", "frame.csv"};
+        char extra[5][BENCH_PATH + 32];
         int k;
-        for (k = 0; k < 3; ++k) {
+        for (k = 0; k < 5; ++k) {
             FILE *f;
             const char *p = paths[k];
+            if (k >= 3 && !bench_frame_count(cx)) continue;
             if (!p && cx->o.out_dir) {
-                bench_sfmt(extra[k], sizeof extra[k], "%s/%s", cx->o.out_dir, k == 0 ? "bench.json" : k == 1 ? "bench.csv" : "results.md");
+                bench_sfmt(extra[k], sizeof extra[k], "%s/%s", cx->o.out_dir, names[k]);
                 p = extra[k];
             }
             if (!p) continue;
@@ -168,15 +182,20 @@ int rad_cli_bench(int argc, char **argv)
             }
             if (k == 0) bench_write_json(cx, f);
             else if (k == 1) bench_write_csv(cx, f);
-            else bench_write_markdown(cx, f, cmdline);
+            else if (k == 2) {
+                bench_write_markdown(cx, f, cmdline);
+                bench_frame_write_markdown(cx, f);
+            } else if (k == 3) bench_frame_write_json(cx, f);
+            else bench_frame_write_csv(cx, f);
             if (fclose(f) != 0) rc = bench_fail("%s: write failed", p);
         }
         if (cx->o.out_dir && bench_write_plot_data(cx, cx->o.out_dir) != 0) rc = bench_fail("%s: cannot write plot data", cx->o.out_dir);
     }
-    if (cx->o.check) fails = bench_check_rows(cx);
+    if (cx->o.check) fails = bench_check_rows(cx) + bench_check_frames(cx);
     bench_print_summary(cx, fails || rc, bench_now_s() - cx->t_start);
     if (fails) rc = 1;
 out:
+    bench_frame_free(cx);
     free(cx->rows);
     free(cx);
     free(cases);

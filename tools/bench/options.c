@@ -46,12 +46,25 @@ const char *const bench_help =
     "  --json[=FILE]      the rows as ONE JSON array (stdout, or FILE)\n"
     "  --csv[=FILE]       the rows as CSV, same columns (stdout, or FILE)\n"
     "  --md FILE          the tables as Markdown\n"
+    "  --frame-sizes LIST|none  the whole frame (direct light + upload + multiply + read back +\n"
+    "                     output to the mesh's vertices, and a 256x256 lightmap's points), each\n"
+    "                     stage timed, per backend, with BC1 S, float S and (built with BLAS)\n"
+    "                     OpenBLAS float S as the multiply, at these patch targets (default\n"
+    "                     1000,4000,8000; --quick 1024; none when --sizes or --synthetic is\n"
+    "                     given without a --frame option)\n"
+    "  --frame-scenes LIST     their scenes: cornell and RAD_SCENES folders (default\n"
+    "                     cornell,sibenik; --quick cornell); lights: the scene's emitters, else\n"
+    "                     scenes/lights/NAME.txt (Sibenik: its two nave lamps); SKIPPED when absent\n"
+    "  --frame-only       only the frame rows (no relight cases)\n"
+    "  --frame-json=FILE, --frame-csv=FILE  the frame rows (also frame.json, frame.csv in --out)\n"
     "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
     "  --quiet            no progress on stderr\n"
     "JSON rows: variant (naive|float|bc1|naive-blas|float-blas), backend, n, bounces (k or \"inf\"), ms (median),\n"
     "ms_min, ms_max, bytes (matrix bytes held), bytes_read (per relight), rel_error (vs exact\n"
     "infinite bounces), rel_error_same_bounces, rel_error_vs_float, fraction_of_bound, ...;\n"
-    "status \"skipped\" rows carry a reason and null measurements.\n";
+    "status \"skipped\" rows carry a reason and null measurements. Frame rows go to their own files:\n"
+    "scene, n, backend, matrix (bc1|float|float-blas), <stage>_ms, <stage>_ms_min, <stage>_ms_max for\n"
+    "direct, upload, multiply, read_back, output, lightmap, total; rel_error_output, ...\n";
 
 int bench_parse_opts(int argc, char **argv, bench_opts *o)
 {
@@ -60,6 +73,7 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
     o->scene = "sibenik";
     o->scene_patches = 2048;
     o->nbackends = -1;
+    o->nframe_sizes = o->nframe_scenes = -1;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--quick") == 0) o->quick = 1;
@@ -71,6 +85,27 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         else if (strncmp(a, "--json=", 7) == 0) o->json_path = a + 7;
         else if (strcmp(a, "--csv") == 0) o->csv_stdout = 1;
         else if (strncmp(a, "--csv=", 6) == 0) o->csv_path = a + 6;
+        else if (strncmp(a, "--frame-json=", 13) == 0) o->frame_json_path = a + 13;
+        else if (strncmp(a, "--frame-csv=", 12) == 0) o->frame_csv_path = a + 12;
+        else if (strcmp(a, "--frame-only") == 0) o->frame_only = 1;
+        else if (strcmp(a, "--frame-sizes") == 0) {
+            if (v && strcmp(v, "none") == 0) o->nframe_sizes = 0;
+            else if ((o->nframe_sizes = parse_u32_list(v, 16, 100000, o->frame_sizes, BENCH_MAX_LIST)) < 0)
+                return bench_usage("--frame-sizes needs a list of patch counts or none");
+            i++;
+        } else if (strcmp(a, "--frame-scenes") == 0) {
+            char *tok, *save = NULL;
+            if (!v || !*v || strlen(v) >= sizeof o->frame_scene_buf) return bench_usage("--frame-scenes needs a list of scenes");
+            strcpy(o->frame_scene_buf, v);
+            o->nframe_scenes = 0;
+            for (tok = strtok_r(o->frame_scene_buf, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+                if (o->nframe_scenes >= BENCH_MAX_LIST || strchr(tok, '/') || strlen(tok) >= 32)
+                    return bench_usage("--frame-scenes: '%s' is not a scene folder name (at most %d)", tok, BENCH_MAX_LIST);
+                o->frame_scenes[o->nframe_scenes++] = tok;
+            }
+            if (o->nframe_scenes == 0) return bench_usage("--frame-scenes needs a list of scenes");
+            i++;
+        }
         else if (strcmp(a, "--md") == 0) {
             if (!v) return bench_usage("--md needs a file");
             o->md_path = v, i++;
@@ -131,6 +166,19 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         }
     }
     if (o->json_stdout && o->csv_stdout) return bench_usage("--json and --csv cannot both go to stdout (use --csv=FILE)");
+    /* frames: on by default in the standard runs; a run that names its own cases (--sizes,
+     * --synthetic) gets them only when it asks for them */
+    if (o->nframe_sizes < 0) {
+        if ((o->nsizes || o->nsynthetic) && o->nframe_scenes < 0 && !o->frame_only) o->nframe_sizes = 0;
+        else if (o->quick) o->frame_sizes[0] = 1024, o->nframe_sizes = 1;
+        else o->frame_sizes[0] = 1000, o->frame_sizes[1] = 4000, o->frame_sizes[2] = 8000, o->nframe_sizes = 3;
+    }
+    if (o->nframe_scenes < 0) {
+        o->frame_scenes[0] = "cornell";
+        o->frame_scenes[1] = "sibenik";
+        o->nframe_scenes = o->quick ? 1 : 2;
+    }
+    if (o->frame_only && o->nframe_sizes == 0) return bench_usage("--frame-only with --frame-sizes none leaves nothing to do");
     if (o->quick) {
         if (!o->nsizes && !o->nsynthetic) {
             o->sizes[0] = 1024, o->nsizes = 1;
