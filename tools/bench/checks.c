@@ -150,10 +150,12 @@ int bench_check_frames(const bench_ctx *cx)
         int k, blas = r->matrix && !strcmp(r->matrix, "float-blas"), bc1 = r->matrix && !strcmp(r->matrix, "bc1");
         double sum_min = 0.0;
         /* float: float rounding of the sums. BC1: the public reference decodes the blocks
-         * exactly, the backends as their hardware or software decoder rounds the two
-         * interpolated palette entries (one 8-bit level apart at most, ~3 % of an entry on the
-         * log scale, on a fraction of the texels): measured 4e-4 at n = 1018 on the CPU. */
-        double tol = bc1 ? 2e-3 : 1e-4;
+         * exactly, the backends as their decoder rounds the two interpolated palette entries
+         * (a level or so apart, ~3 % of an entry on the log scale, on a fraction of the
+         * texels). The CPU and OpenCL backends decode in software, Intel-style: 2.3e-4 to
+         * 7.4e-4 measured at n = 1000..8050; a GPU's decoder is its own (llvmpipe's gave
+         * 1.9e-3 to 2.6e-3), below BC1's own error against float S at the output (5.8e-3). */
+        double tol = !bc1 ? 1e-4 : (!strcmp(r->backend, "cpu") || !strcmp(r->backend, "cl")) ? 2e-3 : 1e-2;
         if (r->skipped) {
             if (!strcmp(r->backend, "cpu") && !strstr(r->reason, "budget")) why = "CPU frame row skipped";
         } else {

@@ -239,7 +239,9 @@ void bench_frame_write_markdown(const bench_ctx *cx, FILE *f)
     fprintf(f, "\n\"float-blas frame / this frame\": the OpenBLAS float S frame's total over this row's, and its multiply "
                "over this row's upload + multiply + read back (> 1: this row is faster; the CPU float-blas frame is the "
                "baseline of every backend's rows). Output error: relative RMS against gather(direct + S direct) with S "
-               "direct computed in double from the same matrix.\n");
+               "direct computed in double from the same matrix. Backends that queue their work (Vulkan, OpenCL) return from "
+               "the multiply once it is submitted and wait for it in the read back: read their upload + multiply + read back "
+               "as one figure.\n");
     for (i = 0; i < nr; ++i) {
         const bench_frame_row *r = bench_frame_get(cx, i);
         if (!r->skipped && r->lights[0] && (i == 0 || strcmp(r->scene, bench_frame_get(cx, i - 1)->scene)))
