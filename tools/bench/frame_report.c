@@ -244,10 +244,13 @@ void bench_frame_write_markdown(const bench_ctx *cx, FILE *f)
                "as one figure.\n");
     for (i = 0; i < nr; ++i) {
         const bench_frame_row *r = bench_frame_get(cx, i);
-        if (!r->skipped && r->lights[0] && (i == 0 || strcmp(r->scene, bench_frame_get(cx, i - 1)->scene)))
-            fprintf(f, "%s %s: direct light from %s, %s shadow rays.\n", i == 0 ? "\nLights:" : "", r->scene, r->lights,
-                    r->visibility);
+        if (!r->skipped && r->lights[0] && (i == 0 || strcmp(r->scene, bench_frame_get(cx, i - 1)->scene))) {
+            if (!any) fprintf(f, "\nLights:\n\n");
+            fprintf(f, "- %s: direct light from %s, %s shadow rays.\n", r->scene, r->lights, r->visibility);
+            any = 1;
+        }
     }
+    any = 0;
 
     /* the GPU estimate, from the CPU rows */
     for (i = 0; i < nr; ++i) {
