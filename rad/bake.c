@@ -401,11 +401,36 @@ rad_result rad_bake_solve_exact(const rad_bake *b, const float *direct, double *
     return r;
 }
 
+typedef struct rad__gather_job {
+    const rad__patches *p;
+    size_t count;
+    const float *pos, *nrm, *values;
+    float *out;
+} rad__gather_job;
+
+#define RAD__GATHER_BLOCK 256u /* points per task: every point is independent */
+
+static void rad__gather_task(void *ctx, size_t begin, size_t end)
+{
+    const rad__gather_job *j = (const rad__gather_job *)ctx;
+    size_t s0 = begin * RAD__GATHER_BLOCK, s1 = end * RAD__GATHER_BLOCK;
+    if (s1 > j->count) s1 = j->count;
+    if (s0 < s1) rad__patches_gather(j->p, s1 - s0, j->pos + 3 * s0, j->nrm + 3 * s0, j->values, j->out + 3 * s0);
+}
+
 rad_result rad_bake_gather(const rad_bake *b, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out)
 {
+    rad__gather_job job;
     if (!b || (count && (!positions || !normals || !patch_values || !out)))
         return RAD_ERROR_INVALID_ARGUMENT;
-    rad__patches_gather(&b->patches, count, positions, normals, patch_values, out);
+    job.p = &b->patches;
+    job.count = count;
+    job.pos = positions;
+    job.nrm = normals;
+    job.values = patch_values;
+    job.out = out;
+    /* the output stage is per point: in parallel through the caller's hook */
+    rad__parallel_for(&b->hooks, rad__gather_task, &job, (count + RAD__GATHER_BLOCK - 1) / RAD__GATHER_BLOCK);
     return RAD_OK;
 }

@@ -176,9 +176,16 @@ static void frame_lights(frame_scene *fsc, const bench_case *bc)
                    bc->scene);
     } else if (!strcmp(bc->scene, "sibenik")) {
         /* the same two nave lamps, when the bench runs outside the repository's root */
-        static const rad_light lamps[2] = {{RAD_LIGHT_POINT, {-4.0f, -5.5f, 0.0f}, {0, 0, 0}, {60, 51, 36}, 0, 0},
-                                           {RAD_LIGHT_POINT, {3.0f, -5.5f, 0.0f}, {0, 0, 0}, {60, 51, 36}, 0, 0}};
-        memcpy(fsc->lights, lamps, sizeof lamps);
+        int k;
+        memset(fsc->lights, 0, 2 * sizeof fsc->lights[0]);
+        for (k = 0; k < 2; ++k) {
+            fsc->lights[k].type = RAD_LIGHT_POINT;
+            fsc->lights[k].position[0] = k ? 3.0f : -4.0f;
+            fsc->lights[k].position[1] = -5.5f;
+            fsc->lights[k].intensity[0] = 60.0f;
+            fsc->lights[k].intensity[1] = 51.0f;
+            fsc->lights[k].intensity[2] = 36.0f;
+        }
         fsc->dd.lights = fsc->lights;
         fsc->dd.light_count = 2;
         fsc->dd.skip_emitters = 1;
