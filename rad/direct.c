@@ -162,6 +162,10 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                     y[k] = (float)(x[k] - ctx->sun_far * L->direction[k] / len);
                     c[k] = cosx * L->intensity[k];
                 }
+                if (!ctx->vis.occluded) { /* no shadows (rad_direct_cache's open light): no batch */
+                    for (k = 0; k < 3; ++k) acc[k] += c[k];
+                    continue;
+                }
                 rad__push(&ctx->vis, &batch, xf, y, c, acc);
                 continue;
             }
@@ -234,6 +238,10 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
             }
             if (w <= 0.0) continue;
             for (k = 0; k < 3; ++k) c[k] = w * L->intensity[k];
+            if (!ctx->vis.occluded) {
+                for (k = 0; k < 3; ++k) acc[k] += c[k];
+                continue;
+            }
             rad__push(&ctx->vis, &batch, xf, L->position, c, acc);
         }
         for (e = 0; e < n_emit; ++e) {

@@ -1,29 +1,28 @@
-/* direct_cache.c - shadows kept between frames (rad_direct_cache in rad.h). Shadows depend only
- * on where a light is, not on its colour or on the frame: for each light (and the emitters as a
- * whole) the cache keeps, per sample point and channel, the ratio of its shadowed to its
- * unshadowed irradiance, made with the same samples and seed as rad_bake_direct. A frame then
- * costs each unchanged light its unshadowed irradiance times that ratio: no rays. The scene's
- * emitters never change, so their traced light itself is kept. */
+/* direct_cache.c - shadows kept between frames (rad_direct_cache in rad.h). A light's direct
+ * light on the patches is its intensity times a fixed shape g (shadows included) as long as it
+ * does not move: the cache keeps g per light (n floats, traced at intensity 1 with the samples
+ * and seed of rad_bake_direct) and the scene's emitters' traced light (3n), so a frame costs
+ * each unmoved light 3 n multiply-adds and no rays; a light that moved is traced again. */
 #include "internal.h"
 
 #include <string.h>
 
 typedef struct rad__cached_light {
-    rad_light key;     /* the light as last traced */
+    rad_light key;     /* the light as last traced, intensity 1 */
     int valid;
-    float *ratio;      /* 3 per sample */
+    float *g;          /* n: patch direct light at intensity 1 (all channels alike) */
 } rad__cached_light;
 
 struct rad_direct_cache {
     rad_hooks hooks;
     const rad_bake *bake;
-    size_t samples;
-    rad__cached_light *lights; /* capacity entries; entry cap is the emitters */
+    uint32_t n;
+    rad__cached_light *lights;
     size_t capacity;
-    rad__cached_light emit;
-    int emit_key_samples, vis_key;
+    float *emit;       /* 3n: the emitters' traced light, or NULL */
+    int emit_valid, vis_key, emit_samples_key;
     rad_visibility_callback custom_key;
-    float *shadowed, *open; /* 3 per sample: scratch */
+    float *tmp;        /* 3n scratch */
 };
 
 rad_result rad_direct_cache_create(const rad_bake *b, rad_direct_cache **out)
@@ -35,11 +34,10 @@ rad_result rad_direct_cache_create(const rad_bake *b, rad_direct_cache **out)
     if (!c) return RAD_ERROR_OUT_OF_MEMORY;
     c->hooks = b->hooks;
     c->bake = b;
-    c->samples = b->patches.sample_count;
-    c->shadowed = (float *)rad__calloc(&c->hooks, c->samples ? c->samples : 1, 3 * sizeof(float));
-    c->open = (float *)rad__calloc(&c->hooks, c->samples ? c->samples : 1, 3 * sizeof(float));
+    c->n = b->patches.n;
     c->vis_key = -1;
-    if (!c->shadowed || !c->open) {
+    c->tmp = (float *)rad__calloc(&c->hooks, c->n ? c->n : 1, 3 * sizeof(float));
+    if (!c->tmp) {
         rad_direct_cache_destroy(c);
         return RAD_ERROR_OUT_OF_MEMORY;
     }
@@ -53,61 +51,34 @@ void rad_direct_cache_destroy(rad_direct_cache *c)
     size_t l;
     if (!c) return;
     hooks = c->hooks;
-    for (l = 0; l < c->capacity; ++l) rad__free(&hooks, c->lights[l].ratio);
+    for (l = 0; l < c->capacity; ++l) rad__free(&hooks, c->lights[l].g);
     rad__free(&hooks, c->lights);
-    rad__free(&hooks, c->emit.ratio);
-    rad__free(&hooks, c->shadowed);
-    rad__free(&hooks, c->open);
+    rad__free(&hooks, c->emit);
+    rad__free(&hooks, c->tmp);
     rad__free(&hooks, c);
 }
 
 size_t rad_direct_cache_bytes(const rad_direct_cache *c)
 {
-    size_t l, n = 0;
+    size_t l, bytes;
     if (!c) return 0;
-    for (l = 0; l < c->capacity; ++l) n += c->lights[l].ratio ? 1 : 0;
-    n += c->emit.ratio ? 1 : 0;
-    return (n + 2) * c->samples * 3 * sizeof(float) + c->capacity * sizeof(rad__cached_light);
-}
-
-/* Per-sample irradiance of d's lights (and emitters unless skipped), with or without shadows. */
-static rad_result rad__samples(const rad_bake *b, const rad_direct_desc *d, int shadows, float *e)
-{
-    rad_direct_desc x = *d;
-    const rad__patches *p = &b->patches;
-    if (!shadows) x.visibility = RAD_VISIBILITY_NONE;
-    return rad__direct_points(b->scene, &x, p->sample_count, p->sample_pos, p->sample_nrm, 1u, e);
-}
-
-/* Makes entry's ratios for the lights/emitters of d (traced, then unshadowed). */
-static rad_result rad__trace_entry(rad_direct_cache *c, const rad_direct_desc *d, rad__cached_light *entry)
-{
-    size_t i;
-    rad_result r;
-    if (!entry->ratio) {
-        entry->ratio = (float *)rad__calloc(&c->hooks, c->samples ? c->samples : 1, 3 * sizeof(float));
-        if (!entry->ratio) return RAD_ERROR_OUT_OF_MEMORY;
-    }
-    entry->valid = 0;
-    r = rad__samples(c->bake, d, 1, c->shadowed);
-    if (!r) r = rad__samples(c->bake, d, 0, c->open);
-    if (r) return r;
-    for (i = 0; i < 3 * c->samples; ++i)
-        entry->ratio[i] = c->open[i] > 0.0f ? c->shadowed[i] / c->open[i] : 0.0f;
-    entry->valid = 1;
-    return RAD_OK;
+    bytes = 3 * (size_t)c->n * sizeof(float) + c->capacity * sizeof(rad__cached_light);
+    for (l = 0; l < c->capacity; ++l)
+        if (c->lights[l].g) bytes += (size_t)c->n * sizeof(float);
+    if (c->emit) bytes += 3 * (size_t)c->n * sizeof(float);
+    return bytes;
 }
 
 rad_result rad_bake_direct_cached(const rad_bake *b, const rad_direct_desc *d, rad_direct_cache *c, float *direct)
 {
     rad_direct_desc one;
-    float *acc;
-    size_t l, i;
+    size_t l, i, n3;
     rad_result r;
     if (!b || !d || !c || !direct || c->bake != b) return RAD_ERROR_INVALID_ARGUMENT;
-    /* every check rad_bake_direct makes, before anything is reused */
+    /* every check rad_bake_direct makes, before anything is reused or changed */
     r = rad__direct_points(b->scene, d, 0, NULL, NULL, 1u, NULL);
     if (r) return r;
+    n3 = 3 * (size_t)c->n;
     if (d->light_count > c->capacity) {
         rad__cached_light *grown = (rad__cached_light *)rad__calloc(&c->hooks, d->light_count, sizeof *grown);
         if (!grown) return RAD_ERROR_OUT_OF_MEMORY;
@@ -116,49 +87,55 @@ rad_result rad_bake_direct_cached(const rad_bake *b, const rad_direct_desc *d, r
         c->lights = grown;
         c->capacity = d->light_count;
     }
-    /* another visibility or emitter setting: nothing cached is valid */
-    if (c->vis_key != d->visibility || c->emit_key_samples != (int)d->emitter_samples ||
+    /* another visibility or emitter setting: nothing kept is valid */
+    if (c->vis_key != d->visibility || c->emit_samples_key != (int)d->emitter_samples ||
         memcmp(&c->custom_key, &d->custom_visibility, sizeof c->custom_key) != 0) {
         for (l = 0; l < c->capacity; ++l) c->lights[l].valid = 0;
-        c->emit.valid = 0;
+        c->emit_valid = 0;
         c->vis_key = d->visibility;
-        c->emit_key_samples = (int)d->emitter_samples;
+        c->emit_samples_key = (int)d->emitter_samples;
         c->custom_key = d->custom_visibility;
     }
-    acc = (float *)rad__calloc(&c->hooks, c->samples ? c->samples : 1, 3 * sizeof(float));
-    if (!acc) return RAD_ERROR_OUT_OF_MEMORY;
     one = *d;
     one.skip_emitters = 1;
     one.light_count = 1;
-    for (l = 0; l < d->light_count && !r; ++l) {
+    for (l = 0; l < d->light_count; ++l) {
         rad__cached_light *e = &c->lights[l];
         rad_light key = d->lights[l];
-        /* colour and strength do not move shadows: the key leaves them out, and the ratios are
-         * traced at intensity 1 so that a light switched off and on again keeps them */
+        /* colour and strength do not move shadows: traced at intensity 1, kept while the rest
+         * of the light is unchanged (so switching it off and on keeps it too) */
         key.intensity[0] = key.intensity[1] = key.intensity[2] = 1.0f;
-        if (!e->valid || memcmp(&e->key, &key, sizeof key) != 0) {
-            one.lights = &key;
-            r = rad__trace_entry(c, &one, e);
-            e->key = key;
-        }
-        one.lights = &d->lights[l];
-        if (!r) r = rad__samples(b, &one, 0, c->open);
-        for (i = 0; !r && i < 3 * c->samples; ++i) acc[i] += c->open[i] * e->ratio[i];
+        if (e->valid && memcmp(&e->key, &key, sizeof key) == 0) continue;
+        if (!e->g) e->g = (float *)rad__calloc(&c->hooks, c->n ? c->n : 1, sizeof(float));
+        if (!e->g) return RAD_ERROR_OUT_OF_MEMORY;
+        e->valid = 0;
+        one.lights = &key;
+        r = rad_bake_direct(b, &one, c->tmp);
+        if (r) return r;
+        for (i = 0; i < c->n; ++i) e->g[i] = c->tmp[3 * i];
+        e->key = key;
+        e->valid = 1;
     }
-    if (!r && !d->skip_emitters && b->scene->emissive_count) {
+    if (!d->skip_emitters && b->scene->emissive_count && !c->emit_valid) {
         one = *d;
         one.lights = NULL;
         one.light_count = 0;
-        /* the scene's emitters never change: their traced light itself is kept */
-        if (!c->emit.valid) {
-            if (!c->emit.ratio) c->emit.ratio = (float *)rad__calloc(&c->hooks, c->samples ? c->samples : 1, 3 * sizeof(float));
-            if (!c->emit.ratio) r = RAD_ERROR_OUT_OF_MEMORY;
-            if (!r) r = rad__samples(b, &one, 1, c->emit.ratio);
-            c->emit.valid = !r;
-        }
-        for (i = 0; !r && i < 3 * c->samples; ++i) acc[i] += c->emit.ratio[i];
+        if (!c->emit) c->emit = (float *)rad__calloc(&c->hooks, n3 ? n3 : 1, sizeof(float));
+        if (!c->emit) return RAD_ERROR_OUT_OF_MEMORY;
+        r = rad_bake_direct(b, &one, c->emit);
+        if (r) return r;
+        c->emit_valid = 1;
     }
-    if (!r) rad__patch_means(&b->patches, acc, direct);
-    rad__free(&c->hooks, acc);
-    return r;
+    if (!d->skip_emitters && b->scene->emissive_count) memcpy(direct, c->emit, n3 * sizeof(float));
+    else memset(direct, 0, n3 * sizeof(float));
+    for (l = 0; l < d->light_count; ++l) {
+        const float *g = c->lights[l].g, *I = d->lights[l].intensity;
+        if (I[0] == 0.0f && I[1] == 0.0f && I[2] == 0.0f) continue;
+        for (i = 0; i < c->n; ++i) {
+            direct[3 * i] += I[0] * g[i];
+            direct[3 * i + 1] += I[1] * g[i];
+            direct[3 * i + 2] += I[2] * g[i];
+        }
+    }
+    return RAD_OK;
 }

@@ -454,9 +454,8 @@ rad_result rad_bake_direct(const rad_bake *bake, const rad_direct_desc *desc, fl
  * move since the previous call with the same cache (the same rad_light at the same index but
  * for its intensity, which may change freely; the same visibility and emitter settings), its
  * shadows on the patches' sample points, and traces only the lights that moved (and the
- * emitters once). A reused light costs its
- * unshadowed irradiance, no rays. Memory: 12 bytes per sample point per light (and for the
- * emitters). A cache is used by one call at a time. */
+ * emitters once). A light that did not move costs 3 n multiply-adds (n patches), no rays.
+ * Memory: 4 n bytes per light, 12 n for the emitters. A cache is used by one call at a time. */
 typedef struct rad_direct_cache rad_direct_cache;
 rad_result rad_direct_cache_create(const rad_bake *bake, rad_direct_cache **out_cache);
 void rad_direct_cache_destroy(rad_direct_cache *cache);

@@ -104,7 +104,7 @@ int main(void)
             t = rad_test_now() - t0;
             if (t < t_cached) t_cached = t;
         }
-        printf("  traced %.2f ms, cached %.2f ms (best of 5, round-robin)\n", 1e3 * t_traced, 1e3 * t_cached);
+        printf("  traced %.3f ms, cached %.3f ms (best of 5, round-robin)\n", 1e3 * t_traced, 1e3 * t_cached);
         CHECK(x != NULL, "memory");
         free(x);
     }

@@ -291,8 +291,11 @@ int bench_check_rows(const bench_ctx *cx); /* the number of failures */
 
 /* ------------------------------------------------------------ the whole frame (frame.c, frame_report.c) */
 /* Stages of one frame, in order; FRAME_TOTAL = direct + upload + multiply + read back + output
- * (per frame, then the median), FRAME_LIGHTMAP is timed in the same frame but kept out of it. */
-enum { FRAME_DIRECT, FRAME_UPLOAD, FRAME_MULTIPLY, FRAME_READ_BACK, FRAME_OUTPUT, FRAME_LIGHTMAP, FRAME_TOTAL, FRAME_STAGES };
+ * (per frame, then the median). FRAME_LIGHTMAP (the gather at a 256x256 lightmap's points) and
+ * FRAME_DIRECT_CACHED (the same direct light with its shadows kept from the previous frame,
+ * rad_bake_direct_cached: the lights did not move) are timed in the same frame, kept out of it. */
+enum { FRAME_DIRECT, FRAME_UPLOAD, FRAME_MULTIPLY, FRAME_READ_BACK, FRAME_OUTPUT, FRAME_LIGHTMAP, FRAME_DIRECT_CACHED,
+       FRAME_TOTAL, FRAME_STAGES };
 extern const char *const bench_frame_stage_names[FRAME_STAGES];
 
 typedef struct bench_frame_row {

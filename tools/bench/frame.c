@@ -35,7 +35,7 @@
 #define FRAME_MAX_LIGHTS 16
 
 const char *const bench_frame_stage_names[FRAME_STAGES] = {"direct", "upload", "multiply", "read_back", "output",
-                                                           "lightmap", "total"};
+                                                           "lightmap", "direct_cached", "total"};
 
 typedef struct frame_case {
     bench_case bc;
@@ -73,7 +73,8 @@ typedef struct frame_slot {
     rad_matrix m;
     rad_device *dev;
     bench_blas *blas;
-    float *direct, *indirect, *sum, *outv, *outl;
+    float *direct, *indirect, *sum, *outv, *outl, *dcached;
+    rad_direct_cache *cache; /* shadows kept between this slot's frames */
     double t[FRAME_STAGES][BENCH_MAX_REPEAT];
     int nt, failed;
     char reason[256], device[128];
@@ -449,7 +450,9 @@ static int frame_slot_alloc(frame_slot *s, const frame_scene *fsc)
     s->sum = (float *)calloc(n3, sizeof(float));
     s->outv = (float *)calloc((size_t)fsc->nv * 3 + 1, sizeof(float));
     s->outl = (float *)calloc((size_t)fsc->nl * 3 + 1, sizeof(float));
-    if (s->direct && s->indirect && s->sum && s->outv && s->outl) return 1;
+    s->dcached = (float *)calloc(n3, sizeof(float));
+    if (s->direct && s->dcached && rad_direct_cache_create(fsc->bake, &s->cache) != RAD_OK) s->cache = NULL;
+    if (s->direct && s->indirect && s->sum && s->outv && s->outl && s->dcached && s->cache) return 1;
     s->failed = 1;
     bench_sfmt(s->reason, sizeof s->reason, "out of memory");
     return 0;
@@ -462,7 +465,10 @@ static void frame_slot_release(frame_slot *s)
     free(s->sum);
     free(s->outv);
     free(s->outl);
-    s->direct = s->indirect = s->sum = s->outv = s->outl = NULL;
+    free(s->dcached);
+    rad_direct_cache_destroy(s->cache);
+    s->cache = NULL;
+    s->direct = s->indirect = s->sum = s->outv = s->outl = s->dcached = NULL;
     bench_blas_destroy(s->blas);
     s->blas = NULL;
 }
@@ -543,6 +549,12 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         return 0;
     }
     t[5] = bench_now_s();
+    /* the same direct light with the shadows of the previous frame (the lights did not move) */
+    if ((r = rad_bake_direct_cached(fsc->bake, &fsc->dd, s->cache, s->dcached)) != RAD_OK) {
+        frame_slot_fail(cx, s, "direct light (cached shadows)", r);
+        return 0;
+    }
+    t[6] = bench_now_s();
     if (at >= 0) {
         s->t[FRAME_DIRECT][at] = t[0] - t0;
         s->t[FRAME_UPLOAD][at] = t[1] - t[0];
@@ -550,6 +562,7 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         s->t[FRAME_READ_BACK][at] = t[3] - t[2];
         s->t[FRAME_OUTPUT][at] = t[4] - t[3];
         s->t[FRAME_LIGHTMAP][at] = t[5] - t[4];
+        s->t[FRAME_DIRECT_CACHED][at] = t[6] - t[5];
         s->t[FRAME_TOTAL][at] = t[4] - t0;
     }
     return 1;

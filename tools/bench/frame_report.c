@@ -211,28 +211,30 @@ void bench_frame_write_markdown(const bench_ctx *cx, FILE *f)
     fprintf(f, "Each stage is the median over the frames (min-max in the JSON/CSV, `frame.json`, `frame.csv`); "
                "total = the median of the per-frame sums; output = `rad_bake_gather` of direct + indirect at the mesh's "
                "vertices; lightmap = the same gather at the %u points of one 256 x 256 lightmap, timed in the same frame but "
-               "not in the total. CPU frames of one case ran round-robin.\n\n",
+               "not in the total; direct, shadows kept = the same direct light by `rad_bake_direct_cached` (the lights did "
+               "not move since the previous frame: no rays), also timed in the frame and not in the total. CPU frames of one "
+               "case ran round-robin.\n\n",
                (unsigned)(256 * 256));
-    fprintf(f, "| scene | n | backend | S | direct | upload | multiply | read back | output (vertices) | total | dominant | "
-               "lightmap | float-blas frame / this frame: total, S part | output error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    fprintf(f, "| scene | n | backend | S | direct | direct, shadows kept | upload | multiply | read back | output (vertices) | total | dominant | "
+               "lightmap | float-blas frame / this frame: total, S part | output error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (i = 0; i < nr; ++i) {
         const bench_frame_row *r = bench_frame_get(cx, i), *fb;
-        char b[7][32], ratio[32];
+        char b[FRAME_STAGES][32], ratio[32];
         int k;
         if (r->skipped) {
-            fprintf(f, "| %s | %u | %s | %s | SKIPPED: %s | | | | | | | | | |\n", r->scene, r->n, r->backend,
+            fprintf(f, "| %s | %u | %s | %s | SKIPPED: %s | | | | | | | | | | |\n", r->scene, r->n, r->backend,
                     r->matrix ? r->matrix : "", r->reason);
             continue;
         }
-        for (k = 0; k < 7; ++k) fr_ms(b[k], sizeof b[k], r->ms[k]);
+        for (k = 0; k < FRAME_STAGES; ++k) fr_ms(b[k], sizeof b[k], r->ms[k]);
         fb = fr_find(cx, r->scene, r->n_target, "cpu", "float-blas");
         if (fb && fb != r) {
             double part = r->ms[FRAME_MULTIPLY] + (isfinite(r->ms[FRAME_UPLOAD]) ? r->ms[FRAME_UPLOAD] + r->ms[FRAME_READ_BACK] : 0.0);
             bench_sfmt(ratio, sizeof ratio, "%.2f, %.2f", fb->ms[FRAME_TOTAL] / r->ms[FRAME_TOTAL], fb->ms[FRAME_MULTIPLY] / part);
         }
         else bench_sfmt(ratio, sizeof ratio, "-");
-        fprintf(f, "| %s | %u | %s | %s | %s | %s | %s | %s | %s (%u) | **%s** | %s | %s | %s | %.1e |\n", r->scene, r->n,
-                r->backend, r->matrix, b[FRAME_DIRECT], b[FRAME_UPLOAD], b[FRAME_MULTIPLY], b[FRAME_READ_BACK],
+        fprintf(f, "| %s | %u | %s | %s | %s | %s | %s | %s | %s | %s (%u) | **%s** | %s | %s | %s | %.1e |\n", r->scene, r->n,
+                r->backend, r->matrix, b[FRAME_DIRECT], b[FRAME_DIRECT_CACHED], b[FRAME_UPLOAD], b[FRAME_MULTIPLY], b[FRAME_READ_BACK],
                 b[FRAME_OUTPUT], r->vertices, b[FRAME_TOTAL], bench_frame_stage_names[fr_dominant(r)], b[FRAME_LIGHTMAP],
                 ratio, r->rel_error_output);
     }
