@@ -88,6 +88,11 @@ static rad_scene *make_scene(int which)
     d.triangle_materials = q.mat;
     d.materials = q.mats;
     d.material_count = q.nm;
+    {
+        /* named materials: the seeds carry the NAMES section (and PATCH_MATS, from every bake) */
+        static const char *const names[3] = {"white", "lamp", "red wall"};
+        d.material_names = names;
+    }
     r = rad_scene_create(&d, &s);
     if (r) {
         fprintf(stderr, "make_seeds: scene %d: %s\n", which, rad_result_string(r));
