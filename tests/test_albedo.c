@@ -212,6 +212,24 @@ int main(void)
                 e = rad_test_rel_rms_f(y, yref, 3 * (size_t)n);
                 printf("  BC1 multiply with the correction from the float S: %.2e against the float re-bake\n", e);
                 CHECK(e < (e_old > e_own ? e_old : e_own) + 0.005, "%.3g, BC1 alone %.3g / %.3g", e, e_old, e_own);
+                /* the BC1 correction after the BC1 multiply of every backend that starts (their
+                 * hardware or software decoders differ a little from the exact one) */
+                rad_albedo_destroy(al);
+                al = NULL;
+                ad.matrix_kind = RAD_MATRIX_BC1;
+                CHECK_RESULT(rad_albedo_create(&ad, &al), RAD_OK);
+                {
+                    int be;
+                    for (be = RAD_BACKEND_CPU; al && be < RAD_BACKEND_COUNT; ++be) {
+                        int rr = rad_backend_compiled(be) ? relight(b, be, RAD_MATRIX_BC1, d, y, n) : 0;
+                        if (rr == 0) continue;
+                        CHECK(rr == 1, "%s BC1 relight", rad_backend_name(be));
+                        CHECK_RESULT(rad_albedo_apply(al, d, 3 * (size_t)n, y, 3 * (size_t)n), RAD_OK);
+                        e = rad_test_rel_rms_f(y, yref, 3 * (size_t)n);
+                        printf("  BC1 on %s: %.2e against the float re-bake\n", rad_backend_name(be), e);
+                        CHECK(e < 1.6 * (e_old > e_own ? e_old : e_own) + 0.005, "%s: %.3g", rad_backend_name(be), e);
+                    }
+                }
             }
         }
         rad_albedo_destroy(al);
