@@ -2,7 +2,8 @@
  * it). The file needs no compiler flags: with gcc and clang each kernel is built for its
  * instruction set by a function target attribute, with MSVC (x64) the intrinsics need nothing;
  * the processor's support is checked at run time (rad__cpu_simd), so one binary runs anywhere.
- * Other compilers and processors get stubs, and cpu.c the portable loop.
+ * Other compilers and processors build no kernels here (rad__cpu_simd() is NULL there), and
+ * cpu.c runs its portable loop.
  *
  * What costs time is the palette, not the multiply-adds: 12 table look-ups per block (4 entries
  * x 3 channels) against 48 multiply-adds that take 6 FMAs. The old kernel built each palette
