@@ -543,6 +543,24 @@ rad_result rad_albedo_get_patch_albedo(const rad_albedo *albedo, float *rho, siz
 rad_result rad_albedo_apply(const rad_albedo *albedo, const float *direct, size_t direct_count, float *indirect,
                             size_t indirect_count);
 
+/* ------------------------------------------------------------ final gather, probes */
+/* Irradiance at any points and normals (on surfaces, or in free space: probes for dynamic
+ * objects) from the light the scene's surfaces reflect: `rays` cosine-weighted rays per point
+ * (stratified, rotated per point) find the first surface each hits, whose reflected radiance is
+ * albedo/pi * gather(patch_values) there (the side the ray arrives on; emission is not
+ * included: direct light from emitters and lights is rad_scene_direct_at's). With patch_values
+ * = direct + indirect on the patches this is the point's indirect irradiance. Rays that leave
+ * the scene carry nothing. A point inside a closed solid sees that solid's inside faces.
+ * Deterministic for a seed whatever the thread count (hooks.parallel_for of the bake). */
+typedef struct rad_final_gather_desc {
+    uint32_t rays;               /* per point; 0 = 1024; at most 1048576 */
+    uint32_t seed;
+    const float *albedo;         /* optional: 3 per material (runtime albedo); NULL: the scene's */
+} rad_final_gather_desc;
+rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_desc *desc, size_t count,
+                                 const float *positions, const float *normals, const float *patch_values,
+                                 size_t patch_values_count, float *irradiance);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */

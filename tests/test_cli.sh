@@ -130,6 +130,22 @@ import json; a=json.load(open('$tmp/out')); assert a['albedo_update']['patches']
 expect_exit "cli: --albedo of an unknown material is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --albedo nope:0.5,0.5,0.5
 expect_exit "cli: --albedo of 1 is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --albedo floor:1,0.5,0.5
 expect_exit "cli: a malformed --albedo is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --albedo floor:0.5
+# probes (issue 12's contract): --probe X,Y,Z adds "probes" to --json
+expect_exit "cli: relight with two probes" 0 "$RAD" relight "$tmp/c.radb" --json --probe 278,274,280 --probe 400,400,400
+check "cli: probes have position, indirect and direct with the six axis keys, finite and >= 0" python3 -c "
+import json,math; j=json.load(open('$tmp/out')); p=j['probes']
+assert len(p) == 2 and p[0]['position'] == [278, 274, 280]
+for q in p:
+    for part in ('indirect', 'direct'):
+        assert sorted(q[part]) == sorted(['+x','-x','+y','-y','+z','-z']), q[part].keys()
+        for v in q[part].values(): assert len(v) == 3 and all(math.isfinite(x) and x >= 0 for x in v)
+c=p[0]
+assert c['direct']['+y'][0] > 0 and c['direct']['-y'] == [0, 0, 0]   # the lamp is above the centre
+assert all(c['indirect'][k][0] > 0 for k in c['indirect'])             # light comes back from every side
+assert c['indirect']['+x'][0] > c['indirect']['-x'][0] and c['indirect']['-x'][1] > c['indirect']['+x'][1]  # red +x, green -x"
+expect_exit "cli: a probe outside the scene is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --probe 0,0,-5000
+expect_exit "cli: a malformed --probe is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --probe 1,2
+expect_exit "cli: --probe with --emitter is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --probe 278,274,280 --emitter light:1,1,1
 # no Vulkan driver (an ICD list that does not exist): the vk backend must refuse, not fall back
 expect_exit "cli: unavailable backend is an error (1)" 1 env VK_ICD_FILENAMES=/nonexistent.json VK_DRIVER_FILES=/nonexistent.json "$RAD" relight "$tmp/c.radb" --backend vk
 one_line_error "cli: unavailable backend gives a one-line message"

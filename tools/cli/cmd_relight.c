@@ -29,6 +29,11 @@ static const char *relight_help =
     "  --emitter NAME:R,G,B    set the radiance (W/(m^2 sr)) of material NAME's surfaces, emitting\n"
     "                          in the bake or not (0,0,0 switches one off; repeatable): through\n"
     "                          per-emitter direct-light bases made once, no tracing per frame\n"
+    "  --probe X,Y,Z           irradiance at a point in free space (a probe for dynamic objects),\n"
+    "                          on a small surface facing each axis direction: direct (lights and\n"
+    "                          emitters, shadowed) and indirect (a final gather of 4096 rays per\n"
+    "                          direction from the surfaces' reflected light); in --json as\n"
+    "                          \"probes\" (repeatable)\n"
     "  --albedo NAME:R,G,B     repaint material NAME (each in [0,1); repeatable) without a re-bake:\n"
     "                          a low-rank correction of S over the patches it covers\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
@@ -64,6 +69,9 @@ int rad_cli_relight(int argc, char **argv)
     rad_cli_emitters_stats est;
     float *edirect = NULL, *emission = NULL, *albedo_mat = NULL;
     static rad_cli_emitters repaint; /* --albedo: the same NAME:R,G,B lists */
+    static float probes[RAD_CLI_MAX_EMITTERS][3];
+    static float probe_out[RAD_CLI_MAX_EMITTERS][2][6][3]; /* [probe][direct, indirect][+x..-z][rgb] */
+    int nprobes = 0;
     rad_albedo *alb = NULL;
     double t_alb_create = 0.0, t_alb_apply = 0.0;
     rad_camera cam;
@@ -91,6 +99,11 @@ int rad_cli_relight(int argc, char **argv)
         } else if (strcmp(a, "--emitter") == 0) {
             if (!v || !rad_cli_parse_emitter(v, &emitters))
                 return rad_cli_usage("relight", "--emitter needs NAME:R,G,B (at most %d)", RAD_CLI_MAX_EMITTERS);
+            i++;
+        } else if (strcmp(a, "--probe") == 0) {
+            if (!v || nprobes >= RAD_CLI_MAX_EMITTERS || !rad_cli_parse_vec(v, 3, probes[nprobes]))
+                return rad_cli_usage("relight", "--probe needs X,Y,Z (at most %d)", RAD_CLI_MAX_EMITTERS);
+            nprobes++;
             i++;
         } else if (strcmp(a, "--albedo") == 0) {
             if (!v || !rad_cli_parse_emitter(v, &repaint))
@@ -171,6 +184,8 @@ int rad_cli_relight(int argc, char **argv)
     if (!bake_path) return rad_cli_usage("relight", "missing BAKE.radb");
     if (indirect_only && direct_only) return rad_cli_usage("relight", "--indirect-only and --direct-only exclude each other");
     if (emitters.count && no_emit) return rad_cli_usage("relight", "--emitter and --no-emitters exclude each other");
+    if (emitters.count && nprobes)
+        return rad_cli_usage("relight", "--probe with --emitter: a probe's direct light takes the bake's emitters, not the set ones");
     if (repaint.count && render_gl > 0 && nimages)
         return rad_cli_fail("--albedo with --render gl: the GL renderer takes the baked albedo (use --render cpu)");
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
@@ -263,6 +278,36 @@ int rad_cli_relight(int argc, char **argv)
         t_alb_apply = rad_cli_now() - t;
         if (r) rc = rad_cli_fail("--albedo: %s", rad_result_string(r));
     }
+    if (!rc && nprobes) {
+        /* probes: direct light per axis direction traced, indirect by a final gather of the
+         * surfaces' reflected light (direct + indirect on the patches) */
+        static const float axes[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+        rad_scene_info si;
+        rad_final_gather_desc fg;
+        float *sum = calloc((size_t)rr.n * 3, sizeof(float)), pos[18], nrm[18];
+        int pi2, k2, c2;
+        rad_scene_get_info(rad_bake_scene(bake), &si);
+        memset(&fg, 0, sizeof fg);
+        fg.rays = 4096;
+        fg.albedo = albedo_mat;
+        if (!sum) rc = rad_cli_fail("out of memory");
+        for (k2 = 0; sum && k2 < (int)rr.n * 3; ++k2) sum[k2] = rr.direct[k2] + rr.indirect[k2];
+        for (pi2 = 0; !rc && pi2 < nprobes; ++pi2) {
+            for (c2 = 0; c2 < 3; ++c2)
+                if (!(probes[pi2][c2] >= si.bounds_min[c2] && probes[pi2][c2] <= si.bounds_max[c2]))
+                    rc = rad_cli_fail("--probe %g,%g,%g: outside the scene's bounds", probes[pi2][0], probes[pi2][1], probes[pi2][2]);
+            if (rc) break;
+            for (k2 = 0; k2 < 6; ++k2)
+                for (c2 = 0; c2 < 3; ++c2) {
+                    pos[3 * k2 + c2] = probes[pi2][c2];
+                    nrm[3 * k2 + c2] = axes[k2][c2];
+                }
+            if ((r = rad_scene_direct_at(rad_bake_scene(bake), &dd, 6, pos, nrm, 11u + (uint32_t)pi2, probe_out[pi2][0][0])) != RAD_OK ||
+                (r = rad_bake_final_gather(bake, &fg, 6, pos, nrm, sum, (size_t)rr.n * 3, probe_out[pi2][1][0])) != RAD_OK)
+                rc = rad_cli_fail("--probe: %s", rad_result_string(r));
+        }
+        free(sum);
+    }
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
@@ -346,6 +391,23 @@ int rad_cli_relight(int argc, char **argv)
             if (emitters.count)
                 printf(",\"emitter_bases\":{\"count\":%d,\"bytes\":%zu,\"basis_s\":%.6f,\"apply_s\":%.6f}", est.count, est.bytes,
                        est.t_basis, est.t_apply);
+            if (nprobes) {
+                static const char *keys[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+                int pi2, k2, part;
+                printf(",\"probes\":[");
+                for (pi2 = 0; pi2 < nprobes; ++pi2) {
+                    printf("%s{\"position\":[%.9g,%.9g,%.9g]", pi2 ? "," : "", probes[pi2][0], probes[pi2][1], probes[pi2][2]);
+                    for (part = 1; part >= 0; --part) {
+                        printf(",\"%s\":{", part ? "indirect" : "direct");
+                        for (k2 = 0; k2 < 6; ++k2)
+                            printf("%s\"%s\":[%.9g,%.9g,%.9g]", k2 ? "," : "", keys[k2], probe_out[pi2][part][k2][0],
+                                   probe_out[pi2][part][k2][1], probe_out[pi2][part][k2][2]);
+                        printf("}");
+                    }
+                    printf("}");
+                }
+                printf("]");
+            }
             if (alb)
                 printf(",\"albedo_update\":{\"patches\":%zu,\"bytes\":%zu,\"create_s\":%.6f,\"apply_s\":%.6f}",
                        rad_albedo_patch_count(alb), rad_albedo_bytes(alb), t_alb_create, t_alb_apply);
