@@ -406,12 +406,58 @@ void rad__patch_means(const rad__patches *p, const float *e, float *direct)
     }
 }
 
+/* The patch means from a spread subset of at most m samples per patch. */
+static rad_result rad__bake_direct_subset(const rad_bake *b, const rad_direct_desc *d, uint32_t m, float *direct)
+{
+    const rad__patches *p = &b->patches;
+    size_t total = 0, k = 0;
+    uint32_t i, j;
+    float *pos, *nrm, *area, *e;
+    rad_result r;
+    for (i = 0; i < p->n; ++i) {
+        uint32_t c = p->sample_begin[i + 1] - p->sample_begin[i];
+        total += c < m ? c : m;
+    }
+    pos = (float *)rad__calloc(&b->hooks, total ? total : 1, 3 * sizeof(float));
+    nrm = (float *)rad__calloc(&b->hooks, total ? total : 1, 3 * sizeof(float));
+    area = (float *)rad__calloc(&b->hooks, total ? total : 1, sizeof(float));
+    e = (float *)rad__calloc(&b->hooks, total ? total : 1, 3 * sizeof(float));
+    r = pos && nrm && area && e ? RAD_OK : RAD_ERROR_OUT_OF_MEMORY;
+    for (i = 0; !r && i < p->n; ++i) {
+        uint32_t s0 = p->sample_begin[i], c = p->sample_begin[i + 1] - s0, use = c < m ? c : m;
+        for (j = 0; j < use; ++j, ++k) {
+            /* spread over the patch's samples (they run row by row over its pieces) */
+            uint32_t s = s0 + (uint32_t)(((uint64_t)2 * j + 1) * c / (2u * (uint64_t)use));
+            memcpy(pos + 3 * k, p->sample_pos + 3 * (size_t)s, 3 * sizeof(float));
+            memcpy(nrm + 3 * k, p->sample_nrm + 3 * (size_t)s, 3 * sizeof(float));
+            area[k] = p->sample_area[s];
+        }
+    }
+    if (!r) r = rad__direct_points(b->scene, d, total, pos, nrm, 1u, e);
+    for (i = 0, k = 0; !r && i < p->n; ++i) {
+        uint32_t c = p->sample_begin[i + 1] - p->sample_begin[i], use = c < m ? c : m;
+        double acc[3] = {0.0, 0.0, 0.0}, a = 0.0;
+        int ch;
+        for (j = 0; j < use; ++j, ++k) {
+            a += area[k];
+            for (ch = 0; ch < 3; ++ch) acc[ch] += (double)area[k] * e[3 * k + (size_t)ch];
+        }
+        for (ch = 0; ch < 3; ++ch) direct[3 * (size_t)i + ch] = a > 0.0 ? (float)(acc[ch] / a) : 0.0f;
+    }
+    rad__free(&b->hooks, pos);
+    rad__free(&b->hooks, nrm);
+    rad__free(&b->hooks, area);
+    rad__free(&b->hooks, e);
+    return r;
+}
+
 rad_result rad_bake_direct(const rad_bake *b, const rad_direct_desc *d, float *direct)
 {
     const rad__patches *p;
     float *e;
     rad_result r;
     if (!b || !d || !direct) return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->patch_samples) return rad__bake_direct_subset(b, d, d->patch_samples, direct);
     p = &b->patches;
     e = (float *)rad__calloc(&b->hooks, p->sample_count ? p->sample_count : 1, 3 * sizeof(float));
     if (!e) return RAD_ERROR_OUT_OF_MEMORY;

@@ -445,6 +445,9 @@ typedef struct rad_direct_desc {
     uint32_t emitter_samples;  /* stratified samples per emissive triangle; 0 = 16 */
     int visibility;            /* RAD_VISIBILITY_* for shadows (VOXEL means BVH here) */
     rad_visibility_callback custom_visibility;
+    uint32_t patch_samples;    /* rad_bake_direct: sample points per patch it lights (a spread
+                                  subset of the bake's, area-weighted); 0 = all. Fewer rays per
+                                  frame for some error in penumbrae (docs/dynamic.md). */
 } rad_direct_desc;
 
 /* Direct irradiance on every patch (3*n floats), averaged over the patch's sample points. */

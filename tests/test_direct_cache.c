@@ -110,6 +110,27 @@ int main(void)
     }
     TEST_END();
 
+    TEST_BEGIN("direct: patch_samples >= every patch's count is the full result; fewer is close, and cached alike");
+    {
+        float *full = (float *)calloc(3 * (size_t)n, sizeof(float)), *x = (float *)calloc(3 * (size_t)n, sizeof(float));
+        rad_direct_desc ds = dd;
+        if (full && x) {
+            CHECK_RESULT(rad_bake_direct(b, &ds, full), RAD_OK);
+            ds.patch_samples = 100000;
+            CHECK_RESULT(rad_bake_direct(b, &ds, x), RAD_OK);
+            CHECK(memcmp(x, full, 3 * (size_t)n * sizeof(float)) == 0, "all samples by the subset path differ");
+            ds.patch_samples = 4;
+            CHECK_RESULT(rad_bake_direct(b, &ds, x), RAD_OK);
+            e = rad_test_rel_rms_f(x, full, 3 * (size_t)n);
+            printf("  4 samples per patch: %.2e from all of them\n", e);
+            CHECK(e > 0.0 && e < 0.5, "%.3g", e);
+            CHECK(same(b, c, &ds, n, &e), "cached with patch_samples 4: %.3g", e);
+        }
+        free(full);
+        free(x);
+    }
+    TEST_END();
+
     TEST_BEGIN("direct cache: bad arguments and bad lights are refused");
     {
         float *x = (float *)calloc(3 * (size_t)n, sizeof(float));

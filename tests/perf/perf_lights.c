@@ -1,8 +1,13 @@
 /* perf_lights.c - many lights (issue 13 §3), run by `make bench-perf`: direct light on the
  * patches of a Cornell box bake of about 4000 patches with 64 point lights with ranges, against
  * 2 point lights without, and the cost of each light type, timed round-robin (medians and
- * min/max of 9 rounds). Exits 1 when 64 ranged lights take more than 4x the time of 2 lights
- * (the issue's target). Optional argument: the patch count (default 4000). */
+ * min/max of 9 rounds); then the error and time of lighting fewer sample points per patch
+ * (rad_direct_desc.patch_samples). Exits 1 when 64 ranged lights take more than 4x the time of
+ * 2 lights (the issue's target).
+ *     perf_lights [PATCHES] [BAKE.radb LIGHT...]
+ * PATCHES: the Cornell bake's target (default 4000); with BAKE.radb and lights in the CLI's
+ * --light syntax, the patch_samples sweep runs on that bake with those lights instead. */
+#include "cliargs.h"
 #include "helpers.h"
 #include "sceneio.h"
 #include "threads.h"
@@ -111,6 +116,55 @@ int main(int argc, char **argv)
         printf("  %-28s %8.2f [%.2f, %.2f]\n", names[s], 1e3 * med[s], 1e3 * t[s][0], 1e3 * t[s][ROUNDS - 1]);
     }
     printf("perf lights64 x%.2f of 2 lights (bound x4)%s\n", med[1] / med[0], med[1] / med[0] <= 4.0 ? "" : "  REGRESSION");
+    {
+        /* fewer sample points per patch: error against all of them, and time (round-robin) */
+        static const uint32_t ms[5] = {1, 2, 4, 8, 0};
+        static rad_light given[16];
+        const rad_bake *sb = b;
+        rad_bake *loaded = NULL;
+        rad_bake_info si;
+        rad_direct_desc sd = dd[0];
+        double ts[5][ROUNDS];
+        float *ref, *x;
+        int j;
+        if (argc > 3) {
+            int ng = 0;
+            if (rad_bake_load(argv[2], &hooks, &loaded) != RAD_OK) {
+                fprintf(stderr, "perf_lights: cannot load %s\n", argv[2]);
+                return 1;
+            }
+            for (j = 3; j < argc && ng < 16; ++j)
+                if (rad_cli_parse_light(argv[j], &given[ng])) ng++;
+            sb = loaded;
+            sd.lights = given;
+            sd.light_count = (size_t)ng;
+            sd.skip_emitters = 1;
+        }
+        rad_bake_get_info(sb, &si);
+        ref = (float *)calloc(3 * (size_t)si.patch_count, sizeof(float));
+        x = (float *)calloc(3 * (size_t)si.patch_count, sizeof(float));
+        for (r = 0; ref && x && r < ROUNDS; ++r)
+            for (s = 0; s < 5; ++s) {
+                double t0 = rad_test_now();
+                sd.patch_samples = ms[s];
+                rad_bake_direct(sb, &sd, s == 4 ? ref : x);
+                ts[s][r] = rad_test_now() - t0;
+            }
+        printf("perf_lights: patch_samples on %s (%u patches, %llu samples, %zu lights), ms and relative RMS against all:\n",
+               argc > 3 ? argv[2] : "the Cornell bake", si.patch_count, (unsigned long long)si.samples_total, sd.light_count);
+        for (s = 0; ref && x && s < 5; ++s) {
+            double e = 0.0;
+            sd.patch_samples = ms[s];
+            rad_bake_direct(sb, &sd, x);
+            e = rad_test_rel_rms_f(x, ref, 3 * (size_t)si.patch_count);
+            qsort(ts[s], ROUNDS, sizeof(double), cmp);
+            printf("  patch_samples %-4s %8.2f [%.2f, %.2f]  error %.2e\n", ms[s] ? (ms[s] == 1 ? "1" : ms[s] == 2 ? "2" : ms[s] == 4 ? "4" : "8") : "all",
+                   1e3 * ts[s][ROUNDS / 2], 1e3 * ts[s][0], 1e3 * ts[s][ROUNDS - 1], e);
+        }
+        free(ref);
+        free(x);
+        rad_bake_destroy(loaded);
+    }
     free(direct);
     rad_bake_destroy(b);
     rad_cli_scene_free(&cs);
