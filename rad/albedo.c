@@ -277,38 +277,62 @@ rad_result rad_albedo_get_patch_albedo(const rad_albedo *a, float *rho, size_t c
     return RAD_OK;
 }
 
+typedef struct rad__albedo_job {
+    const rad_albedo *a;
+    const double *w; /* 3 x k: K^-1 z per channel */
+    float *indirect;
+} rad__albedo_job;
+
+/* Rows [begin, end) of indirect += G w, every channel (rows are independent). */
+static void rad__albedo_rows(void *ctx, size_t begin, size_t end)
+{
+    const rad__albedo_job *j = (const rad__albedo_job *)ctx;
+    size_t i, g, k = j->a->k, nk = (size_t)j->a->n * k;
+    int c;
+    for (c = 0; c < 3; ++c) {
+        const float *G = j->a->G + (size_t)c * nk;
+        const double *w = j->w + (size_t)c * k;
+        for (i = begin; i < end; ++i) {
+            const float *row = G + i * k;
+            double s0 = 0.0, s1 = 0.0;
+            for (g = 0; g + 2 <= k; g += 2) {
+                s0 += row[g] * w[g];
+                s1 += row[g + 1] * w[g + 1];
+            }
+            if (g < k) s0 += row[g] * w[g];
+            j->indirect[3 * i + (size_t)c] += (float)(s0 + s1);
+        }
+    }
+}
+
 rad_result rad_albedo_apply(const rad_albedo *a, const float *direct, size_t direct_count, float *indirect,
                             size_t indirect_count)
 {
-    size_t g, h, i, k, nk;
-    double z[64], w[64], *zb = z, *wb = w;
+    size_t g, h, k;
+    double *zw;
+    rad__albedo_job job;
     int c;
     if (!a || !direct || !indirect) return RAD_ERROR_INVALID_ARGUMENT;
     if (direct_count != 3 * (size_t)a->n || indirect_count != 3 * (size_t)a->n) return RAD_ERROR_SIZE_MISMATCH;
     k = a->k;
     if (k == 0) return RAD_OK;
-    nk = (size_t)a->n * k;
-    if (k > 64) {
-        zb = (double *)rad__calloc(&a->hooks, 2 * k, sizeof(double));
-        if (!zb) return RAD_ERROR_OUT_OF_MEMORY;
-        wb = zb + k;
-    }
+    zw = (double *)rad__calloc(&a->hooks, 4 * k, sizeof(double)); /* z (k), then w (3 k) */
+    if (!zw) return RAD_ERROR_OUT_OF_MEMORY;
     for (c = 0; c < 3; ++c) {
         const double *W = a->W + (size_t)c * k * k;
-        const float *G = a->G + (size_t)c * nk;
-        for (g = 0; g < k; ++g) zb[g] = (double)direct[3 * (size_t)a->patch[g] + c] + indirect[3 * (size_t)a->patch[g] + c];
+        double *w = zw + k + (size_t)c * k;
+        for (g = 0; g < k; ++g) zw[g] = (double)direct[3 * (size_t)a->patch[g] + c] + indirect[3 * (size_t)a->patch[g] + c];
         for (g = 0; g < k; ++g) {
             double s = 0.0;
-            for (h = 0; h < k; ++h) s += W[g * k + h] * zb[h];
-            wb[g] = s;
-        }
-        for (i = 0; i < a->n; ++i) {
-            const float *row = G + i * k;
-            double s = 0.0;
-            for (g = 0; g < k; ++g) s += row[g] * wb[g];
-            indirect[3 * i + (size_t)c] += (float)s;
+            for (h = 0; h < k; ++h) s += W[g * k + h] * zw[h];
+            w[g] = s;
         }
     }
-    if (zb != z) rad__free(&a->hooks, zb);
+    job.a = a;
+    job.w = zw + k;
+    job.indirect = indirect;
+    /* the n x k product through the caller's parallel_for: the same result for any thread count */
+    rad__parallel_for(&a->hooks, rad__albedo_rows, &job, a->n);
+    rad__free(&a->hooks, zw);
     return RAD_OK;
 }
