@@ -3,6 +3,7 @@
 #define _POSIX_C_SOURCE 200809L
 #endif
 #include "helpers.h"
+#include "sceneio.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -291,4 +292,38 @@ void rad_test_radb_fix_header_crc(unsigned char *d)
 {
     rad_test_wr32(d + 32, 0);
     rad_test_wr32(d + 32, rad_test_crc32(d, 64));
+}
+
+rad_bake *rad_test_bake_with_materials(const struct rad_cli_scene *cs, const rad_material *mats, const rad_hooks *hooks,
+                                       uint32_t patches, int keep_form_factors, int bc1, rad_scene **scene)
+{
+    rad_scene_desc sd;
+    rad_bake_desc bd;
+    rad_scene *s = NULL;
+    rad_bake *b = NULL;
+    if (scene) *scene = NULL;
+    memset(&sd, 0, sizeof sd);
+    sd.positions = cs->obj.positions;
+    sd.vertex_count = cs->obj.vertex_count;
+    sd.indices = cs->obj.indices;
+    sd.triangle_count = cs->obj.triangle_count;
+    sd.triangle_materials = cs->obj.tri_material;
+    sd.materials = mats;
+    sd.material_count = cs->obj.material_count;
+    sd.material_names = (const char *const *)cs->obj.material_names;
+    if (hooks) sd.hooks = *hooks;
+    if (rad_scene_create(&sd, &s)) return NULL;
+    memset(&bd, 0, sizeof bd);
+    bd.scene = s;
+    bd.target_patches = patches;
+    bd.keep_form_factors = keep_form_factors;
+    if (hooks) bd.hooks = *hooks;
+    if (bc1) {
+        bd.compress.format = RAD_FORMAT_BC1;
+        bd.compress.keep_float = 1;
+    }
+    if (rad_bake_create(&bd, &b)) b = NULL;
+    if (scene) *scene = s;
+    else rad_scene_destroy(s);
+    return b;
 }

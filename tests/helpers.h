@@ -75,6 +75,13 @@ void rad_test_geo_box_faces(rad_test_geo *g, const double lo[3], const double hi
  * res (may be NULL) gets the result; NULL on failure. */
 rad_scene *rad_test_geo_scene(const rad_test_geo *g, const rad_material *mats, uint32_t nm, const rad_hooks *hooks,
                               rad_result *res);
+/* A bake of a scene loaded by rad_cli_scene_load (tools/lib/sceneio.h) with its materials
+ * replaced by mats (the same count, the same names): patches, F kept or not, BC1 (keeping the
+ * float S too) or not. *scene gets the scene made (the caller destroys it); NULL: destroyed
+ * here. NULL on failure. */
+struct rad_cli_scene;
+rad_bake *rad_test_bake_with_materials(const struct rad_cli_scene *cs, const rad_material *mats, const rad_hooks *hooks,
+                                       uint32_t patches, int keep_form_factors, int bc1, rad_scene **scene);
 /* The closed unit room [0,1]^3 (faces inward, 12 triangles), one grey material of albedo a. */
 rad_scene *rad_test_room_scene(float albedo, const rad_hooks *hooks, rad_result *res);
 

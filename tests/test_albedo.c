@@ -12,33 +12,7 @@ static rad_hooks g_hooks;
 
 static rad_bake *bake_of(const rad_cli_scene *cs, const rad_material *mats, int bc1)
 {
-    rad_scene_desc sd;
-    rad_bake_desc bd;
-    rad_scene *s = NULL;
-    rad_bake *b = NULL;
-    memset(&sd, 0, sizeof sd);
-    sd.positions = cs->obj.positions;
-    sd.vertex_count = cs->obj.vertex_count;
-    sd.indices = cs->obj.indices;
-    sd.triangle_count = cs->obj.triangle_count;
-    sd.triangle_materials = cs->obj.tri_material;
-    sd.materials = mats;
-    sd.material_count = cs->obj.material_count;
-    sd.material_names = (const char *const *)cs->obj.material_names;
-    sd.hooks = g_hooks;
-    if (rad_scene_create(&sd, &s)) return NULL;
-    memset(&bd, 0, sizeof bd);
-    bd.scene = s;
-    bd.target_patches = 400;
-    bd.keep_form_factors = 1;
-    bd.hooks = g_hooks;
-    if (bc1) {
-        bd.compress.format = RAD_FORMAT_BC1;
-        bd.compress.keep_float = 1;
-    }
-    if (rad_bake_create(&bd, &b)) b = NULL;
-    rad_scene_destroy(s);
-    return b;
+    return rad_test_bake_with_materials(cs, mats, &g_hooks, 400, 1, bc1, NULL);
 }
 
 /* y = S direct on a backend, with the matrix of kind; 0 when the backend does not start. */

@@ -10,26 +10,7 @@
 
 static rad_bake *bake_of(const rad_cli_scene *cs, const rad_material *mats, const rad_hooks *hooks, rad_scene **out)
 {
-    rad_scene_desc sd;
-    rad_bake_desc bd;
-    rad_bake *b = NULL;
-    memset(&sd, 0, sizeof sd);
-    sd.positions = cs->obj.positions;
-    sd.vertex_count = cs->obj.vertex_count;
-    sd.indices = cs->obj.indices;
-    sd.triangle_count = cs->obj.triangle_count;
-    sd.triangle_materials = cs->obj.tri_material;
-    sd.materials = mats;
-    sd.material_count = cs->obj.material_count;
-    sd.material_names = (const char *const *)cs->obj.material_names;
-    sd.hooks = *hooks;
-    *out = NULL;
-    if (rad_scene_create(&sd, out)) return NULL;
-    memset(&bd, 0, sizeof bd);
-    bd.scene = *out;
-    bd.target_patches = 300;
-    bd.hooks = *hooks;
-    return rad_bake_create(&bd, &b) == RAD_OK ? b : NULL;
+    return rad_test_bake_with_materials(cs, mats, hooks, 300, 0, 0, out);
 }
 
 int main(void)

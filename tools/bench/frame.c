@@ -18,6 +18,7 @@
  * every stage and of the per-frame total. After timing, every row's last frame is checked
  * against the same frame computed separately: S direct in double (rad_matrix_multiply_reference,
  * of the very matrix the row multiplied), plus direct, gathered at the same points. */
+#include "compare.h"
 #include "bench_int.h"
 #include "blas.h"
 #include "cliargs.h"
@@ -347,17 +348,6 @@ static void frame_skip(bench_ctx *cx, const frame_case *fc, int backend, const c
     bench_sfmt(r->reason, sizeof r->reason, "%s", reason);
 }
 
-static double rel_rms_ff(const float *a, const float *ref, size_t n)
-{
-    double num = 0, den = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        double d = (double)a[i] - ref[i];
-        num += d * d;
-        den += (double)ref[i] * ref[i];
-    }
-    return den > 0 ? sqrt(num / den) : sqrt(num);
-}
 
 static void stats_of(const double *t, int n, double *med, double *mn, double *mx)
 {
@@ -432,12 +422,12 @@ static void frame_emit(bench_ctx *cx, const frame_case *fc, const frame_scene *f
     if (ref && ref->v) {
         double sum = 0;
         size_t i;
-        r->rel_error_output = rel_rms_ff(s->outv, ref->v, (size_t)fsc->nv * 3);
-        r->rel_error_lightmap = rel_rms_ff(s->outl, ref->l, (size_t)fsc->nl * 3);
+        r->rel_error_output = rad_compare_rel_rms(s->outv, ref->v, (size_t)fsc->nv * 3);
+        r->rel_error_lightmap = rad_compare_rel_rms(s->outl, ref->l, (size_t)fsc->nl * 3);
         for (i = 0; i < (size_t)fsc->nv * 3; ++i) sum += s->outv[i];
         r->out_mean = fsc->nv ? sum / (3.0 * fsc->nv) : NAN;
     }
-    if (float_ref && float_ref->v) r->rel_error_vs_float = rel_rms_ff(s->outv, float_ref->v, (size_t)fsc->nv * 3);
+    if (float_ref && float_ref->v) r->rel_error_vs_float = rad_compare_rel_rms(s->outv, float_ref->v, (size_t)fsc->nv * 3);
 }
 
 /* ------------------------------------------------------------ one frame */

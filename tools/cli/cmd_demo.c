@@ -1,5 +1,6 @@
 /* cmd_demo.c - `rad demo`: bake and relight the built-in Cornell box, print a table: the float S,
  * the compressed S (BC1) and, built with OpenBLAS, cblas_sgemv on the float S side by side. */
+#include "compare.h"
 #include "blas.h"
 #include "cli.h"
 #include "cliargs.h"
@@ -23,17 +24,6 @@ static double rel_rms(const float *a, const double *ref, size_t n)
     return den > 0 ? sqrt(num / den) : sqrt(num);
 }
 
-static double rel_rms_ff(const float *a, const float *ref, size_t n)
-{
-    double num = 0, den = 0;
-    size_t i;
-    for (i = 0; i < n; ++i) {
-        double d = (double)a[i] - ref[i];
-        num += d * d;
-        den += (double)ref[i] * ref[i];
-    }
-    return den > 0 ? sqrt(num / den) : sqrt(num);
-}
 
 static int cmp_secs(const void *a, const void *b)
 {
@@ -275,10 +265,10 @@ int rad_cli_demo(int argc, char **argv)
         size_t n3 = (size_t)rr.n * 3;
         /* errors of float results in float against the double solve */
         err_bc1 = rel_rms(bc.indirect, exact, n3);
-        err_bc1_vs_s = rel_rms_ff(bc.indirect, rr.indirect, n3);
+        err_bc1_vs_s = rad_compare_rel_rms(bc.indirect, rr.indirect, n3);
         if (bc.blas) {
             err_blas = rel_rms(bc.blas_indirect, exact, n3);
-            err_blas_vs_s = rel_rms_ff(bc.blas_indirect, rr.indirect, n3);
+            err_blas_vs_s = rad_compare_rel_rms(bc.blas_indirect, rr.indirect, n3);
         }
     }
     free(exact);
@@ -292,7 +282,7 @@ int rad_cli_demo(int argc, char **argv)
      * compressed matrix sees, and its difference from the float S image */
     if (!rc) rc = rad_cli_render_image(loaded, &dd, bc.indirect, &cs.camera, 256, 256, spp, &cr, 1, NULL, NULL, &rgb_bc1, &t_render_bc1);
     if (!rc) rc = rad_cli_write_image(path_bc1, 256, 256, rgb_bc1, 0.0f);
-    if (!rc) err_img_bc1 = rel_rms_ff(rgb_bc1, rgb, (size_t)256 * 256 * 3);
+    if (!rc) err_img_bc1 = rad_compare_rel_rms(rgb_bc1, rgb, (size_t)256 * 256 * 3);
     if (!rc) {
         double sd[3] = {0, 0, 0}, sI[3] = {0, 0, 0}, area = 0;
         size_t np, k;

@@ -78,3 +78,15 @@ rad_result rad_compare_images(int w, int h, const float *a, const float *b, cons
     if (var_b && tb2 > 0.0) out->rel_rms_denoised = td2 > sv ? sqrt((td2 - sv) / tb2) : 0.0;
     return RAD_OK;
 }
+
+double rad_compare_rel_rms(const float *a, const float *ref, size_t n)
+{
+    double num = 0, den = 0;
+    size_t i;
+    for (i = 0; i < n; ++i) {
+        double d = (double)a[i] - ref[i];
+        num += d * d;
+        den += (double)ref[i] * ref[i];
+    }
+    return den > 0 ? sqrt(num / den) : sqrt(num);
+}

@@ -34,6 +34,10 @@ typedef struct rad_compare_result {
 /* a, b: 3*w*h linear RGB; var_b: 3*w*h or NULL; desc NULL = defaults. diff (optional, w*h):
  * per pixel the signed relative error, sign(sum_c (a - b)) * |a - b| / max(|b|, eps), 0 for
  * masked pixels. RAD_ERROR_INVALID_ARGUMENT on NULL images or bad sizes. */
+/* sqrt(sum (a - ref)^2 / sum ref^2) over n floats (sqrt(sum (a - ref)^2) when ref is all 0),
+ * in double: the relative RMS every tool reports between two results. */
+double rad_compare_rel_rms(const float *a, const float *ref, size_t n);
+
 rad_result rad_compare_images(int w, int h, const float *a, const float *b, const float *var_b,
                               const rad_compare_desc *desc, rad_compare_result *out, float *diff);
 #endif
