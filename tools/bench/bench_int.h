@@ -341,6 +341,11 @@ double bench_now_s(void);
 __attribute__((format(printf, 3, 4)))
 #endif
 void bench_sfmt(char *buf, size_t size, const char *fmt, ...);
+/* Rounds of a round-robin group: --repeat at least, more while they fit in half the group
+ * budget, fewer (>= 3) when even --repeat would not fit; round_s: one round's seconds. */
+int bench_rounds(const bench_ctx *cx, int rounds, double round_s);
+/* One CSV field: str quoted (quotes doubled), else num (%.6g), empty when not finite. */
+void bench_csv_field(FILE *f, const char *str, double num);
 int bench_fail(const char *fmt, ...);  /* "rad bench: error: ..."; returns 1 */
 int bench_usage(const char *fmt, ...); /* "rad bench: ... (see 'rad bench --help')"; returns 2 */
 void bench_note(int quiet, const char *fmt, ...); /* progress on stderr */

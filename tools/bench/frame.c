@@ -594,13 +594,7 @@ static void frame_time_backend(bench_ctx *cx, const frame_case *fc, const frame_
             t0 = bench_now_s();
             if (frame_once(cx, fsc, s, -1) && frame_once(cx, fsc, s, -1)) round_s += 0.5 * (bench_now_s() - t0);
         }
-        if (round_s > 0) {
-            int fit = (int)(0.5 * cx->o.group_s / round_s);
-            if (fit > rounds) rounds = fit;
-            if (rounds > BENCH_MAX_REPEAT) rounds = BENCH_MAX_REPEAT;
-            if (rounds * round_s > cx->o.group_s) rounds = (int)(cx->o.group_s / round_s);
-            if (rounds < 3) rounds = 3;
-        }
+        rounds = bench_rounds(cx, rounds, round_s);
         for (r = 0; r < rounds; ++r) {
             int order[3], k;
             for (k = 0; k < ns; ++k) order[k] = k;

@@ -129,17 +129,7 @@ void bench_frame_write_csv(const bench_ctx *cx, FILE *f)
             int boolean;
             fr_col(r, c, &num, &str, &boolean);
             if (c) fputc(',', f);
-            if (str) {
-                const char *p;
-                fputc('"', f);
-                for (p = str; *p; ++p) {
-                    if (*p == '"') fputc('"', f);
-                    fputc(*p, f);
-                }
-                fputc('"', f);
-            } else if (isfinite(num)) {
-                fprintf(f, "%.6g", num);
-            }
+            bench_csv_field(f, str, num);
         }
         fputc('\n', f);
     }

@@ -120,17 +120,7 @@ void bench_write_csv(const bench_ctx *cx, FILE *f)
             char buf[64];
             row_col(&cx->rows[i], c, &num, &str, buf, sizeof buf);
             if (c) fputc(',', f);
-            if (str) {
-                const char *p;
-                fputc('"', f);
-                for (p = str; *p; ++p) {
-                    if (*p == '"') fputc('"', f);
-                    fputc(*p, f);
-                }
-                fputc('"', f);
-            } else if (isfinite(num)) {
-                fprintf(f, "%.6g", num);
-            }
+            bench_csv_field(f, str, num);
         }
         fputc('\n', f);
     }

@@ -231,13 +231,7 @@ void bench_run_backend(bench_ctx *cx, const bench_case *bc, int backend, bench_s
             }
         /* --repeat rounds at least, more while they fit in half the group budget (better
          * medians for the cheap sizes), fewer (>= 3) when even --repeat would not fit */
-        if (round_s > 0) {
-            int fit = (int)(0.5 * cx->o.group_s / round_s);
-            if (fit > rounds) rounds = fit;
-            if (rounds > BENCH_MAX_REPEAT) rounds = BENCH_MAX_REPEAT;
-            if (rounds * round_s > cx->o.group_s) rounds = (int)(cx->o.group_s / round_s);
-            if (rounds < 3) rounds = 3;
-        }
+        rounds = bench_rounds(cx, rounds, round_s);
         /* a new order every round (seeded shuffle), so that no variant always follows the same
          * one (a cache-flushing float S pass) or sits at the same place in a burst of load */
         for (r = 0; r < rounds; ++r) {

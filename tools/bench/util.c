@@ -159,3 +159,30 @@ int bench_over_budget(const bench_ctx *cx)
 {
     return cx->o.budget_s > 0 && bench_now_s() - cx->t_start > cx->o.budget_s;
 }
+
+int bench_rounds(const bench_ctx *cx, int rounds, double round_s)
+{
+    if (round_s > 0) {
+        int fit = (int)(0.5 * cx->o.group_s / round_s);
+        if (fit > rounds) rounds = fit;
+        if (rounds > BENCH_MAX_REPEAT) rounds = BENCH_MAX_REPEAT;
+        if (rounds * round_s > cx->o.group_s) rounds = (int)(cx->o.group_s / round_s);
+        if (rounds < 3) rounds = 3;
+    }
+    return rounds;
+}
+
+void bench_csv_field(FILE *f, const char *str, double num)
+{
+    if (str) {
+        const char *p;
+        fputc('"', f);
+        for (p = str; *p; ++p) {
+            if (*p == '"') fputc('"', f);
+            fputc(*p, f);
+        }
+        fputc('"', f);
+    } else if (isfinite(num)) {
+        fprintf(f, "%.6g", num);
+    }
+}
