@@ -158,6 +158,10 @@ rad_result rad_scene_get_material(const rad_scene *scene, uint32_t material, rad
 rad_result rad_scene_get_triangle_material(const rad_scene *scene, uint32_t triangle, uint32_t *material);
 /* The first material called name: RAD_OK, or RAD_ERROR_NOT_FOUND. */
 rad_result rad_scene_find_material(const rad_scene *scene, const char *name, uint32_t *material);
+/* The caller's index (as given to rad_scene_create) of a kept triangle: kept triangles skip the
+ * degenerate and duplicate ones. A scene loaded from a .radb holds only kept triangles, so
+ * there the mapping is the identity. */
+rad_result rad_scene_get_triangle_source(const rad_scene *scene, uint32_t triangle, uint32_t *source);
 /* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
 rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
                                   float normal[3], rad_material *material);

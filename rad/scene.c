@@ -218,6 +218,13 @@ rad_result rad_scene_get_triangle_material(const rad_scene *s, uint32_t t, uint3
     return RAD_OK;
 }
 
+rad_result rad_scene_get_triangle_source(const rad_scene *s, uint32_t t, uint32_t *source)
+{
+    if (!s || !source || t >= s->tri_count) return RAD_ERROR_INVALID_ARGUMENT;
+    *source = s->tri_source ? s->tri_source[t] : t;
+    return RAD_OK;
+}
+
 rad_result rad_scene_find_material(const rad_scene *s, const char *name, uint32_t *material)
 {
     uint32_t m;
