@@ -25,8 +25,17 @@ rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_sc
     d.materials = src->materials;
     d.material_count = src->material_count;
     d.hooks = *hooks;
+    d.duplicate_distance = -1.0f; /* the source's kept triangles stay as they are */
     r = rad_scene_create(&d, out);
     rad__free(hooks, idx);
+    if (!r) {
+        /* the caller's triangle indices and what was dropped before carry over */
+        if (src->tri_source)
+            for (i = 0; i < src->tri_count; ++i) (*out)->tri_source[i] = src->tri_source[i];
+        (*out)->input_triangle_count = src->input_triangle_count ? src->input_triangle_count : src->tri_count;
+        (*out)->duplicate_count = src->duplicate_count;
+        (*out)->duplicate_area = src->duplicate_area;
+    }
     if (!r && src->names) {
         /* names: one pointer per material into the source's block */
         const char **nm = (const char **)rad__calloc(hooks, src->material_count, sizeof *nm);

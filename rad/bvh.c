@@ -681,3 +681,30 @@ void rad__bvh_segments_occluded(void *user, size_t count, const float *from, con
         blocked[i] = (uint8_t)rad__bvh_any(bvh, &r, tmin, tmax, f, g);
     }
 }
+
+/* Every triangle whose leaf box overlaps [lo, hi]: visit(user, id) with the caller's triangle
+ * index (a superset: leaves are tested by box, not by triangle). Stops when visit returns
+ * non-zero. */
+void rad__bvh_box_query(const rad__bvh *bvh, const float lo[3], const float hi[3],
+                        int (*visit)(void *user, uint32_t id), void *user)
+{
+    uint32_t stack[RAD__BVH_STACK];
+    int sp = 0;
+    if (!bvh || bvh->tri_count == 0 || bvh->node_count == 0) return;
+    stack[sp++] = 0;
+    while (sp > 0) {
+        const rad__bvh_node *nd = &bvh->nodes[stack[--sp]];
+        int k, out = 0;
+        for (k = 0; k < 3; ++k)
+            if (nd->box[k] > hi[k] || nd->box[3 + k] < lo[k]) out = 1;
+        if (out) continue;
+        if (nd->count) {
+            uint32_t i;
+            for (i = nd->first; i < nd->first + nd->count; ++i)
+                if (visit(user, bvh->ids[i])) return;
+        } else if (sp + 2 <= RAD__BVH_STACK) {
+            stack[sp++] = nd->first;
+            stack[sp++] = nd->first + 1;
+        }
+    }
+}

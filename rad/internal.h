@@ -39,6 +39,9 @@ int rad__bvh_intersect(const rad__bvh *bvh, const float orig[3], const float dir
 /* Any hit with t in (tmin, tmax). Returns 1 when blocked. */
 int rad__bvh_occluded(const rad__bvh *bvh, const float orig[3], const float dir[3], float tmin,
                       float tmax);
+/* Triangles whose leaf box overlaps [lo, hi] (a superset), until visit returns non-zero. */
+void rad__bvh_box_query(const rad__bvh *bvh, const float lo[3], const float hi[3],
+                        int (*visit)(void *user, uint32_t id), void *user);
 /* rad_visibility_callback-compatible segment test: user = const rad__bvh*. The segment
  * ends are shrunk by a small relative epsilon so surfaces at the endpoints do not count. */
 void rad__bvh_segments_occluded(void *user, size_t count, const float *from, const float *to,
@@ -59,12 +62,18 @@ struct rad_scene {
     uint32_t *emissive;       /* indices of emissive triangles */
     uint32_t emissive_count;
     size_t degenerate_count;
+    size_t duplicate_count;   /* coincident coplanar triangles dropped (rad/duplicates.c) */
+    double duplicate_area;
     uint32_t *tri_source;     /* 1 per kept triangle: its index in the caller's input */
     size_t input_triangle_count;
     float bmin[3], bmax[3];
     double total_area;
     rad__bvh *bvh;
 };
+
+/* drop[t] = 1 for each kept triangle that duplicates winning ones (needs s->bvh); returns the
+ * count. */
+size_t rad__scene_find_duplicates(const rad_scene *s, const rad_scene_desc *d, uint8_t *drop);
 
 /* ---------------------------------------- patches (rad/voxel.c, cull.c, samples.c, gather.c) */
 /* The simplified scene: one patch per (voxel, axis direction) holding surface.

@@ -121,6 +121,15 @@ typedef struct rad_scene_desc {
     /* optional: material_count names (copied; a NULL entry or NULL array = unnamed), each at
      * most RAD_NAME_MAX bytes before its NUL; saved in the .radb, found by rad_scene_find_material */
     const char *const *material_names;
+    /* Coincident coplanar triangles (a material laid over another, a surface modelled twice):
+     * a triangle whose corners, edge midpoints and centroid all lie within duplicate_distance
+     * of same-facing triangles that win over it is dropped and counted (rad_scene_info).
+     * Winning: higher material_priority, then emitting over not, then larger area, then earlier
+     * in the input (material_priority is read during the call only). A smaller
+     * triangle that wins over a larger one it lies on leaves both. Opposite-facing twins (the
+     * two sides of a thin sheet) are kept. 0 = 1e-4 of the bounds' diagonal; < 0 = keep all. */
+    float duplicate_distance;
+    const int32_t *material_priority;    /* optional: material_count values; NULL = all equal */
 } rad_scene_desc;
 
 #define RAD_NAME_MAX 255
@@ -130,13 +139,15 @@ typedef struct rad_scene rad_scene;
 typedef struct rad_scene_info {
     size_t triangle_count;        /* usable triangles kept */
     size_t degenerate_triangles;  /* zero-area triangles skipped */
+    size_t duplicate_triangles;   /* coincident coplanar triangles dropped (rad_scene_desc) */
+    double duplicate_area;        /* their area */
     size_t emissive_triangles;
     size_t material_count;
     float bounds_min[3], bounds_max[3];
     double total_area;
 } rad_scene_info;
 
-/* Copies the input. Zero-area triangles are skipped and counted. */
+/* Copies the input. Zero-area and duplicate triangles are skipped and counted. */
 rad_result rad_scene_create(const rad_scene_desc *desc, rad_scene **out_scene);
 void rad_scene_destroy(rad_scene *scene);
 rad_result rad_scene_get_info(const rad_scene *scene, rad_scene_info *info);

@@ -268,7 +268,11 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
             e |= rad__put_zeros(s, 12);
         else
             for (k = 0; k < 3; ++k) e |= rad__put_f32(s, in->camera.up[k]);
-        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 27)); /* 27 words written above */
+        /* Words 27, 28: duplicate triangles dropped when the scene was made, and their area
+         * (zeros in files from before them: none counted). */
+        e |= rad__put_u32(s, b->scene->duplicate_count > 0xffffffffu ? 0xffffffffu : (uint32_t)b->scene->duplicate_count);
+        e |= rad__put_f32(s, (float)b->scene->duplicate_area);
+        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 29)); /* 29 words written above */
         return e;
     }
     case RAD__SEC_COMP: {
@@ -636,6 +640,8 @@ typedef struct rad__radb_file {
     const unsigned char *sec[RAD__SEC_MAX + 1]; /* known sections by type; NULL = absent */
     uint64_t secsize[RAD__SEC_MAX + 1];
     uint32_t n, has_s, has_f;                   /* from INFO */
+    uint32_t dup_count;                         /* from INFO: duplicates dropped at the bake */
+    float dup_area;
 } rad__radb_file;
 
 static void rad__open_section(const rad__radb_file *f, int type, rad__cursor *c)
@@ -763,6 +769,9 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     for (k = 0; k < 3; ++k) rad__get_f32(&c, &in->camera.up[k]);
     if (in->camera.up[0] == 0.0f && in->camera.up[1] == 0.0f && in->camera.up[2] == 0.0f)
         in->camera.up[1] = 1.0f; /* +y: zeros in every file written before up was stored */
+    rad__get_u32(&c, &f->dup_count);
+    rad__get_f32(&c, &f->dup_area);
+    if (!rad__isfinite(f->dup_area) || f->dup_area < 0.0f) return RAD_ERROR_FORMAT;
     if (!rad__take(&c, c.left, &q)) return RAD_ERROR_FORMAT;
     in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
     in->max_row_sum = mrs;
@@ -1170,6 +1179,10 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
     b->hooks = hooks;
     r = rad__read_info(&f, b);
     if (!r) r = rad__read_scene(&f, b);
+    if (!r) {
+        b->scene->duplicate_count = f.dup_count;
+        b->scene->duplicate_area = f.dup_area;
+    }
     if (!r) r = rad__read_names(&f, b);
     if (!r) r = rad__read_patches(&f, b);
     if (!r) r = rad__read_samples(&f, b);

@@ -21,6 +21,8 @@ static rad_result rad__validate_materials(const rad_scene_desc *d)
     return RAD_OK;
 }
 
+static rad_result rad__scene_drop_duplicates(rad_scene *s, const rad_scene_desc *d);
+
 void rad_scene_destroy(rad_scene *s)
 {
     rad_hooks hooks;
@@ -137,24 +139,70 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
         rad_scene_destroy(s);
         return RAD_ERROR_EMPTY_SCENE;
     }
+    r = rad__bvh_build(&s->hooks, s->tri_verts, s->tri_count, &s->bvh);
+    if (r) {
+        rad_scene_destroy(s);
+        return r;
+    }
+    r = rad__scene_drop_duplicates(s, d);
+    if (r) {
+        rad_scene_destroy(s);
+        return r;
+    }
+    nemit = 0;
+    for (t = 0; t < s->tri_count; ++t) {
+        const float *em = s->materials[s->tri_material[t]].emission;
+        if (em[0] > 0.0f || em[1] > 0.0f || em[2] > 0.0f) nemit++;
+    }
     if (nemit) {
         s->emissive = (uint32_t *)rad__calloc(&s->hooks, nemit, sizeof(uint32_t));
         if (!s->emissive) {
             rad_scene_destroy(s);
             return RAD_ERROR_OUT_OF_MEMORY;
         }
-        for (t = 0; t < kept; ++t) {
+        for (t = 0; t < s->tri_count; ++t) {
             const float *em = s->materials[s->tri_material[t]].emission;
             if (em[0] > 0.0f || em[1] > 0.0f || em[2] > 0.0f) s->emissive[s->emissive_count++] = (uint32_t)t;
         }
     }
-    r = rad__bvh_build(&s->hooks, s->tri_verts, s->tri_count, &s->bvh);
-    if (r) {
-        rad_scene_destroy(s);
-        return r;
-    }
     *out = s;
     return RAD_OK;
+}
+
+/* Finds and removes duplicates (rad/duplicates.c), then rebuilds the BVH over what is left. */
+static rad_result rad__scene_drop_duplicates(rad_scene *s, const rad_scene_desc *d)
+{
+    uint8_t *drop;
+    size_t count, t, k = 0;
+    if (d->duplicate_distance < 0.0f || s->tri_count < 2) return RAD_OK;
+    drop = (uint8_t *)rad__calloc(&s->hooks, s->tri_count, 1);
+    if (!drop) return RAD_ERROR_OUT_OF_MEMORY;
+    count = rad__scene_find_duplicates(s, d, drop);
+    if (count == 0) {
+        rad__free(&s->hooks, drop);
+        return RAD_OK;
+    }
+    for (t = 0; t < s->tri_count; ++t) {
+        if (drop[t]) {
+            s->duplicate_area += s->tri_areas[t];
+            continue;
+        }
+        if (k != t) {
+            memmove(s->tri_verts + 9 * k, s->tri_verts + 9 * t, 9 * sizeof(float));
+            memmove(s->tri_normals + 3 * k, s->tri_normals + 3 * t, 3 * sizeof(float));
+            s->tri_areas[k] = s->tri_areas[t];
+            s->tri_material[k] = s->tri_material[t];
+            s->tri_source[k] = s->tri_source[t];
+        }
+        k++;
+    }
+    rad__free(&s->hooks, drop);
+    s->duplicate_count = count;
+    s->total_area -= s->duplicate_area;
+    s->tri_count = (uint32_t)k;
+    rad__bvh_destroy(&s->hooks, s->bvh);
+    s->bvh = NULL;
+    return rad__bvh_build(&s->hooks, s->tri_verts, s->tri_count, &s->bvh);
 }
 
 rad_result rad_scene_get_info(const rad_scene *s, rad_scene_info *info)
@@ -164,6 +212,8 @@ rad_result rad_scene_get_info(const rad_scene *s, rad_scene_info *info)
     memset(info, 0, sizeof *info);
     info->triangle_count = s->tri_count;
     info->degenerate_triangles = s->degenerate_count;
+    info->duplicate_triangles = s->duplicate_count;
+    info->duplicate_area = s->duplicate_area;
     info->emissive_triangles = s->emissive_count;
     info->material_count = s->material_count;
     for (k = 0; k < 3; ++k) {

@@ -89,7 +89,11 @@ int rad_cli_bake_opts_parse(const char *cmd, int argc, char **argv, rad_cli_bake
         } else if (strcmp(a, "--quiet") == 0) {
             o->quiet = 1;
         } else if (a[0] == '-' && a[1]) {
-            return rad_cli_usage(cmd, "unknown option '%s'", a);
+            char err[160];
+            int took = rad_cli_scene_opt(a, v, &o->scene_opts, err, sizeof err);
+            if (took < 0) return rad_cli_usage(cmd, "%s", err);
+            if (took == 0) return rad_cli_usage(cmd, "unknown option '%s'", a);
+            i++;
         } else if (!o->scene) {
             o->scene = a;
         } else {
@@ -110,7 +114,7 @@ int rad_cli_bake_run(const rad_cli_bake_opts *o, rad_hooks *hooks, rad_cli_scene
     rad_result r;
     char err[512];
     double t = rad_cli_now();
-    r = rad_cli_scene_load(o->scene, hooks, cs, err, sizeof err);
+    r = rad_cli_scene_load_opts(o->scene, hooks, &o->scene_opts, cs, err, sizeof err);
     if (r) return rad_cli_fail("%s", err);
     *t_load = rad_cli_now() - t;
     memset(&bd, 0, sizeof bd);

@@ -146,6 +146,7 @@ typedef struct rad_cli_bake_opts {
     int no_cull;          /* rad bake --no-cull */
     int no_balance;       /* rad bake --no-balance */
     double target_error;  /* rad bake --target-error E; 0 = off */
+    rad_cli_scene_opts scene_opts; /* --duplicates, --duplicate-distance, --duplicate-win */
 } rad_cli_bake_opts;
 /* The bake options of `rad bake --help` but --no-cull, --no-balance and --target-error
  * (rad bake's own). need_out: SCENE and -o are required. 0, or the usage exit status. */

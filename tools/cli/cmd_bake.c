@@ -34,6 +34,7 @@ static const char *bake_help =
     "                          to clutter inside voxels are raised towards the measured fraction\n"
     "                          of their hemisphere that hits the scene; docs/accuracy.md)\n"
     "  --max-memory MB         refuse bakes whose matrices need more (default: physical memory)\n"
+    RAD_CLI_SCENE_OPTS_HELP
     "  --threads N             worker threads (default: all cores)\n"
     "  --quiet                 no progress bar\n"
     "  --json                  machine-readable summary on stdout\n";
@@ -124,7 +125,7 @@ int rad_cli_bake(int argc, char **argv)
             char bounces[32];
             rad_cli_bounces_json(bounces, info.bounces);
             printf("{\"command\":\"bake\",\"scene\":\"%s\",\"output\":\"%s\",\"triangles\":%lu,"
-                   "\"degenerate_triangles\":%lu,\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],"
+                   "\"degenerate_triangles\":%lu,\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g,\"patches\":%u,\"voxel_size\":%.9g,\"grid\":[%u,%u,%u],"
                    "\"bounces\":%s,\"visibility\":\"%s\",\"samples\":%u,\"rays\":%llu,"
                    "\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
                    "\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,"
@@ -133,6 +134,7 @@ int rad_cli_bake(int argc, char **argv)
                    "\"culled_area_fraction\":%.6g,\"balance\":%s,\"closure\":%.6g,"
                    "\"row_sum_traced\":%.6g,\"row_sum\":%.6g,\"rows_raised\":%u,\"balance_sweeps\":%u,",
                    o.scene, o.out, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
+                   (unsigned long)si.duplicate_triangles, si.duplicate_area,
                    info.patch_count, info.voxel_size, info.grid[0], info.grid[1], info.grid[2],
                    bounces, o.visibility, info.samples_total, (unsigned long long)info.rays_traced,
                    (unsigned long long)info.bytes_s, (unsigned long long)info.bytes_f, info.max_row_sum,

@@ -4,6 +4,62 @@
 #include <stdio.h>
 #include <string.h>
 
+static void info_json_name(const char *nm)
+{
+    size_t c;
+    for (c = 0; nm[c]; ++c) {
+        unsigned char ch = (unsigned char)nm[c];
+        if (ch == '"' || ch == '\\') printf("\\%c", ch);
+        else if (ch < 32) printf("\\u%04x", ch);
+        else putchar(ch);
+    }
+}
+
+/* `rad info SCENE`: what rad_scene_create keeps of an OBJ (or the built-in box). */
+static int info_scene(const char *path, const rad_cli_scene_opts *so, int json)
+{
+    rad_cli_scene cs;
+    rad_scene_info si;
+    char err[512];
+    uint32_t m;
+    double all;
+    if (rad_cli_scene_load_opts(path, NULL, so, &cs, err, sizeof err)) return rad_cli_fail("%s", err);
+    rad_scene_get_info(cs.scene, &si);
+    all = si.total_area + si.duplicate_area;
+    if (json) {
+        printf("{\"scene\":");
+        rad_cli_json_string(path);
+        printf(",\"input_triangles\":%lu,\"triangles\":%lu,\"degenerate_triangles\":%lu,\"duplicate_triangles\":%lu,"
+               "\"duplicate_area\":%.9g,\"duplicate_area_fraction\":%.6g,\"emissive_triangles\":%lu,\"area\":%.9g,"
+               "\"bounds\":[[%.9g,%.9g,%.9g],[%.9g,%.9g,%.9g]],\"materials\":[",
+               (unsigned long)cs.obj.triangle_count, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
+               (unsigned long)si.duplicate_triangles, si.duplicate_area, all > 0.0 ? si.duplicate_area / all : 0.0,
+               (unsigned long)si.emissive_triangles, si.total_area, si.bounds_min[0], si.bounds_min[1], si.bounds_min[2],
+               si.bounds_max[0], si.bounds_max[1], si.bounds_max[2]);
+        for (m = 0; m < (uint32_t)si.material_count; ++m) {
+            rad_material mv;
+            const char *nm = "";
+            rad_scene_get_material(cs.scene, m, &mv, &nm);
+            printf("%s{\"name\":\"", m ? "," : "");
+            info_json_name(nm);
+            printf("\",\"albedo\":[%.9g,%.9g,%.9g],\"emission\":[%.9g,%.9g,%.9g]}", mv.albedo[0], mv.albedo[1], mv.albedo[2],
+                   mv.emission[0], mv.emission[1], mv.emission[2]);
+        }
+        printf("]}\n");
+    } else {
+        printf("%s: %lu triangles kept of %lu (%lu degenerate, %lu duplicates of %.4g%% of the area dropped), "
+               "%lu emissive, %lu materials, area %.6g\n",
+               path, (unsigned long)si.triangle_count, (unsigned long)cs.obj.triangle_count,
+               (unsigned long)si.degenerate_triangles, (unsigned long)si.duplicate_triangles,
+               all > 0.0 ? 100.0 * si.duplicate_area / all : 0.0, (unsigned long)si.emissive_triangles,
+               (unsigned long)si.material_count, si.total_area);
+        printf("  bounds %.6g,%.6g,%.6g .. %.6g,%.6g,%.6g\n", si.bounds_min[0], si.bounds_min[1], si.bounds_min[2],
+               si.bounds_max[0], si.bounds_max[1], si.bounds_max[2]);
+    }
+    rad_cli_scene_free(&cs);
+    return 0;
+}
+
 int rad_cli_info(int argc, char **argv)
 {
     const char *path = NULL;
@@ -13,17 +69,27 @@ int rad_cli_info(int argc, char **argv)
     rad_scene_info si;
     rad_result r;
     char bounces[32];
+    rad_cli_scene_opts so;
+    memset(&so, 0, sizeof so);
     if (rad_cli_wants_help(argc, argv)) {
-        printf("usage: rad info BAKE.radb [--json]\n  Prints what a bake holds.\n");
+        printf("usage: rad info BAKE.radb|SCENE.obj|cornell [--json]\n"
+               "  Prints what a bake holds, or what a scene keeps after load (triangles, degenerate\n"
+               "  and duplicate ones dropped, materials). For a scene:\n" RAD_CLI_SCENE_OPTS_HELP);
         return 0;
     }
     for (i = 0; i < argc; ++i) {
+        char err[160];
+        int took;
         if (strcmp(argv[i], "--json") == 0) json = 1;
-        else if (argv[i][0] == '-' && argv[i][1]) return rad_cli_usage("info", "unknown option '%s'", argv[i]);
+        else if ((took = rad_cli_scene_opt(argv[i], i + 1 < argc ? argv[i + 1] : NULL, &so, err, sizeof err)) != 0) {
+            if (took < 0) return rad_cli_usage("info", "%s", err);
+            i++;
+        } else if (argv[i][0] == '-' && argv[i][1]) return rad_cli_usage("info", "unknown option '%s'", argv[i]);
         else if (!path) path = argv[i];
         else return rad_cli_usage("info", "unexpected argument '%s'", argv[i]);
     }
-    if (!path) return rad_cli_usage("info", "missing BAKE.radb");
+    if (!path) return rad_cli_usage("info", "missing BAKE.radb (or SCENE.obj)");
+    if (!rad_cli_ends_with(path, ".radb")) return info_scene(path, &so, json);
     r = rad_bake_load(path, NULL, &bake);
     if (r) return rad_cli_fail("%s: %s", path, rad_result_string(r));
     rad_bake_get_info(bake, &in);
@@ -35,14 +101,16 @@ int rad_cli_info(int argc, char **argv)
                "\"spectral_radius\":%.9g,\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,"
                "\"bytes_per_element_float_f\":4,\"bytes_per_element_float_s\":12,\"outliers\":%llu,\"shift\":%.6g,"
                "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
-               "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u,\"file_version\":%u,\"library_version\":\"%s\"",
+               "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u,\"file_version\":%u,\"library_version\":\"%s\","
+               "\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
                in.spectral_radius, in.format == RAD_FORMAT_BC1 ? "bc1" : "float", (unsigned long long)in.bytes_matrix,
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
                in.shift, rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse,
-               in.tile_size, in.tiles_stored, in.tiles_total, in.file_version, rad_version());
+               in.tile_size, in.tiles_stored, in.tiles_total, in.file_version, rad_version(),
+               (unsigned long)si.duplicate_triangles, si.duplicate_area);
     if (json) {
         /* the materials, by the names --albedo and --emitter take */
         uint32_t m;
@@ -50,15 +118,9 @@ int rad_cli_info(int argc, char **argv)
         for (m = 0; m < (uint32_t)si.material_count; ++m) {
             rad_material mv;
             const char *nm = "";
-            size_t c;
             rad_scene_get_material(rad_bake_scene(bake), m, &mv, &nm);
             printf("%s{\"name\":\"", m ? "," : "");
-            for (c = 0; nm[c]; ++c) {
-                unsigned char ch = (unsigned char)nm[c];
-                if (ch == '"' || ch == '\\') printf("\\%c", ch);
-                else if (ch < 32) printf("\\u%04x", ch);
-                else putchar(ch);
-            }
+            info_json_name(nm);
             printf("\",\"albedo\":[%.9g,%.9g,%.9g],\"emission\":[%.9g,%.9g,%.9g]}", mv.albedo[0], mv.albedo[1], mv.albedo[2],
                    mv.emission[0], mv.emission[1], mv.emission[2]);
         }
@@ -69,6 +131,9 @@ int rad_cli_info(int argc, char **argv)
                "spectral radius %.6f\n",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2], rad_cli_bounces_text(in.bounces),
                (unsigned long)si.triangle_count, in.max_row_sum, in.spectral_radius);
+        if (si.duplicate_triangles)
+            printf("  %lu duplicate triangles (coincident coplanar twins, %.6g of area) dropped at the bake\n",
+                   (unsigned long)si.duplicate_triangles, si.duplicate_area);
         printf("  .radb format version %u (this library, %s, reads up to %u)\n", in.file_version, rad_version(),
                (unsigned)RAD_FILE_VERSION);
         printf("  S stored as %s: %.3f MB = %.3f bytes/element (float F: 4, float RGB S: 12)\n",

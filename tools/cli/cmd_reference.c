@@ -32,6 +32,8 @@ static const char *reference_help =
     "  --exposure E            PNG exposure (default automatic)\n"
     "  --visibility V          bvh|embree ray engine (default: embree when built)\n"
     "  --threads N             worker threads (default: all cores)\n"
+    RAD_CLI_SCENE_OPTS_HELP
+    "                          (a .radb keeps what its bake dropped)\n"
     "  --json                  machine-readable summary on stdout\n";
 
 static int ref_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
@@ -59,6 +61,7 @@ int rad_cli_reference(int argc, char **argv)
     rad_reference_stats st;
     rad_direct_desc dd;
     rad_cli_scene cs;
+    rad_cli_scene_opts scene_opts;
     rad_bake *bake = NULL;
     const rad_scene *scene = NULL;
     rad_hooks hooks;
@@ -74,6 +77,7 @@ int rad_cli_reference(int argc, char **argv)
     vis = "bvh";
 #endif
     memset(&cs, 0, sizeof cs);
+    memset(&scene_opts, 0, sizeof scene_opts);
     memset(&cam, 0, sizeof cam);
     for (i = 0; i < argc; ++i)
         if (strcmp(argv[i], "--help") == 0 || strcmp(argv[i], "-h") == 0) {
@@ -134,7 +138,11 @@ int rad_cli_reference(int argc, char **argv)
         } else if (strcmp(a, "--json") == 0) {
             json = 1;
         } else if (a[0] == '-' && a[1]) {
-            return rad_cli_usage("reference", "unknown option '%s'", a);
+            char err[160];
+            int took = rad_cli_scene_opt(a, v, &scene_opts, err, sizeof err);
+            if (took < 0) return rad_cli_usage("reference", "%s", err);
+            if (took == 0) return rad_cli_usage("reference", "unknown option '%s'", a);
+            i++;
         } else if (!scene_arg) {
             scene_arg = a;
         } else {
@@ -152,7 +160,7 @@ int rad_cli_reference(int argc, char **argv)
         if (!has_cam) cam = rad_cli_bake_camera(bake); /* the default camera of rad relight */
     } else {
         char err[512];
-        r = rad_cli_scene_load(scene_arg, &hooks, &cs, err, sizeof err);
+        r = rad_cli_scene_load_opts(scene_arg, &hooks, &scene_opts, &cs, err, sizeof err);
         if (r) {
             fprintf(stderr, "rad: error: %s\n", err);
             return 1;
@@ -247,6 +255,12 @@ int rad_cli_reference(int argc, char **argv)
             printf("],\"variance\":");
             if (var_path) rad_cli_json_string(var_path);
             else printf("null");
+            {
+                rad_scene_info si;
+                rad_scene_get_info(scene, &si);
+                printf(",\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g", (unsigned long)si.duplicate_triangles,
+                       si.duplicate_area);
+            }
             printf("}\n");
         } else {
             printf("reference %s: %dx%d, %llu spp, %s, %.2fs (%.2f Mrays/s, %.2f vertices/path), "

@@ -2,6 +2,7 @@
 #include "sceneio.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* Generated from scenes/cornell_box/ by tools/lib/embed.c at build time. */
@@ -10,11 +11,84 @@ extern const size_t rad_cornell_obj_size;
 extern const char rad_cornell_mtl[];
 extern const size_t rad_cornell_mtl_size;
 
+int rad_cli_scene_opt(const char *a, const char *v, rad_cli_scene_opts *o, char *err, size_t err_size)
+{
+    if (strcmp(a, "--duplicates") == 0) {
+        if (v && strcmp(v, "keep") == 0) o->duplicate_distance = -1.0f;
+        else if (v && strcmp(v, "drop") == 0) {
+            if (o->duplicate_distance < 0.0f) o->duplicate_distance = 0.0f;
+        } else {
+            snprintf(err, err_size, "--duplicates must be keep or drop");
+            return -1;
+        }
+        return 1;
+    }
+    if (strcmp(a, "--duplicate-distance") == 0) {
+        char *end;
+        double x = v ? strtod(v, &end) : 0.0;
+        if (!v || *end || !(x > 0.0) || !(x < 3e38)) {
+            snprintf(err, err_size, "--duplicate-distance needs a positive distance");
+            return -1;
+        }
+        if (!(o->duplicate_distance < 0.0f)) o->duplicate_distance = (float)x;
+        return 1;
+    }
+    if (strcmp(a, "--duplicate-win") == 0) {
+        if (!v || !v[0]) {
+            snprintf(err, err_size, "--duplicate-win needs material names, comma-separated");
+            return -1;
+        }
+        o->duplicate_win = v;
+        return 1;
+    }
+    return 0;
+}
+
+/* Material priorities from a comma list of names: the first gets the highest. NULL on an
+ * unknown name (err says which) or no memory. */
+static int32_t *sceneio_priorities(const rad_obj *obj, const char *list, const char *arg, char *err, size_t err_size)
+{
+    int32_t *prio = (int32_t *)calloc(obj->material_count ? obj->material_count : 1, sizeof *prio);
+    int32_t rank = 1 << 20;
+    const char *p = list;
+    if (!prio) {
+        snprintf(err, err_size, "out of memory");
+        return NULL;
+    }
+    while (*p) {
+        const char *e = strchr(p, ',');
+        size_t len = e ? (size_t)(e - p) : strlen(p), m;
+        int found = 0;
+        for (m = 0; m < obj->material_count; ++m)
+            if (obj->material_names[m] && strlen(obj->material_names[m]) == len &&
+                strncmp(obj->material_names[m], p, len) == 0) {
+                prio[m] = rank;
+                found = 1;
+            }
+        if (!found) {
+            snprintf(err, err_size, "%s: --duplicate-win: no material '%.*s' in the scene", arg, (int)len, p);
+            free(prio);
+            return NULL;
+        }
+        rank--;
+        if (!e) break;
+        p = e + 1;
+    }
+    return prio;
+}
+
 rad_result rad_cli_scene_load(const char *arg, const rad_hooks *hooks, rad_cli_scene *out,
                               char *err, size_t err_size)
 {
+    return rad_cli_scene_load_opts(arg, hooks, NULL, out, err, err_size);
+}
+
+rad_result rad_cli_scene_load_opts(const char *arg, const rad_hooks *hooks, const rad_cli_scene_opts *opts,
+                                   rad_cli_scene *out, char *err, size_t err_size)
+{
     rad_scene_desc d;
     rad_result r;
+    int32_t *prio = NULL;
     memset(out, 0, sizeof *out);
     if (strcmp(arg, "cornell") == 0) {
         r = rad_obj_load_memory(rad_cornell_obj, rad_cornell_obj_size, rad_cornell_mtl,
@@ -34,7 +108,19 @@ rad_result rad_cli_scene_load(const char *arg, const rad_hooks *hooks, rad_cli_s
     d.material_count = out->obj.material_count;
     d.material_names = (const char *const *)out->obj.material_names;
     if (hooks) d.hooks = *hooks;
+    if (opts) {
+        d.duplicate_distance = opts->duplicate_distance;
+        if (opts->duplicate_win) {
+            prio = sceneio_priorities(&out->obj, opts->duplicate_win, arg, err, err_size);
+            if (!prio) {
+                rad_obj_free(&out->obj);
+                return RAD_ERROR_INVALID_ARGUMENT;
+            }
+            d.material_priority = prio;
+        }
+    }
     r = rad_scene_create(&d, &out->scene);
+    free(prio);
     if (r) {
         if (r == RAD_ERROR_BAD_MATERIAL) {
             size_t m;
