@@ -52,9 +52,14 @@ rad_result rad__patch_materials(const rad_hooks *hooks, const rad_scene *s, rad_
             }
             p->mat_frac[k] += (float)a; /* areas for now, fractions below */
         }
+        /* The per-material areas were summed in float: the fractions take the sum of those
+         * sums as the whole, so they add up to 1 to float rounding whatever the piece count
+         * (against the double total a patch of thousands of pieces was 1.2e-4 off). */
+        total = 0.0;
+        for (k = first; k < pairs; ++k) total += p->mat_frac[k];
         for (k = first; k < pairs; ++k) {
             float f = total > 0.0 ? (float)(p->mat_frac[k] / total) : 1.0f / (float)(pairs - first);
-            p->mat_frac[k] = f > 1.0f ? 1.0f : f; /* the areas were summed in float */
+            p->mat_frac[k] = f > 1.0f ? 1.0f : f;
         }
     }
     p->mat_begin[p->n] = pairs;

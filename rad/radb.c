@@ -909,7 +909,10 @@ static rad_result rad__read_patch_mats(const rad__radb_file *f, rad_bake *b)
         double sum = 0.0;
         if (p->mat_begin[i + 1] <= p->mat_begin[i] || p->mat_begin[i + 1] > np) return RAD_ERROR_FORMAT;
         for (q = p->mat_begin[i]; q < p->mat_begin[i + 1]; ++q) sum += p->mat_frac[q];
-        if (!(sum >= 1.0 - 1e-4 && sum <= 1.0 + 1e-4)) return RAD_ERROR_FORMAT;
+        /* Earlier writers summed many pieces' areas in float and stored sums up to
+         * ~1e-4 off: take sums within 1e-3 and make them exact. */
+        if (!(sum >= 1.0 - 1e-3 && sum <= 1.0 + 1e-3)) return RAD_ERROR_FORMAT;
+        for (q = p->mat_begin[i]; q < p->mat_begin[i + 1]; ++q) p->mat_frac[q] = (float)(p->mat_frac[q] / sum);
     }
     return RAD_OK;
 }

@@ -510,6 +510,23 @@ static void test_names(void)
             free(c);
         }
         CHECK(wrong == 0, "%d corruptions not refused", wrong);
+        /* Earlier writers stored sums up to ~1.2e-4 off 1 (areas summed in float): a sum within
+         * 1e-3 loads (made exact), one 2e-3 off does not (single fractions above 1 stay refused). Patch 0 with one pair of fraction 1. */
+        if (rad_test_rd32(d + off + 8) - rad_test_rd32(d + off + 4) == 1 && rad_test_rd32(d + pairs + 4) == 0x3f800000u) {
+            for (t = 0; t < 2; ++t) {
+                unsigned char *c = (unsigned char *)malloc(size);
+                rad_bake *x = NULL;
+                if (!c) continue;
+                memcpy(c, d, size);
+                rad_test_wr32(c + pairs + 4, t == 0 ? 0x3f7fdf3bu : 0x3f7f7ceeu); /* 0.9995, 0.998 */
+                fix_all_crcs(c, e);
+                CHECK_RESULT(rad_bake_load_memory(c, size, NULL, &x), t == 0 ? RAD_OK : RAD_ERROR_FORMAT);
+                rad_bake_destroy(x);
+                free(c);
+            }
+        } else {
+            CHECK(0, "patch 0 of the test bake should hold one material");
+        }
     }
     TEST_END();
     free(d);
