@@ -126,9 +126,12 @@ static void check_scene(const rad_obj *o)
     FUZZ_CHECK(scene != NULL, "RAD_OK without a scene");
     FUZZ_CHECK(rad_scene_get_info(scene, &si) == RAD_OK, "scene info");
     FUZZ_CHECK(si.triangle_count > 0, "scene with no kept triangle");
-    FUZZ_CHECK(si.triangle_count + si.degenerate_triangles == o->triangle_count,
-               "kept %zu + degenerate %zu != %zu triangles", si.triangle_count, si.degenerate_triangles,
-               o->triangle_count);
+    /* coincident coplanar twins are dropped at load and counted (rad/duplicates.c) */
+    FUZZ_CHECK(si.triangle_count + si.degenerate_triangles + si.duplicate_triangles == o->triangle_count,
+               "kept %zu + degenerate %zu + duplicate %zu != %zu triangles", si.triangle_count,
+               si.degenerate_triangles, si.duplicate_triangles, o->triangle_count);
+    FUZZ_CHECK(si.duplicate_area >= 0.0 && si.duplicate_area == si.duplicate_area, "duplicate area %g",
+               si.duplicate_area);
     FUZZ_CHECK(si.material_count == o->material_count, "material count");
     {
         /* rays from outside the bounds towards the centre, and from the centre outwards */
