@@ -538,6 +538,7 @@ static void test_cornell(void)
         cd.reorder = RAD_REORDER_CHAIN;
         cd.quality = q ? RAD_QUALITY_BEST : RAD_QUALITY_FAST;
         cd.keep_float = 0;
+        cd.target_error = -1.0f; /* the fixed 0.5 % setting the BC4 variants are compared at */
         if (rad_bake_compress(fb, &cd, &cb) != RAD_OK) {
             CHECK(0, "BC1 compress quality %u", cd.quality);
             continue;

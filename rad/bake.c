@@ -232,7 +232,7 @@ rad_result rad_bake_create(const rad_bake_desc *d, rad_bake **out)
     b->info.bytes_s = (uint64_t)nn * 3u * sizeof(float);
     b->info.bytes_matrix = b->info.bytes_s;
     if (d->compress.format == RAD_FORMAT_BC1) {
-        r = rad__compress(b, &d->compress, d->progress, d->progress_user);
+        r = rad__compress_target(b, &d->compress, d->progress, d->progress_user);
         if (r) goto fail;
     } else if (d->compress.format != RAD_FORMAT_FLOAT) {
         r = RAD_ERROR_INVALID_ARGUMENT;

@@ -402,7 +402,7 @@ rad_result rad_bake_compress(const rad_bake *src, const rad_compress_desc *d, ra
     for (k = 0; k < 3; ++k) b->S[k] = src->S[k];
     keep = *d;
     keep.keep_float = 1;
-    r = rad__compress(b, &keep, NULL, NULL);
+    r = rad__compress_target(b, &keep, NULL, NULL);
     for (k = 0; k < 3; ++k) b->S[k] = NULL;
     if (!r && d->keep_float) {
         size_t nn = (size_t)b->patches.n * b->patches.n;

@@ -290,6 +290,9 @@ rad_result rad__bake_clone(const rad_bake *src, int with_s, int with_comp, rad_b
 rad_result rad__compress(rad_bake *b, const rad_compress_desc *desc, rad_progress_fn progress,
                          void *progress_user);
 void rad__compressed_free(const rad_hooks *hooks, rad__compressed *c);
+/* rad__compress to desc->target_error (rad/compress_target.c): picks the setting per scene. */
+rad_result rad__compress_target(rad_bake *b, const rad_compress_desc *desc, rad_progress_fn progress,
+                                void *progress_user);
 /* Outlier threshold t on max-over-channels entry magnitude for three n x n planes
  * (entries > t are outliers) per an RAD_OUTLIERS_* rule. */
 rad_result rad__outlier_threshold(const rad_hooks *hooks, uint32_t n, const float *const S[3], uint32_t mode,

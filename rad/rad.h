@@ -248,6 +248,15 @@ typedef struct rad_compress_desc {
     uint32_t tile_size;     /* block-sparse BC1: tile edge in texels, a multiple of 4; 0 = 64.
                                Tiles whose every texel is 0 after log scaling are not stored. */
     int dense;              /* 1: always store every block (no tile index) */
+    /* BC1: the relit error against the float S the bake aims for, measured with probe lights
+     * (6 shadowed point lights 3 voxels in front of spread patches, plus the scene's
+     * emitters): shifts 8, 6, 11 at the given outlier share, then the best of them with 1, 2,
+     * 4, 8 % of entries kept exact, until one meets it; if none does, the best measured. A
+     * shift given stands, as does an outlier rule other than RAD_OUTLIERS_ENTRIES. 0 = 0.01
+     * when shift and outlier rule are left at their defaults, else off (explicit settings
+     * stand); < 0 = off. Costs one compression and 7 reference multiplies per setting tried,
+     * at most 7 (docs/compression.md). */
+    float target_error;
 } rad_compress_desc;
 
 /* One exact entry of S kept out of the dense part (original, unpermuted indices). */
@@ -317,6 +326,11 @@ typedef struct rad_bake_info {
     uint32_t reorder, quality;   /* RAD_REORDER_* and RAD_QUALITY_* used (never DEFAULT; 0 for float) */
     double log_rmse;             /* BC1 error in 8-bit log levels (dense texels) */
     double s_rel_rmse;           /* ||S_decoded - S||_F / ||S||_F */
+    /* the BC1 setting chosen to a target (rad_compress_desc.target_error; all 0 when off;
+     * kept in the .radb) */
+    double target_error;         /* the target aimed at */
+    double target_probe_error;   /* relit error of the setting kept, with the probe lights */
+    uint32_t target_candidates;  /* settings compressed and measured */
     /* hidden-surface culling (0 when no_cull, and in a bake loaded from a file) */
     uint32_t culled_patches;     /* patches that would exist without culling but hold only hidden surface */
     uint32_t culled_partial;     /* patches that kept part of their surface */

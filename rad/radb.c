@@ -272,7 +272,15 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
          * (zeros in files from before them: none counted). */
         e |= rad__put_u32(s, b->scene->duplicate_count > 0xffffffffu ? 0xffffffffu : (uint32_t)b->scene->duplicate_count);
         e |= rad__put_f32(s, (float)b->scene->duplicate_area);
-        e |= rad__put_zeros(s, 4 * (RAD__INFO_WORDS - 29)); /* 29 words written above */
+        /* Words 29..31: the BC1 compression target, the relit error of the setting kept and
+         * the settings tried (zeros: no target, and in files from before it). */
+        if (b->comp.format == RAD_FORMAT_BC1) {
+            e |= rad__put_f32(s, (float)in->target_error);
+            e |= rad__put_f32(s, (float)in->target_probe_error);
+            e |= rad__put_u32(s, in->target_candidates);
+        } else {
+            e |= rad__put_zeros(s, 12); /* no COMP section: no target to describe */
+        }
         return e;
     }
     case RAD__SEC_COMP: {
@@ -744,7 +752,7 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     rad__patches *p = &b->patches;
     rad_bake_info *in = &b->info;
     const unsigned char *q;
-    float mrs = 0.0f, sr = 0.0f;
+    float mrs = 0.0f, sr = 0.0f, tgt = 0.0f, tgt_err = 0.0f;
     uint32_t has_cam = 0, rays_lo = 0, rays_hi = 0, n = 0, has_f = 0, has_s = 0;
     rad__cursor c;
     int k;
@@ -772,6 +780,15 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     rad__get_u32(&c, &f->dup_count);
     rad__get_f32(&c, &f->dup_area);
     if (!rad__isfinite(f->dup_area) || f->dup_area < 0.0f) return RAD_ERROR_FORMAT;
+    rad__get_f32(&c, &tgt);
+    rad__get_f32(&c, &tgt_err);
+    rad__get_u32(&c, &in->target_candidates);
+    /* a target is a BC1 setting: none without COMP, and at most the 7 settings of the search (+1) */
+    if (!rad__isfinite(tgt) || !rad__isfinite(tgt_err) || tgt < 0.0f || tgt >= 1.0f || tgt_err < 0.0f ||
+        in->target_candidates > 8u || ((tgt != 0.0f || tgt_err != 0.0f || in->target_candidates) && !f->sec[RAD__SEC_COMP]))
+        return RAD_ERROR_FORMAT;
+    in->target_error = tgt;
+    in->target_probe_error = tgt_err;
     if (!rad__take(&c, c.left, &q)) return RAD_ERROR_FORMAT;
     in->rays_traced = (uint64_t)rays_lo | ((uint64_t)rays_hi << 32);
     in->max_row_sum = mrs;

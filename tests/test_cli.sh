@@ -157,8 +157,21 @@ check "cli: info text names the format version" grep -q 'radb format version 1' 
 
 # The compressed format: bake, info, relight, export; CSV rows stay in patch order.
 expect_exit "cli: bake --format bc1" 0 "$RAD" bake cornell --patches 300 --format bc1 -o "$tmp/b.radb" --json --quiet
-check "cli: bc1 bake --json reports bytes per element < 1" python3 -c "
-import json; d=json.load(open('$tmp/out')); assert d['format']=='bc1' and 0 < d['bytes_per_element'] < 1.0, d"
+# 300 patches: the default 1 % relit-error target keeps up to 8 % of the entries exact (20 bytes each)
+check "cli: bc1 bake --json reports bytes per element < 3 and the setting chosen for its 1 % target" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['format']=='bc1' and 0 < d['bytes_per_element'] < 3.0, d
+assert d['compress_target'] == 0.01 and 1 <= d['compress_candidates'] <= 7 and d['compress_probe_error'] > 0, d
+assert d['compress_probe_error'] <= 0.01 or d['compress_candidates'] == 7, d
+assert d['shift'] in (6, 8, 11), d
+assert any(abs(d['outlier_fraction'] - x) < 0.001 for x in (0.005, 0.01, 0.02, 0.04, 0.08)), d"
+expect_exit "cli: bc1 bake --compress-target 0.05" 0 "$RAD" bake cornell --patches 300 --format bc1 --compress-target 0.05 -o "$tmp/bt.radb" --json --quiet
+check "cli: a looser --compress-target keeps fewer entries exact and meets it" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['compress_target'] == 0.05 and d['compress_probe_error'] <= 0.05, d"
+expect_exit "cli: bc1 bake --compress-target off" 0 "$RAD" bake cornell --patches 300 --format bc1 --compress-target off -o "$tmp/bo.radb" --json --quiet
+check "cli: --compress-target off keeps the paper's setting (shift 8, 0.5 % exact), not measured" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['compress_target'] == 0 and d['compress_candidates'] == 0, d
+assert d['shift'] == 8 and abs(d['outlier_fraction'] - 0.005) < 0.0005, d"
+expect_exit "cli: --compress-target 1.5 is refused" 2 "$RAD" bake cornell --patches 300 --format bc1 --compress-target 1.5 -o "$tmp/bx.radb" --quiet
 expect_exit "cli: info on a bc1 bake" 0 "$RAD" info "$tmp/b.radb"
 check "cli: info shows bytes/element against float F and S" grep -q "bytes/element (float F: 4, float RGB S: 12)" "$tmp/out"
 expect_exit "cli: relight a bc1 bake" 0 "$RAD" relight "$tmp/b.radb" --patch-csv "$tmp/pb.csv" --json
@@ -196,9 +209,11 @@ import json; d=json.load(open('$tmp/demo.json'))
 assert d['command'] == 'demo' and d['patches'] > 700 and d['bytes_s'] == 12 * d['patches'] ** 2, d
 assert d['error_vs_exact']['float_s'] < 1e-6 and 0.01 < d['error_vs_exact']['naive8'] < 0.05, d['error_vs_exact']
 assert d['timings']['multiply'] > 0 and len(d['images']) == 2, d"
-check "cli: demo --json bc1: < 1/10 of float S's bytes, < 2 % from float S and exact, image < 1 %" python3 -c "
+# 821 patches: to meet the default 1 % relit-error target the bake keeps up to 8 % of the
+# entries exact (20 bytes each), so BC1 is 1/5.7 of float S here (1/13 at the demo's 1526)
+check "cli: demo --json bc1: < 1/4 of float S's bytes, < 2 % from float S and exact, image < 1 %" python3 -c "
 import json, os; d=json.load(open('$tmp/demo.json')); b=d['bc1']; f=d['float_s']
-assert 0 < b['bytes'] < f['bytes'] / 10 and f['bytes'] == d['bytes_s'], (b['bytes'], f['bytes'])
+assert 0 < b['bytes'] < f['bytes'] / 4 and f['bytes'] == d['bytes_s'], (b['bytes'], f['bytes'])
 assert abs(b['bytes_per_element'] - b['bytes'] / d['patches'] ** 2) < 1e-4 and b['outliers'] > 0, b
 assert 1e-4 < b['rel_error_vs_float_s'] < 0.02 and 1e-4 < b['rel_error_vs_exact'] < 0.02, b
 assert b['relight_ms'] > 0 and b['relight_min_ms'] <= b['relight_ms'] <= b['relight_max_ms'], b

@@ -417,6 +417,136 @@ static void test_compress_copy(const rad_scene *scene)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ the BC1 setting chosen to a target */
+/* Relative RMS of the BC1 bake's response to direct light against the float bake's. */
+static double relit_error(const rad_bake *fb, const rad_bake *cb, const float *direct, uint32_t n)
+{
+    float *yf = calloc((size_t)n * 3, sizeof(float)), *yc = calloc((size_t)n * 3, sizeof(float));
+    double num = 0, den = 0;
+    int okf = 0, okc = 0;
+    size_t i;
+    if (yf && yc) {
+        relight(fb, RAD_MATRIX_RGB_F32, direct, yf, &okf);
+        relight(cb, RAD_MATRIX_BC1, direct, yc, &okc);
+    }
+    for (i = 0; okf && okc && i < 3 * (size_t)n; ++i) {
+        num += ((double)yc[i] - yf[i]) * ((double)yc[i] - yf[i]);
+        den += (double)yf[i] * yf[i];
+    }
+    free(yf);
+    free(yc);
+    return okf && okc && den > 0 ? sqrt(num / den) : 1e30;
+}
+
+static void test_target(const rad_scene *scene)
+{
+    rad_bake *fb = bake(scene, 600), *cb = NULL, *loose = NULL, *strict = NULL, *off = NULL;
+    rad_compress_desc cd;
+    rad_bake_info fi, ci, li, si, oi;
+    rad_direct_desc dd;
+    rad_light L[2];
+    float *direct = NULL;
+    uint32_t n = 0;
+    TEST_BEGIN("compress: the default BC1 target keeps the first setting within 1 % relit error");
+    CHECK(fb != NULL, "float bake");
+    if (fb) {
+        rad_bake_get_info(fb, &fi);
+        n = fi.patch_count;
+        memset(&cd, 0, sizeof cd);
+        cd.format = RAD_FORMAT_BC1;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_OK);
+    }
+    if (cb) {
+        rad_bake_get_info(cb, &ci);
+        printf("  %u patches: %u settings tried, outliers %.2f%% of entries, probe error %.3f%%\n", n,
+               ci.target_candidates, 100.0 * ci.outlier_count / ((double)n * n), 100.0 * ci.target_probe_error);
+        CHECK(fabs(ci.target_error - 0.01) < 1e-7, "default target %g", ci.target_error);
+        CHECK(ci.target_candidates >= 1 && ci.target_candidates <= 7, "%u tried", ci.target_candidates);
+        /* met, or the whole ladder tried and its best kept */
+        CHECK(ci.target_probe_error <= 0.01 || ci.target_candidates == 7, "probe error %g", ci.target_probe_error);
+        CHECK(ci.target_probe_error > 0.0, "the probe error was measured");
+        /* The share kept exact is one of the search's: 0.5 % (the default), 1, 2, 4 or 8 %. */
+        CHECK(ci.outlier_count >= (uint64_t)(0.005 * n * n) && ci.outlier_count <= (uint64_t)(0.0805 * n * n),
+              "%llu outliers", (unsigned long long)ci.outlier_count);
+        /* Lights the target never saw: the box's lamp and a point light off the floor. */
+        direct = calloc((size_t)n * 3, sizeof(float));
+        if (direct) {
+            double e_lamp, e_point;
+            memset(&dd, 0, sizeof dd);
+            rad_bake_direct(fb, &dd, direct);
+            e_lamp = relit_error(fb, cb, direct, n);
+            memset(L, 0, sizeof L);
+            L[0].type = RAD_LIGHT_POINT;
+            L[0].position[0] = 180.0f; L[0].position[1] = 60.0f; L[0].position[2] = 300.0f;
+            L[0].intensity[0] = L[0].intensity[1] = L[0].intensity[2] = 1e5f;
+            dd.lights = L;
+            dd.light_count = 1;
+            dd.skip_emitters = 1;
+            rad_bake_direct(fb, &dd, direct);
+            e_point = relit_error(fb, cb, direct, n);
+            printf("  relit error: lamp %.3f%%, point light %.3f%%\n", 100 * e_lamp, 100 * e_point);
+            CHECK(e_lamp <= 0.01, "lamp: %g", e_lamp);
+            CHECK(e_point <= 0.015, "point light: %g", e_point);
+        }
+    }
+    TEST_END();
+
+    TEST_BEGIN("compress: a stricter target keeps more entries exact and meets it; explicit settings stand");
+    if (fb) {
+        memset(&cd, 0, sizeof cd);
+        cd.format = RAD_FORMAT_BC1;
+        cd.target_error = 0.05f;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &loose), RAD_OK);
+        cd.target_error = 0.012f;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &strict), RAD_OK);
+        if (loose && strict) {
+            rad_bake_get_info(loose, &li);
+            rad_bake_get_info(strict, &si);
+            printf("  target 5%%: %u tried, %.3f%%; target 1.2%%: %u tried, %.3f%%\n", li.target_candidates,
+                   100 * li.target_probe_error, si.target_candidates, 100 * si.target_probe_error);
+            CHECK(li.target_candidates == 1 && li.target_probe_error <= 0.05, "loose: %u, %g", li.target_candidates,
+                  li.target_probe_error);
+            CHECK(si.outlier_count > li.outlier_count, "strict %llu outliers, loose %llu",
+                  (unsigned long long)si.outlier_count, (unsigned long long)li.outlier_count);
+            CHECK(si.target_probe_error < li.target_probe_error, "strict %g, loose %g", si.target_probe_error,
+                  li.target_probe_error);
+        }
+        /* a shift given without a target: the caller's setting, not measured */
+        memset(&cd, 0, sizeof cd);
+        cd.format = RAD_FORMAT_BC1;
+        cd.shift = 8.0f;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &off), RAD_OK);
+        if (off) {
+            rad_bake_get_info(off, &oi);
+            CHECK(oi.target_error == 0.0 && oi.target_candidates == 0 && oi.target_probe_error == 0.0,
+                  "explicit shift: target %g, %u tried", oi.target_error, oi.target_candidates);
+            CHECK(oi.outlier_count <= (uint64_t)(0.0051 * n * n), "explicit shift keeps the 0.5 %% default share");
+            rad_bake_destroy(off);
+            off = NULL;
+        }
+        /* off by request */
+        memset(&cd, 0, sizeof cd);
+        cd.format = RAD_FORMAT_BC1;
+        cd.target_error = -1.0f;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &off), RAD_OK);
+        if (off) {
+            rad_bake_get_info(off, &oi);
+            CHECK(oi.target_candidates == 0 && oi.target_error == 0.0, "off: %u tried", oi.target_candidates);
+        }
+        /* a target of 1 or more, or not a number, is refused */
+        cd.target_error = 1.0f;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_ERROR_INVALID_ARGUMENT);
+        cd.target_error = (float)NAN;
+        CHECK_RESULT(rad_bake_compress(fb, &cd, &cb), RAD_ERROR_INVALID_ARGUMENT);
+    }
+    TEST_END();
+    free(direct);
+    rad_bake_destroy(off);
+    rad_bake_destroy(loose);
+    rad_bake_destroy(strict);
+    rad_bake_destroy(fb);
+}
+
 int main(void)
 {
     memset(&g_hooks, 0, sizeof g_hooks);
@@ -429,6 +559,7 @@ int main(void)
         char err[256];
         if (rad_cli_scene_load("cornell", NULL, &cs, err, sizeof err) == RAD_OK) {
             test_compress_copy(cs.scene);
+            test_target(cs.scene);
             rad_cli_scene_free(&cs);
         }
     }

@@ -539,6 +539,83 @@ static void test_names(void)
     rad_scene_destroy(u);
 }
 
+/* INFO words 29..31: the BC1 compression target, the relit error of the setting kept and the
+ * settings tried. They round-trip, are zero without COMP, and bad values are refused. */
+static void test_compress_target(void)
+{
+    static const float grey[3] = {0.6f, 0.6f, 0.6f};
+    rad_scene *s = floor_ceiling(grey, grey);
+    rad_bake_desc d;
+    rad_compress_desc cd;
+    rad_bake *fb = NULL, *b = NULL, *l = NULL;
+    rad_bake_info bi, li;
+    unsigned char *buf = NULL, *fbuf = NULL;
+    size_t size = 0, fsize = 0, e = 0;
+    int t;
+    TEST_BEGIN("radb: the BC1 target (INFO 29..31) saves and loads; bad values and targets without COMP refused");
+    memset(&d, 0, sizeof d);
+    d.scene = s;
+    d.voxel_size = 0.25f;
+    CHECK_RESULT(rad_bake_create(&d, &fb), RAD_OK);
+    memset(&cd, 0, sizeof cd);
+    cd.format = RAD_FORMAT_BC1;
+    if (fb) CHECK_RESULT(rad_bake_compress(fb, &cd, &b), RAD_OK);
+    if (b) {
+        rad_bake_get_info(b, &bi);
+        CHECK(bi.target_error > 0.0 && bi.target_candidates >= 1, "default target %g, %u tried", bi.target_error,
+              bi.target_candidates);
+        buf = save_bytes(b, 0, &size);
+        e = buf ? find_entry(buf, 1) : 0;
+        CHECK(e != 0, "INFO entry");
+    }
+    if (e) {
+        CHECK_RESULT(rad_bake_load_memory(buf, size, NULL, &l), RAD_OK);
+        if (l) {
+            rad_bake_get_info(l, &li);
+            CHECK(li.target_error == (float)bi.target_error && li.target_probe_error == (float)bi.target_probe_error &&
+                      li.target_candidates == bi.target_candidates,
+                  "loaded %g %g %u, saved %g %g %u", li.target_error, li.target_probe_error, li.target_candidates,
+                  bi.target_error, bi.target_probe_error, bi.target_candidates);
+            rad_bake_destroy(l);
+            l = NULL;
+        }
+        for (t = 0; t < 4; ++t) {
+            /* target 1.5, a negative error, 9 settings tried, a NaN target */
+            static const uint32_t word[4] = {29, 30, 31, 29};
+            static const uint32_t val[4] = {0x3fc00000u, 0xbf800000u, 9u, 0x7fc00000u};
+            unsigned char *c = (unsigned char *)malloc(size);
+            if (!c) continue;
+            memcpy(c, buf, size);
+            rad_test_wr32(c + rad_test_rd64(c + e + 8) + 4 * word[t], val[t]);
+            fix_all_crcs(c, e);
+            CHECK_RESULT(rad_bake_load_memory(c, size, NULL, &l), RAD_ERROR_FORMAT);
+            rad_bake_destroy(l);
+            l = NULL;
+            free(c);
+        }
+    }
+    /* a float bake writes zeros there, and a target in a file without COMP is refused */
+    if (fb) {
+        fbuf = save_bytes(fb, 0, &fsize);
+        e = fbuf ? find_entry(fbuf, 1) : 0;
+        CHECK(e != 0, "float INFO entry");
+        if (e) {
+            const unsigned char *w = fbuf + rad_test_rd64(fbuf + e + 8) + 4 * 29;
+            CHECK(rad_test_rd32(w) == 0 && rad_test_rd32(w + 4) == 0 && rad_test_rd32(w + 8) == 0, "float bake: zeros");
+            rad_test_wr32(fbuf + rad_test_rd64(fbuf + e + 8) + 4 * 29, 0x3c23d70au); /* 0.01 */
+            fix_all_crcs(fbuf, e);
+            CHECK_RESULT(rad_bake_load_memory(fbuf, fsize, NULL, &l), RAD_ERROR_FORMAT);
+            rad_bake_destroy(l);
+        }
+    }
+    free(buf);
+    free(fbuf);
+    rad_bake_destroy(b);
+    rad_bake_destroy(fb);
+    rad_scene_destroy(s);
+    TEST_END();
+}
+
 int main(void)
 {
     test_file_version();
@@ -547,5 +624,6 @@ int main(void)
     test_finding_zero_size_section();
     test_finding_zero_row_scale();
     test_names();
+    test_compress_target();
     return TEST_EXIT();
 }

@@ -113,6 +113,10 @@ static rad_result compress(const rad_bake *b, uint32_t tile, int dense, rad_bake
     cd.quality = RAD_QUALITY_NORMAL;
     cd.tile_size = tile;
     cd.dense = dense;
+    /* the paper's fixed setting: the tile machinery is under test, not the setting search (at
+     * 600 patches the 1 % target ends at 8 % of entries exact, and the chain order made from
+     * what is left interleaves the rooms: no tile is empty) */
+    cd.target_error = -1.0f;
     return rad_bake_compress(b, &cd, out);
 }
 
@@ -346,9 +350,10 @@ static void test_rooms(rooms_fixture *fx, int have_cl)
         rad_bake_get_info(fx->sparse, &si);
         rad_bake_get_info(fx->dense, &di);
         T = (((fx->n + 3u) & ~3u) + 63u) / 64u;
-        printf("  n = %u: %u of %u tiles stored (64 texels), %llu bytes sparse vs %llu dense\n", fx->n,
-               si.tiles_stored, si.tiles_total, (unsigned long long)si.bytes_matrix,
-               (unsigned long long)di.bytes_matrix);
+        printf("  n = %u: %u of %u tiles stored (64 texels), %llu bytes sparse vs %llu dense (shift %g, "
+               "%llu outliers, %u settings tried)\n", fx->n, si.tiles_stored, si.tiles_total,
+               (unsigned long long)si.bytes_matrix, (unsigned long long)di.bytes_matrix, si.shift,
+               (unsigned long long)si.outlier_count, si.target_candidates);
         CHECK(fx->n % 64 != 0, "n = %u should not be a multiple of the tile (edge tiles padded)", fx->n);
         CHECK(si.tile_size == 64 && si.tiles_total == T * T, "tile size %u, total %u (T = %u)", si.tile_size,
               si.tiles_total, T);

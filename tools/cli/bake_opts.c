@@ -59,6 +59,13 @@ int rad_cli_bake_opts_parse(const char *cmd, int argc, char **argv, rad_cli_bake
             if (!rad_cli_parse_float(v, &o->comp.shift) || !(o->comp.shift > 0.0f && o->comp.shift <= 80.0f))
                 return rad_cli_usage(cmd, "--shift needs a number in (0, 80]");
             i++;
+        } else if (strcmp(a, "--compress-target") == 0) {
+            float e;
+            if (v && (strcmp(v, "off") == 0 || strcmp(v, "none") == 0)) e = -1.0f;
+            else if (!rad_cli_parse_float(v, &e) || !(e > 0.0f && e < 1.0f))
+                return rad_cli_usage(cmd, "--compress-target needs a relative error in (0, 1), or off");
+            o->comp.target_error = e;
+            i++;
         } else if (strcmp(a, "--threshold") == 0) {
             if (!rad_cli_parse_threshold(v, &o->comp)) return rad_cli_usage(cmd, "--threshold needs VALUE, entries:F, energy:F or none");
             i++;

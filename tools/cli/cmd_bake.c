@@ -21,6 +21,9 @@ static const char *bake_help =
     "  --shift S               bc1: log range in e-folds below the largest dense entry (default 8)\n"
     "  --threshold T           bc1: outliers kept exact: VALUE, entries:F, energy:F or none\n"
     "                          (default entries:0.005)\n"
+    "  --compress-target E     bc1: relit error against the float S to stay within, measured\n"
+    "                          with probe lights; raises the outlier share 0.5..8 % until met\n"
+    "                          (default 0.01 unless --shift/--threshold are given; off to disable)\n"
     "  --reorder R             bc1: none|curve|chain|sketch|default (default: chain, sketch for large n)\n"
     "  --quality Q             bc1: encoder level 0..2 (default 1; 2 is ~20x slower for ~4% less error)\n"
     "  --keep-float            bc1: also keep the float S in the file\n"
@@ -130,6 +133,8 @@ int rad_cli_bake(int argc, char **argv)
                    "\"bytes_s\":%llu,\"bytes_f\":%llu,\"max_row_sum\":%.9g,\"spectral_radius\":%.9g,"
                    "\"format\":\"%s\",\"bytes_matrix\":%llu,\"bytes_per_element\":%.6g,\"outliers\":%llu,"
                    "\"shift\":%.6g,\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
+                   "\"outlier_fraction\":%.6g,\"compress_target\":%.6g,\"compress_probe_error\":%.6g,"
+                   "\"compress_candidates\":%u,"
                    "\"cull\":%s,\"culled_patches\":%u,\"culled_partial\":%u,\"culled_area\":%.9g,"
                    "\"culled_area_fraction\":%.6g,\"balance\":%s,\"closure\":%.6g,"
                    "\"row_sum_traced\":%.6g,\"row_sum\":%.6g,\"rows_raised\":%u,\"balance_sweeps\":%u,",
@@ -142,7 +147,9 @@ int rad_cli_bake(int argc, char **argv)
                    (unsigned long long)info.bytes_matrix,
                    (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
                    (unsigned long long)info.outlier_count, info.shift, rad_cli_reorder_name(info.reorder), rad_cli_quality_level(info.quality),
-                   info.log_rmse, info.s_rel_rmse, no_cull ? "false" : "true", info.culled_patches,
+                   info.log_rmse, info.s_rel_rmse,
+                   (double)info.outlier_count / ((double)info.patch_count * info.patch_count), info.target_error,
+                   info.target_probe_error, info.target_candidates, no_cull ? "false" : "true", info.culled_patches,
                    info.culled_partial, info.culled_area, area_frac,
                    info.closure_mean > 0.0 ? "true" : "false", info.closure_mean, info.row_sum_traced,
                    info.row_sum_mean, info.rows_raised, info.balance_sweeps);

@@ -102,7 +102,8 @@ int rad_cli_info(int argc, char **argv)
                "\"bytes_per_element_float_f\":4,\"bytes_per_element_float_s\":12,\"outliers\":%llu,\"shift\":%.6g,"
                "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
                "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u,\"file_version\":%u,\"library_version\":\"%s\","
-               "\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g",
+               "\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g,\"outlier_fraction\":%.6g,"
+               "\"compress_target\":%.6g,\"compress_probe_error\":%.6g,\"compress_candidates\":%u",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
@@ -110,7 +111,9 @@ int rad_cli_info(int argc, char **argv)
                (double)in.bytes_matrix / ((double)in.patch_count * in.patch_count), (unsigned long long)in.outlier_count,
                in.shift, rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse,
                in.tile_size, in.tiles_stored, in.tiles_total, in.file_version, rad_version(),
-               (unsigned long)si.duplicate_triangles, si.duplicate_area);
+               (unsigned long)si.duplicate_triangles, si.duplicate_area,
+               (double)in.outlier_count / ((double)in.patch_count * in.patch_count), in.target_error,
+               in.target_probe_error, in.target_candidates);
     if (json) {
         /* the materials, by the names --albedo and --emitter take */
         uint32_t m;
@@ -143,6 +146,9 @@ int rad_cli_info(int argc, char **argv)
                    "log RMSE %.3f levels, S rel RMSE %.3e\n",
                    in.shift, (unsigned long long)in.outlier_count, 100.0 * in.outlier_count / nn,
                    rad_cli_reorder_name(in.reorder), rad_cli_quality_level(in.quality), in.log_rmse, in.s_rel_rmse);
+        if (in.target_error > 0.0)
+            printf("  bc1 setting chosen for a relit error <= %.3g%%: %.3f%% with probe lights (%u settings tried)\n",
+                   100.0 * in.target_error, 100.0 * in.target_probe_error, in.target_candidates);
         if (in.tiles_total)
             printf("  block-sparse: %u of %u tiles of %u texels stored (%.1f%%)\n", in.tiles_stored,
                    in.tiles_total, in.tile_size, 100.0 * in.tiles_stored / in.tiles_total);
