@@ -568,6 +568,110 @@ rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_de
                                  const float *positions, const float *normals, const float *patch_values,
                                  size_t patch_values_count, float *irradiance);
 
+/* ------------------------------------------------------------ lightmaps */
+/* Irradiance at lightmap texels (rad/atlas.c, rad/lightmap.c). A rad_lightmap is the texel
+ * layout of a scene's kept triangles: either an automatic atlas (charts of edge-connected,
+ * near-coplanar triangles, each projected onto its plane in its smallest bounding rectangle and
+ * packed into one W x H texture with a gutter of >= 2 texels between charts) or the caller's
+ * UVs. Every texel a triangle touches (its square overlaps the triangle) gets a receiver: the
+ * point of the triangle nearest the texel centre (the centre itself when it lies inside), moved
+ * 1e-5 of the scene's extent off the surface along the triangle's normal (the front side).
+ * rad_lightmap_evaluate fills the texels from the patches and dilates the result into the
+ * gutter, so bilinear fetches (rad_lightmap_sample) show no seams at chart borders.
+ * Memory: 16 bytes per texel (receiver position and triangle) + 40 per kept triangle (UVs,
+ * chart, normal) + 20 per chart; creation needs 12 more per texel while it runs. Creation costs O(T log T) for the charts (T kept triangles), a few tens of packings
+ * (O(C log C + C S), C charts, S skyline steps) for a requested size, and one conservative
+ * rasterisation (O(texels touched)). Immutable after creation; thread safe to read. */
+typedef struct rad_lightmap rad_lightmap;
+typedef struct rad_lightmap_desc {
+    const rad_scene *scene;      /* its kept triangles get texels (copied: it need not outlive) */
+    float texel_size;            /* > 0: texel side in scene units (automatic atlas; its width is
+                                    chosen near square, its height what the packing uses) */
+    uint32_t size;               /* texel_size == 0: a size x size atlas, with the smallest texel
+                                    size (within 1 %) whose charts fit; 0 = 512 */
+    float chart_cos;             /* a triangle joins a chart when its normal . the chart's first
+                                    (largest) triangle's normal > chart_cos; 0 = 0.98 */
+    float weld;                  /* corners closer than this are shared (meshes that do not share
+                                    vertices across materials); 0 = 1e-5 of the scene's extent */
+    uint32_t gutter;             /* texels between charts, even, >= 2; 0 = 2 */
+    /* Caller UVs instead of an atlas (uv_indices != NULL): corner k of caller triangle t (the
+     * index given to rad_scene_create) is at uvs[2 uv_indices[3t + k]] (u, v in [0,1] over the
+     * atlas; v = 0 is texel row 0). A kept triangle whose caller index is >= uv_triangle_count,
+     * or an index >= uv_count: RAD_ERROR_BAD_INDEX. Charts are not known then (info.charts 0). */
+    const float *uvs;
+    size_t uv_count;             /* uvs (2 floats each) */
+    const uint32_t *uv_indices;  /* 3 per caller triangle */
+    size_t uv_triangle_count;
+    uint32_t width, height;      /* caller UVs: the atlas size; 0 = size (default 512) */
+    rad_hooks hooks;
+} rad_lightmap_desc;
+
+typedef struct rad_lightmap_info {
+    uint32_t width, height;      /* texels; row 0 is v = 0 */
+    float texel_size;            /* scene units per texel (0 with caller UVs) */
+    uint32_t charts;             /* 0 with caller UVs */
+    uint32_t gutter;
+    uint32_t triangle_count;     /* kept triangles of the scene */
+    uint64_t texels_covered;     /* texels with a receiver */
+    uint64_t bytes;              /* what the lightmap holds */
+} rad_lightmap_info;
+
+/* A chart's rectangle in the atlas, in texels, its gutter share (gutter / 2 on every side)
+ * included; rectangles never overlap. */
+typedef struct rad_lightmap_chart {
+    uint32_t x, y, width, height;
+    uint32_t triangle_count;
+} rad_lightmap_chart;
+
+/* RAD_ERROR_INVALID_ARGUMENT (NULL, texel_size < 0 or NaN, chart_cos outside [-1, 1), odd or
+ * oversized gutter), RAD_ERROR_NONFINITE (a NaN or Inf UV), RAD_ERROR_BAD_INDEX (caller UVs),
+ * RAD_ERROR_LIMIT (the atlas would exceed 16384 x 16384 texels, or the charts cannot fit in
+ * size x size at any texel size), RAD_ERROR_OUT_OF_MEMORY. */
+rad_result rad_lightmap_create(const rad_lightmap_desc *desc, rad_lightmap **out_lightmap);
+void rad_lightmap_destroy(rad_lightmap *lightmap);
+rad_result rad_lightmap_get_info(const rad_lightmap *lightmap, rad_lightmap_info *info);
+/* Per kept triangle (count = info.triangle_count): uvs 6 floats (u, v of its 3 corners, in
+ * [0,1]; texel (x, y) covers [x, x+1]/W x [y, y+1]/H) and its chart (UINT32_MAX with caller UVs).
+ * Either output may be NULL. */
+rad_result rad_lightmap_get_triangles(const rad_lightmap *lightmap, float *uvs, uint32_t *charts, size_t count);
+/* Size query: charts == NULL returns the count in *count. */
+rad_result rad_lightmap_get_charts(const rad_lightmap *lightmap, rad_lightmap_chart *charts, size_t capacity,
+                                   size_t *count);
+/* Per texel (count = width * height, row by row): the receiver's position and normal (3 floats
+ * each; 0 where no triangle covers it) and its kept triangle (UINT32_MAX: not covered). Any
+ * output may be NULL. */
+rad_result rad_lightmap_get_texels(const rad_lightmap *lightmap, float *positions, float *normals,
+                                   uint32_t *triangles, size_t count);
+
+enum {
+    RAD_LIGHTMAP_GATHER_INTERP = 0, /* rad_bake_gather at each texel (patch_values = indirect) */
+    RAD_LIGHTMAP_GATHER_FINAL = 1   /* rad_bake_final_gather at each texel (patch_values = direct +
+                                       indirect: the light the surfaces reflect) */
+};
+typedef struct rad_lightmap_eval_desc {
+    const float *patch_values;   /* 3n on the bake's patches, as gather says */
+    size_t patch_values_count;   /* 3n */
+    uint32_t gather;             /* RAD_LIGHTMAP_GATHER_* */
+    rad_final_gather_desc final_gather; /* with GATHER_FINAL (rays, seed, albedo) */
+    const rad_direct_desc *direct; /* non-NULL: adds rad_scene_direct_at's direct light per texel */
+    uint32_t seed;               /* direct light's stratification */
+    uint32_t dilate;             /* dilation passes (each fills the empty texels next to filled
+                                    ones with the mean of their filled 8-neighbours); 0 = gutter */
+} rad_lightmap_eval_desc;
+/* Irradiance (W/m^2, RGB) at every covered texel into atlas (3 * width * height floats, row by
+ * row), then dilated; texels neither covered nor reached by the dilation are 0. The bake's
+ * scene must have the lightmap's triangles (else RAD_ERROR_SIZE_MISMATCH). Cost: one gather
+ * per covered texel (GATHER_FINAL: rays of them), plus the direct light's shadow rays per texel
+ * when asked, then 8 reads per texel per dilation pass. Scratch: 40 bytes per covered texel
+ * (52 with direct light) + 1 per texel. */
+rad_result rad_lightmap_evaluate(const rad_lightmap *lightmap, const rad_bake *bake, const rad_lightmap_eval_desc *desc,
+                                 float *atlas, size_t atlas_count);
+/* Bilinear fetch from an atlas (3 * width * height) at points of kept triangles: triangle i and
+ * barycentrics (u, v) of its corners 1 and 2 (as rad_hit), 2 floats per point; out 3 per point.
+ * Texel centres are at ((x + 0.5) / W, (y + 0.5) / H); outside the atlas the edge texels hold. */
+rad_result rad_lightmap_sample(const rad_lightmap *lightmap, const float *atlas, size_t atlas_count, size_t count,
+                               const uint32_t *triangles, const float *barycentrics, float *out);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */

@@ -1,5 +1,6 @@
 /* cmd_relight.c - `rad relight`: .radb + lights -> per-patch light, images. */
 #include "cli.h"
+#include "relight_lightmap.h"
 #include "cliargs.h"
 #include "threads.h"
 #ifdef RAD_WITH_GL
@@ -38,6 +39,7 @@ static const char *relight_help =
     "                          a low-rank correction of S over the patches it covers\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
+    RAD_CLI_LIGHTMAP_HELP
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
     "  --backend B             " RAD_BACKEND_NAMES " (default cpu)\n"
     "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
@@ -50,8 +52,8 @@ static const char *relight_help =
     "  --threads N             worker threads\n"
     "  --direct rays|shadowmap direct light on the patches: shadow rays (default) or, with\n"
     "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
-    "  --render rays|gl        image: ray-traced on the CPU, or rasterised with GL (default gl\n"
-    "                          with --backend gl, else rays)\n"
+    "  --render rays|gl|lightmap  image: ray-traced on the CPU, or rasterised with GL (default gl\n"
+    "                          with --backend gl, else rays), or ray-traced through the lightmap\n"
     "  --indirect-only         image of the indirect light only (L = albedo/pi E_indirect)\n"
     "  --direct-only           image without the indirect light\n"
     "  --json                  machine-readable summary on stdout\n";
@@ -85,6 +87,9 @@ int rad_cli_relight(int argc, char **argv)
     double t_load, t;
     float *rgb = NULL;
     double t_render = 0.0;
+    rad_cli_lightmap lmo;
+    int lk;
+    memset(&lmo, 0, sizeof lmo);
     if (rad_cli_wants_help(argc, argv)) {
         fputs(relight_help, stdout);
         return 0;
@@ -152,9 +157,10 @@ int rad_cli_relight(int argc, char **argv)
             direct_gl = strcmp(v, "shadowmap") == 0;
             i++;
         } else if (strcmp(a, "--render") == 0) {
-            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "gl") != 0))
-                return rad_cli_usage("relight", "--render must be rays or gl");
+            if (!v || (strcmp(v, "rays") != 0 && strcmp(v, "gl") != 0 && strcmp(v, "lightmap") != 0))
+                return rad_cli_usage("relight", "--render must be rays, gl or lightmap");
             render_gl = strcmp(v, "gl") == 0;
+            lmo.render = strcmp(v, "lightmap") == 0;
             i++;
         } else if (strcmp(a, "--indirect-only") == 0) {
             indirect_only = 1;
@@ -173,6 +179,8 @@ int rad_cli_relight(int argc, char **argv)
             no_emit = 1;
         } else if (strcmp(a, "--json") == 0) {
             json = 1;
+        } else if ((lk = rad_cli_lightmap_arg(&lmo, argc, argv, &i)) != 0) {
+            if (lk < 0) return RAD_CLI_EXIT_USAGE;
         } else if (a[0] == '-' && a[1]) {
             return rad_cli_usage("relight", "unknown option '%s'", a);
         } else if (!bake_path) {
@@ -188,6 +196,7 @@ int rad_cli_relight(int argc, char **argv)
         return rad_cli_usage("relight", "--probe with --emitter: a probe's direct light takes the bake's emitters, not the set ones");
     if (repaint.count && render_gl > 0 && nimages)
         return rad_cli_fail("--albedo with --render gl: the GL renderer takes the baked albedo (use --render cpu)");
+    if ((lk = rad_cli_lightmap_check(&lmo, nimages, indirect_only, direct_only)) != 0) return lk;
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
     if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
         return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
@@ -308,6 +317,7 @@ int rad_cli_relight(int argc, char **argv)
         }
         free(sum);
     }
+    if (!rc && (lmo.out || lmo.render)) rc = rad_cli_lightmap_make(&lmo, bake, &dd, rr.direct, rr.indirect, albedo_mat, exposure);
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
@@ -347,6 +357,9 @@ int rad_cli_relight(int argc, char **argv)
             free(patch_light);
             t_render = rad_cli_now() - t0;
 #endif
+        } else if (!rc && nimages && lmo.render) {
+            rc = rad_cli_lightmap_render(&lmo, bake, &dd, rr.indirect, &cam, width, height, (int)spp, &cr, !indirect_only,
+                                         emission, albedo_mat, &rgb, &t_render);
         } else if (!rc && nimages && edirect) {
             /* the emitters' direct light comes from the patches (their bases), the lights' per pixel */
             float *patch_light = calloc((size_t)rr.n * 3, sizeof(float));
@@ -367,6 +380,7 @@ int rad_cli_relight(int argc, char **argv)
         if (rc) {
             /* All or nothing: a failed command removes the outputs it wrote itself. */
             if (csv_written) remove(csv);
+            if (lmo.written) remove(lmo.out);
             for (i = 0; i < images_written; ++i) remove(images[i]);
         }
     }
@@ -411,6 +425,7 @@ int rad_cli_relight(int argc, char **argv)
             if (alb)
                 printf(",\"albedo_update\":{\"patches\":%zu,\"bytes\":%zu,\"create_s\":%.6f,\"apply_s\":%.6f}",
                        rad_albedo_patch_count(alb), rad_albedo_bytes(alb), t_alb_create, t_alb_apply);
+            rad_cli_lightmap_json(&lmo);
             printf(",\"images\":[");
             for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
             printf("]}\n");
@@ -424,6 +439,7 @@ int rad_cli_relight(int argc, char **argv)
     free(edirect);
     free(emission);
     free(albedo_mat);
+    rad_cli_lightmap_free(&lmo);
     rad_albedo_destroy(alb);
     rad_cli_relight_free(&rr);
     rad_cli_rays_close(&cr);

@@ -58,7 +58,7 @@ rad_result rad_render(const rad_render_desc *d, float *rgb)
     int rows_per_batch = 8, y0, spp, W, H;
     size_t cap;
     float *o = NULL, *dir = NULL, *pos = NULL, *nrm = NULL, *ed = NULL, *ei = NULL;
-    rad_hit *hits = NULL;
+    rad_hit *hits = NULL, *shade_hits = NULL;
     uint8_t *valid = NULL;
     rad_result r = RAD_OK;
     if (!d || !rgb || !d->bake || d->width <= 0 || d->height <= 0 || d->spp <= 0 ||
@@ -82,7 +82,8 @@ rad_result rad_render(const rad_render_desc *d, float *rgb)
     ei = malloc(cap * 3 * sizeof(float));
     hits = malloc(cap * sizeof(rad_hit));
     valid = malloc(cap);
-    if (!o || !dir || !pos || !nrm || !ed || !ei || !hits || !valid) { r = RAD_ERROR_OUT_OF_MEMORY; goto done; }
+    if (d->indirect_at) shade_hits = malloc(cap * sizeof(rad_hit));
+    if (!o || !dir || !pos || !nrm || !ed || !ei || !hits || !valid || (d->indirect_at && !shade_hits)) { r = RAD_ERROR_OUT_OF_MEMORY; goto done; }
     /* right = fwd x up: for the Cornell camera (looking +z, right-handed) that is -x, so the
      * red wall at x = 556 appears on the left, as in the photographs. */
     for (y0 = 0; y0 < H && !r; y0 += rows_per_batch) {
@@ -127,13 +128,16 @@ rad_result rad_render(const rad_render_desc *d, float *rgb)
             } else {
                 valid[i] = 1;
             }
+            if (shade_hits) shade_hits[nhit] = hits[i];
             nhit++;
         }
         memset(ed, 0, nhit * 3 * sizeof(float));
         memset(ei, 0, nhit * 3 * sizeof(float));
         if (d->include_direct && d->direct && nhit)
             r = rad_scene_direct_at(scene, d->direct, nhit, pos, nrm, (uint32_t)y0 + 7u, ed);
-        if (!r && d->patch_indirect && nhit)
+        if (!r && d->indirect_at && nhit)
+            r = d->indirect_at(d->indirect_user, nhit, shade_hits, pos, nrm, ei);
+        else if (!r && d->patch_indirect && nhit)
             r = rad_bake_gather(d->bake, nhit, pos, nrm, d->patch_indirect, ei);
         if (r) break;
         /* Accumulate into pixels. */
@@ -165,6 +169,6 @@ rad_result rad_render(const rad_render_desc *d, float *rgb)
         }
     }
 done:
-    free(o); free(dir); free(pos); free(nrm); free(ed); free(ei); free(hits); free(valid);
+    free(o); free(dir); free(pos); free(nrm); free(ed); free(ei); free(hits); free(shade_hits); free(valid);
     return r;
 }

@@ -18,6 +18,12 @@ typedef struct rad_render_desc {
     rad_result (*intersect)(void *user, size_t count, const float *o, const float *d,
                             const float *tmax, rad_hit *hits);
     void *intersect_user;
+    /* optional: the indirect irradiance at the shading points instead of rad_bake_gather of
+     * patch_indirect (a lightmap fetch): count points, their hits (triangle, barycentrics), the
+     * positions and the normals of the side seen, out 3 per point */
+    rad_result (*indirect_at)(void *user, size_t count, const rad_hit *hits, const float *pos, const float *nrm,
+                              float *out);
+    void *indirect_user;
 } rad_render_desc;
 
 /* rgb: width*height*3 linear radiance, row 0 at the top. */
