@@ -1,0 +1,88 @@
+#!/usr/bin/env bash
+# rad relight --lightmap: the atlas files and their --json fields, the option errors, and the
+# issue's target: a render through the lightmap (--render lightmap) within 2 % relative RMS of
+# the per-pixel render on the Cornell box (indirect-only and full images).
+set -u
+RAD=${RAD_CLI:-build/rad}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+pass() { echo "PASS $1"; }
+failt() { echo "FAIL $1: $2"; }
+expect_exit() { # name, code, command...
+    local name=$1 code=$2; shift 2
+    "$@" >"$tmp/out" 2>"$tmp/err"; local rc=$?
+    if [ $rc -eq "$code" ]; then pass "$name"; else failt "$name" "exit $rc, expected $code; stderr: $(head -c 300 "$tmp/err")"; fi
+}
+json() { # file, python expression on d (the parsed JSON): prints its value
+    python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+check_py() { # name, file, python condition on d
+    if python3 -c "import json,sys; d=json.load(open(sys.argv[1])); sys.exit(0 if ($3) else 1)" "$2" 2>"$tmp/pyerr"; then
+        pass "$1"
+    else
+        failt "$1" "$3 is false: $(head -c 400 "$2") $(head -c 200 "$tmp/pyerr")"
+    fi
+}
+
+if ! "$RAD" bake cornell --patches 500 -o "$tmp/c.radb" --quiet >"$tmp/bake.out" 2>&1; then
+    failt "lightmap: bake" "$(head -c 300 "$tmp/bake.out")"
+    exit 1
+fi
+B=$tmp/c.radb
+
+"$RAD" relight --help >"$tmp/help" 2>&1
+if grep -q -- "--lightmap OUT.hdr|OUT.png" "$tmp/help" && grep -q -- "--render rays|gl|lightmap" "$tmp/help"; then
+    pass "lightmap: relight --help names --lightmap and --render lightmap"
+else failt "lightmap: relight --help" "no --lightmap in the help text"; fi
+
+expect_exit "lightmap: --lightmap OUT.png and .hdr with --json" 0 "$RAD" relight "$B" --lightmap "$tmp/a.png" --json
+cp "$tmp/out" "$tmp/a.json"
+check_py "lightmap: --json has width, height, texel, charts, texels_covered, seconds" "$tmp/a.json" \
+    "d['lightmap']['width'] == 512 and d['lightmap']['height'] == 512 and d['lightmap']['texel'] > 0 and d['lightmap']['charts'] >= 15 and 0.5 * 512 * 512 < d['lightmap']['texels_covered'] <= 512 * 512 and d['lightmap']['seconds'] > 0"
+if python3 -c "import struct,sys; b=open(sys.argv[1],'rb').read(24); sys.exit(0 if b[:8]==b'\x89PNG\r\n\x1a\n' and struct.unpack('>II', b[16:24])==(512,512) else 1)" "$tmp/a.png"; then
+    pass "lightmap: the PNG is the 512 x 512 atlas"
+else failt "lightmap: PNG" "not a 512x512 PNG"; fi
+expect_exit "lightmap: .hdr atlas at --lightmap-size 128" 0 "$RAD" relight "$B" --lightmap "$tmp/a.hdr" --lightmap-size 128 --json
+cp "$tmp/out" "$tmp/b.json"
+check_py "lightmap: --lightmap-size 128 gives 128 x 128" "$tmp/b.json" "d['lightmap']['width'] == 128 and d['lightmap']['height'] == 128"
+if head -c 10 "$tmp/a.hdr" | grep -q "#?RADIANCE"; then pass "lightmap: the .hdr is Radiance RGBE"; else failt "lightmap: .hdr" "no Radiance header"; fi
+expect_exit "lightmap: --lightmap-texel 20" 0 "$RAD" relight "$B" --lightmap "$tmp/t.hdr" --lightmap-texel 20 --json
+cp "$tmp/out" "$tmp/t.json"
+check_py "lightmap: --lightmap-texel 20 is the texel size" "$tmp/t.json" "abs(d['lightmap']['texel'] - 20) < 1e-4 and d['lightmap']['width'] < 200"
+expect_exit "lightmap: --lightmap-direct" 0 "$RAD" relight "$B" --lightmap "$tmp/d.hdr" --lightmap-size 128 --lightmap-direct --json
+cp "$tmp/out" "$tmp/d.json"
+check_py "lightmap: --lightmap-direct is reported" "$tmp/d.json" "d['lightmap']['direct'] is True"
+# the direct light makes the atlas brighter: compare the two 128^2 atlases (direct + indirect vs indirect)
+"$RAD" compare "$tmp/d.hdr" "$tmp/a.hdr" --json >"$tmp/cmp_d.json" 2>&1
+check_py "lightmap: the atlas with direct light is brighter than the indirect one" "$tmp/cmp_d.json" "d['bias'] > 0.5"
+expect_exit "lightmap: --lightmap-gather final" 0 "$RAD" relight "$B" --lightmap "$tmp/f.hdr" --lightmap-size 64 --lightmap-gather final --lightmap-rays 64 --json
+cp "$tmp/out" "$tmp/f.json"
+check_py "lightmap: final gather reported" "$tmp/f.json" "d['lightmap']['gather'] == 'final' and d['lightmap']['width'] == 64"
+"$RAD" relight "$B" --lightmap "$tmp/i64.hdr" --lightmap-size 64 >/dev/null 2>&1
+"$RAD" compare "$tmp/f.hdr" "$tmp/i64.hdr" --json >"$tmp/cmp_f.json" 2>&1
+check_py "lightmap: final and interpolating gather agree within 15 %" "$tmp/cmp_f.json" "d['rel_rms'] < 0.15"
+
+expect_exit "lightmap: --lightmap needs .png or .hdr (2)" 2 "$RAD" relight "$B" --lightmap "$tmp/a.txt"
+expect_exit "lightmap: --lightmap-size out of range (2)" 2 "$RAD" relight "$B" --lightmap "$tmp/a.png" --lightmap-size 4
+expect_exit "lightmap: --lightmap-texel must be positive (2)" 2 "$RAD" relight "$B" --lightmap "$tmp/a.png" --lightmap-texel -1
+expect_exit "lightmap: --lightmap-size and --lightmap-texel exclude each other (2)" 2 "$RAD" relight "$B" --lightmap "$tmp/a.png" --lightmap-size 64 --lightmap-texel 5
+expect_exit "lightmap: --lightmap-direct without --lightmap (2)" 2 "$RAD" relight "$B" --lightmap-direct
+expect_exit "lightmap: --lightmap-gather bogus (2)" 2 "$RAD" relight "$B" --lightmap "$tmp/a.png" --lightmap-gather bogus
+expect_exit "lightmap: --render lightmap without --image (2)" 2 "$RAD" relight "$B" --render lightmap
+expect_exit "lightmap: --render lightmap with --direct-only (2)" 2 "$RAD" relight "$B" --render lightmap --image "$tmp/x.hdr" --direct-only
+expect_exit "lightmap: unwritable --lightmap is an error (1)" 1 "$RAD" relight "$B" --lightmap /nonexistent-dir/a.png
+if [ "$(wc -l <"$tmp/err")" -eq 1 ]; then pass "lightmap: one-line error"; else failt "lightmap: one-line error" "$(cat "$tmp/err")"; fi
+expect_exit "lightmap: a failed command leaves no atlas" 1 "$RAD" relight "$B" --lightmap "$tmp/gone.png" --image /nonexistent-dir/x.png
+if [ ! -e "$tmp/gone.png" ]; then pass "lightmap: no atlas after a failed image"; else failt "lightmap: all or nothing" "$tmp/gone.png was left"; fi
+
+# the target: through the lightmap vs per pixel, 256 x 256, 4 spp, the same sample positions
+for kind in full indirect; do
+    extra=""
+    [ $kind = indirect ] && extra="--indirect-only"
+    "$RAD" relight "$B" --image "$tmp/pp_$kind.hdr" $extra >/dev/null 2>"$tmp/err1"
+    "$RAD" relight "$B" --image "$tmp/lm_$kind.hdr" --render lightmap $extra --json >"$tmp/lm_$kind.json" 2>"$tmp/err2"
+    "$RAD" compare "$tmp/lm_$kind.hdr" "$tmp/pp_$kind.hdr" --json >"$tmp/cmp_$kind.json" 2>&1
+    check_py "lightmap: --render lightmap within 2 % of the per-pixel render ($kind image, $(json "$tmp/cmp_$kind.json" "'%.3f %%' % (100 * d['rel_rms'])" 2>/dev/null))" \
+        "$tmp/cmp_$kind.json" "d['rel_rms'] < 0.02"
+done
+check_py "lightmap: --render lightmap reports its atlas" "$tmp/lm_indirect.json" "d['lightmap']['render'] is True and d['lightmap']['path'] is None"
