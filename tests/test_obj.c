@@ -361,6 +361,43 @@ static void test_syntax(void)
     }
     TEST_END();
 
+    TEST_BEGIN("obj_vt: texture coordinates kept per triangle corner (lightmap UVs), through fans");
+    {
+        const char *text = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+                           "vt 0.25\nvt 0.5 0.75\nvt 0.125 0.375 9\nvt nan 0\nvn 0 0 1\n"
+                           "f 1/3 2/2 3/1 4/2\n"   /* quad -> (1 2 3) (1 3 4) */
+                           "f 1 2 3\n"             /* no vt */
+                           "f 1//1 2/-1 3/-4\n";   /* a corner without vt; relative vt 4 and 1 */
+        r = load_str(text, NULL, &o, err, sizeof err);
+        CHECK(r == RAD_OK, "%d %s", r, err);
+        if (r == RAD_OK) {
+            static const uint32_t expect[] = {2, 1, 0, 2, 0, 1, UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX, 3, 0};
+            size_t k;
+            CHECK(o.uv_count == 4 && o.uv_indices && o.triangle_count == 4, "%zu vt, %zu triangles", o.uv_count,
+                  o.triangle_count);
+            for (k = 0; o.uv_indices && k < 12 && k < 3 * o.triangle_count; k++)
+                CHECK(o.uv_indices[k] == expect[k], "uv index %zu = %u, expected %u", k, (unsigned)o.uv_indices[k],
+                      (unsigned)expect[k]);
+            if (o.uv_count == 4) {
+                CHECK(o.uvs[0] == 0.25f && o.uvs[1] == 0.0f, "vt u alone: v = 0 (%g %g)", o.uvs[0], o.uvs[1]);
+                CHECK(o.uvs[2] == 0.5f && o.uvs[3] == 0.75f, "vt 2 (%g %g)", o.uvs[2], o.uvs[3]);
+                CHECK(o.uvs[4] == 0.125f && o.uvs[5] == 0.375f, "vt w ignored (%g %g)", o.uvs[4], o.uvs[5]);
+                CHECK(isnan(o.uvs[6]), "a NaN vt is kept for rad_lightmap_create to refuse");
+            }
+        }
+        rad_obj_free(&o);
+        r = load_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 x\nf 1 2 3\n", NULL, &o, err, sizeof err);
+        CHECK(r == RAD_ERROR_FORMAT && strstr(err, ":4:") && strstr(err, "vt"), "malformed vt: %d %s", r, err);
+        rad_obj_free(&o);
+        r = load_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt\nf 1 2 3\n", NULL, &o, err, sizeof err);
+        CHECK(r == RAD_ERROR_FORMAT && strstr(err, "vt"), "empty vt: %d %s", r, err);
+        rad_obj_free(&o);
+        r = load_str("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/2\n", NULL, &o, err, sizeof err);
+        CHECK(r == RAD_ERROR_BAD_INDEX && strstr(err, "texture coordinate index 2"), "vt out of range: %d %s", r, err);
+        rad_obj_free(&o);
+    }
+    TEST_END();
+
     TEST_BEGIN("obj_numbers");
     {
         const char *text = "v 1.5 -2.25e2 +3.\nv .5 1E-3 -0\nv 123456789012345678901234 "

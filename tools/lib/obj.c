@@ -399,6 +399,12 @@ typedef struct loader {
     uint32_t *tmat, *tgrp;
     size_t nt, cap_tmat, cap_tgrp;
     size_t nvt, nvn;
+    float *uv;           /* 2 per vt (u, v) */
+    size_t cap_uv;       /* in floats */
+    uint32_t *tuv;       /* 3 per triangle: its corners' vt, NO_INDEX where a corner has none */
+    size_t cap_tuv;
+    uint32_t *face_t;    /* the face's vt per corner */
+    size_t cap_face_t;
 
     strtab groups;
     char *pending_group; /* name of the o/g in effect, added to groups at its first face */
@@ -439,6 +445,9 @@ static void loader_free(loader *L)
     strtab_free(&L->mats);
     free(L->mat);
     free(L->face);
+    free(L->uv);
+    free(L->tuv);
+    free(L->face_t);
     free(L->scratch);
     free(L->obj_dir);
     memset(L, 0, sizeof *L);
@@ -749,6 +758,42 @@ static rad_result do_vertex(loader *L, char *p, char *e, const char *src, size_t
     return RAD_OK;
 }
 
+/* vt u [v [w]]: u and v kept (v = 0 when absent), w ignored. A non-finite value is kept as it
+ * is (a bake never reads vt; rad_lightmap_create rejects it when the lightmap uses it). */
+static rad_result do_texcoord(loader *L, char *p, char *e, const char *src, size_t line)
+{
+    double v[2] = {0.0, 0.0}, dummy;
+    int n;
+    char tok[40];
+    if (L->nvt >= UINT32_MAX) {
+        set_err(L->err, L->err_size, "%s:%zu: more than %u texture coordinates", src, line,
+                (unsigned)UINT32_MAX);
+        return RAD_ERROR_LIMIT;
+    }
+    for (n = 0;; n++) {
+        char *t;
+        p = skip_ws(p, e);
+        if (at_end(p, e))
+            break;
+        t = p;
+        if (parse_real(&p, e, n < 2 ? &v[n] : &dummy) != 0) {
+            set_err(L->err, L->err_size, "%s:%zu: malformed number '%s' in vt", src, line,
+                    token_text(t, e, tok, sizeof tok));
+            return RAD_ERROR_FORMAT;
+        }
+    }
+    if (n < 1) {
+        set_err(L->err, L->err_size, "%s:%zu: vt needs at least 1 coordinate", src, line);
+        return RAD_ERROR_FORMAT;
+    }
+    if (grow((void **)&L->uv, &L->cap_uv, 2 * L->nvt + 2, sizeof *L->uv) != 0)
+        return oom(L, src, line);
+    L->uv[2 * L->nvt] = (float)v[0];
+    L->uv[2 * L->nvt + 1] = (float)v[1];
+    L->nvt++;
+    return RAD_OK;
+}
+
 static rad_result face_index_error(loader *L, const char *src, size_t line, const char *what,
                                    int64_t idx, size_t count)
 {
@@ -797,14 +842,16 @@ static rad_result do_face(loader *L, char *p, char *e, const char *src, size_t l
         if (resolve_index(vi, L->nv, &resolved) != 0)
             return face_index_error(L, src, line, "vertex", vi, L->nv);
         {
-            uint32_t unused;
-            if (has_t && resolve_index(ti, L->nvt, &unused) != 0)
+            uint32_t unused, tres = NO_INDEX;
+            if (has_t && resolve_index(ti, L->nvt, &tres) != 0)
                 return face_index_error(L, src, line, "texture coordinate", ti, L->nvt);
             if (has_n && resolve_index(ni, L->nvn, &unused) != 0)
                 return face_index_error(L, src, line, "normal", ni, L->nvn);
+            if (grow((void **)&L->face, &L->cap_face, n + 1, sizeof *L->face) != 0 ||
+                grow((void **)&L->face_t, &L->cap_face_t, n + 1, sizeof *L->face_t) != 0)
+                return oom(L, src, line);
+            L->face_t[n] = tres;
         }
-        if (grow((void **)&L->face, &L->cap_face, n + 1, sizeof *L->face) != 0)
-            return oom(L, src, line);
         L->face[n++] = resolved;
         continue;
     malformed:
@@ -830,7 +877,8 @@ static rad_result do_face(loader *L, char *p, char *e, const char *src, size_t l
     }
     if (grow((void **)&L->idx, &L->cap_idx, 3 * (L->nt + ntri), sizeof *L->idx) != 0 ||
         grow((void **)&L->tmat, &L->cap_tmat, L->nt + ntri, sizeof *L->tmat) != 0 ||
-        grow((void **)&L->tgrp, &L->cap_tgrp, L->nt + ntri, sizeof *L->tgrp) != 0)
+        grow((void **)&L->tgrp, &L->cap_tgrp, L->nt + ntri, sizeof *L->tgrp) != 0 ||
+        grow((void **)&L->tuv, &L->cap_tuv, 3 * (L->nt + ntri), sizeof *L->tuv) != 0)
         return oom(L, src, line);
     if (L->cur_used == NO_INDEX)
         L->any_default = 1;
@@ -839,6 +887,9 @@ static rad_result do_face(loader *L, char *p, char *e, const char *src, size_t l
         tri[0] = L->face[0];
         tri[1] = L->face[k + 1];
         tri[2] = L->face[k + 2];
+        L->tuv[3 * L->nt] = L->face_t[0];
+        L->tuv[3 * L->nt + 1] = L->face_t[k + 1];
+        L->tuv[3 * L->nt + 2] = L->face_t[k + 2];
         L->tmat[L->nt] = L->cur_used;
         L->tgrp[L->nt] = L->cur_group;
         L->nt++;
@@ -867,11 +918,10 @@ static rad_result parse_obj(loader *L, char *buf, size_t len, const char *src)
             rr = do_vertex(L, p, le, src, line);
         } else if ((kl == 1 && kw[0] == 'f') || (kl == 2 && kw[0] == 'f' && kw[1] == 'o')) {
             rr = do_face(L, p, le, src, line); /* "fo" is the old spelling of f */
-        } else if (kl == 2 && kw[0] == 'v' && (kw[1] == 't' || kw[1] == 'n')) {
-            if (kw[1] == 't')
-                L->nvt++;
-            else
-                L->nvn++;
+        } else if (kl == 2 && kw[0] == 'v' && kw[1] == 't') {
+            rr = do_texcoord(L, p, le, src, line);
+        } else if (kl == 2 && kw[0] == 'v' && kw[1] == 'n') {
+            L->nvn++;
         } else if (kl == 1 && (kw[0] == 'o' || kw[0] == 'g')) {
             const char *name;
             size_t nl;
@@ -984,6 +1034,11 @@ static rad_result finish(loader *L, const char *src, rad_obj *out)
     out->tri_group = L->tgrp;
     out->group_names = L->groups.names;
     out->group_count = L->groups.count;
+    out->uvs = L->uv;
+    out->uv_count = L->nvt;
+    out->uv_indices = L->tuv;
+    L->uv = NULL;
+    L->tuv = NULL;
     L->pos = NULL;
     L->idx = L->tmat = L->tgrp = NULL;
     L->mat = NULL;
@@ -1100,6 +1155,8 @@ void rad_obj_free(rad_obj *o)
             free(o->material_names[k]);
     free(o->material_names);
     free(o->tri_group);
+    free(o->uvs);
+    free(o->uv_indices);
     if (o->group_names)
         for (k = 0; k < o->group_count; k++)
             free(o->group_names[k]);

@@ -1,7 +1,8 @@
 /* obj.h - Wavefront OBJ + MTL loader for the rad tools (not part of the core library).
  *
- * Reads positions and faces only; everything a radiosity bake does not need (vt, vn, s, l, p,
- * usemap, curves, ...) is skipped. The result maps directly onto rad_scene_desc:
+ * Reads positions, texture coordinates (vt: lightmap UVs for rad relight --lightmap-uvs) and
+ * faces; everything else a radiosity bake does not need (vn, s, l, p, usemap, curves, ...) is
+ * skipped. The result maps directly onto rad_scene_desc:
  *   desc.positions = o.positions, desc.indices = o.indices, desc.triangle_materials = o.tri_material,
  *   desc.materials = o.materials (and the counts).
  *
@@ -10,7 +11,10 @@
  *    Degenerate triangles are kept (rad_scene_create skips and counts zero-area ones).
  *  - Vertex, vt and vn indices may be positive (1-based) or negative (relative to the vertices
  *    read so far). They must refer to an element already defined: 0, or beyond the count so far,
- *    is RAD_ERROR_BAD_INDEX. vt/vn are range-checked but otherwise ignored.
+ *    is RAD_ERROR_BAD_INDEX. vn indices are range-checked but otherwise ignored; vt indices
+ *    are kept per triangle corner (uv_indices; UINT32_MAX on a corner without one).
+ *  - vt u [v [w]]: u and v are kept (v = 0 when absent); a malformed number is RAD_ERROR_FORMAT,
+ *    a NaN/Inf one is kept (bakes never read vt; rad_lightmap_create rejects it).
  *  - Extra numbers on a v line (w, or vertex colour r g b) are ignored, but must be numbers.
  *  - Groups: the group of a face is the most recent o or g statement. A g line with several
  *    names gives ONE group named by the joined names, separated by single spaces
@@ -75,6 +79,9 @@ typedef struct rad_obj {
     uint32_t *tri_group;     /* per triangle, index into group_names */
     char **group_names;
     size_t group_count;
+    float *uvs;              /* 2 per vt (u, v), in file order */
+    size_t uv_count;
+    uint32_t *uv_indices;    /* 3 per triangle: index into uvs per corner, UINT32_MAX = none */
 } rad_obj;
 
 /* mtllib paths are relative to the directory of path (absolute paths are used as they are). */
