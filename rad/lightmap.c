@@ -23,6 +23,9 @@ void rad_lightmap_destroy(rad_lightmap *lm)
     rad__free(&hk, lm);
 }
 
+/* UVs this far outside [0,1] are still taken (rounding in exporters); farther is an error. */
+#define RAD__LM_UV_SLACK 1e-4f
+
 /* Caller UVs, checked, into texel units. */
 static rad_result rad__lm_caller_uvs(rad_lightmap *lm, const rad_scene *s, const rad_lightmap_desc *d)
 {
@@ -44,6 +47,10 @@ static rad_result rad__lm_caller_uvs(rad_lightmap *lm, const rad_scene *s, const
         for (k = 0; k < 3; ++k) {
             uint32_t ui = d->uv_indices[3 * (size_t)src + k];
             if (ui >= d->uv_count) return RAD_ERROR_BAD_INDEX;
+            /* lightmap UVs address one atlas: tiling texture coordinates are not lightmap UVs */
+            if (!(d->uvs[2 * (size_t)ui] >= -RAD__LM_UV_SLACK && d->uvs[2 * (size_t)ui] <= 1.0f + RAD__LM_UV_SLACK &&
+                  d->uvs[2 * (size_t)ui + 1] >= -RAD__LM_UV_SLACK && d->uvs[2 * (size_t)ui + 1] <= 1.0f + RAD__LM_UV_SLACK))
+                return RAD_ERROR_INVALID_ARGUMENT;
             lm->tri_uv[6 * (size_t)t + 2 * k] = d->uvs[2 * (size_t)ui] * (float)lm->width;
             lm->tri_uv[6 * (size_t)t + 2 * k + 1] = d->uvs[2 * (size_t)ui + 1] * (float)lm->height;
         }

@@ -597,7 +597,9 @@ typedef struct rad_lightmap_desc {
     /* Caller UVs instead of an atlas (uv_indices != NULL): corner k of caller triangle t (the
      * index given to rad_scene_create) is at uvs[2 uv_indices[3t + k]] (u, v in [0,1] over the
      * atlas; v = 0 is texel row 0). A kept triangle whose caller index is >= uv_triangle_count,
-     * or an index >= uv_count: RAD_ERROR_BAD_INDEX. Charts are not known then (info.charts 0). */
+     * or an index >= uv_count: RAD_ERROR_BAD_INDEX; a UV a kept triangle uses outside [0,1]
+     * (1e-4 of slack; tiling texture coordinates): RAD_ERROR_INVALID_ARGUMENT. Charts are not
+     * known then (info.charts 0). */
     const float *uvs;
     size_t uv_count;             /* uvs (2 floats each) */
     const uint32_t *uv_indices;  /* 3 per caller triangle */
@@ -624,7 +626,7 @@ typedef struct rad_lightmap_chart {
 } rad_lightmap_chart;
 
 /* RAD_ERROR_INVALID_ARGUMENT (NULL, texel_size < 0 or NaN, chart_cos outside [-1, 1), odd or
- * oversized gutter), RAD_ERROR_NONFINITE (a NaN or Inf UV), RAD_ERROR_BAD_INDEX (caller UVs),
+ * oversized gutter, a caller UV outside [0,1]), RAD_ERROR_NONFINITE (a NaN or Inf UV), RAD_ERROR_BAD_INDEX (caller UVs),
  * RAD_ERROR_LIMIT (the atlas would exceed 16384 x 16384 texels, or the charts cannot fit in
  * size x size at any texel size), RAD_ERROR_OUT_OF_MEMORY. */
 rad_result rad_lightmap_create(const rad_lightmap_desc *desc, rad_lightmap **out_lightmap);

@@ -508,7 +508,7 @@ int main(void)
     }
     TEST_END();
 
-    TEST_BEGIN("lightmap: caller UVs map through the caller's triangle indices; bad indices are RAD_ERROR_BAD_INDEX");
+    TEST_BEGIN("lightmap: caller UVs map through the caller's triangle indices; bad indices are RAD_ERROR_BAD_INDEX, UVs outside [0,1] INVALID_ARGUMENT");
     {
         /* a unit square floor as 2 triangles after a degenerate one (caller triangle 0 is dropped,
          * so kept triangle k is caller triangle k + 1) */
@@ -581,6 +581,26 @@ int main(void)
                 ld.uvs = nanuv;
                 CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_NONFINITE);
                 ld.uvs = UV;
+            }
+            {
+                /* a used UV outside [0,1] (tiling texture coordinates) is refused; exporters'
+                 * rounding (1e-4) and an unused far UV (index 4) are not */
+                float far[10];
+                memcpy(far, UV, sizeof UV);
+                far[8] = 3.0f, far[9] = -2.0f;
+                ld.uvs = far;
+                ld.uv_count = 5;
+                far[4] = 1.00005f;
+                CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_OK);
+                rad_lightmap_destroy(lm);
+                lm = NULL;
+                far[4] = 1.01f;
+                CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_INVALID_ARGUMENT);
+                far[4] = 1.0f, far[1] = -0.5f;
+                CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_INVALID_ARGUMENT);
+                CHECK(lm == NULL, "nothing on failure");
+                ld.uvs = UV;
+                ld.uv_count = 4;
             }
             /* other bad input */
             ld.uv_indices = NULL;

@@ -24,6 +24,12 @@ check_py() { # name, file, python condition on d
     fi
 }
 
+# The atlas files, the renders and `rad compare` need stb_image (HAVE_STB=1).
+if ! "$RAD" --version | grep -q ' images'; then
+    echo "SKIP lightmap: this build has no stb_image (HAVE_STB=0): no atlas files, no renders to compare"
+    exit 0
+fi
+
 if ! "$RAD" bake cornell --patches 500 -o "$tmp/c.radb" --quiet >"$tmp/bake.out" 2>&1; then
     failt "lightmap: bake" "$(head -c 300 "$tmp/bake.out")"
     exit 1
@@ -86,3 +92,55 @@ for kind in full indirect; do
         "$tmp/cmp_$kind.json" "d['rel_rms'] < 0.02"
 done
 check_py "lightmap: --render lightmap reports its atlas" "$tmp/lm_indirect.json" "d['lightmap']['render'] is True and d['lightmap']['path'] is None"
+
+# --lightmap-uvs: the OBJ's vt as the atlas. The Cornell box with one grid cell of UVs per face
+# (tests/lightmap/obj_with_vt.py prints their area and perimeter in UV units).
+# (make test runs the copy in build/tests from the repo root)
+src=$(pwd)
+gen="$src/tests/lightmap/obj_with_vt.py"
+obj="$src/scenes/cornell_box/cornell_box_holed_ceiling.obj"
+if [ ! -f "$gen" ] || [ ! -f "$obj" ]; then
+    echo "SKIP lightmap: --lightmap-uvs: no tests/lightmap/obj_with_vt.py or Cornell OBJ under $src"
+    exit 0
+fi
+cp "$src/scenes/cornell_box/cornell_box.mtl" "$tmp/"
+read -r uv_area uv_perim < <(python3 "$gen" "$obj" "$tmp/uv.obj")
+read -r half_area half_perim < <(python3 "$gen" "$obj" "$tmp/half.obj" half)
+python3 "$gen" "$obj" "$tmp/missing.obj" missing >/dev/null
+python3 "$gen" "$obj" "$tmp/outside.obj" outside >/dev/null
+sed 's#^f 1/1 2/2 3/3 4/4$#f 1/1 2/2 3/3 4/99#' "$tmp/uv.obj" >"$tmp/range.obj"
+if ! "$RAD" bake "$tmp/uv.obj" --patches 500 -o "$tmp/uv.radb" --quiet >"$tmp/bake.out" 2>&1; then
+    failt "lightmap: bake of the OBJ with vt" "$(head -c 300 "$tmp/bake.out")"
+    exit 1
+fi
+U=$tmp/uv.radb
+# covered texels follow the vt: at least their area, at most area + one texel along the edges
+for v in uv half; do
+    expect_exit "lightmap: --lightmap-uvs ($v)" 0 "$RAD" relight "$U" --lightmap "$tmp/$v.hdr" --lightmap-uvs "$tmp/$v.obj" --lightmap-size 256 --json
+    cp "$tmp/out" "$tmp/$v.json"
+done
+check_py "lightmap: --lightmap-uvs texels are the vt's (area $uv_area of [0,1]^2, no charts, 256^2)" "$tmp/uv.json" \
+    "d['lightmap']['uvs'].endswith('uv.obj') and d['lightmap']['charts'] == 0 and d['lightmap']['width'] == 256 and $uv_area * 65536 <= d['lightmap']['texels_covered'] <= $uv_area * 65536 + $uv_perim * 256 + 4 * 19"
+check_py "lightmap: halved vt cover a quarter of the texels" "$tmp/half.json" \
+    "$half_area * 65536 <= d['lightmap']['texels_covered'] <= $half_area * 65536 + $half_perim * 256 + 4 * 19"
+"$RAD" relight "$U" --image "$tmp/uvpp.hdr" --indirect-only >/dev/null 2>"$tmp/err1"
+"$RAD" relight "$U" --image "$tmp/uvlm.hdr" --indirect-only --render lightmap --lightmap-uvs "$tmp/uv.obj" --lightmap-size 256 >/dev/null 2>"$tmp/err2"
+"$RAD" compare "$tmp/uvlm.hdr" "$tmp/uvpp.hdr" --json >"$tmp/cmp_uv.json" 2>&1
+check_py "lightmap: --render lightmap through the OBJ's vt within 2 % of the per-pixel render ($(json "$tmp/cmp_uv.json" "'%.3f %%' % (100 * d['rel_rms'])" 2>/dev/null))" \
+    "$tmp/cmp_uv.json" "d['rel_rms'] < 0.02"
+one_line_has() { # name, text the one-line message must hold
+    if [ "$(wc -l <"$tmp/err")" -eq 1 ] && grep -q -- "$2" "$tmp/err"; then pass "$1"; else failt "$1" "$(head -c 300 "$tmp/err")"; fi
+}
+expect_exit "lightmap: --lightmap-uvs, a face without vt (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/missing.obj"
+one_line_has "lightmap: a face without vt is named" "triangle 37 .* without vt"
+expect_exit "lightmap: --lightmap-uvs, a vt outside [0,1] (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/outside.obj"
+one_line_has "lightmap: the vt outside [0,1] is named" "vt 1 (1.5 .*outside \\[0,1\\]"
+expect_exit "lightmap: --lightmap-uvs, a vt index out of range (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/range.obj"
+one_line_has "lightmap: the vt index out of range is named with its line" "range.obj:[0-9]*: texture coordinate index 99 out of range"
+expect_exit "lightmap: --lightmap-uvs, an OBJ without vt (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$obj"
+one_line_has "lightmap: an OBJ without vt is named" "has no vt"
+cp "$src/scenes/cornell_box/cornell_box.obj" "$tmp/other.obj"
+expect_exit "lightmap: --lightmap-uvs, not the bake's OBJ (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/other.obj"
+one_line_has "lightmap: another OBJ is refused" "not the OBJ it was made from"
+if [ ! -e "$tmp/x.hdr" ]; then pass "lightmap: no atlas after a --lightmap-uvs error"; else failt "lightmap: --lightmap-uvs error" "x.hdr was written"; fi
+expect_exit "lightmap: --lightmap-uvs with --lightmap-texel (2)" 2 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/uv.obj" --lightmap-texel 5

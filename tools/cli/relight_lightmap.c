@@ -4,6 +4,7 @@
  * that reads the light from the atlas at each hit instead of gathering it per pixel. */
 #include "relight_lightmap.h"
 #include "cliargs.h"
+#include "sceneio.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -31,6 +32,12 @@ int rad_cli_lightmap_arg(rad_cli_lightmap *l, int argc, char **argv, int *i)
             rad_cli_usage("relight", "--lightmap-texel needs a positive size in scene units");
             return -1;
         }
+    } else if (strcmp(a, "--lightmap-uvs") == 0) {
+        if (!v) {
+            rad_cli_usage("relight", "--lightmap-uvs needs the OBJ file whose vt are the lightmap UVs");
+            return -1;
+        }
+        l->uvs = v;
     } else if (strcmp(a, "--lightmap-gather") == 0) {
         if (!v || (strcmp(v, "interp") != 0 && strcmp(v, "final") != 0)) {
             rad_cli_usage("relight", "--lightmap-gather must be interp or final");
@@ -51,14 +58,96 @@ int rad_cli_lightmap_arg(rad_cli_lightmap *l, int argc, char **argv, int *i)
 
 int rad_cli_lightmap_check(const rad_cli_lightmap *l, int nimages, int indirect_only, int direct_only)
 {
-    int opts = l->direct || l->size || l->texel > 0.0f || l->final_gather || l->rays;
+    int opts = l->direct || l->size || l->texel > 0.0f || l->final_gather || l->rays || l->uvs;
     if (opts && !l->out && !l->render)
         return rad_cli_usage("relight", "--lightmap-* options need --lightmap OUT or --render lightmap");
     if (l->size && l->texel > 0.0f) return rad_cli_usage("relight", "--lightmap-size and --lightmap-texel exclude each other");
+    if (l->uvs && l->texel > 0.0f)
+        return rad_cli_usage("relight", "--lightmap-uvs and --lightmap-texel exclude each other (the UVs fix the layout)");
     if (l->render && !nimages) return rad_cli_usage("relight", "--render lightmap needs --image");
     if (l->render && direct_only) return rad_cli_usage("relight", "--render lightmap with --direct-only: no light comes from the atlas");
     if (l->render && l->direct && indirect_only)
         return rad_cli_usage("relight", "--render lightmap --lightmap-direct with --indirect-only: the atlas holds the direct light");
+    return 0;
+}
+
+typedef struct rad_cli_lm_uvs {
+    rad_cli_scene cs;   /* the OBJ (its uvs) */
+    const float *uvs;
+    size_t uv_count;
+    uint32_t *indices;  /* 3 per kept triangle of the bake's scene */
+    size_t triangles;
+} rad_cli_lm_uvs;
+
+static void rad_cli_lightmap_uvs_free(rad_cli_lm_uvs *u)
+{
+    free(u->indices);
+    rad_cli_scene_free(&u->cs);
+    memset(u, 0, sizeof *u);
+}
+
+/* The OBJ's vt per kept triangle of the bake's scene. The .radb keeps only the kept triangles
+ * (identity source mapping), so the OBJ is loaded as `rad bake` loads it and its kept triangles
+ * are mapped to their OBJ triangles; they must be the bake's, corner for corner. */
+static int rad_cli_lightmap_uvs(const char *path, const rad_scene *bs, rad_cli_lm_uvs *u)
+{
+    char err[512];
+    rad_scene_info bi, oi;
+    rad_result r;
+    uint32_t t;
+    memset(u, 0, sizeof *u);
+    err[0] = 0;
+    r = rad_cli_scene_load(path, NULL, &u->cs, err, sizeof err);
+    if (r) return rad_cli_fail("--lightmap-uvs: %s", err[0] ? err : rad_result_string(r));
+    rad_scene_get_info(bs, &bi);
+    rad_scene_get_info(u->cs.scene, &oi);
+    if (bi.triangle_count != oi.triangle_count) {
+        rad_cli_lightmap_uvs_free(u);
+        return rad_cli_fail("--lightmap-uvs %s: %zu triangles kept, the bake has %zu: not the OBJ it was made from", path,
+                            oi.triangle_count, bi.triangle_count);
+    }
+    if (!u->cs.obj.uv_count) {
+        rad_cli_lightmap_uvs_free(u);
+        return rad_cli_fail("--lightmap-uvs %s: the OBJ has no vt (leave --lightmap-uvs out for an automatic atlas)", path);
+    }
+    u->indices = malloc(3 * bi.triangle_count * sizeof(uint32_t));
+    if (!u->indices) {
+        rad_cli_lightmap_uvs_free(u);
+        return rad_cli_fail("out of memory");
+    }
+    for (t = 0; t < (uint32_t)bi.triangle_count; ++t) {
+        float vb[9], vo[9];
+        uint32_t src = 0, k;
+        rad_scene_get_triangle(bs, t, vb, NULL, NULL);
+        rad_scene_get_triangle(u->cs.scene, t, vo, NULL, NULL);
+        rad_scene_get_triangle_source(u->cs.scene, t, &src);
+        for (k = 0; k < 9; ++k)
+            if (vb[k] != vo[k]) {
+                rad_cli_lightmap_uvs_free(u);
+                return rad_cli_fail("--lightmap-uvs %s: triangle %u differs from the bake's: not the OBJ it was made from", path,
+                                    (unsigned)src + 1u);
+            }
+        for (k = 0; k < 3; ++k) {
+            uint32_t ui = u->cs.obj.uv_indices[3 * (size_t)src + k];
+            const float *uv;
+            if (ui == UINT32_MAX) {
+                rad_cli_lightmap_uvs_free(u);
+                return rad_cli_fail("--lightmap-uvs %s: triangle %u (in file order) has a corner without vt: every face needs "
+                                    "lightmap UVs", path, (unsigned)src + 1u);
+            }
+            uv = u->cs.obj.uvs + 2 * (size_t)ui;
+            if (!(uv[0] >= -1e-4f && uv[0] <= 1.0001f && uv[1] >= -1e-4f && uv[1] <= 1.0001f)) {
+                double uu = uv[0], vv = uv[1]; /* uv dies with u */
+                rad_cli_lightmap_uvs_free(u);
+                return rad_cli_fail("--lightmap-uvs %s: vt %u (%g %g) of triangle %u is outside [0,1]: tiling texture "
+                                    "coordinates are not lightmap UVs", path, (unsigned)ui + 1u, uu, vv, (unsigned)src + 1u);
+            }
+            u->indices[3 * (size_t)t + k] = ui;
+        }
+    }
+    u->uvs = u->cs.obj.uvs;
+    u->uv_count = u->cs.obj.uv_count;
+    u->triangles = bi.triangle_count;
     return 0;
 }
 
@@ -69,6 +158,7 @@ int rad_cli_lightmap_make(rad_cli_lightmap *l, const rad_bake *bake, const rad_d
     rad_lightmap_eval_desc ed;
     rad_bake_info bi;
     rad_result r;
+    rad_cli_lm_uvs uvi;
     float *sum = NULL;
     size_t n3, ntex, k;
     double t = rad_cli_now();
@@ -78,7 +168,15 @@ int rad_cli_lightmap_make(rad_cli_lightmap *l, const rad_bake *bake, const rad_d
     ld.scene = rad_bake_scene(bake);
     ld.texel_size = l->texel;
     ld.size = l->size;
+    if (l->uvs) {
+        if (rad_cli_lightmap_uvs(l->uvs, ld.scene, &uvi)) return 1;
+        ld.uvs = uvi.uvs;
+        ld.uv_count = uvi.uv_count;
+        ld.uv_indices = uvi.indices;
+        ld.uv_triangle_count = uvi.triangles;
+    }
     r = rad_lightmap_create(&ld, &l->lm);
+    if (l->uvs) rad_cli_lightmap_uvs_free(&uvi);
     if (r == RAD_ERROR_LIMIT)
         return rad_cli_fail("--lightmap: the charts do not fit (%s): a larger --lightmap-size or --lightmap-texel", rad_result_string(r));
     if (r) return rad_cli_fail("--lightmap: %s", rad_result_string(r));
@@ -225,6 +323,9 @@ void rad_cli_lightmap_json(const rad_cli_lightmap *l)
     if (!l->lm) return;
     printf(",\"lightmap\":{\"path\":");
     if (l->out) rad_cli_json_string(l->out);
+    else printf("null");
+    printf(",\"uvs\":");
+    if (l->uvs) rad_cli_json_string(l->uvs);
     else printf("null");
     printf(",\"width\":%u,\"height\":%u,\"texel\":%.9g,\"charts\":%u,\"texels_covered\":%llu,\"bytes\":%llu,"
            "\"gather\":\"%s\",\"direct\":%s,\"seconds\":%.6f,\"create_s\":%.6f,\"evaluate_s\":%.6f,\"render\":%s,"

@@ -12,6 +12,9 @@
     "  --lightmap-direct       the atlas holds the direct light too\n" \
     "  --lightmap-size N       atlas of N x N texels, texel size chosen to fit (default 512)\n" \
     "  --lightmap-texel T      texel side in scene units instead (atlas size follows)\n" \
+    "  --lightmap-uvs SCENE.obj  the OBJ's vt as the lightmap UVs instead of an automatic atlas\n" \
+    "                          (the OBJ the bake was made from; every face needs vt in [0,1];\n" \
+    "                          atlas of --lightmap-size texels)\n" \
     "  --lightmap-gather interp|final  texel irradiance from the patches: interpolated (default) or\n" \
     "                          a final gather of --lightmap-rays rays per texel (default 256)\n" \
     "  --render lightmap       ray-traced image whose indirect light (and with --lightmap-direct\n" \
@@ -22,6 +25,7 @@ typedef struct rad_cli_lightmap {
     int direct;           /* --lightmap-direct */
     float texel;          /* --lightmap-texel; 0: --lightmap-size */
     uint32_t size;        /* --lightmap-size; 0 = 512 */
+    const char *uvs;      /* --lightmap-uvs: the OBJ whose vt are the UVs; NULL = automatic atlas */
     int final_gather;     /* --lightmap-gather final */
     uint32_t rays;        /* --lightmap-rays; 0 = 256 */
     int render;           /* --render lightmap */
