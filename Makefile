@@ -1,7 +1,7 @@
 # rad - GNU make build. `make demo` and `make test` are all a user types.
 #
 #   make            build build/librad.a, build/rad and the tests
-#   make demo       install missing Debian packages, build, bake + relight the Cornell box
+#   make demo       install missing Debian packages, build, bake + relight the Cornell box, its lightmap
 #   make test       install missing Debian packages, build, run every test
 #   make test SAN=1 the same with AddressSanitizer + UndefinedBehaviorSanitizer
 #   make install    PREFIX=/usr/local (DESTDIR=...): rad.h, librad.a, librad.so, rad.pc
@@ -128,6 +128,8 @@ demo: deps
 	@$(MAKE) --no-print-directory build-all
 	@mkdir -p $(BUILD)/demo
 	$(CLI) demo --out $(BUILD)/demo
+	$(CLI) relight $(BUILD)/demo/cornell.radb --lightmap $(BUILD)/demo/lightmap_cornell.png --lightmap-size 512
+	$(CLI) relight $(BUILD)/demo/cornell.radb --lightmap $(BUILD)/demo/lightmap_cornell.hdr --lightmap-size 512
 
 test: deps
 	@$(MAKE) --no-print-directory build-all

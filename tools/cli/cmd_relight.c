@@ -433,6 +433,7 @@ int rad_cli_relight(int argc, char **argv)
             printf("relit %s: %u patches, %s matrix on %s, direct %.3fs, multiply %.3f ms (median of %u), render %.2fs\n",
                    bake_path, rr.n, matrix_name(rr.matrix_kind), rad_backend_name(rr.backend), rr.t_direct,
                    rr.t_multiply_median * 1e3, repeat, t_render);
+            rad_cli_lightmap_print(&lmo);
         }
     }
     free(rgb);

@@ -336,6 +336,22 @@ void rad_cli_lightmap_json(const rad_cli_lightmap *l)
            (unsigned long long)l->fallback_points);
 }
 
+void rad_cli_lightmap_print(const rad_cli_lightmap *l)
+{
+    if (!l->lm) return;
+    if (l->uvs)
+        printf("lightmap %s: %ux%u texels from the vt of %s, %.1f %% covered, %s%s, %.3fs\n", l->out ? l->out : "(render only)",
+               l->info.width, l->info.height, l->uvs, 100.0 * (double)l->info.texels_covered / ((double)l->info.width * l->info.height),
+               l->direct ? "direct + indirect" : "indirect", l->final_gather ? " (final gather)" : "",
+               l->t_create + l->t_evaluate + l->t_write);
+    else
+        printf("lightmap %s: %ux%u texels of %.4g scene units, %u charts, %.1f %% covered, %s%s, %.3fs\n",
+               l->out ? l->out : "(render only)", l->info.width, l->info.height, l->info.texel_size, l->info.charts,
+               100.0 * (double)l->info.texels_covered / ((double)l->info.width * l->info.height),
+               l->direct ? "direct + indirect" : "indirect", l->final_gather ? " (final gather)" : "",
+               l->t_create + l->t_evaluate + l->t_write);
+}
+
 void rad_cli_lightmap_free(rad_cli_lightmap *l)
 {
     rad_lightmap_destroy(l->lm);

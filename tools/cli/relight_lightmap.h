@@ -52,6 +52,8 @@ int rad_cli_lightmap_render(rad_cli_lightmap *l, const rad_bake *bake, const rad
                             int include_direct, const float *emission, const float *albedo, float **out, double *secs);
 /* ,"lightmap":{...} on stdout when a lightmap was made. */
 void rad_cli_lightmap_json(const rad_cli_lightmap *l);
+/* One human line on stdout when a lightmap was made. */
+void rad_cli_lightmap_print(const rad_cli_lightmap *l);
 void rad_cli_lightmap_free(rad_cli_lightmap *l);
 
 #endif
