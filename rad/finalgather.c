@@ -34,51 +34,86 @@ static void rad__fg_frame(const double n[3], double t[3], double s[3])
     s[2] = n[0] * t[1] - n[1] * t[0];
 }
 
+void rad__fg_rays_init(rad__fg_rays *r, uint32_t seed, size_t index, uint32_t rays, const float *position,
+                       const float *normal, double eps)
+{
+    double len;
+    uint32_t rot;
+    int k;
+    r->side = 1;
+    while (r->side * r->side < rays) r->side++;
+    for (k = 0; k < 3; ++k) r->n[k] = normal[k];
+    len = sqrt(RAD__DOT(r->n, r->n));
+    for (k = 0; k < 3; ++k) {
+        r->n[k] /= len;
+        r->org[k] = (float)(position[k] + eps * r->n[k]);
+    }
+    rad__fg_frame(r->n, r->t, r->s);
+    rot = rad__hash32(seed * 0x9e3779b9u ^ rad__hash32((uint32_t)index * 0x85ebca6bu + 0x27d4eb2fu));
+    r->ru = (rot & 0xffffu) / 65536.0;
+    r->rv = (rot >> 16) / 65536.0;
+}
+
+void rad__fg_ray(const rad__fg_rays *r, uint32_t id, float dir[3])
+{
+    /* stratum id of side x side, cosine-weighted (Malley) */
+    uint32_t side = r->side;
+    double u = ((id % side) + 0.5) / side + r->ru, v = ((id / side) % side + 0.5) / side + r->rv, rr, phi, z;
+    int k;
+    if (u >= 1.0) u -= 1.0;
+    if (v >= 1.0) v -= 1.0;
+    rr = sqrt(u);
+    phi = 2.0 * RAD__PI * v;
+    z = sqrt(1.0 - u > 0.0 ? 1.0 - u : 0.0);
+    for (k = 0; k < 3; ++k) dir[k] = (float)(rr * cos(phi) * r->t[k] + rr * sin(phi) * r->s[k] + z * r->n[k]);
+}
+
+int rad__fg_hit(const rad_scene *sc, const float org[3], const float dir[3], uint32_t *tri, float hp[3], float hn[3])
+{
+    float tt, uu, vv;
+    int k;
+    if (rad__bvh_intersect(sc->bvh, org, dir, 0.0f, 3.4e38f, &tt, tri, &uu, &vv)) {
+        const float *tn = sc->tri_normals + 3 * (size_t)*tri;
+        double dn = (double)tn[0] * dir[0] + (double)tn[1] * dir[1] + (double)tn[2] * dir[2];
+        for (k = 0; k < 3; ++k) {
+            hp[k] = org[k] + tt * dir[k];
+            hn[k] = dn > 0.0 ? -tn[k] : tn[k]; /* the side the ray arrives on */
+        }
+        return 1;
+    }
+    return 0;
+}
+
+double rad__fg_eps(const rad_scene *sc)
+{
+    /* rays start a little off the surface a point may lie on, in the scale of the scene */
+    double scale = 0.0;
+    int k;
+    for (k = 0; k < 3; ++k) {
+        double m = fabs(sc->bmin[k]) > fabs(sc->bmax[k]) ? fabs(sc->bmin[k]) : fabs(sc->bmax[k]);
+        if (m > scale) scale = m;
+    }
+    return 1e-5 * (scale > 0.0 ? scale : 1.0);
+}
+
 static void rad__fg_task(void *vctx, size_t begin, size_t end)
 {
     const rad__fg_ctx *c = (const rad__fg_ctx *)vctx;
     const rad_scene *sc = c->b->scene;
-    uint32_t side = 1, m;
+    uint32_t m;
     size_t i;
-    while (side * side < c->rays) side++;
     for (i = begin; i < end; ++i) {
-        double n[3], t[3], s[3], len, sum[3] = {0.0, 0.0, 0.0}, ru, rv;
-        float org[3], dirs[3 * RAD__FG_BATCH], hp[3 * RAD__FG_BATCH], hn[3 * RAD__FG_BATCH], e[3 * RAD__FG_BATCH];
-        uint32_t tri[RAD__FG_BATCH], rot;
+        double sum[3] = {0.0, 0.0, 0.0};
+        float dir[3], hp[3 * RAD__FG_BATCH], hn[3 * RAD__FG_BATCH], e[3 * RAD__FG_BATCH];
+        uint32_t tri[RAD__FG_BATCH];
+        rad__fg_rays fr;
         int k;
-        for (k = 0; k < 3; ++k) n[k] = c->nrm[3 * i + (size_t)k];
-        len = sqrt(RAD__DOT(n, n));
-        for (k = 0; k < 3; ++k) {
-            n[k] /= len;
-            org[k] = (float)(c->pos[3 * i + (size_t)k] + c->eps * n[k]);
-        }
-        rad__fg_frame(n, t, s);
-        rot = rad__hash32(c->seed * 0x9e3779b9u ^ rad__hash32((uint32_t)i * 0x85ebca6bu + 0x27d4eb2fu));
-        ru = (rot & 0xffffu) / 65536.0;
-        rv = (rot >> 16) / 65536.0;
+        rad__fg_rays_init(&fr, c->seed, i, c->rays, c->pos + 3 * i, c->nrm + 3 * i, c->eps);
         for (m = 0; m < c->rays; m += RAD__FG_BATCH) {
             uint32_t nb = c->rays - m < RAD__FG_BATCH ? c->rays - m : RAD__FG_BATCH, q, nh = 0;
             for (q = 0; q < nb; ++q) {
-                /* stratum (m + q) of side x side, cosine-weighted (Malley) */
-                uint32_t id = m + q;
-                double u = ((id % side) + 0.5) / side + ru, v = ((id / side) % side + 0.5) / side + rv, r, phi, z;
-                float tt, uu, vv;
-                if (u >= 1.0) u -= 1.0;
-                if (v >= 1.0) v -= 1.0;
-                r = sqrt(u);
-                phi = 2.0 * RAD__PI * v;
-                z = sqrt(1.0 - u > 0.0 ? 1.0 - u : 0.0);
-                for (k = 0; k < 3; ++k)
-                    dirs[3 * q + (size_t)k] = (float)(r * cos(phi) * t[k] + r * sin(phi) * s[k] + z * n[k]);
-                if (rad__bvh_intersect(sc->bvh, org, dirs + 3 * q, 0.0f, 3.4e38f, &tt, &tri[nh], &uu, &vv)) {
-                    const float *tn = sc->tri_normals + 3 * (size_t)tri[nh];
-                    double dn = (double)tn[0] * dirs[3 * q] + (double)tn[1] * dirs[3 * q + 1] + (double)tn[2] * dirs[3 * q + 2];
-                    for (k = 0; k < 3; ++k) {
-                        hp[3 * nh + (size_t)k] = org[k] + tt * dirs[3 * q + (size_t)k];
-                        hn[3 * nh + (size_t)k] = dn > 0.0 ? -tn[k] : tn[k]; /* the side the ray arrives on */
-                    }
-                    nh++;
-                }
+                rad__fg_ray(&fr, m + q, dir);
+                if (rad__fg_hit(sc, fr.org, dir, &tri[nh], hp + 3 * nh, hn + 3 * nh)) nh++;
             }
             if (nh) rad__patches_gather(&c->b->patches, nh, hp, hn, c->values, e);
             for (q = 0; q < nh; ++q) {
@@ -98,8 +133,6 @@ rad_result rad_bake_final_gather(const rad_bake *b, const rad_final_gather_desc 
 {
     rad__fg_ctx c;
     size_t i;
-    double scale = 0.0;
-    int k;
     if (!b || !d || (count && (!positions || !normals || !irradiance)) || !patch_values) return RAD_ERROR_INVALID_ARGUMENT;
     if (patch_values_count != 3 * (size_t)b->patches.n) return RAD_ERROR_SIZE_MISMATCH;
     if (d->rays > 1048576u) return RAD_ERROR_INVALID_ARGUMENT;
@@ -120,12 +153,7 @@ rad_result rad_bake_final_gather(const rad_bake *b, const rad_final_gather_desc 
     c.nrm = normals;
     c.values = patch_values;
     c.out = irradiance;
-    /* rays start a little off the surface a point may lie on, in the scale of the scene */
-    for (k = 0; k < 3; ++k) {
-        double m = fabs(b->scene->bmin[k]) > fabs(b->scene->bmax[k]) ? fabs(b->scene->bmin[k]) : fabs(b->scene->bmax[k]);
-        if (m > scale) scale = m;
-    }
-    c.eps = 1e-5 * (scale > 0.0 ? scale : 1.0);
+    c.eps = rad__fg_eps(b->scene);
     rad__parallel_for(&b->hooks, rad__fg_task, &c, count);
     return RAD_OK;
 }

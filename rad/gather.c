@@ -324,3 +324,193 @@ void rad__patches_gather(const rad__patches *p, size_t count, const float *posit
         }
     }
 }
+
+/* ------------------------------------------------------------ gather weights */
+/* The same interpolation as rad__patches_gather for one point, as weights: out_c =
+ * sum_t w[3t + c] * patch_values[3 idx[t] + c] (terms may repeat a patch). The gather is linear
+ * in the values except the edge extrapolation's clamp to [0.5, 1.5] v_n: per channel, the
+ * clamp's branch is the one the reference values (3n) take, or the unclamped 2 v_n - v_f when
+ * reference is NULL. Returns the term count (<= RAD__GATHER_MAX_TERMS). */
+static void rad__gw_put(uint32_t *idx, float *w, size_t *nt, uint32_t j, const double wc[3])
+{
+    idx[*nt] = j;
+    w[3 * *nt] = (float)wc[0];
+    w[3 * *nt + 1] = (float)wc[1];
+    w[3 * *nt + 2] = (float)wc[2];
+    (*nt)++;
+}
+
+size_t rad__patches_gather_weights(const rad__patches *p, const float position[3], const float normal[3],
+                                   const float *reference, uint32_t *idx, float *w)
+{
+    double h, inv_h;
+    rad__gpt g;
+    uint32_t corner[8][6], at = 0, dterm_j[3][8 * 4];
+    double dterm_w[3][8 * 4][3], dden[3], dwd[3], wsum = 0.0, len;
+    size_t dn[3] = {0, 0, 0}, nt = 0, t;
+    int64_t i0[3], cc[3];
+    double f[3];
+    int a, ok = 1, dy, dz, c, scanned = 0, k, cls_used[3] = {0, 0, 0};
+    uint32_t cls_near[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX};
+    unsigned mask = 0;
+    rad__near nr;
+    if (!p || p->n == 0 || !p->key_sorted || !p->key_patch || !p->occupied || !p->pos || !p->nrm ||
+        !(p->h > 0.0f) || !rad__isfinite(p->h))
+        return 0;
+    h = (double)p->h;
+    inv_h = 1.0 / h;
+    for (a = 0; a < 3; ++a) {
+        double u;
+        g.x[a] = position[a];
+        g.n[a] = normal[a];
+        u = (g.x[a] - (double)p->origin[a]) * inv_h - 0.5;
+        if (!rad__isfinite(u) || !rad__isfinite(g.n[a])) ok = 0;
+        if (!ok) break;
+        if (u < -8.0) u = -8.0;
+        if (u > (double)p->dims[a] + 8.0) u = (double)p->dims[a] + 8.0;
+        i0[a] = (int64_t)floor(u);
+        f[a] = u - (double)i0[a];
+        cc[a] = (int64_t)floor(u + 0.5);
+    }
+    len = ok ? sqrt(RAD__DOT(g.n, g.n)) : 0.0;
+    if (!(len > 0.0)) return 0;
+    g.n[0] /= len;
+    g.n[1] /= len;
+    g.n[2] /= len;
+    g.tau = RAD__GATHER_SLAB * h;
+    for (a = 0; a < 3; ++a)
+        if (g.n[a] != 0.0) mask |= 1u << (2 * a + (g.n[a] < 0.0 ? 1 : 0));
+    memset(corner, 0xFF, sizeof corner);
+    for (dz = 0; dz < 2; ++dz) {
+        int64_t z = i0[2] + dz;
+        if (z < 0 || z >= (int64_t)p->dims[2]) continue;
+        for (dy = 0; dy < 2; ++dy) {
+            int64_t y = i0[1] + dy, xa = i0[0], xb = i0[0] + 1;
+            uint64_t row, lo, hi;
+            uint32_t i;
+            if (y < 0 || y >= (int64_t)p->dims[1]) continue;
+            if (xa < 0) xa = 0;
+            if (xb > (int64_t)p->dims[0] - 1) xb = (int64_t)p->dims[0] - 1;
+            if (xa > xb) continue;
+            row = (uint64_t)p->dims[0] * ((uint64_t)y + (uint64_t)p->dims[1] * (uint64_t)z);
+            lo = (row + (uint64_t)xa) * 6u;
+            hi = (row + (uint64_t)xb) * 6u + 6u;
+            for (i = at = rad__gallop(p->key_sorted, p->n, at, lo); i < p->n && p->key_sorted[i] < hi; ++i) {
+                uint64_t key = p->key_sorted[i];
+                int64_t dx = (int64_t)(key / 6u - row) - i0[0];
+                corner[dx + 2 * dy + 4 * dz][key % 6u] = p->key_patch[i];
+            }
+        }
+    }
+    for (a = 0; a < 3; ++a) {
+        double na = g.n[a];
+        uint32_t d, cj[8];
+        dden[a] = 0.0;
+        dwd[a] = 0.0;
+        if (na == 0.0) continue;
+        d = (uint32_t)(2 * a + (na < 0.0 ? 1 : 0));
+        dwd[a] = na * na;
+        for (c = 0; c < 8; ++c) {
+            uint32_t j = corner[c][d];
+            cj[c] = (j != UINT32_MAX && rad__usable(p, j, &g)) ? j : UINT32_MAX;
+        }
+        for (c = 0; c < 8; ++c) {
+            double wc = ((c & 1) ? f[0] : 1.0 - f[0]) * ((c & 2) ? f[1] : 1.0 - f[1]) * ((c & 4) ? f[2] : 1.0 - f[2]);
+            if (cj[c] != UINT32_MAX) {
+                dterm_j[a][dn[a]] = cj[c];
+                dterm_w[a][dn[a]][0] = dterm_w[a][dn[a]][1] = dterm_w[a][dn[a]][2] = wc;
+                dn[a]++;
+                dden[a] += wc;
+                continue;
+            }
+            /* rad__edge_value as weights */
+            if (cj[c ^ (1 << a)] != UINT32_MAX) continue;
+            {
+                int b, m = 0;
+                size_t first = dn[a];
+                for (b = 0; b < 3; ++b) {
+                    int nb = c ^ (1 << b);
+                    int64_t q[3];
+                    uint32_t jn = cj[nb], jf;
+                    if (b == a || jn == UINT32_MAX) continue;
+                    for (k = 0; k < 3; ++k) q[k] = i0[k] + ((nb >> k) & 1);
+                    q[b] += ((c >> b) & 1) ? -1 : 1;
+                    if (q[b] < 0 || q[b] >= (int64_t)p->dims[b]) continue;
+                    jf = rad__patches_find(p, (uint32_t)q[0], (uint32_t)q[1], (uint32_t)q[2], d);
+                    if (jf == UINT32_MAX || !rad__usable(p, jf, &g)) continue;
+                    dterm_j[a][dn[a]] = jn;
+                    dterm_j[a][dn[a] + 1] = jf;
+                    for (k = 0; k < 3; ++k) {
+                        double wn = 2.0, wf = -1.0;
+                        if (reference) {
+                            double vn = reference[3 * (size_t)jn + k], vf = reference[3 * (size_t)jf + k];
+                            double tv = 2.0 * vn - vf, lo = 0.5 * vn, hi = 1.5 * vn;
+                            if (lo > hi) {
+                                double sw = lo;
+                                lo = hi;
+                                hi = sw;
+                            }
+                            if (tv < lo) wn = lo == 0.5 * vn ? 0.5 : 1.5, wf = 0.0;
+                            else if (tv > hi) wn = hi == 1.5 * vn ? 1.5 : 0.5, wf = 0.0;
+                        }
+                        dterm_w[a][dn[a]][k] = wn;
+                        dterm_w[a][dn[a] + 1][k] = wf;
+                    }
+                    dn[a] += 2;
+                    ++m;
+                }
+                if (!m) continue;
+                for (t = first; t < dn[a]; ++t)
+                    for (k = 0; k < 3; ++k) dterm_w[a][t][k] *= wc / m;
+                dden[a] += wc;
+            }
+        }
+        if (dden[a] > 0.0) {
+            cls_used[a] = 1;
+            wsum += dwd[a];
+        } else {
+            uint32_t j;
+            if (scanned < 1) {
+                rad__near_init(&nr);
+                rad__scan(p, cc, 0, mask, 0, &g, &nr);
+                scanned = 1;
+            }
+            j = nr.in[d];
+            if (j == UINT32_MAX) {
+                if (scanned < 2) rad__scan(p, cc, 1, mask, 0, &g, &nr);
+                scanned = 2;
+                j = nr.all[d];
+            }
+            if (j == UINT32_MAX) continue;
+            cls_near[a] = j;
+            cls_used[a] = 2;
+            wsum += dwd[a];
+        }
+    }
+    if (wsum > 0.0) {
+        for (a = 0; a < 3; ++a) {
+            if (cls_used[a] == 1) {
+                double s = dwd[a] / wsum / dden[a];
+                for (t = 0; t < dn[a]; ++t) {
+                    double wc[3];
+                    for (k = 0; k < 3; ++k) wc[k] = s * dterm_w[a][t][k];
+                    rad__gw_put(idx, w, &nt, dterm_j[a][t], wc);
+                }
+            } else if (cls_used[a] == 2) {
+                double wc[3];
+                wc[0] = wc[1] = wc[2] = dwd[a] / wsum;
+                rad__gw_put(idx, w, &nt, cls_near[a], wc);
+            }
+        }
+    } else {
+        uint32_t j;
+        rad__near_init(&nr);
+        rad__scan(p, cc, 0, 0, 1, &g, &nr);
+        j = nr.in[0];
+        if (j != UINT32_MAX) {
+            double wc[3] = {1.0, 1.0, 1.0};
+            rad__gw_put(idx, w, &nt, j, wc);
+        }
+    }
+    return nt;
+}

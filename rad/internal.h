@@ -133,6 +133,12 @@ uint32_t rad__patches_find(const rad__patches *p, uint32_t x, uint32_t y, uint32
 /* Transfer back (rad_bake_gather's engine, rad/gather.c). */
 void rad__patches_gather(const rad__patches *p, size_t count, const float *positions,
                          const float *normals, const float *patch_values, float *out);
+/* One point's gather as weights (rad/gather.c): out_c = sum_t w[3t+c] v[3 idx[t]+c], equal to
+ * rad__patches_gather's out within float rounding; the edge clamp's branch per channel is the
+ * reference values' (3n; NULL: unclamped). idx, w: room for RAD__GATHER_MAX_TERMS terms. */
+#define RAD__GATHER_MAX_TERMS 96
+size_t rad__patches_gather_weights(const rad__patches *p, const float position[3], const float normal[3],
+                                   const float *reference, uint32_t *idx, float *w);
 /* Rebuilds lookup and occupancy from cell/axis arrays (used after loading a file). */
 rad_result rad__patches_index(const rad_hooks *hooks, rad__patches *p);
 
@@ -344,6 +350,22 @@ const char *rad__scene_name(const rad_scene *s, uint32_t m);
 rad_result rad__direct_points(const rad_scene *scene, const rad_direct_desc *desc, size_t count,
                               const float *positions, const float *normals, uint32_t seed,
                               float *irradiance);
+
+/* ------------------------------------------------------------ final gather rays (rad/finalgather.c) */
+/* The rays of rad_bake_final_gather's point `index` (shared with rad/probes.c, so a probe's
+ * transfer traces exactly the same rays). */
+typedef struct rad__fg_rays {
+    uint32_t side;
+    double n[3], t[3], s[3], ru, rv;
+    float org[3];
+} rad__fg_rays;
+void rad__fg_rays_init(rad__fg_rays *r, uint32_t seed, size_t index, uint32_t rays, const float *position,
+                       const float *normal, double eps);
+void rad__fg_ray(const rad__fg_rays *r, uint32_t id, float dir[3]);
+/* Closest hit: triangle, hit point and the normal of the side the ray arrives on. */
+int rad__fg_hit(const rad_scene *sc, const float org[3], const float dir[3], uint32_t *tri, float hp[3], float hn[3]);
+/* The origin offset along the normal, in the scale of the scene. */
+double rad__fg_eps(const rad_scene *sc);
 
 /* ------------------------------------------------------------ CRC (rad/radb.c) */
 uint32_t rad__crc32(uint32_t crc, const void *data, size_t size);

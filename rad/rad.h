@@ -568,6 +568,105 @@ rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_de
                                  const float *positions, const float *normals, const float *patch_values,
                                  size_t patch_values_count, float *irradiance);
 
+/* Probe sets (rad/probes.c): irradiance for dynamic objects at points in free space, through a
+ * precomputed output transfer. Each probe traces `rays` rays once at creation; each hit's
+ * reflected radiance albedo/pi * gather(patch_values) is linear in the patch values, so the
+ * probe's coefficients are one sparse product per frame: coeffs = T * patch_values, with T's
+ * weights (the hit surfaces' albedo and the gather's interpolation weights folded in) per patch,
+ * coefficient and channel. With patch_values = direct + indirect on the patches (the frame's
+ * rad_bake_direct + S * direct) a probe holds the INDIRECT light at its point: the light the
+ * scene's surfaces reflect. Direct light (lights, emitters) is not in the probes: an engine
+ * lights its dynamic objects directly with its own lights (rad_scene_direct_at for this
+ * library's lights). Emission seen by a probe's rays is left out for the same reason.
+ *
+ * Bases (coefficients per channel):
+ *   RAD_PROBE_SH2 (default, 9): real spherical harmonics up to l = 2 of the incident radiance,
+ *     L_lm = integral L(w) Y_lm(w) dw by `rays` stratified uniform directions over the sphere;
+ *     irradiance at unit normal n (Ramamoorthi & Hanrahan 2001): E(n) = sum_lm A_l L_lm Y_lm(n),
+ *     A_0 = pi, A_1 = 2 pi / 3, A_2 = pi / 4.
+ *   RAD_PROBE_SH1 (4): the same up to l = 1.
+ *   RAD_PROBE_CUBE (6): an ambient cube, the irradiance facing +x, -x, +y, -y, +z, -z, each by
+ *     rad_bake_final_gather's own cosine-weighted rays (the same rays: T v equals
+ *     rad_bake_final_gather(v) at normals +x..-z within float rounding); E(n) = sum_a n_a^2
+ *     E_{sign(n_a) a}.
+ * The real SH, in the coefficient order k = 0..8: Y00 = 0.282095; Y1-1 = 0.488603 y,
+ * Y10 = 0.488603 z, Y11 = 0.488603 x; Y2-2 = 1.092548 xy, Y2-1 = 1.092548 yz,
+ * Y20 = 0.315392 (3z^2 - 1), Y21 = 1.092548 xz, Y22 = 0.546274 (x^2 - y^2).
+ * Coefficient arrays: probe-major, then coefficient, then channel: c[(p K + k) 3 + ch].
+ *
+ * Placement: the caller's positions, or automatic (positions == NULL): the centres of a grid of
+ * `spacing` over the scene bounds (0: the bounds' longest side / 8, made larger until at most
+ * max_probes fit), each tested with 64 rays over the sphere; a point is kept when it lies in free
+ * space inside the scene: at most 25 % of its rays hit a back face (a point inside a wall or solid
+ * sees the back of the faces around it), at most 50 % leave the scene (outside it, or at an open
+ * side), no surface within 1 % of the spacing, and some surface within 3 spacings (near the
+ * geometry). rad_bake_probe_test applies the same test to any points. Caller positions that are
+ * outside the scene bounds or fail the test are refused with RAD_ERROR_INVALID_ARGUMENT (the log
+ * names the first); rad_bake_probe_test says which and why. */
+enum {
+    RAD_PROBE_SH2 = 0,
+    RAD_PROBE_SH1 = 1,
+    RAD_PROBE_CUBE = 2
+};
+enum {
+    RAD_PROBE_FREE = 0,          /* in free space inside the scene: a probe can go there */
+    RAD_PROBE_OUT_OF_BOUNDS = 1, /* outside the scene's bounding box (or not finite) */
+    RAD_PROBE_INSIDE = 2,        /* inside a wall or solid: > 25 % of its rays hit back faces */
+    RAD_PROBE_OUTSIDE = 3,       /* > 50 % of its rays leave the scene */
+    RAD_PROBE_ON_SURFACE = 4,    /* a surface within 1 % of the spacing */
+    RAD_PROBE_FAR = 5            /* no surface within 3 spacings (automatic placement only) */
+};
+typedef struct rad_probes_desc {
+    const rad_bake *bake;        /* must outlive the probe set */
+    const float *positions;      /* 3 per probe; NULL: automatic placement */
+    size_t count;                /* probes given (with positions) */
+    float spacing;               /* automatic grid spacing, scene units; 0 = longest side / 8 */
+    uint32_t max_probes;         /* automatic placement: at most this many (0 = 4096) */
+    uint32_t basis;              /* RAD_PROBE_SH2 (0), SH1 or CUBE */
+    uint32_t rays;               /* per probe (CUBE: per direction); 0 = 4096; at most 1048576 */
+    uint32_t seed;
+    const float *albedo;         /* optional: 3 per material (runtime albedo); NULL: the scene's */
+    const float *reference;      /* optional 3n patch values (a typical frame): the gather's edge
+                                    extrapolation is clamped per channel as for these values (it is
+                                    the one non-linear step); NULL: unclamped */
+} rad_probes_desc;
+typedef struct rad_probes rad_probes;
+/* RAD_ERROR_INVALID_ARGUMENT (bad desc or a bad caller position), RAD_ERROR_NONFINITE,
+ * RAD_ERROR_SIZE_MISMATCH (reference), RAD_ERROR_LIMIT (more than max_probes automatic probes
+ * at the given spacing; with spacing 0 it grows instead), RAD_ERROR_EMPTY_SCENE (automatic
+ * placement found no free point), RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */
+rad_result rad_probes_create(const rad_probes_desc *desc, rad_probes **out_probes);
+void rad_probes_destroy(rad_probes *probes);
+size_t rad_probes_count(const rad_probes *probes);
+uint32_t rad_probes_basis(const rad_probes *probes);
+/* Coefficients per channel of the set's basis: 9, 4 or 6 (0 for an unknown basis). */
+uint32_t rad_probe_basis_size(uint32_t basis);
+/* The spacing used (automatic placement; 0 for caller positions). */
+float rad_probes_spacing(const rad_probes *probes);
+/* 3 per probe. */
+rad_result rad_probes_get_positions(const rad_probes *probes, float *positions, size_t count);
+/* Non-zero patches summed over the probes (each holds 3K float weights and one index). */
+size_t rad_probes_nonzeros(const rad_probes *probes);
+/* Bytes the set holds: 4 + 12 K per non-zero, plus the positions and row starts. */
+size_t rad_probes_bytes(const rad_probes *probes);
+/* The frame: coeffs (count * K * 3) = T * patch_values (3n), through the bake's parallel_for;
+ * a frame costs 3 K multiply-adds per non-zero. */
+rad_result rad_probes_update(const rad_probes *probes, const float *patch_values, size_t patch_values_count,
+                             float *coeffs, size_t coeffs_count);
+/* Irradiance (3) at unit-length-or-not normal n from one probe's K*3 coefficients of a basis. */
+rad_result rad_probe_irradiance(uint32_t basis, const float *coeffs, const float normal[3], float irradiance[3]);
+/* Irradiance at any points and normals (3 each, count) from the set's coefficients (as
+ * rad_probes_update writes them): inverse-distance weights 1/(d^2 + (s/4)^2) over the 8 nearest
+ * probes (s: the spacing, or the mean nearest-probe distance of caller sets) whose segment to the
+ * point (lifted 1e-4 of the scene off its surface along the normal) is unblocked: a probe behind
+ * a wall gets weight 0. When every one of the 8 is hidden, the nearest of them is used. */
+rad_result rad_probes_interpolate(const rad_probes *probes, const float *coeffs, size_t coeffs_count, size_t count,
+                                  const float *positions, const float *normals, float *irradiance);
+/* The placement test for any points: status (count) per RAD_PROBE_FREE..FAR; spacing as the
+ * desc's (0: the longest side / 8; RAD_PROBE_FAR only reported when far_test is non-zero). */
+rad_result rad_bake_probe_test(const rad_bake *bake, size_t count, const float *positions, float spacing,
+                               int far_test, uint8_t *status);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */
