@@ -113,6 +113,21 @@ static int rad__emitter_sample(const double verts[9], uint32_t m, uint32_t count
     return dd > 0.0;
 }
 
+/* The point-to-point kernel cos_x cos_y / r^2 from x (normal nx) to a point y on a triangle of
+ * normal tn (both cosines clamped at 0). */
+static double rad__emitter_kernel(const double x[3], const double nx[3], const float tn[3], const float y[3])
+{
+    double v[3], r2, cx, cy;
+    int k;
+    for (k = 0; k < 3; ++k) v[k] = (double)y[k] - x[k];
+    r2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (!(r2 > 0.0)) return 0.0;
+    cx = v[0] * nx[0] + v[1] * nx[1] + v[2] * nx[2];
+    cy = -(v[0] * tn[0] + v[1] * tn[1] + v[2] * tn[2]);
+    if (!(cx > 0.0) || !(cy > 0.0)) return 0.0;
+    return cx * cy / (r2 * r2);
+}
+
 /* Spot falloff: 1 inside the inner cone, 0 outside the outer, smoothstep between. */
 static double rad__spot(const rad_light *l, const double dir_from_light[3])
 {
@@ -266,6 +281,7 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                 double poly[12];
                 int nv = rad__clip_front(verts, x, nx, poly);
                 uint32_t front = 0;
+                int pass;
                 if (nv < 3) continue;
                 F = fabs(rad__ff_point_polygon(x, nx, poly, (uint32_t)nv));
                 if (!(F > 0.0)) continue;
@@ -292,11 +308,33 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                     rad__push(&ctx->vis, &batch, xf, y, c, acc);
                     continue;
                 }
-                for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F / front;
-                for (m = 0; m < ctx->samples; ++m) {
-                    float y[3];
-                    if (rad__emitter_sample(verts, m, ctx->samples, ru, rv, x, nx, y))
-                        rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                /* Each sample's share is its kernel cos_x cos_y / r^2 over the kernels' sum (a
+                 * ratio estimator, as for rect and disk lights): an unweighted visible fraction
+                 * is biased in a penumbra where the hidden part of the emitter is nearer or
+                 * more oblique than the rest (up to 8 % at the Cornell box's centre, beside the tall block). */
+                {
+                    double ksum = 0.0;
+                    for (pass = 0; pass < 2; ++pass)
+                        for (m = 0; m < ctx->samples; ++m) {
+                            float y[3];
+                            double kern;
+                            if (!rad__emitter_sample(verts, m, ctx->samples, ru, rv, x, nx, y)) continue;
+                            kern = rad__emitter_kernel(x, nx, tn, y);
+                            if (pass == 0) {
+                                ksum += kern;
+                            } else if (ksum > 0.0) {
+                                for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F * (kern / ksum);
+                                rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                            }
+                        }
+                    if (!(ksum > 0.0)) { /* every kernel underflowed: the plain fraction */
+                        for (k = 0; k < 3; ++k) c[k] = RAD__PI * Le[k] * F / front;
+                        for (m = 0; m < ctx->samples; ++m) {
+                            float y[3];
+                            if (rad__emitter_sample(verts, m, ctx->samples, ru, rv, x, nx, y))
+                                rad__push(&ctx->vis, &batch, xf, y, c, acc);
+                        }
+                    }
                 }
             }
         }

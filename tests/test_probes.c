@@ -2,7 +2,8 @@
  * (uniform radiance in a closed room: E = pi L for every normal; a single lit patch: the L2 and
  * L1 truncations of the clamped cosine), the sparse transfer against rad_bake_final_gather with
  * the same rays, the gather weights against the gather, automatic placement in a room with a
- * solid block (never inside it, never outside the room), interpolation past a wall, bad input. */
+ * solid block (never inside it, never outside the room), interpolation past a wall, bad input,
+ * the direct light in a penumbra (the emitters' kernel-weighted shadow fraction). */
 #include "../rad/internal.h"
 #include "helpers.h"
 #include "rad.h"
@@ -404,6 +405,51 @@ int main(void)
         free(v);
         rad_probes_destroy(pr);
         pr = NULL;
+    }
+    TEST_END();
+
+    /* rad relight --probe's direct light: a probe in free space is often in a penumbra (the
+     * Cornell box's centre is, beside the tall block); the emitters' shadow fraction weights each
+     * sample by its kernel, so a tilted receiver whose near half of the emitter is hidden gets
+     * the exact value, not the unweighted visible area times the whole emitter's. */
+    TEST_BEGIN("probes: direct light in a penumbra = the exact value of the visible half of the emitter");
+    {
+        rad_test_geo g1, g2;
+        rad_material mats[2];
+        rad_scene *s1, *s2;
+        rad_result r1, r2;
+        rad_direct_desc dd;
+        const double eo[3] = {-1, -1, 1}, eu[3] = {0, 2, 0}, ev[3] = {2, 0, 0}; /* emitter, facing -z */
+        const double ho[3] = {0, -1, 1}, hv[3] = {1, 0, 0};                      /* its x > 0 half */
+        const double oo[3] = {-5, -5, 0.5}, ou[3] = {0, 10, 0}, ov[3] = {5, 0, 0}; /* blocker, x < 0 */
+        const float x[3] = {0, 0, 0}, n[3] = {0.8660254f, 0.0f, 0.5f};
+        float e1[3] = {0, 0, 0}, e2[3] = {0, 0, 0};
+        memset(&g1, 0, sizeof g1);
+        memset(&g2, 0, sizeof g2);
+        memset(mats, 0, sizeof mats);
+        mats[0].emission[0] = mats[0].emission[1] = mats[0].emission[2] = 1.0f;
+        mats[1].albedo[0] = mats[1].albedo[1] = mats[1].albedo[2] = 0.5f;
+        rad_test_geo_para(&g1, eo, eu, ev, 0);
+        rad_test_geo_para(&g1, oo, ou, ov, 1);
+        rad_test_geo_para(&g2, ho, eu, hv, 0);
+        s1 = rad_test_geo_scene(&g1, mats, 2, &hooks, &r1);
+        s2 = rad_test_geo_scene(&g2, mats, 2, &hooks, &r2);
+        CHECK(s1 && s2, "scenes: %s %s", rad_result_string(r1), rad_result_string(r2));
+        if (s1 && s2) {
+            memset(&dd, 0, sizeof dd);
+            dd.emitter_samples = 4096;
+            dd.visibility = RAD_VISIBILITY_BVH;
+            CHECK_RESULT(rad_scene_direct_at(s1, &dd, 1, x, n, 7u, e1), RAD_OK);
+            dd.visibility = RAD_VISIBILITY_NONE; /* exact: pi L F(x -> the half) */
+            CHECK_RESULT(rad_scene_direct_at(s2, &dd, 1, x, n, 7u, e2), RAD_OK);
+            printf("  behind the blocker's edge, normal tilted 60 deg: %.6f, exact %.6f (%.2e)\n", e1[0], e2[0],
+                   e1[0] / e2[0] - 1.0);
+            CHECK(e2[0] > 0.1f && fabs(e1[0] / e2[0] - 1.0) < 3e-3, "%g vs %g", e1[0], e2[0]);
+        }
+        rad_scene_destroy(s1);
+        rad_scene_destroy(s2);
+        rad_test_geo_free(&g1);
+        rad_test_geo_free(&g2);
     }
     TEST_END();
 
