@@ -1,7 +1,8 @@
 # rad - GNU make build. `make demo` and `make test` are all a user types.
 #
 #   make            build build/librad.a, build/rad and the tests
-#   make demo       install missing Debian packages, build, bake + relight the Cornell box
+#   make demo       install missing Debian packages, build, bake + relight the Cornell box,
+#                   draw irradiance probes in it (build/demo/probes.png)
 #   make test       install missing Debian packages, build, run every test
 #   make test SAN=1 the same with AddressSanitizer + UndefinedBehaviorSanitizer
 #   make install    PREFIX=/usr/local (DESTDIR=...): rad.h, librad.a, librad.so, rad.pc
@@ -122,12 +123,19 @@ config:
 deps:
 	@bash scripts/install-deps.sh
 
+# The probe picture of `make demo` (docs/probes.md): irradiance probes in the Cornell box drawn as
+# spheres shaded by their SH (and the direct light).
+DEMO_PROBES := --probe 278,274.4,279.6 --probe 130,350,150 --probe 430,120,150 --probe 150,250,420 \
+    --probe 400,450,450 --probe 150,80,420
+
 # The user-facing entry points install what is missing first, then build in a fresh make
 # so that detection sees the newly installed packages.
 demo: deps
 	@$(MAKE) --no-print-directory build-all
 	@mkdir -p $(BUILD)/demo
 	$(CLI) demo --out $(BUILD)/demo
+	$(CLI) relight $(BUILD)/demo/cornell.radb $(DEMO_PROBES) --probe-basis sh2 --probe-spheres 40 \
+	    --image $(BUILD)/demo/probes.png
 
 test: deps
 	@$(MAKE) --no-print-directory build-all

@@ -133,6 +133,40 @@ int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const 
 /* patch,x,y,z,nx,ny,nz,area,direct_rgb,indirect_rgb: written to PATH.tmp, then renamed. */
 int rad_cli_write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect);
 
+/* ------------------------------------------------------------ relight's probe sets (relight_probes.c) */
+typedef struct rad_cli_probes {
+    const char *csv;           /* --probes OUT.csv */
+    float spacing;             /* --probe-spacing (0: the library's default) */
+    float radius;              /* --probe-spheres R (0: none) */
+    uint32_t rays;             /* --probe-rays (0: the library's default, 4096) */
+    int basis;                 /* --probe-basis: RAD_PROBE_*; after the run, the automatic set's */
+    int basis_given;           /* --probe-basis given (else cube for --probe, sh2 for --probes) */
+    int usage_rc, written;
+    rad_probes *set;           /* the automatic set (--probes, or --probe-spheres without --probe) */
+    float *coeffs;
+    size_t count;
+    rad_probes *points;        /* the --probe points' set */
+    float *points_coeffs;
+    int points_basis;
+    double t_create, t_update;
+} rad_cli_probes;
+/* 0: not a probe-set option; 1: consumed with its value (skip it); -1: bad, usage_rc to return. */
+int rad_cli_probes_option(rad_cli_probes *st, const char *a, const char *v);
+/* After the frame: the --probe points' set (a clear error for a point outside the scene, inside
+ * a wall or on a surface), its indirect irradiance facing +x..-z into axes_out[p][1]; the
+ * automatic set with --probes (CSV written) or --probe-spheres alone. Both from direct +
+ * indirect on the patches. 0, or 1 after a message. */
+int rad_cli_probes_run(rad_cli_probes *st, const rad_bake *bake, const float *direct, const float *indirect, uint32_t n,
+                       const float *albedo, const float (*given)[3], int ngiven, float (*axes_out)[2][6][3]);
+/* --probe-spheres: draws the probes (the automatic set, else the --probe points) as balls
+ * (albedo 0.8) over a render of cam, lit by their probe and, with include_direct, by dd's
+ * direct light. */
+int rad_cli_probes_draw(const rad_cli_probes *st, const rad_bake *bake, const rad_direct_desc *dd, const rad_camera *cam,
+                        int w, int h, int include_direct, float *rgb);
+void rad_cli_probes_json(const rad_cli_probes *st); /* ,"probe_set":{...} for the automatic set */
+void rad_cli_probes_fail(rad_cli_probes *st); /* removes the CSV written */
+void rad_cli_probes_free(rad_cli_probes *st);
+
 /* ------------------------------------------------------------ bake options and the bake step (bake_opts.c) */
 /* What `rad bake` and `rad demo` share. */
 typedef struct rad_cli_bake_opts {

@@ -7,6 +7,7 @@
 #include "threads.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -32,6 +33,13 @@ static const char *reference_help =
     "  --exposure E            PNG exposure (default automatic)\n"
     "  --visibility V          bvh|embree ray engine (default: embree when built)\n"
     "  --threads N             worker threads (default: all cores)\n"
+    "  --probe X,Y,Z           irradiance (W/m^2) on a small surface at that point facing each axis\n"
+    "                          direction, path traced: direct (straight from lights and emitters)\n"
+    "                          and indirect (reflected once or more); in --json a top-level\n"
+    "                          \"probes\" array shaped as rad relight --probe's (repeatable; --image\n"
+    "                          is then optional)\n"
+    "  --probe-samples N       paths per probe direction (default 262144); the JSON's\n"
+    "                          \"probe_noise\" is the largest relative standard error of the values\n"
     "  --json                  machine-readable summary on stdout\n";
 
 static int ref_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
@@ -48,6 +56,47 @@ static int ref_parse_u64(const char *s, uint64_t lo, uint64_t hi, uint64_t *out)
 
 #define REF_MAX_LIGHTS 64
 #define REF_MAX_IMAGES 4
+#define REF_MAX_PROBES 64
+
+/* --probe: the six axis directions at each point, path traced (reference.h). */
+static int ref_probes(const rad_reference_desc *rd, int nprobes, float (*probes)[3], uint32_t samples, float *out,
+                      double *noise, double *seconds, uint64_t *rays)
+{
+    static const float axes[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    size_t n = 6 * (size_t)nprobes, i;
+    float *pos = malloc(n * 3 * sizeof *pos), *nrm = malloc(n * 3 * sizeof *nrm), *d = malloc(n * 3 * sizeof *d);
+    float *ind = malloc(n * 3 * sizeof *ind), *dv = malloc(n * 3 * sizeof *dv), *iv = malloc(n * 3 * sizeof *iv);
+    double t0 = rad_cli_now();
+    rad_result r = RAD_ERROR_OUT_OF_MEMORY;
+    int k;
+    *noise = 0.0;
+    if (pos && nrm && d && ind && dv && iv) {
+        for (i = 0; i < n; ++i)
+            for (k = 0; k < 3; ++k) {
+                pos[3 * i + k] = probes[i / 6][k];
+                nrm[3 * i + k] = axes[i % 6][k];
+            }
+        r = rad_reference_irradiance(rd, n, pos, nrm, samples, d, ind, dv, iv, rays);
+    }
+    /* out: [probe][direct, indirect][+x..-z][rgb], as cmd_relight.c */
+    for (i = 0; r == RAD_OK && i < n; ++i)
+        for (k = 0; k < 3; ++k) {
+            size_t p = i / 6, a = i % 6;
+            out[((p * 2 + 0) * 6 + a) * 3 + k] = d[3 * i + k];
+            out[((p * 2 + 1) * 6 + a) * 3 + k] = ind[3 * i + k];
+            if (d[3 * i + k] > 0.0f && sqrt(dv[3 * i + k]) / d[3 * i + k] > *noise) *noise = sqrt(dv[3 * i + k]) / d[3 * i + k];
+            if (ind[3 * i + k] > 0.0f && sqrt(iv[3 * i + k]) / ind[3 * i + k] > *noise) *noise = sqrt(iv[3 * i + k]) / ind[3 * i + k];
+        }
+    *seconds = rad_cli_now() - t0;
+    free(pos);
+    free(nrm);
+    free(d);
+    free(ind);
+    free(dv);
+    free(iv);
+    if (r) return rad_cli_fail("--probe: %s", rad_result_string(r));
+    return 0;
+}
 
 int rad_cli_reference(int argc, char **argv)
 {
@@ -66,6 +115,11 @@ int rad_cli_reference(int argc, char **argv)
     int nimages = 0, nlights = 0, no_emit = 0, json = 0, has_cam = 0, mode = RAD_REFERENCE_FULL;
     int width = 256, height = 256, threads = rad_threads_count(), i, rc = 0, written = 0;
     float exposure = 0.0f, *rgb = NULL, *var = NULL;
+    static float probes[REF_MAX_PROBES][3], probe_out[REF_MAX_PROBES][2][6][3];
+    int nprobes = 0;
+    uint32_t probe_samples = 262144;
+    double probe_noise = 0.0, probe_s = 0.0;
+    uint64_t probe_rays = 0;
     rad_result r;
 #ifdef RAD_HAVE_EMBREE
     rad_embree *emb = NULL;
@@ -131,6 +185,15 @@ int rad_cli_reference(int argc, char **argv)
             mode = m;
         } else if (strcmp(a, "--no-emitters") == 0) {
             no_emit = 1;
+        } else if (strcmp(a, "--probe") == 0) {
+            if (!v || nprobes >= REF_MAX_PROBES || !rad_cli_parse_vec(v, 3, probes[nprobes]))
+                return rad_cli_usage("reference", "--probe needs X,Y,Z (at most %d)", REF_MAX_PROBES);
+            nprobes++;
+            i++;
+        } else if (strcmp(a, "--probe-samples") == 0) {
+            if (!ref_parse_u64(v, 1, 1u << 30, &u)) return rad_cli_usage("reference", "%s", "--probe-samples needs 1..1073741824");
+            probe_samples = (uint32_t)u;
+            i++;
         } else if (strcmp(a, "--json") == 0) {
             json = 1;
         } else if (a[0] == '-' && a[1]) {
@@ -142,7 +205,8 @@ int rad_cli_reference(int argc, char **argv)
         }
     }
     if (!scene_arg) return rad_cli_usage("reference", "%s", "missing SCENE.obj|cornell|BAKE.radb");
-    if (!nimages && !var_path) return rad_cli_usage("reference", "%s", "nothing to write: give --image (or --png, --variance)");
+    if (!nimages && !var_path && !nprobes)
+        return rad_cli_usage("reference", "%s", "nothing to write: give --image (or --png, --variance) or --probe");
     memset(&hooks, 0, sizeof hooks);
     rad_threads_hooks(&hooks, &threads);
     if (rad_cli_ends_with(scene_arg, ".radb")) {
@@ -191,16 +255,34 @@ int rad_cli_reference(int argc, char **argv)
         goto done;
 #endif
     }
+    if (nprobes) {
+        rad_scene_info si;
+        int c2;
+        rad_scene_get_info(scene, &si);
+        for (i = 0; i < nprobes; ++i)
+            for (c2 = 0; c2 < 3; ++c2)
+                if (!(probes[i][c2] >= si.bounds_min[c2] && probes[i][c2] <= si.bounds_max[c2])) {
+                    rc = rad_cli_fail("--probe %g,%g,%g: outside the scene's bounds", probes[i][0], probes[i][1], probes[i][2]);
+                    goto done;
+                }
+        if ((rc = ref_probes(&rd, nprobes, probes, probe_samples, probe_out[0][0][0], &probe_noise, &probe_s, &probe_rays)))
+            goto done;
+    }
+    memset(&st, 0, sizeof st);
     rgb = (float *)malloc((size_t)width * height * 3 * sizeof *rgb);
     var = (float *)malloc((size_t)width * height * 3 * sizeof *var);
     if (!rgb || !var) {
         rc = rad_cli_fail("%s: %s", "reference", "out of memory for the image");
         goto done;
     }
-    r = rad_reference_render(&rd, rgb, var, &st);
-    if (r) {
-        rc = rad_cli_fail("%s: %s", "reference", rad_result_string(r));
-        goto done;
+    if (nimages || var_path) {
+        r = rad_reference_render(&rd, rgb, var, &st);
+        if (r) {
+            rc = rad_cli_fail("%s: %s", "reference", rad_result_string(r));
+            goto done;
+        }
+    } else {
+        memset(rgb, 0, (size_t)width * height * 3 * sizeof *rgb);
     }
     for (i = 0; i <= nimages && !rc; ++i) {
         const char *path = i < nimages ? images[i] : var_path;
@@ -247,7 +329,35 @@ int rad_cli_reference(int argc, char **argv)
             printf("],\"variance\":");
             if (var_path) rad_cli_json_string(var_path);
             else printf("null");
+            if (nprobes) {
+                static const char *keys[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+                int pi2, k2, part;
+                printf(",\"probe_samples\":%u,\"probe_noise\":%.6g,\"probe_rays\":%llu,\"probe_seconds\":%.6f,\"probes\":[",
+                       probe_samples, probe_noise, (unsigned long long)probe_rays, probe_s);
+                for (pi2 = 0; pi2 < nprobes; ++pi2) {
+                    printf("%s{\"position\":[%.9g,%.9g,%.9g]", pi2 ? "," : "", probes[pi2][0], probes[pi2][1], probes[pi2][2]);
+                    for (part = 1; part >= 0; --part) {
+                        printf(",\"%s\":{", part ? "indirect" : "direct");
+                        for (k2 = 0; k2 < 6; ++k2)
+                            printf("%s\"%s\":[%.9g,%.9g,%.9g]", k2 ? "," : "", keys[k2], probe_out[pi2][part][k2][0],
+                                   probe_out[pi2][part][k2][1], probe_out[pi2][part][k2][2]);
+                        printf("}");
+                    }
+                    printf("}");
+                }
+                printf("]");
+            }
             printf("}\n");
+        } else if (!nimages && !var_path) {
+            static const char *keys[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+            int pi2, k2;
+            for (pi2 = 0; pi2 < nprobes; ++pi2)
+                for (k2 = 0; k2 < 6; ++k2)
+                    printf("probe %g,%g,%g %s: direct %.6g %.6g %.6g, indirect %.6g %.6g %.6g W/m^2\n", probes[pi2][0],
+                           probes[pi2][1], probes[pi2][2], keys[k2], probe_out[pi2][0][k2][0], probe_out[pi2][0][k2][1],
+                           probe_out[pi2][0][k2][2], probe_out[pi2][1][k2][0], probe_out[pi2][1][k2][1], probe_out[pi2][1][k2][2]);
+            printf("reference probes: %u paths per direction, largest relative standard error %.3g%%, %.2fs\n", probe_samples,
+                   100.0 * probe_noise, probe_s);
         } else {
             printf("reference %s: %dx%d, %llu spp, %s, %.2fs (%.2f Mrays/s, %.2f vertices/path), "
                    "noise %.3g%% relative RMS\n",

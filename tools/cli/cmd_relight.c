@@ -29,11 +29,27 @@ static const char *relight_help =
     "  --emitter NAME:R,G,B    set the radiance (W/(m^2 sr)) of material NAME's surfaces, emitting\n"
     "                          in the bake or not (0,0,0 switches one off; repeatable): through\n"
     "                          per-emitter direct-light bases made once, no tracing per frame\n"
-    "  --probe X,Y,Z           irradiance at a point in free space (a probe for dynamic objects),\n"
-    "                          on a small surface facing each axis direction: direct (lights and\n"
-    "                          emitters, shadowed) and indirect (a final gather of 4096 rays per\n"
-    "                          direction from the surfaces' reflected light); in --json as\n"
-    "                          \"probes\" (repeatable)\n"
+    "  --probe X,Y,Z           irradiance (W/m^2) at a point in free space (a probe for dynamic\n"
+    "                          objects) on a small surface facing each axis direction: direct\n"
+    "                          (lights and emitters, shadowed, 4096 rays per emissive triangle) and\n"
+    "                          indirect (a probe set at the points, rad_probes: 65536 rays per\n"
+    "                          direction gathering the surfaces' reflected light); in --json as\n"
+    "                          \"probes\" (repeatable). A point outside the scene, inside a wall\n"
+    "                          or on a surface is refused (docs/probes.md)\n"
+    "  --probes OUT.csv        the automatic probe set (rad_probes: a grid over the scene kept where\n"
+    "                          it is free space inside the scene near surfaces) with its indirect\n"
+    "                          light as SH: columns x,y,z then per coefficient k the channels\n"
+    "                          shK_r,shK_g,shK_b (k = 0..8: real SH l <= 2 of the incident radiance,\n"
+    "                          order Y00, Y1-1, Y10, Y11, Y2-2, Y2-1, Y20, Y21, Y22; irradiance at n =\n"
+    "                          sum A_l Y_k(n) sh_k, A = pi, 2pi/3, pi/4; docs/probes.md)\n"
+    "  --probe-spacing S       the automatic grid's spacing (default: the longest side / 8)\n"
+    "  --probe-rays N          rays per probe (cube: per direction; default 65536 for --probe,\n"
+    "                          4096 for --probes)\n"
+    "  --probe-basis B         sh2|sh1|cube: the sets' basis (default: cube for --probe, sh2 for\n"
+    "                          --probes; cube columns cubeK_*, K = 0..5: +x,-x,+y,-y,+z,-z)\n"
+    "  --probe-spheres R       --image: draw the probes (the automatic set with --probes or without\n"
+    "                          --probe, else the --probe points) as balls of radius R lit by their\n"
+    "                          probe (and the direct light)\n"
     "  --albedo NAME:R,G,B     repaint material NAME (each in [0,1); repeatable) without a re-bake:\n"
     "                          a low-rank correction of S over the patches it covers\n"
     "  --emitter-samples N     shadow rays per emissive triangle (default 16)\n"
@@ -72,6 +88,7 @@ int rad_cli_relight(int argc, char **argv)
     static float probes[RAD_CLI_MAX_EMITTERS][3];
     static float probe_out[RAD_CLI_MAX_EMITTERS][2][6][3]; /* [probe][direct, indirect][+x..-z][rgb] */
     int nprobes = 0;
+    static rad_cli_probes pset; /* --probes, --probe-spheres (relight_probes.c) */
     rad_albedo *alb = NULL;
     double t_alb_create = 0.0, t_alb_apply = 0.0;
     rad_camera cam;
@@ -92,7 +109,11 @@ int rad_cli_relight(int argc, char **argv)
     memset(&cam, 0, sizeof cam);
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-        if (strcmp(a, "--light") == 0) {
+        int po = rad_cli_probes_option(&pset, a, v);
+        if (po < 0) return pset.usage_rc;
+        if (po > 0) {
+            i++;
+        } else if (strcmp(a, "--light") == 0) {
             if (!v || nlights >= RAD_CLI_MAX_LIGHTS || !rad_cli_parse_light(v, &lights[nlights]))
                 return rad_cli_usage("relight", "%s", RAD_CLI_LIGHT_ERROR);
             nlights++; i++;
@@ -278,35 +299,34 @@ int rad_cli_relight(int argc, char **argv)
         t_alb_apply = rad_cli_now() - t;
         if (r) rc = rad_cli_fail("--albedo: %s", rad_result_string(r));
     }
+    /* --probe: the indirect light from a probe set at the points (refusing points outside the
+     * scene or in walls), --probes / --probe-spheres: the automatic set */
+    if (!rc)
+        rc = rad_cli_probes_run(&pset, bake, rr.direct, rr.indirect, rr.n, albedo_mat, (const float (*)[3])probes, nprobes,
+                                probe_out);
     if (!rc && nprobes) {
-        /* probes: direct light per axis direction traced, indirect by a final gather of the
-         * surfaces' reflected light (direct + indirect on the patches) */
+        /* the probes' direct light per axis direction, traced with many shadow rays: a probe in
+         * free space is often in a penumbra (the Cornell box's centre is, by the tall block) */
         static const float axes[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
-        rad_scene_info si;
-        rad_final_gather_desc fg;
-        float *sum = calloc((size_t)rr.n * 3, sizeof(float)), pos[18], nrm[18];
+        static rad_light plights[RAD_CLI_MAX_LIGHTS];
+        rad_direct_desc pdd = dd;
+        float pos[18], nrm[18];
         int pi2, k2, c2;
-        rad_scene_get_info(rad_bake_scene(bake), &si);
-        memset(&fg, 0, sizeof fg);
-        fg.rays = 4096;
-        fg.albedo = albedo_mat;
-        if (!sum) rc = rad_cli_fail("out of memory");
-        for (k2 = 0; sum && k2 < (int)rr.n * 3; ++k2) sum[k2] = rr.direct[k2] + rr.indirect[k2];
+        for (k2 = 0; k2 < nlights; ++k2) {
+            plights[k2] = lights[k2];
+            if (plights[k2].samples < 1024) plights[k2].samples = 1024;
+        }
+        pdd.lights = plights;
+        if (pdd.emitter_samples < 4096) pdd.emitter_samples = 4096;
         for (pi2 = 0; !rc && pi2 < nprobes; ++pi2) {
-            for (c2 = 0; c2 < 3; ++c2)
-                if (!(probes[pi2][c2] >= si.bounds_min[c2] && probes[pi2][c2] <= si.bounds_max[c2]))
-                    rc = rad_cli_fail("--probe %g,%g,%g: outside the scene's bounds", probes[pi2][0], probes[pi2][1], probes[pi2][2]);
-            if (rc) break;
             for (k2 = 0; k2 < 6; ++k2)
                 for (c2 = 0; c2 < 3; ++c2) {
                     pos[3 * k2 + c2] = probes[pi2][c2];
                     nrm[3 * k2 + c2] = axes[k2][c2];
                 }
-            if ((r = rad_scene_direct_at(rad_bake_scene(bake), &dd, 6, pos, nrm, 11u + (uint32_t)pi2, probe_out[pi2][0][0])) != RAD_OK ||
-                (r = rad_bake_final_gather(bake, &fg, 6, pos, nrm, sum, (size_t)rr.n * 3, probe_out[pi2][1][0])) != RAD_OK)
+            if ((r = rad_scene_direct_at(rad_bake_scene(bake), &pdd, 6, pos, nrm, 11u + (uint32_t)pi2, probe_out[pi2][0][0])) != RAD_OK)
                 rc = rad_cli_fail("--probe: %s", rad_result_string(r));
         }
-        free(sum);
     }
     {
         int csv_written = 0, images_written = 0;
@@ -362,11 +382,13 @@ int rad_cli_relight(int argc, char **argv)
             rc = rad_cli_render_image(bake, &dd, direct_only ? NULL : rr.indirect, &cam, width, height, (int)spp, &cr,
                               !indirect_only, NULL, albedo_mat, &rgb, &t_render);
         }
+        if (!rc && rgb && !render_gl) rc = rad_cli_probes_draw(&pset, bake, &dd, &cam, width, height, !indirect_only, rgb);
         for (i = 0; !rc && rgb && i < nimages; ++i)
             if (!(rc = rad_cli_write_image(images[i], width, height, rgb, exposure))) images_written++;
         if (rc) {
             /* All or nothing: a failed command removes the outputs it wrote itself. */
             if (csv_written) remove(csv);
+            rad_cli_probes_fail(&pset);
             for (i = 0; i < images_written; ++i) remove(images[i]);
         }
     }
@@ -408,6 +430,7 @@ int rad_cli_relight(int argc, char **argv)
                 }
                 printf("]");
             }
+            rad_cli_probes_json(&pset);
             if (alb)
                 printf(",\"albedo_update\":{\"patches\":%zu,\"bytes\":%zu,\"create_s\":%.6f,\"apply_s\":%.6f}",
                        rad_albedo_patch_count(alb), rad_albedo_bytes(alb), t_alb_create, t_alb_apply);
@@ -425,6 +448,7 @@ int rad_cli_relight(int argc, char **argv)
     free(emission);
     free(albedo_mat);
     rad_albedo_destroy(alb);
+    rad_cli_probes_free(&pset);
     rad_cli_relight_free(&rr);
     rad_cli_rays_close(&cr);
     rad_bake_destroy(bake);

@@ -456,37 +456,20 @@ static double ref_now(void)
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
-rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *variance,
-                                rad_reference_stats *stats)
+/* What rad_reference_render and rad_reference_irradiance share: the triangles, the emitters
+ * picked by power, the offsets; c->d, lights, bounce limits set. Frees nothing on failure (the
+ * caller frees *tris, *emit, *cdf, NULL or not). */
+static rad_result ref_prepare(const rad_reference_desc *d, ref_ctx *c, ref_tri **out_tris, uint32_t **out_emit,
+                              double **out_cdf)
 {
-    ref_ctx c;
     rad_scene_info info;
     rad_direct_desc check;
     ref_tri *tris = NULL;
     uint32_t *emit = NULL;
-    double *cdf = NULL, total = 0.0, scale = 0.0, diag2 = 0.0, t0 = ref_now();
+    double *cdf = NULL, total = 0.0, scale = 0.0, diag2 = 0.0;
     rad_result r;
     uint32_t i, ne = 0;
-    size_t y, npix;
     int k, skip;
-    if (stats) memset(stats, 0, sizeof *stats);
-    if (!d || !rgb || !d->scene || d->width <= 0 || d->height <= 0 || d->width > 16384 ||
-        d->height > 16384 || d->spp < 1 || d->spp > 1048576u || d->mode < RAD_REFERENCE_FULL ||
-        d->mode > RAD_REFERENCE_INDIRECT)
-        return RAD_ERROR_INVALID_ARGUMENT;
-    if (!(d->camera.fov_deg > 0.0f && d->camera.fov_deg < 180.0f)) return RAD_ERROR_INVALID_ARGUMENT;
-    memset(&c, 0, sizeof c);
-    /* Camera basis exactly as rad_render computes it. */
-    for (k = 0; k < 3; ++k) {
-        c.eye[k] = d->camera.eye[k];
-        c.fwd[k] = d->camera.target[k] - d->camera.eye[k];
-    }
-    if (!ref_norm_f(c.fwd)) return RAD_ERROR_INVALID_ARGUMENT;
-    ref_cross_f(c.right, c.fwd, d->camera.up);
-    if (!ref_norm_f(c.right)) return RAD_ERROR_INVALID_ARGUMENT;
-    ref_cross_f(c.up, c.right, c.fwd);
-    c.tanh_ = tanf(0.5f * d->camera.fov_deg * (float)REF_PI / 180.0f);
-    c.aspect = (float)d->width / d->height;
     /* Light validation is the library's own (RAD_ERROR_BAD_LIGHT for the same lights). */
     memset(&check, 0, sizeof check);
     if (d->direct) {
@@ -500,7 +483,7 @@ rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *
     if (r) return r;
     if (info.triangle_count > UINT32_MAX - 1) return RAD_ERROR_LIMIT;
     skip = d->direct && d->direct->skip_emitters;
-    tris = (ref_tri *)malloc((info.triangle_count ? info.triangle_count : 1) * sizeof *tris);
+    *out_tris = tris = (ref_tri *)malloc((info.triangle_count ? info.triangle_count : 1) * sizeof *tris);
     if (!tris) return RAD_ERROR_OUT_OF_MEMORY;
     for (i = 0; i < (uint32_t)info.triangle_count; ++i) {
         ref_tri *T = &tris[i];
@@ -521,12 +504,9 @@ rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *
         if (!skip && T->area > 0.0 && m.emission[0] + m.emission[1] + m.emission[2] > 0.0f) ne++;
     }
     if (ne) {
-        emit = (uint32_t *)malloc(ne * sizeof *emit);
-        cdf = (double *)malloc(ne * sizeof *cdf);
-        if (!emit || !cdf) {
-            r = RAD_ERROR_OUT_OF_MEMORY;
-            goto done;
-        }
+        *out_emit = emit = (uint32_t *)malloc(ne * sizeof *emit);
+        *out_cdf = cdf = (double *)malloc(ne * sizeof *cdf);
+        if (!emit || !cdf) return RAD_ERROR_OUT_OF_MEMORY;
         ne = 0;
         for (i = 0; i < (uint32_t)info.triangle_count; ++i) {
             const ref_tri *T = &tris[i];
@@ -553,20 +533,53 @@ rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *
         if (m > scale) scale = m;
     }
     if (sqrt(diag2) > scale) scale = sqrt(diag2);
-    c.eps = scale > 0.0 ? 1e-5 * scale : 1e-6;
-    c.far = 4.0 * sqrt(diag2) + 1.0;
-    c.d = d;
-    c.tris = tris;
-    c.ntris = (uint32_t)info.triangle_count;
-    c.emit = emit;
-    c.emit_cdf = cdf;
-    c.nemit = ne;
-    c.lights = d->direct ? d->direct->lights : NULL;
-    c.nlights = d->direct ? d->direct->light_count : 0;
-    c.min_b = d->mode == RAD_REFERENCE_INDIRECT ? 2u : 0u;
-    c.max_b = d->mode == RAD_REFERENCE_DIRECT ? 1u : REF_HARD_BOUNCES;
-    if (d->max_bounces && d->max_bounces < c.max_b) c.max_b = d->max_bounces;
-    c.rr_start = d->rr_start ? d->rr_start : 3u;
+    c->eps = scale > 0.0 ? 1e-5 * scale : 1e-6;
+    c->far = 4.0 * sqrt(diag2) + 1.0;
+    c->d = d;
+    c->tris = tris;
+    c->ntris = (uint32_t)info.triangle_count;
+    c->emit = emit;
+    c->emit_cdf = cdf;
+    c->nemit = ne;
+    c->lights = d->direct ? d->direct->lights : NULL;
+    c->nlights = d->direct ? d->direct->light_count : 0;
+    c->min_b = d->mode == RAD_REFERENCE_INDIRECT ? 2u : 0u;
+    c->max_b = d->mode == RAD_REFERENCE_DIRECT ? 1u : REF_HARD_BOUNCES;
+    if (d->max_bounces && d->max_bounces < c->max_b) c->max_b = d->max_bounces;
+    c->rr_start = d->rr_start ? d->rr_start : 3u;
+    return RAD_OK;
+}
+
+rad_result rad_reference_render(const rad_reference_desc *d, float *rgb, float *variance,
+                                rad_reference_stats *stats)
+{
+    ref_ctx c;
+    ref_tri *tris = NULL;
+    uint32_t *emit = NULL;
+    double *cdf = NULL, t0 = ref_now();
+    rad_result r;
+    size_t y, npix;
+    int k;
+    if (stats) memset(stats, 0, sizeof *stats);
+    if (!d || !rgb || !d->scene || d->width <= 0 || d->height <= 0 || d->width > 16384 ||
+        d->height > 16384 || d->spp < 1 || d->spp > 1048576u || d->mode < RAD_REFERENCE_FULL ||
+        d->mode > RAD_REFERENCE_INDIRECT)
+        return RAD_ERROR_INVALID_ARGUMENT;
+    if (!(d->camera.fov_deg > 0.0f && d->camera.fov_deg < 180.0f)) return RAD_ERROR_INVALID_ARGUMENT;
+    memset(&c, 0, sizeof c);
+    /* Camera basis exactly as rad_render computes it. */
+    for (k = 0; k < 3; ++k) {
+        c.eye[k] = d->camera.eye[k];
+        c.fwd[k] = d->camera.target[k] - d->camera.eye[k];
+    }
+    if (!ref_norm_f(c.fwd)) return RAD_ERROR_INVALID_ARGUMENT;
+    ref_cross_f(c.right, c.fwd, d->camera.up);
+    if (!ref_norm_f(c.right)) return RAD_ERROR_INVALID_ARGUMENT;
+    ref_cross_f(c.up, c.right, c.fwd);
+    c.tanh_ = tanf(0.5f * d->camera.fov_deg * (float)REF_PI / 180.0f);
+    c.aspect = (float)d->width / d->height;
+    r = ref_prepare(d, &c, &tris, &emit, &cdf);
+    if (r) goto done;
     c.rgb = rgb;
     c.var = variance;
     c.row_err = (rad_result *)calloc((size_t)d->height, sizeof *c.row_err);
@@ -599,6 +612,163 @@ done:
     free(c.row_err);
     free(c.row_rays);
     free(c.row_verts);
+    free(tris);
+    free(emit);
+    free(cdf);
+    return r;
+}
+
+/* ------------------------------------------------------------ irradiance at points (probes) */
+typedef struct ref_irr_ctx {
+    const ref_ctx *c;      /* min_b = 1: the paths' light after at least one reflection */
+    size_t count;
+    uint32_t samples;
+    const float *pos, *nrm;
+    double *sum;           /* per point: direct, indirect mean and variance (12) */
+    rad_result *err;
+    uint64_t *rays;
+} ref_irr_ctx;
+
+static void ref_irr_points(void *vctx, size_t begin, size_t end)
+{
+    const ref_irr_ctx *ic = (const ref_irr_ctx *)vctx;
+    const ref_ctx *c = ic->c;
+    size_t i;
+    for (i = begin; i < end; ++i) {
+        double n[3], p[3], tx[3], ty[3], len, s1[6] = {0, 0, 0, 0, 0, 0}, s2[6] = {0, 0, 0, 0, 0, 0};
+        float xo[3];
+        uint32_t s;
+        uint64_t rays = 0, verts = 0;
+        rad_result r = RAD_OK;
+        int k;
+        for (k = 0; k < 3; ++k) n[k] = ic->nrm[3 * i + (size_t)k];
+        len = sqrt(dot3d(n, n));
+        for (k = 0; k < 3; ++k) {
+            n[k] /= len;
+            p[k] = ic->pos[3 * i + (size_t)k];
+            xo[k] = (float)(p[k] + c->eps * n[k]);
+        }
+        if (fabs(n[0]) > 0.5) { tx[0] = n[1]; tx[1] = -n[0]; tx[2] = 0.0; }
+        else { tx[0] = 0.0; tx[1] = n[2]; tx[2] = -n[1]; }
+        len = sqrt(dot3d(tx, tx));
+        for (k = 0; k < 3; ++k) tx[k] /= len;
+        ty[0] = n[1] * tx[2] - n[2] * tx[1];
+        ty[1] = n[2] * tx[0] - n[0] * tx[2];
+        ty[2] = n[0] * tx[1] - n[1] * tx[0];
+        for (s = 0; s < ic->samples && !r; ++s) {
+            ref_rng rng;
+            double Ed[3] = {0, 0, 0}, L[3], u1, u2, rr, phi, lz, e[6];
+            float dir[3];
+            rad_hit h;
+            ref_rng_init(&rng, c->d->seed ^ 0x5bd1e995ULL, (uint64_t)i, s);
+            /* direct: next-event estimation at the point, plus emitters hit by the cosine ray (MIS) */
+            if (c->nlights || c->nemit) {
+                r = ref_nee(c, &rng, p, n, xo, Ed, &rays);
+                if (r) break;
+            }
+            u1 = ref_u01(&rng);
+            u2 = ref_u01(&rng);
+            rr = sqrt(u1);
+            phi = 2.0 * REF_PI * u2;
+            lz = sqrt(1.0 - u1);
+            for (k = 0; k < 3; ++k) dir[k] = (float)(rr * cos(phi) * tx[k] + rr * sin(phi) * ty[k] + lz * n[k]);
+            r = ref_cast(c, xo, dir, REF_INF_T, &h);
+            rays++;
+            if (r) break;
+            if (h.triangle != UINT32_MAX && h.triangle < c->ntris && c->nemit && lz > 0.0) {
+                const ref_tri *T = &c->tris[h.triangle];
+                double dd[3] = {dir[0], dir[1], dir[2]}, nn[3] = {T->n[0], T->n[1], T->n[2]}, dn = dot3d(dd, nn);
+                if (dn < 0.0 && T->emit_pdf > 0.0) {
+                    double hp[3], rel[3], d2, cosy = -dn / sqrt(dot3d(dd, dd)), w;
+                    for (k = 0; k < 3; ++k) {
+                        hp[k] = T->v[k] + h.u * ((double)T->v[3 + k] - T->v[k]) + h.v * ((double)T->v[6 + k] - T->v[k]);
+                        rel[k] = hp[k] - p[k];
+                    }
+                    d2 = dot3d(rel, rel);
+                    w = cosy > 0.0 ? ref_mis(lz / REF_PI, T->emit_pdf * d2 / cosy) : 0.0;
+                    /* cosine sampling: E = pi * L */
+                    for (k = 0; k < 3; ++k) Ed[k] += REF_PI * T->emission[k] * w;
+                }
+            }
+            /* indirect: the radiance of the path along the same ray, reflected once or more */
+            r = ref_path(c, &rng, xo, dir, L, &rays, &verts);
+            if (r) break;
+            for (k = 0; k < 3; ++k) {
+                e[k] = Ed[k];
+                e[3 + k] = REF_PI * L[k];
+            }
+            for (k = 0; k < 6; ++k) {
+                s1[k] += e[k];
+                s2[k] += e[k] * e[k];
+            }
+        }
+        ic->err[i] = r;
+        ic->rays[i] = rays;
+        for (k = 0; k < 6; ++k) {
+            double m = s1[k] / ic->samples, v = ic->samples > 1 ? (s2[k] - ic->samples * m * m) / (ic->samples - 1.0) / ic->samples : 0.0;
+            ic->sum[12 * i + (size_t)k] = m;
+            ic->sum[12 * i + 6 + (size_t)k] = v > 0.0 ? v : 0.0;
+        }
+    }
+}
+
+rad_result rad_reference_irradiance(const rad_reference_desc *d, size_t count, const float *positions, const float *normals,
+                                    uint32_t samples, float *direct, float *indirect, float *direct_var, float *indirect_var,
+                                    uint64_t *rays_out)
+{
+    ref_ctx c;
+    ref_irr_ctx ic;
+    ref_tri *tris = NULL;
+    uint32_t *emit = NULL;
+    double *cdf = NULL;
+    rad_result r;
+    size_t i;
+    int k;
+    if (rays_out) *rays_out = 0;
+    if (!d || !d->scene || (count && (!positions || !normals || !direct || !indirect)) || samples < 1 ||
+        samples > (1u << 30))
+        return RAD_ERROR_INVALID_ARGUMENT;
+    for (i = 0; i < 3 * count; ++i)
+        if (!isfinite(positions[i]) || !isfinite(normals[i])) return RAD_ERROR_NONFINITE;
+    for (i = 0; i < count; ++i) {
+        const float *nn = normals + 3 * i;
+        if (!((double)nn[0] * nn[0] + (double)nn[1] * nn[1] + (double)nn[2] * nn[2] > 0.0)) return RAD_ERROR_INVALID_ARGUMENT;
+    }
+    memset(&c, 0, sizeof c);
+    memset(&ic, 0, sizeof ic);
+    r = ref_prepare(d, &c, &tris, &emit, &cdf);
+    if (r) goto done;
+    c.min_b = 1u; /* the path from the point's ray: emission seen straight is the direct part */
+    c.max_b = REF_HARD_BOUNCES;
+    if (d->max_bounces && d->max_bounces < c.max_b) c.max_b = d->max_bounces;
+    ic.c = &c;
+    ic.count = count;
+    ic.samples = samples;
+    ic.pos = positions;
+    ic.nrm = normals;
+    ic.sum = (double *)calloc(count ? 12 * count : 1, sizeof *ic.sum);
+    ic.err = (rad_result *)calloc(count ? count : 1, sizeof *ic.err);
+    ic.rays = (uint64_t *)calloc(count ? count : 1, sizeof *ic.rays);
+    if (!ic.sum || !ic.err || !ic.rays) {
+        r = RAD_ERROR_OUT_OF_MEMORY;
+        goto done;
+    }
+    if (d->parallel_for) d->parallel_for(ref_irr_points, &ic, count, d->parallel_user);
+    else ref_irr_points(&ic, 0, count);
+    for (i = 0; i < count && !r; ++i) r = ic.err[i];
+    for (i = 0; !r && i < count; ++i) {
+        for (k = 0; k < 3; ++k) {
+            direct[3 * i + (size_t)k] = (float)ic.sum[12 * i + (size_t)k];
+            indirect[3 * i + (size_t)k] = (float)ic.sum[12 * i + 3 + (size_t)k];
+            if (direct_var) direct_var[3 * i + (size_t)k] = (float)ic.sum[12 * i + 6 + (size_t)k];
+            if (indirect_var) indirect_var[3 * i + (size_t)k] = (float)ic.sum[12 * i + 9 + (size_t)k];
+        }
+        if (rays_out) *rays_out += ic.rays[i];
+    }
+done:
+    free(ic.sum);
+    free(ic.err);
+    free(ic.rays);
     free(tris);
     free(emit);
     free(cdf);

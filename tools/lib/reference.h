@@ -69,4 +69,15 @@ typedef struct rad_reference_stats {
  * rad_scene_direct_at, RAD_ERROR_OUT_OF_MEMORY, or the intersect callback's error. */
 rad_result rad_reference_render(const rad_reference_desc *desc, float *rgb, float *variance,
                                 rad_reference_stats *stats);
+
+/* Irradiance (W/m^2) on a small surface at each point (position, normal; count of each), as
+ * rad relight --probe reports it: direct = the light arriving straight from the lights and
+ * emitters (next-event estimation with MIS against the cosine ray), indirect = the light
+ * arriving after one reflection or more (the cosine ray's path, pi * its radiance). desc: scene,
+ * direct, max_bounces, rr_start, seed, intersect and parallel_for are used (camera, size, spp
+ * and mode are not). samples per point; the *_var outputs (optional) get the variance of each
+ * mean (sample variance / samples). rays_out (optional): rays traced. */
+rad_result rad_reference_irradiance(const rad_reference_desc *desc, size_t count, const float *positions,
+                                    const float *normals, uint32_t samples, float *direct, float *indirect,
+                                    float *direct_var, float *indirect_var, uint64_t *rays_out);
 #endif
