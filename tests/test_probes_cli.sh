@@ -89,7 +89,8 @@ def inside(x, z):
     return all(s) or not any(s)
 assert not any(inside(float(r[0]), float(r[2])) and float(r[1]) < 330 for r in body)
 "
-expect_exit "probes cli: --probes with --probe-basis cube" 0 "$RAD" relight "$tmp/c.radb" --probes "$tmp/q.csv" --probe-basis cube
+expect_exit "probes cli: --probes with --probe-basis cube" 0 "$RAD" relight "$tmp/c.radb" --probes "$tmp/q.csv" --probe-basis cube \
+    --probe-spacing 140 --probe-rays 256
 py_check "probes cli: cube CSV columns x,y,z,cube0_r..cube5_b" "
 import csv
 h = next(csv.reader(open('$tmp/q.csv')))
