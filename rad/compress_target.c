@@ -20,8 +20,8 @@
 static const float rad__target_shift[] = {8.0f, 6.0f, 11.0f};
 #define RAD__TARGET_SHIFTS 3u
 /* Then outlier shares (RAD_OUTLIERS_ENTRIES), the default first: 20 bytes per entry kept. */
-static const float rad__target_share[] = {0.005f, 0.01f, 0.02f, 0.04f, 0.08f};
-#define RAD__TARGET_SHARES 5u
+static const float rad__target_share[] = {0.005f, 0.01f, 0.02f, 0.04f, 0.08f, 0.16f};
+#define RAD__TARGET_SHARES 6u
 
 typedef struct rad__target_probes {
     uint32_t count;

@@ -251,11 +251,11 @@ typedef struct rad_compress_desc {
     /* BC1: the relit error against the float S the bake aims for, measured with probe lights
      * (6 shadowed point lights 3 voxels in front of spread patches, plus the scene's
      * emitters): shifts 8, 6, 11 at the given outlier share, then the best of them with 1, 2,
-     * 4, 8 % of entries kept exact, until one meets it; if none does, the best measured. A
+     * 4, 8, 16 % of entries kept exact, until one meets it; if none does, the best measured. A
      * shift given stands, as does an outlier rule other than RAD_OUTLIERS_ENTRIES. 0 = 0.01
      * when shift and outlier rule are left at their defaults, else off (explicit settings
      * stand); < 0 = off. Costs one compression and 7 reference multiplies per setting tried,
-     * at most 7 (docs/compression.md). */
+     * at most 8 (docs/compression.md). */
     float target_error;
 } rad_compress_desc;
 

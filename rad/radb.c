@@ -783,7 +783,7 @@ static rad_result rad__read_info(rad__radb_file *f, rad_bake *b)
     rad__get_f32(&c, &tgt);
     rad__get_f32(&c, &tgt_err);
     rad__get_u32(&c, &in->target_candidates);
-    /* a target is a BC1 setting: none without COMP, and at most the 7 settings of the search (+1) */
+    /* a target is a BC1 setting: none without COMP, and at most the 8 settings of the search */
     if (!rad__isfinite(tgt) || !rad__isfinite(tgt_err) || tgt < 0.0f || tgt >= 1.0f || tgt_err < 0.0f ||
         in->target_candidates > 8u || ((tgt != 0.0f || tgt_err != 0.0f || in->target_candidates) && !f->sec[RAD__SEC_COMP]))
         return RAD_ERROR_FORMAT;

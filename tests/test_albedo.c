@@ -211,6 +211,78 @@ int main(void)
     }
     TEST_END();
 
+    /* BC1's own relit error carries into the correction (above), so the 0.5 % bound holds for a
+     * BC1 S compressed to a tighter relit-error target (rad_compress_desc.target_error). At 1526
+     * patches, one wall repainted: 0.92 % at the paper's setting (0.61 bytes per element), 0.61 %
+     * at the default 1 % target (1.31), 0.37 % (cpu, cl) and 0.40 % (gl, vk decoders) at a 0.4 %
+     * target, which keeps 16 % of the entries exact (3.71 bytes per element, float S: 12). */
+    TEST_BEGIN("albedo: BC1 S to a 0.4 % target, one wall repainted: within 0.5 % of the float re-bake, every backend");
+    {
+        rad_material *ml = (rad_material *)malloc(cs.obj.material_count * sizeof *ml);
+        rad_bake *fa = NULL, *fr = NULL, *ca = NULL;
+        float *d2 = NULL, *y2 = NULL, *r2 = NULL;
+        uint32_t n2 = 0;
+        if (ml) {
+            memcpy(ml, mats, cs.obj.material_count * sizeof *ml);
+            ml[left].albedo[0] = 0.2f;
+            ml[left].albedo[1] = 0.5f;
+            ml[left].albedo[2] = 0.7f;
+            fa = rad_test_bake_with_materials(&cs, mats, &g_hooks, 1500, 0, 0, NULL);
+            fr = rad_test_bake_with_materials(&cs, ml, &g_hooks, 1500, 0, 0, NULL);
+        }
+        CHECK(fa && fr, "bakes");
+        if (fa && fr) {
+            rad_compress_desc cd;
+            memset(&cd, 0, sizeof cd);
+            cd.format = RAD_FORMAT_BC1;
+            cd.target_error = 0.004f;
+            CHECK_RESULT(rad_bake_compress(fa, &cd, &ca), RAD_OK);
+            rad_bake_get_info(fa, &info);
+            n2 = info.patch_count;
+            d2 = (float *)calloc(3 * (size_t)n2, sizeof(float));
+            y2 = (float *)calloc(3 * (size_t)n2, sizeof(float));
+            r2 = (float *)calloc(3 * (size_t)n2, sizeof(float));
+        }
+        if (ca && d2 && y2 && r2) {
+            int be, ran = 0;
+            rad_bake_info ci;
+            rad_bake_get_info(ca, &ci);
+            CHECK_RESULT(rad_bake_direct(ca, &dd, d2), RAD_OK);
+            CHECK(relight(fr, RAD_BACKEND_CPU, RAD_MATRIX_RGB_F32, d2, r2, n2) == 1, "reference relight");
+            ch[0].material = left;
+            memcpy(ch[0].albedo, ml[left].albedo, sizeof ch[0].albedo);
+            memset(&ad, 0, sizeof ad);
+            ad.bake = ca;
+            ad.changes = ch;
+            ad.change_count = 1;
+            ad.matrix_kind = RAD_MATRIX_BC1;
+            CHECK_RESULT(rad_albedo_create(&ad, &al), RAD_OK);
+            printf("  %u patches: BC1 shift %g, %.1f%% of entries exact, %.2f bytes per element\n", n2, ci.shift,
+                   100.0 * ci.outlier_count / ((double)n2 * n2), ci.bytes_matrix / ((double)n2 * n2));
+            for (be = RAD_BACKEND_CPU; al && be < RAD_BACKEND_COUNT; ++be) {
+                int rr = rad_backend_compiled(be) ? relight(ca, be, RAD_MATRIX_BC1, d2, y2, n2) : 0;
+                if (rr == 0) continue;
+                CHECK(rr == 1, "%s BC1 relight", rad_backend_name(be));
+                CHECK_RESULT(rad_albedo_apply(al, d2, 3 * (size_t)n2, y2, 3 * (size_t)n2), RAD_OK);
+                e = rad_test_rel_rms_f(y2, r2, 3 * (size_t)n2);
+                printf("  BC1 on %s: %.2e against the float re-bake\n", rad_backend_name(be), e);
+                CHECK(e < 0.005, "%s: %.3g", rad_backend_name(be), e);
+                ran++;
+            }
+            CHECK(ran >= 1, "no backend ran");
+            rad_albedo_destroy(al);
+            al = NULL;
+        }
+        free(d2);
+        free(y2);
+        free(r2);
+        free(ml);
+        rad_bake_destroy(ca);
+        rad_bake_destroy(fa);
+        rad_bake_destroy(fr);
+    }
+    TEST_END();
+
     TEST_BEGIN("albedo: a block of albedo 0 painted grey (the F path) matches the re-bake");
     {
         rad_material *mz = (rad_material *)malloc(cs.obj.material_count * sizeof *mz);

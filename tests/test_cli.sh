@@ -157,13 +157,13 @@ check "cli: info text names the format version" grep -q 'radb format version 1' 
 
 # The compressed format: bake, info, relight, export; CSV rows stay in patch order.
 expect_exit "cli: bake --format bc1" 0 "$RAD" bake cornell --patches 300 --format bc1 -o "$tmp/b.radb" --json --quiet
-# 300 patches: the default 1 % relit-error target keeps up to 8 % of the entries exact (20 bytes each)
-check "cli: bc1 bake --json reports bytes per element < 3 and the setting chosen for its 1 % target" python3 -c "
-import json; d=json.load(open('$tmp/out')); assert d['format']=='bc1' and 0 < d['bytes_per_element'] < 3.0, d
-assert d['compress_target'] == 0.01 and 1 <= d['compress_candidates'] <= 7 and d['compress_probe_error'] > 0, d
-assert d['compress_probe_error'] <= 0.01 or d['compress_candidates'] == 7, d
+# 300 patches: the default 1 % relit-error target keeps up to 16 % of the entries exact (20 bytes each)
+check "cli: bc1 bake --json reports bytes per element < 4 and the setting chosen for its 1 % target" python3 -c "
+import json; d=json.load(open('$tmp/out')); assert d['format']=='bc1' and 0 < d['bytes_per_element'] < 4.0, d
+assert d['compress_target'] == 0.01 and 1 <= d['compress_candidates'] <= 8 and d['compress_probe_error'] > 0, d
+assert d['compress_probe_error'] <= 0.01 or d['compress_candidates'] == 8, d
 assert d['shift'] in (6, 8, 11), d
-assert any(abs(d['outlier_fraction'] - x) < 0.001 for x in (0.005, 0.01, 0.02, 0.04, 0.08)), d"
+assert any(abs(d['outlier_fraction'] - x) < 0.001 for x in (0.005, 0.01, 0.02, 0.04, 0.08, 0.16)), d"
 expect_exit "cli: bc1 bake --compress-target 0.05" 0 "$RAD" bake cornell --patches 300 --format bc1 --compress-target 0.05 -o "$tmp/bt.radb" --json --quiet
 check "cli: a looser --compress-target keeps fewer entries exact and meets it" python3 -c "
 import json; d=json.load(open('$tmp/out')); assert d['compress_target'] == 0.05 and d['compress_probe_error'] <= 0.05, d"
@@ -209,11 +209,11 @@ import json; d=json.load(open('$tmp/demo.json'))
 assert d['command'] == 'demo' and d['patches'] > 700 and d['bytes_s'] == 12 * d['patches'] ** 2, d
 assert d['error_vs_exact']['float_s'] < 1e-6 and 0.01 < d['error_vs_exact']['naive8'] < 0.05, d['error_vs_exact']
 assert d['timings']['multiply'] > 0 and len(d['images']) == 2, d"
-# 821 patches: to meet the default 1 % relit-error target the bake keeps up to 8 % of the
-# entries exact (20 bytes each), so BC1 is 1/5.7 of float S here (1/13 at the demo's 1526)
-check "cli: demo --json bc1: < 1/4 of float S's bytes, < 2 % from float S and exact, image < 1 %" python3 -c "
+# 821 patches: to meet the default 1 % relit-error target the bake keeps 16 % of the entries
+# exact (20 bytes each), so BC1 is 1/3.2 of float S here (1/9 at the demo's 1526 patches)
+check "cli: demo --json bc1: < 1/3 of float S's bytes, < 2 % from float S and exact, image < 1 %" python3 -c "
 import json, os; d=json.load(open('$tmp/demo.json')); b=d['bc1']; f=d['float_s']
-assert 0 < b['bytes'] < f['bytes'] / 4 and f['bytes'] == d['bytes_s'], (b['bytes'], f['bytes'])
+assert 0 < b['bytes'] < f['bytes'] / 3 and f['bytes'] == d['bytes_s'], (b['bytes'], f['bytes'])
 assert abs(b['bytes_per_element'] - b['bytes'] / d['patches'] ** 2) < 1e-4 and b['outliers'] > 0, b
 assert 1e-4 < b['rel_error_vs_float_s'] < 0.02 and 1e-4 < b['rel_error_vs_exact'] < 0.02, b
 assert b['relight_ms'] > 0 and b['relight_min_ms'] <= b['relight_ms'] <= b['relight_max_ms'], b

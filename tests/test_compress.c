@@ -461,12 +461,12 @@ static void test_target(const rad_scene *scene)
         printf("  %u patches: %u settings tried, outliers %.2f%% of entries, probe error %.3f%%\n", n,
                ci.target_candidates, 100.0 * ci.outlier_count / ((double)n * n), 100.0 * ci.target_probe_error);
         CHECK(fabs(ci.target_error - 0.01) < 1e-7, "default target %g", ci.target_error);
-        CHECK(ci.target_candidates >= 1 && ci.target_candidates <= 7, "%u tried", ci.target_candidates);
+        CHECK(ci.target_candidates >= 1 && ci.target_candidates <= 8, "%u tried", ci.target_candidates);
         /* met, or the whole ladder tried and its best kept */
-        CHECK(ci.target_probe_error <= 0.01 || ci.target_candidates == 7, "probe error %g", ci.target_probe_error);
+        CHECK(ci.target_probe_error <= 0.01 || ci.target_candidates == 8, "probe error %g", ci.target_probe_error);
         CHECK(ci.target_probe_error > 0.0, "the probe error was measured");
-        /* The share kept exact is one of the search's: 0.5 % (the default), 1, 2, 4 or 8 %. */
-        CHECK(ci.outlier_count >= (uint64_t)(0.005 * n * n) && ci.outlier_count <= (uint64_t)(0.0805 * n * n),
+        /* The share kept exact is one of the search's: 0.5 % (the default), 1, 2, 4, 8 or 16 %. */
+        CHECK(ci.outlier_count >= (uint64_t)(0.005 * n * n) && ci.outlier_count <= (uint64_t)(0.1605 * n * n),
               "%llu outliers", (unsigned long long)ci.outlier_count);
         /* Lights the target never saw: the box's lamp and a point light off the floor. */
         direct = calloc((size_t)n * 3, sizeof(float));

@@ -22,7 +22,7 @@ static const char *bake_help =
     "  --threshold T           bc1: outliers kept exact: VALUE, entries:F, energy:F or none\n"
     "                          (default entries:0.005)\n"
     "  --compress-target E     bc1: relit error against the float S to stay within, measured\n"
-    "                          with probe lights; raises the outlier share 0.5..8 % until met\n"
+    "                          with probe lights; tries shifts 8/6/11, then 1..16 % exact, until met\n"
     "                          (default 0.01 unless --shift/--threshold are given; off to disable)\n"
     "  --reorder R             bc1: none|curve|chain|sketch|default (default: chain, sketch for large n)\n"
     "  --quality Q             bc1: encoder level 0..2 (default 1; 2 is ~20x slower for ~4% less error)\n"
