@@ -509,6 +509,46 @@ rad_result rad_scene_direct_at(const rad_scene *scene, const rad_direct_desc *de
 rad_result rad_bake_gather(const rad_bake *bake, size_t count, const float *positions,
                            const float *normals, const float *patch_values, float *out);
 
+/* ------------------------------------------------------------ patches <-> caller triangles */
+/* Which caller triangles (indices as given to rad_scene_create) feed each patch, and which
+ * patches each caller triangle's surface lands in, with the area of each (patch, triangle)
+ * pair in scene units^2 (rad/patchmap.c). A fresh bake maps from the pieces it voxelized
+ * (surface culled as hidden is in no patch); a bake loaded from a .radb clips its triangles
+ * again on the same grid, culled as the bake was when that gives its patches back (same
+ * patches, same areas), else without culling (surface the bake culled then counts in the patch
+ * of its voxel and class when that patch exists); a loaded scene's triangles are its kept ones
+ * (rad_scene_get_triangle_source). A loaded bake's map costs a voxelization with culling
+ * (1.6 s Sibenik, 8 s Sponza, 13 s the conference room at ~2000 patches on a loaded 2-core
+ * machine), plus one without for a bake made without culling. Degenerate and duplicate triangles feed no patch. Which
+ * patches a receiver point gathers from is rad_bake_gather's rule (docs/design.md).
+ * Memory: 8 bytes per pair twice, 4 per patch and per triangle. Immutable after creation;
+ * thread safe to read. */
+typedef struct rad_patch_map rad_patch_map;
+typedef struct rad_patch_map_entry {
+    uint32_t index;              /* a caller triangle (by patch) or a patch (by triangle) */
+    float area;                  /* the triangle's area inside the patch */
+} rad_patch_map_entry;
+typedef struct rad_patch_map_info {
+    uint32_t patch_count;
+    uint32_t triangle_count;     /* caller triangles (kept, degenerate and duplicate) */
+    size_t pair_count;           /* (patch, triangle) pairs */
+    size_t bytes;
+    int reclipped;               /* loaded bake, triangles clipped again: 1 culled (it gave the
+                                    bake's patches back), 2 without culling; 0 fresh */
+} rad_patch_map_info;
+/* RAD_ERROR_INVALID_ARGUMENT, RAD_ERROR_OUT_OF_MEMORY, RAD_ERROR_FORMAT (a loaded bake whose
+ * scene does not give its grid back). */
+rad_result rad_patch_map_create(const rad_bake *bake, rad_patch_map **out_map);
+void rad_patch_map_destroy(rad_patch_map *map);
+rad_result rad_patch_map_get_info(const rad_patch_map *map, rad_patch_map_info *info);
+/* The triangles of a patch (ascending caller index; valid while the map lives), or the
+ * patches of a caller triangle (ascending; none for a degenerate or duplicate one).
+ * RAD_ERROR_BAD_INDEX when out of range. */
+rad_result rad_patch_map_patch(const rad_patch_map *map, uint32_t patch, const rad_patch_map_entry **triangles,
+                               size_t *count);
+rad_result rad_patch_map_triangle(const rad_patch_map *map, uint32_t triangle, const rad_patch_map_entry **patches,
+                                  size_t *count);
+
 /* ------------------------------------------------------------ emitters that change at run time */
 /* Emissive surfaces whose radiance changes every frame at no ray-tracing cost. Each emitter
  * (one material) has its direct light on every patch precomputed once, for radiance 1, with
