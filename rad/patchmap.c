@@ -31,7 +31,7 @@ typedef struct rad__pm_pair {
     double area;
 } rad__pm_pair;
 
-static double rad__piece_area(const rad__patches *p, uint32_t q)
+static double rad__pm_piece_area(const rad__patches *p, uint32_t q)
 {
     uint32_t v0 = p->piece_vbegin[q], v1 = p->piece_vbegin[q + 1], v;
     const float *a = p->piece_verts + 3 * (size_t)v0;
@@ -73,7 +73,7 @@ static rad_result rad__pm_collect(const rad_hooks *h, const rad_scene *s, const 
         }
         for (q = src->piece_begin[i]; q < src->piece_begin[i + 1]; ++q) {
             uint32_t t = src->piece_tri[q];
-            double a = rad__piece_area(src, q);
+            double a = rad__pm_piece_area(src, q);
             if (t >= s->tri_count || !(a > 0.0)) continue;
             pairs[np].patch = j;
             pairs[np].tri = s->tri_source ? s->tri_source[t] : t;
