@@ -797,6 +797,66 @@ rad_result rad_probes_interpolate(const rad_probes *probes, const float *coeffs,
 rad_result rad_bake_probe_test(const rad_bake *bake, size_t count, const float *positions, float spacing,
                                int far_test, uint8_t *status);
 
+/* ------------------------------------------------------------ output transfer */
+/* The final gather precomputed (rad/output_transfer.c): irradiance at fixed surface receivers
+ * (mesh vertices, lightmap texels) as one sparse product per frame, irradiance = T patch_values.
+ * Creation traces rad_bake_final_gather's rays once per receiver (the same rays for the same
+ * seed and receiver index); each hit's reflected light albedo/pi * gather(patch_values) is
+ * linear in the patch values, so a receiver's rays sum into one sparse row of RGB weights per
+ * patch (duplicates merged, patches ascending; the hit surfaces' albedo folded in). With
+ * patch_values = direct + indirect on the patches a receiver gets its INDIRECT irradiance, as
+ * rad_bake_final_gather does: T v equals rad_bake_final_gather(v) within float rounding when
+ * reference = v (the gather's edge clamp is its one non-linear step; with reference NULL it is
+ * left out). The cheap alternative is rad_bake_gather of the indirect light (no visibility, no
+ * memory). Memory: rad_output_transfer_info.bytes; a frame costs 3 multiply-adds per non-zero.
+ * Prune: per row, weights whose largest channel is below prune * the row's largest are dropped
+ * and the rest scaled per channel to keep the row's sum (a uniform light stays exact).
+ * docs/output-transfer.md has the measured error, time and memory. */
+enum {
+    RAD_OUTPUT_TRANSFER_F32 = 0, /* 4-byte patch index + 3 floats per non-zero (16 bytes) */
+    RAD_OUTPUT_TRANSFER_I16 = 1  /* 4-byte index + 3 int16 per non-zero (10 bytes), scaled per
+                                    receiver and channel by its largest |weight| / 32767 */
+};
+typedef struct rad_output_transfer_desc {
+    const rad_bake *bake;        /* read during creation only */
+    const float *positions;      /* 3 per receiver, on (or just in front of) a surface */
+    const float *normals;        /* 3 per receiver, the side to gather; any non-zero length */
+    size_t count;                /* receivers, >= 1 */
+    uint32_t rays;               /* cosine-weighted rays per receiver; 0 = 256; at most 1048576 */
+    uint32_t seed;
+    const float *albedo;         /* optional: 3 per material (runtime albedo); NULL: the scene's */
+    const float *reference;      /* optional 3n patch values (a typical frame): the gather's edge
+                                    extrapolation is clamped per channel as for these; NULL: unclamped */
+    float prune;                 /* relative epsilon in [0, 1); 0 = keep every weight */
+    uint32_t format;             /* RAD_OUTPUT_TRANSFER_F32 (0) or _I16 */
+    rad_hooks hooks;             /* all zero: the bake's (allocator and parallel_for, also per frame) */
+} rad_output_transfer_desc;
+typedef struct rad_output_transfer_info {
+    size_t receivers;
+    uint32_t patches;            /* n: patch_values holds 3n */
+    uint32_t rays, format;
+    uint64_t nonzeros;           /* patch weights over all rows */
+    uint64_t bytes;              /* what the transfer holds */
+    double bytes_per_receiver;
+    uint64_t pruned;             /* weights dropped by prune */
+    double pruned_weight;        /* their share of the sum of |weights| before pruning */
+} rad_output_transfer_info;
+typedef struct rad_output_transfer rad_output_transfer;
+/* RAD_ERROR_INVALID_ARGUMENT (NULL, count 0, rays > 1048576, prune outside [0, 1) or NaN, bad
+ * format, a normal of zero length), RAD_ERROR_NONFINITE (positions, normals, albedo, reference),
+ * RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */
+rad_result rad_output_transfer_create(const rad_output_transfer_desc *desc, rad_output_transfer **out_transfer);
+void rad_output_transfer_destroy(rad_output_transfer *transfer);
+rad_result rad_output_transfer_get_info(const rad_output_transfer *transfer, rad_output_transfer_info *info);
+/* irradiance (3 per receiver) = T patch_values (3n), through the hooks' parallel_for (on the
+ * CPU, in the core: no backend has a sparse kernel). RAD_ERROR_SIZE_MISMATCH, RAD_ERROR_NONFINITE. */
+rad_result rad_output_transfer_evaluate(const rad_output_transfer *transfer, const float *patch_values,
+                                        size_t patch_values_count, float *irradiance, size_t irradiance_count);
+/* One receiver's row: patch indices (ascending) and RGB weights (3 each, decoded for I16). Size
+ * query: patches and weights NULL return the count in *count; else capacity must hold it. */
+rad_result rad_output_transfer_get_row(const rad_output_transfer *transfer, size_t receiver, uint32_t *patches,
+                                       float *weights, size_t capacity, size_t *count);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */

@@ -1,0 +1,278 @@
+/* test_output_transfer.c - the precomputed output transfer (rad/output_transfer.c): a closed room
+ * with uniform patch values (every ray hits, the gather is a convex combination: E = albedo E0
+ * exactly, every row sums to the albedo, pruned or 16-bit too), the transfer against
+ * rad_bake_final_gather with the same rays and seed in the Cornell box (float rounding), rows
+ * sorted and merged, pruning's error against the unpruned transfer, bad input. */
+#include "helpers.h"
+#include "rad.h"
+#include "sceneio.h"
+#include "test.h"
+#include "threads.h"
+
+static rad_bake *ot_bake(rad_scene *s, const rad_hooks *hooks, uint32_t patches)
+{
+    rad_bake_desc bd;
+    rad_bake *b = NULL;
+    memset(&bd, 0, sizeof bd);
+    bd.scene = s;
+    bd.target_patches = patches;
+    bd.hooks = *hooks;
+    bd.bounces = 1;
+    if (rad_bake_create(&bd, &b) != RAD_OK) return NULL;
+    return b;
+}
+
+/* count points on the scene's kept triangles (hashed barycentrics) with their normals */
+static void ot_surface_points(const rad_scene *s, size_t count, float *pos, float *nrm)
+{
+    rad_scene_info si;
+    size_t i;
+    rad_scene_get_info(s, &si);
+    for (i = 0; i < count; ++i) {
+        uint32_t h = (uint32_t)(i * 2654435761u + 12345u), tri;
+        float v[9], n[3], u, w;
+        int k;
+        h ^= h >> 15, h *= 0x2c1b3c6du, h ^= h >> 12;
+        tri = (uint32_t)(h % si.triangle_count);
+        rad_scene_get_triangle(s, tri, v, n, NULL);
+        u = (float)((h >> 8) & 0xffu) / 300.0f + 0.05f;
+        w = (float)((h >> 16) & 0xffu) / 300.0f + 0.05f;
+        if (u + w > 0.95f) u = 0.95f - u, w = 0.95f - w;
+        if (u < 0.0f) u = 0.02f;
+        if (w < 0.0f) w = 0.02f;
+        for (k = 0; k < 3; ++k) {
+            pos[3 * i + (size_t)k] = v[k] + u * (v[3 + k] - v[k]) + w * (v[6 + k] - v[k]);
+            nrm[3 * i + (size_t)k] = n[k];
+        }
+    }
+}
+
+int main(void)
+{
+    rad_hooks hooks;
+    int threads = rad_threads_count();
+    rad_result r;
+    rad_scene *room = NULL;
+    rad_bake *b = NULL, *cb = NULL;
+    rad_bake_info info;
+    rad_output_transfer_desc od;
+    rad_output_transfer *t = NULL;
+    rad_output_transfer_info oi;
+    rad_cli_scene cs;
+    char err[256];
+    memset(&hooks, 0, sizeof hooks);
+    rad_threads_hooks(&hooks, &threads);
+    memset(&cs, 0, sizeof cs);
+
+    room = rad_test_room_scene(0.6f, &hooks, &r);
+    if (room) b = ot_bake(room, &hooks, 200);
+
+    TEST_BEGIN("output transfer: closed room, uniform E0: E = albedo E0 at every receiver, rows sum to the albedo "
+               "(float, pruned, int16)");
+    CHECK(b != NULL, "room bake");
+    if (b) {
+        enum { NR = 64 };
+        float pos[3 * NR], nrm[3 * NR], *v, y[3 * NR], wts[3 * 2048];
+        uint32_t idx[2048];
+        size_t n, i, m, z, cfg;
+        rad_bake_get_info(b, &info);
+        n = info.patch_count;
+        v = (float *)malloc(3 * n * sizeof *v);
+        for (i = 0; v && i < 3 * n; ++i) v[i] = 2.0f;
+        ot_surface_points(rad_bake_scene(b), NR, pos, nrm);
+        for (cfg = 0; v && cfg < 3; ++cfg) {
+            double worst = 0.0, worst_sum = 0.0;
+            int sorted = 1;
+            memset(&od, 0, sizeof od);
+            od.bake = b;
+            od.positions = pos;
+            od.normals = nrm;
+            od.count = NR;
+            od.rays = 64;
+            od.prune = cfg == 1 ? 0.02f : 0.0f;
+            od.format = cfg == 2 ? RAD_OUTPUT_TRANSFER_I16 : RAD_OUTPUT_TRANSFER_F32;
+            CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+            if (!t) continue;
+            CHECK_RESULT(rad_output_transfer_get_info(t, &oi), RAD_OK);
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 3 * NR), RAD_OK);
+            for (i = 0; i < 3 * NR; ++i)
+                if (fabs(y[i] - 1.2) > worst) worst = fabs(y[i] - 1.2);
+            for (i = 0; i < NR; ++i) {
+                double s[3] = {0, 0, 0};
+                int c;
+                if (rad_output_transfer_get_row(t, i, NULL, NULL, 0, &m) != RAD_OK || m > 2048) {
+                    CHECK(0, "row %zu size", i);
+                    continue;
+                }
+                CHECK_RESULT(rad_output_transfer_get_row(t, i, idx, wts, 2048, &m), RAD_OK);
+                for (z = 0; z < m; ++z) {
+                    if (z && idx[z] <= idx[z - 1]) sorted = 0; /* ascending, so merged */
+                    for (c = 0; c < 3; ++c) s[c] += wts[3 * z + (size_t)c];
+                }
+                for (c = 0; c < 3; ++c)
+                    if (fabs(s[c] - 0.6) > worst_sum) worst_sum = fabs(s[c] - 0.6);
+            }
+            printf("  %s: %llu non-zeros (%.1f per receiver), %.0f bytes per receiver, pruned %llu (%.2e of |w|); "
+                   "worst |E - 1.2| %.2e, worst |row sum - 0.6| %.2e\n",
+                   cfg == 0 ? "float" : cfg == 1 ? "prune 0.02" : "int16", (unsigned long long)oi.nonzeros,
+                   (double)oi.nonzeros / NR, oi.bytes_per_receiver, (unsigned long long)oi.pruned, oi.pruned_weight, worst,
+                   worst_sum);
+            CHECK(oi.receivers == NR && oi.patches == n && oi.rays == 64, "info");
+            CHECK(sorted, "rows ascending without duplicates");
+            CHECK(worst < (cfg == 2 ? 2e-4 : 1e-5), "cfg %zu: worst %.3g", cfg, worst);
+            CHECK(worst_sum < (cfg == 2 ? 1e-4 : 5e-6), "cfg %zu: row sums %.3g", cfg, worst_sum);
+            CHECK(cfg != 1 || oi.pruned > 0, "prune 0.02 dropped nothing");
+            CHECK(cfg == 1 || oi.pruned == 0, "pruned without prune");
+            CHECK(oi.bytes > oi.nonzeros * (cfg == 2 ? 10u : 16u), "bytes %llu", (unsigned long long)oi.bytes);
+            rad_output_transfer_destroy(t);
+            t = NULL;
+        }
+        free(v);
+    }
+    TEST_END();
+
+    TEST_BEGIN("output transfer: Cornell box surface points: T v = rad_bake_final_gather(v) with the same rays and seed; "
+               "pruning and int16 against it");
+    if (rad_cli_scene_load("cornell", &hooks, &cs, err, sizeof err) == RAD_OK) {
+        cb = ot_bake(cs.scene, &hooks, 600);
+        CHECK(cb != NULL, "cornell bake");
+    } else {
+        CHECK(0, "cornell: %s", err);
+    }
+    if (cb) {
+        enum { NR = 200 };
+        float *v, pos[3 * NR], nrm[3 * NR], fgo[3 * NR], y[3 * NR], yp[3 * NR];
+        rad_final_gather_desc fg;
+        size_t n, i, cfg;
+        double worst = 0.0;
+        rad_bake_get_info(cb, &info);
+        n = info.patch_count;
+        v = (float *)malloc(3 * n * sizeof *v);
+        /* patch values with structure: a hash per patch and channel, in [0.5, 10.5] */
+        for (i = 0; v && i < 3 * n; ++i) {
+            uint32_t h = (uint32_t)i * 2654435761u;
+            h ^= h >> 13, h *= 0x5bd1e995u, h ^= h >> 15;
+            v[i] = 0.5f + (float)(h % 1000u) / 100.0f;
+        }
+        ot_surface_points(rad_bake_scene(cb), NR, pos, nrm);
+        memset(&od, 0, sizeof od);
+        od.bake = cb;
+        od.positions = pos;
+        od.normals = nrm;
+        od.count = NR;
+        od.rays = 400;
+        od.seed = 9;
+        od.reference = v;
+        memset(&fg, 0, sizeof fg);
+        fg.rays = 400;
+        fg.seed = 9;
+        if (v) {
+            CHECK_RESULT(rad_bake_final_gather(cb, &fg, NR, pos, nrm, v, 3 * n, fgo), RAD_OK);
+            CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+        }
+        if (t) {
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 3 * NR), RAD_OK);
+            rad_output_transfer_get_info(t, &oi);
+            for (i = 0; i < 3 * NR; ++i) {
+                double d = fabs(y[i] - fgo[i]) / (fabs(fgo[i]) + 1e-3);
+                if (d > worst) worst = d;
+            }
+            printf("  %d receivers, 400 rays: worst relative difference %.2e; %.1f non-zeros, %.0f bytes per receiver\n",
+                   NR, worst, (double)oi.nonzeros / NR, oi.bytes_per_receiver);
+            CHECK(worst < 2e-5, "%.3g", worst);
+            CHECK(oi.pruned == 0 && oi.pruned_weight == 0.0, "nothing pruned by default");
+            rad_output_transfer_destroy(t);
+            t = NULL;
+        }
+        for (cfg = 0; v && cfg < 2; ++cfg) {
+            double e;
+            od.prune = cfg == 0 ? 0.01f : 0.0f;
+            od.format = cfg == 0 ? RAD_OUTPUT_TRANSFER_F32 : RAD_OUTPUT_TRANSFER_I16;
+            CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+            if (!t) continue;
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, yp, 3 * NR), RAD_OK);
+            rad_output_transfer_get_info(t, &oi);
+            e = rad_test_rel_rms_f(yp, fgo, 3 * NR);
+            printf("  %s: relative RMS against the final gather %.2e; %.1f non-zeros, %.0f bytes per receiver\n",
+                   cfg == 0 ? "prune 0.01" : "int16", e, (double)oi.nonzeros / NR, oi.bytes_per_receiver);
+            CHECK(e < (cfg == 0 ? 0.02 : 1e-4), "%.3g", e);
+            CHECK(cfg != 0 || oi.nonzeros < (uint64_t)NR * 1000u, "pruned rows");
+            rad_output_transfer_destroy(t);
+            t = NULL;
+        }
+        free(v);
+    }
+    TEST_END();
+
+    TEST_BEGIN("output transfer: bad input is refused");
+    if (b) {
+        float pos[6] = {0.5f, 0.0f, 0.5f, 0.5f, 1.0f, 0.5f}, nrm[6] = {0, 1, 0, 0, -1, 0}, y[6], *v;
+        size_t n;
+        rad_bake_get_info(b, &info);
+        n = info.patch_count;
+        v = (float *)calloc(3 * n, sizeof *v);
+        memset(&od, 0, sizeof od);
+        od.bake = b;
+        od.positions = pos;
+        od.normals = nrm;
+        od.count = 2;
+        od.rays = 16;
+        CHECK_RESULT(rad_output_transfer_create(NULL, &t), RAD_ERROR_INVALID_ARGUMENT);
+        CHECK_RESULT(rad_output_transfer_create(&od, NULL), RAD_ERROR_INVALID_ARGUMENT);
+        od.count = 0;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.count = 2;
+        od.positions = NULL;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.positions = pos;
+        od.bake = NULL;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.bake = b;
+        pos[4] = NAN;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_NONFINITE);
+        pos[4] = 1.0f;
+        nrm[3] = nrm[4] = nrm[5] = 0.0f;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        nrm[4] = -1.0f;
+        od.prune = 1.0f;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.prune = NAN;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.prune = -0.1f;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.prune = 0.0f;
+        od.format = 7;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.format = 0;
+        od.rays = 1048577u;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.rays = 16;
+        CHECK(t == NULL, "no transfer on failure");
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+        if (t && v) {
+            size_t m;
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n - 3, y, 6), RAD_ERROR_SIZE_MISMATCH);
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 3), RAD_ERROR_SIZE_MISMATCH);
+            CHECK_RESULT(rad_output_transfer_evaluate(t, NULL, 3 * n, y, 6), RAD_ERROR_INVALID_ARGUMENT);
+            CHECK_RESULT(rad_output_transfer_evaluate(NULL, v, 3 * n, y, 6), RAD_ERROR_INVALID_ARGUMENT);
+            v[4] = INFINITY;
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 6), RAD_ERROR_NONFINITE);
+            v[4] = 0.0f;
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 6), RAD_OK);
+            CHECK(y[0] == 0.0f && y[5] == 0.0f, "zero light gives zero");
+            CHECK_RESULT(rad_output_transfer_get_row(t, 2, NULL, NULL, 0, &m), RAD_ERROR_INVALID_ARGUMENT);
+            CHECK_RESULT(rad_output_transfer_get_info(t, NULL), RAD_ERROR_INVALID_ARGUMENT);
+        }
+        rad_output_transfer_destroy(t);
+        t = NULL;
+        rad_output_transfer_destroy(NULL);
+        free(v);
+    }
+    TEST_END();
+
+    rad_bake_destroy(b);
+    rad_bake_destroy(cb);
+    rad_scene_destroy(room);
+    rad_cli_scene_free(&cs);
+    return TEST_EXIT();
+}
