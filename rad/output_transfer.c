@@ -15,7 +15,7 @@
 struct rad_output_transfer {
     rad_hooks hooks;
     uint32_t n;                 /* patches */
-    uint32_t rays, format;
+    uint32_t rays, format, gather;
     size_t count;
     size_t *row;                /* count + 1 */
     uint32_t *idx;              /* nnz */
@@ -38,6 +38,7 @@ typedef struct rad__ot_build {
     const float *pos, *nrm, *albedo, *reference;
     size_t count;
     uint32_t rays, seed;
+    int interp;                 /* RAD_OUTPUT_GATHER_INTERP: the receiver's own gather weights */
     double eps, prune;
     size_t *row_nnz;            /* count */
     rad__ot_block *blocks;
@@ -72,8 +73,21 @@ static void rad__ot_build_task(void *vctx, size_t begin, size_t end)
             rad__fg_rays fr;
             uint32_t r;
             int ch;
-            rad__fg_rays_init(&fr, c->seed, i, c->rays, c->pos + 3 * i, c->nrm + 3 * i, c->eps);
-            for (r = 0; r < c->rays; ++r) {
+            if (c->interp) {
+                uint32_t gi[RAD__GATHER_MAX_TERMS];
+                float gw[3 * RAD__GATHER_MAX_TERMS];
+                size_t ng = rad__patches_gather_weights(&c->b->patches, c->pos + 3 * i, c->nrm + 3 * i, c->reference, gi, gw), g;
+                for (g = 0; g < ng; ++g) {
+                    uint32_t j = gi[g];
+                    if (slot[j] < 0) {
+                        slot[j] = (int32_t)nt;
+                        touched[nt++] = j;
+                    }
+                    for (ch = 0; ch < 3; ++ch) acc[3 * (size_t)slot[j] + (size_t)ch] += gw[3 * g + (size_t)ch];
+                }
+            }
+            if (!c->interp) rad__fg_rays_init(&fr, c->seed, i, c->rays, c->pos + 3 * i, c->nrm + 3 * i, c->eps);
+            for (r = 0; !c->interp && r < c->rays; ++r) {
                 uint32_t tri, gi[RAD__GATHER_MAX_TERMS];
                 float dir[3], hp[3], hn[3], gw[3 * RAD__GATHER_MAX_TERMS];
                 const float *a;
@@ -97,7 +111,7 @@ static void rad__ot_build_task(void *vctx, size_t begin, size_t end)
             for (t = 0; t < nt; ++t) {
                 double *s = acc + 3 * t;
                 for (ch = 0; ch < 3; ++ch) {
-                    s[ch] /= c->rays;
+                    if (!c->interp) s[ch] /= c->rays;
                     sum[ch] += s[ch];
                     if (fabs(s[ch]) > rowmax) rowmax = fabs(s[ch]);
                     c->total_w[blk] += fabs(s[ch]);
@@ -208,7 +222,7 @@ rad_result rad_output_transfer_create(const rad_output_transfer_desc *d, rad_out
     rad_result r = RAD_OK;
     if (out) *out = NULL;
     if (!d || !out || !d->bake || !d->count || !d->positions || !d->normals || d->rays > RAD__OT_RAYS_MAX ||
-        d->format > RAD_OUTPUT_TRANSFER_I16 || !(d->prune >= 0.0f && d->prune < 1.0f))
+        d->format > RAD_OUTPUT_TRANSFER_I16 || d->gather > RAD_OUTPUT_GATHER_INTERP || !(d->prune >= 0.0f && d->prune < 1.0f))
         return RAD_ERROR_INVALID_ARGUMENT;
     b = d->bake;
     if (d->count > ((size_t)1 << 40)) return RAD_ERROR_LIMIT;
@@ -236,8 +250,9 @@ rad_result rad_output_transfer_create(const rad_output_transfer_desc *d, rad_out
         t->hooks = hz;
     }
     t->n = b->patches.n;
-    t->rays = d->rays ? d->rays : RAD__OT_RAYS_DEFAULT;
+    t->rays = d->gather == RAD_OUTPUT_GATHER_INTERP ? 0u : d->rays ? d->rays : RAD__OT_RAYS_DEFAULT;
     t->format = d->format;
+    t->gather = d->gather;
     t->count = d->count;
     nblocks = (d->count + RAD__OT_BLOCK - 1) / RAD__OT_BLOCK;
     memset(&c, 0, sizeof c);
@@ -249,6 +264,7 @@ rad_result rad_output_transfer_create(const rad_output_transfer_desc *d, rad_out
     c.reference = d->reference;
     c.count = d->count;
     c.rays = t->rays;
+    c.interp = d->gather == RAD_OUTPUT_GATHER_INTERP;
     c.seed = d->seed;
     c.eps = rad__fg_eps(b->scene);
     c.prune = d->prune;
@@ -343,6 +359,7 @@ rad_result rad_output_transfer_get_info(const rad_output_transfer *t, rad_output
     info->nonzeros = nnz;
     info->rays = t->rays;
     info->format = t->format;
+    info->gather = t->gather;
     info->pruned = t->pruned;
     info->pruned_weight = t->pruned_weight;
     info->bytes = sizeof *t + (t->count + 1) * sizeof(size_t) + nnz * sizeof(uint32_t) +

@@ -813,6 +813,13 @@ rad_result rad_bake_probe_test(const rad_bake *bake, size_t count, const float *
  * and the rest scaled per channel to keep the row's sum (a uniform light stays exact).
  * docs/output-transfer.md has the measured error, time and memory. */
 enum {
+    RAD_OUTPUT_GATHER_FINAL = 0, /* the final gather above (patch_values = direct + indirect) */
+    RAD_OUTPUT_GATHER_INTERP = 1 /* no rays: the row is rad_bake_gather's own interpolation weights
+                                    at the receiver (patch_values = indirect; T v = rad_bake_gather(v)
+                                    within float rounding when reference = v): the cheap gather,
+                                    precomputed (no visibility beyond the gather's own slab test) */
+};
+enum {
     RAD_OUTPUT_TRANSFER_F32 = 0, /* 4-byte patch index + 3 floats per non-zero (16 bytes) */
     RAD_OUTPUT_TRANSFER_I16 = 1  /* 4-byte index + 3 int16 per non-zero (10 bytes), scaled per
                                     receiver and channel by its largest |weight| / 32767 */
@@ -829,12 +836,13 @@ typedef struct rad_output_transfer_desc {
                                     extrapolation is clamped per channel as for these; NULL: unclamped */
     float prune;                 /* relative epsilon in [0, 1); 0 = keep every weight */
     uint32_t format;             /* RAD_OUTPUT_TRANSFER_F32 (0) or _I16 */
+    uint32_t gather;             /* RAD_OUTPUT_GATHER_FINAL (0) or _INTERP (rays unused) */
     rad_hooks hooks;             /* all zero: the bake's (allocator and parallel_for, also per frame) */
 } rad_output_transfer_desc;
 typedef struct rad_output_transfer_info {
     size_t receivers;
     uint32_t patches;            /* n: patch_values holds 3n */
-    uint32_t rays, format;
+    uint32_t rays, format, gather; /* rays 0 with RAD_OUTPUT_GATHER_INTERP */
     uint64_t nonzeros;           /* patch weights over all rows */
     uint64_t bytes;              /* what the transfer holds */
     double bytes_per_receiver;
@@ -843,7 +851,7 @@ typedef struct rad_output_transfer_info {
 } rad_output_transfer_info;
 typedef struct rad_output_transfer rad_output_transfer;
 /* RAD_ERROR_INVALID_ARGUMENT (NULL, count 0, rays > 1048576, prune outside [0, 1) or NaN, bad
- * format, a normal of zero length), RAD_ERROR_NONFINITE (positions, normals, albedo, reference),
+ * format or gather, a normal of zero length), RAD_ERROR_NONFINITE (positions, normals, albedo, reference),
  * RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */
 rad_result rad_output_transfer_create(const rad_output_transfer_desc *desc, rad_output_transfer **out_transfer);
 void rad_output_transfer_destroy(rad_output_transfer *transfer);

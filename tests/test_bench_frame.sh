@@ -32,7 +32,7 @@ expect_exit "bench frame: --frame-only with --frame-sizes none is a usage error 
 
 # a small bake (about 300 patches), the frames timed and checked; a scene that does not exist is SKIPPED
 expect_exit "bench frame: --frame-only --check on Cornell (exit 0)" 0 "$RAD" bench --quick --frame-only --frame-sizes 300 \
-    --frame-scenes cornell,no_such_scene --backends cpu --repeat 3 --check --cache "$tmp/cache" --out "$tmp/o"
+    --frame-scenes cornell,no_such_scene --backends cpu --repeat 3 --check --cache "$tmp/cache" --out "$tmp/o" --frame-transfer 16 --frame-transfer-points 5000
 grep -q "CHECK FAILED" "$tmp/err" && failt "bench frame: no check failed" "$(grep "CHECK FAILED" "$tmp/err")" ||
     pass "bench frame: no check failed"
 
@@ -54,6 +54,16 @@ for r in ok:
     assert r["total_ms_min"] <= 1.001 * sum(r[x + "_ms_max"] for x in stages), r
     assert r["rel_error_output"] < (2e-3 if r["matrix"] == "bc1" else 1e-4), r
     assert r["out_mean"] > 0 and r["repeat"] >= 3, r
+'
+py_check "bench frame: --frame-transfer adds the output transfer stage and its size" '
+rows = json.load(open(o + "/frame.json"))
+ok = [r for r in rows if r["status"] == "ok" and r["scene"] == "cornell" and r["backend"] == "cpu"]
+assert ok
+for r in ok:
+    assert r["transfer_receivers"] == 5000 and r["transfer_rays"] == 16, r
+    assert r["transfer_ms"] > 0 and r["transfer_ms_min"] <= r["transfer_ms"] <= r["transfer_ms_max"], r
+    assert r["transfer_nonzeros"] >= 5000 and r["transfer_bytes"] > 16 * r["transfer_nonzeros"], r
+    assert r["transfer_create_s"] > 0, r
 '
 py_check "bench frame: the missing scene is SKIPPED with a reason" '
 rows = json.load(open(o + "/frame.json"))

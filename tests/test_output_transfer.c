@@ -184,6 +184,27 @@ int main(void)
             rad_output_transfer_destroy(t);
             t = NULL;
         }
+        /* the interpolating gather precomputed: its rows are rad_bake_gather's weights */
+        od.gather = RAD_OUTPUT_GATHER_INTERP;
+        if (v) CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+        if (t) {
+            worst = 0.0;
+            CHECK_RESULT(rad_bake_gather(cb, NR, pos, nrm, v, fgo), RAD_OK);
+            CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 3 * NR), RAD_OK);
+            rad_output_transfer_get_info(t, &oi);
+            for (i = 0; i < 3 * NR; ++i) {
+                double d = fabs(y[i] - fgo[i]) / (fabs(fgo[i]) + 1e-3);
+                if (d > worst) worst = d;
+            }
+            printf("  interpolating gather as a transfer: worst relative difference to rad_bake_gather %.2e; %.1f non-zeros, "
+                   "%.0f bytes per receiver\n", worst, (double)oi.nonzeros / NR, oi.bytes_per_receiver);
+            CHECK(worst < 2e-5, "%.3g", worst);
+            CHECK(oi.rays == 0 && oi.gather == RAD_OUTPUT_GATHER_INTERP, "interp info");
+            rad_output_transfer_destroy(t);
+            t = NULL;
+            CHECK_RESULT(rad_bake_final_gather(cb, &fg, NR, pos, nrm, v, 3 * n, fgo), RAD_OK);
+        }
+        od.gather = RAD_OUTPUT_GATHER_FINAL;
         for (cfg = 0; v && cfg < 2; ++cfg) {
             double e;
             od.prune = cfg == 0 ? 0.01f : 0.0f;
@@ -244,6 +265,9 @@ int main(void)
         od.format = 7;
         CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
         od.format = 0;
+        od.gather = 2;
+        CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
+        od.gather = 0;
         od.rays = 1048577u;
         CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_ERROR_INVALID_ARGUMENT);
         od.rays = 16;

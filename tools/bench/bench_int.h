@@ -58,6 +58,11 @@ typedef struct bench_opts {
     int nframe_scenes;          /* -1 while unset */
     int frame_only;             /* --frame-only: no relight cases */
     const char *frame_json_path, *frame_csv_path;
+    /* --frame-transfer RAYS: the output transfer stage (rad_output_transfer at frame_transfer_points
+     * surface points, built once per case with RAYS rays each); 0: off */
+    uint32_t frame_transfer_rays, frame_transfer_points;
+    float frame_transfer_prune;
+    uint32_t frame_transfer_format;
 } bench_opts;
 
 extern const char *const bench_help;
@@ -293,9 +298,11 @@ int bench_check_rows(const bench_ctx *cx); /* the number of failures */
 /* Stages of one frame, in order; FRAME_TOTAL = direct + upload + multiply + read back + output
  * (per frame, then the median). FRAME_LIGHTMAP (the gather at a 256x256 lightmap's points) and
  * FRAME_DIRECT_CACHED (the same direct light with its shadows kept from the previous frame,
- * rad_bake_direct_cached: the lights did not move) are timed in the same frame, kept out of it. */
+ * rad_bake_direct_cached: the lights did not move) are timed in the same frame, kept out of it,
+ * as is FRAME_TRANSFER (--frame-transfer: rad_output_transfer_evaluate of direct + indirect at
+ * the transfer's points; NAN when off). */
 enum { FRAME_DIRECT, FRAME_UPLOAD, FRAME_MULTIPLY, FRAME_READ_BACK, FRAME_OUTPUT, FRAME_LIGHTMAP, FRAME_DIRECT_CACHED,
-       FRAME_TOTAL, FRAME_STAGES };
+       FRAME_TRANSFER, FRAME_TOTAL, FRAME_STAGES };
 extern const char *const bench_frame_stage_names[FRAME_STAGES];
 
 typedef struct bench_frame_row {
@@ -309,6 +316,9 @@ typedef struct bench_frame_row {
     char lights[96];           /* what lit the direct stage */
     char visibility[16];       /* shadow rays of the direct stage */
     uint32_t vertices, lightmap_points;
+    /* --frame-transfer: receivers, rays, non-zeros, bytes held, creation seconds (0 when off) */
+    uint32_t transfer_receivers, transfer_rays;
+    double transfer_nonzeros, transfer_bytes, transfer_create_s;
     int repeat;
     double ms[FRAME_STAGES], ms_min[FRAME_STAGES], ms_max[FRAME_STAGES]; /* NAN: the stage does not exist */
     double matrix_bytes, bytes_read;   /* held, read per multiply */

@@ -36,7 +36,7 @@
 #define FRAME_MAX_LIGHTS 16
 
 const char *const bench_frame_stage_names[FRAME_STAGES] = {"direct", "upload", "multiply", "read_back", "output",
-                                                           "lightmap", "direct_cached", "total"};
+                                                           "lightmap", "direct_cached", "transfer", "total"};
 
 typedef struct frame_case {
     bench_case bc;
@@ -66,6 +66,11 @@ typedef struct frame_scene {
     uint32_t nv;
     float *lpos, *lnrm;     /* lightmap points */
     uint32_t nl;
+    float *tpos, *tnrm;     /* --frame-transfer: its receivers */
+    uint32_t ntr;
+    rad_output_transfer *transfer;
+    rad_output_transfer_info tinfo;
+    double transfer_create_s;
 } frame_scene;
 
 /* One way to run the frame: a matrix on a device, or OpenBLAS. */
@@ -74,7 +79,7 @@ typedef struct frame_slot {
     rad_matrix m;
     rad_device *dev;
     bench_blas *blas;
-    float *direct, *indirect, *sum, *outv, *outl, *dcached;
+    float *direct, *indirect, *sum, *outv, *outl, *dcached, *outt;
     rad_direct_cache *cache; /* shadows kept between this slot's frames */
     double t[FRAME_STAGES][BENCH_MAX_REPEAT];
     int nt, failed;
@@ -259,17 +264,19 @@ static int frame_vertices(frame_scene *fsc, const bench_case *bc, char *err, siz
 /* FRAME_LIGHTMAP_SIDE^2 points on the scene's triangles, as many per triangle as its share of
  * the area (cumulative rounding), uniform inside it, with its geometric normal: the texel
  * centres of one lightmap, without building a chart layout. Deterministic. */
-static int frame_lightmap(frame_scene *fsc)
+static int frame_points(const frame_scene *fsc, uint32_t want, uint32_t seed, float **out_pos, float **out_nrm,
+                        uint32_t *out_count)
 {
     const rad_scene *sc = rad_bake_scene(fsc->bake);
     rad_scene_info si;
-    uint32_t want = FRAME_LIGHTMAP_SIDE * FRAME_LIGHTMAP_SIDE, k = 0, seed = 777u;
+    uint32_t k = 0;
     size_t t;
     double cum = 0.0;
+    float *lpos, *lnrm;
     rad_scene_get_info(sc, &si);
-    fsc->lpos = (float *)malloc((size_t)want * 3 * sizeof(float));
-    fsc->lnrm = (float *)malloc((size_t)want * 3 * sizeof(float));
-    if (!fsc->lpos || !fsc->lnrm || !(si.total_area > 0)) return -1;
+    lpos = *out_pos = (float *)malloc((size_t)want * 3 * sizeof(float));
+    lnrm = *out_nrm = (float *)malloc((size_t)want * 3 * sizeof(float));
+    if (!lpos || !lnrm || !(si.total_area > 0)) return -1;
     for (t = 0; t < si.triangle_count && k < want; ++t) {
         float v[9], nrm[3];
         rad_material mat;
@@ -289,13 +296,43 @@ static int frame_lightmap(frame_scene *fsc)
             double r1 = (bench_lcg_next(&seed) + 0.5) / 16777216.0, r2 = (bench_lcg_next(&seed) + 0.5) / 16777216.0;
             double su = sqrt(r1), b0 = 1.0 - su, b1 = su * (1.0 - r2), b2 = su * r2;
             for (q = 0; q < 3; ++q) {
-                fsc->lpos[3 * (size_t)k + q] = (float)(b0 * v[q] + b1 * v[3 + q] + b2 * v[6 + q]);
-                fsc->lnrm[3 * (size_t)k + q] = nrm[q];
+                lpos[3 * (size_t)k + q] = (float)(b0 * v[q] + b1 * v[3 + q] + b2 * v[6 + q]);
+                lnrm[3 * (size_t)k + q] = nrm[q];
             }
         }
     }
-    fsc->nl = k;
+    *out_count = k;
     return k > 0 ? 0 : -1;
+}
+
+static int frame_lightmap(frame_scene *fsc)
+{
+    return frame_points(fsc, FRAME_LIGHTMAP_SIDE * FRAME_LIGHTMAP_SIDE, 777u, &fsc->lpos, &fsc->lnrm, &fsc->nl);
+}
+
+/* --frame-transfer: the receivers (other points than the lightmap's: another seed) and the
+ * transfer, built once per case; its creation time is reported, not part of any frame. */
+static int frame_transfer(bench_ctx *cx, frame_scene *fsc)
+{
+    rad_output_transfer_desc od;
+    double t0;
+    rad_result r;
+    if (frame_points(fsc, cx->o.frame_transfer_points, 4099u, &fsc->tpos, &fsc->tnrm, &fsc->ntr)) return -1;
+    memset(&od, 0, sizeof od);
+    od.bake = fsc->bake;
+    od.positions = fsc->tpos;
+    od.normals = fsc->tnrm;
+    od.count = fsc->ntr;
+    od.gather = cx->o.frame_transfer_rays == UINT32_MAX ? RAD_OUTPUT_GATHER_INTERP : RAD_OUTPUT_GATHER_FINAL;
+    od.rays = od.gather ? 0u : cx->o.frame_transfer_rays;
+    od.seed = 1;
+    od.prune = cx->o.frame_transfer_prune;
+    od.format = cx->o.frame_transfer_format;
+    t0 = bench_now_s();
+    if ((r = rad_output_transfer_create(&od, &fsc->transfer)) != RAD_OK) return -1;
+    fsc->transfer_create_s = bench_now_s() - t0;
+    rad_output_transfer_get_info(fsc->transfer, &fsc->tinfo);
+    return 0;
 }
 
 static void frame_scene_free(frame_scene *fsc)
@@ -307,6 +344,9 @@ static void frame_scene_free(frame_scene *fsc)
     free(fsc->vnrm);
     free(fsc->lpos);
     free(fsc->lnrm);
+    free(fsc->tpos);
+    free(fsc->tnrm);
+    rad_output_transfer_destroy(fsc->transfer);
     rad_bake_destroy(fsc->bake);
     memset(fsc, 0, sizeof *fsc);
 }
@@ -404,6 +444,13 @@ static void frame_emit(bench_ctx *cx, const frame_case *fc, const frame_scene *f
     bench_sfmt(r->visibility, sizeof r->visibility, "%s", fsc->visibility);
     r->vertices = fsc->nv;
     r->lightmap_points = fsc->nl;
+    if (fsc->transfer) {
+        r->transfer_receivers = fsc->ntr;
+        r->transfer_rays = fsc->tinfo.rays;
+        r->transfer_nonzeros = (double)fsc->tinfo.nonzeros;
+        r->transfer_bytes = (double)fsc->tinfo.bytes;
+        r->transfer_create_s = fsc->transfer_create_s;
+    }
     if (s->failed || s->nt == 0) {
         r->skipped = 1;
         bench_sfmt(r->reason, sizeof r->reason, "%s", s->failed ? s->reason : "not timed");
@@ -411,7 +458,8 @@ static void frame_emit(bench_ctx *cx, const frame_case *fc, const frame_scene *f
     }
     r->repeat = s->nt;
     for (k = 0; k < FRAME_STAGES; ++k)
-        if (!(s->blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK))) stats_of(s->t[k], s->nt, &r->ms[k], &r->ms_min[k], &r->ms_max[k]);
+        if (!(s->blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK)) && !(k == FRAME_TRANSFER && !fsc->transfer))
+            stats_of(s->t[k], s->nt, &r->ms[k], &r->ms_min[k], &r->ms_max[k]);
     if (s->m.kind == RAD_MATRIX_BC1) {
         r->matrix_bytes = (double)s->m.block_bytes + (double)s->m.outlier_count * sizeof(rad_outlier) +
                           (double)s->m.n * (4.0 + (s->m.row_scale ? 12.0 : 0.0));
@@ -441,7 +489,8 @@ static int frame_slot_alloc(frame_slot *s, const frame_scene *fsc)
     s->outv = (float *)calloc((size_t)fsc->nv * 3 + 1, sizeof(float));
     s->outl = (float *)calloc((size_t)fsc->nl * 3 + 1, sizeof(float));
     s->dcached = (float *)calloc(n3, sizeof(float));
-    if (s->direct && s->dcached && rad_direct_cache_create(fsc->bake, &s->cache) != RAD_OK) s->cache = NULL;
+    s->outt = (float *)calloc((size_t)fsc->ntr * 3 + 1, sizeof(float));
+    if (s->outt && s->direct && s->dcached && rad_direct_cache_create(fsc->bake, &s->cache) != RAD_OK) s->cache = NULL;
     if (s->direct && s->indirect && s->sum && s->outv && s->outl && s->dcached && s->cache) return 1;
     s->failed = 1;
     bench_sfmt(s->reason, sizeof s->reason, "out of memory");
@@ -456,6 +505,8 @@ static void frame_slot_release(frame_slot *s)
     free(s->outv);
     free(s->outl);
     free(s->dcached);
+    free(s->outt);
+    s->outt = NULL;
     rad_direct_cache_destroy(s->cache);
     s->cache = NULL;
     s->direct = s->indirect = s->sum = s->outv = s->outl = s->dcached = NULL;
@@ -545,6 +596,12 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         return 0;
     }
     t[6] = bench_now_s();
+    if (fsc->transfer &&
+        (r = rad_output_transfer_evaluate(fsc->transfer, s->sum, n3, s->outt, (size_t)fsc->ntr * 3)) != RAD_OK) {
+        frame_slot_fail(cx, s, "output transfer", r);
+        return 0;
+    }
+    t[7] = bench_now_s();
     if (at >= 0) {
         s->t[FRAME_DIRECT][at] = t[0] - t0;
         s->t[FRAME_UPLOAD][at] = t[1] - t[0];
@@ -553,6 +610,7 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         s->t[FRAME_OUTPUT][at] = t[4] - t[3];
         s->t[FRAME_LIGHTMAP][at] = t[5] - t[4];
         s->t[FRAME_DIRECT_CACHED][at] = t[6] - t[5];
+        s->t[FRAME_TRANSFER][at] = t[7] - t[6];
         s->t[FRAME_TOTAL][at] = t[4] - t0;
     }
     return 1;
@@ -657,6 +715,7 @@ static int frame_run_case(bench_ctx *cx, frame_case *fc, const int *backends, in
     rad_result r;
     double t0 = bench_now_s();
     memset(&fsc, 0, sizeof fsc);
+    memset(&sm, 0, sizeof sm);
     memset(&bc1, 0, sizeof bc1);
     memset(refs, 0, sizeof refs);
     if (bc->skip) {
@@ -675,10 +734,12 @@ static int frame_run_case(bench_ctx *cx, frame_case *fc, const int *backends, in
     bench_note(cx->o.quiet, "frame %s n=%u: loaded the bake in %.1f s", bc->scene, bc->n, bench_now_s() - t0);
     frame_lights(&fsc, bc);
     if (!fsc.lights_text[0] || frame_vertices(&fsc, bc, err, sizeof err) || frame_lightmap(&fsc) ||
-        rad_bake_get_matrix(fsc.bake, RAD_MATRIX_RGB_F32, &sm) != RAD_OK) {
+        rad_bake_get_matrix(fsc.bake, RAD_MATRIX_RGB_F32, &sm) != RAD_OK ||
+        (cx->o.frame_transfer_rays && frame_transfer(cx, &fsc))) {
         const char *why = !fsc.lights_text[0] ? "no emitters and no scenes/lights file: nothing lights the frame"
                         : fsc.vpos && fsc.nv == 0 ? "the mesh has no vertex with a normal"
-                        : !fsc.vpos ? err : !fsc.nl ? "no lightmap points" : "the bake holds no float S";
+                        : !fsc.vpos ? err : !fsc.nl ? "no lightmap points"
+                        : sm.kind != RAD_MATRIX_RGB_F32 ? "the bake holds no float S" : "output transfer failed";
         frame_skip(cx, fc, -1, "bc1", why);
         frame_skip(cx, fc, -1, "float", why);
         goto done;
@@ -698,6 +759,10 @@ static int frame_run_case(bench_ctx *cx, frame_case *fc, const int *backends, in
     }
     bench_note(cx->o.quiet, "frame %s n=%u: %s, %s shadow rays, %u vertices, %u lightmap points", bc->scene, bc->n,
                fsc.lights_text, fsc.visibility, fsc.nv, fsc.nl);
+    if (fsc.transfer)
+        bench_note(cx->o.quiet, "frame %s n=%u: output transfer: %u receivers x %u rays in %.1f s, %.1f non-zeros and %.0f bytes per receiver",
+                   bc->scene, bc->n, fsc.ntr, fsc.tinfo.rays, fsc.transfer_create_s, (double)fsc.tinfo.nonzeros / fsc.ntr,
+                   fsc.tinfo.bytes_per_receiver);
     for (b = 0; b < nbk; ++b) {
         frame_slot slots[3];
         int backend = backends[b], ns = 0, i;

@@ -33,7 +33,8 @@ static void fr_json_str(FILE *f, const char *s)
 static const char *const fr_cols[] = {"status", "scene", "n", "n_target", "backend", "device", "matrix", "lights",
                                       "visibility", "vertices", "lightmap_points", "repeat", "matrix_bytes", "bytes_read",
                                       "rel_error_output", "rel_error_lightmap", "rel_error_vs_float", "out_mean", "bake_s",
-                                      "bake_cached", "reason"};
+                                      "bake_cached", "reason", "transfer_receivers", "transfer_rays",
+                                      "transfer_nonzeros", "transfer_bytes", "transfer_create_s"};
 #define FR_NFIXED ((int)(sizeof fr_cols / sizeof fr_cols[0]))
 #define FR_NCOLS (FR_NFIXED + 3 * FRAME_STAGES)
 
@@ -79,6 +80,11 @@ static void fr_col(const bench_frame_row *r, int c, double *num, const char **st
         *num = r->skipped ? NAN : (double)r->bake_cached;
         break;
     case 20: *str = r->reason; break;
+    case 21: *num = r->transfer_receivers ? (double)r->transfer_receivers : NAN; break;
+    case 22: *num = r->transfer_receivers ? (double)r->transfer_rays : NAN; break;
+    case 23: *num = r->transfer_receivers ? r->transfer_nonzeros : NAN; break;
+    case 24: *num = r->transfer_receivers ? r->transfer_bytes : NAN; break;
+    case 25: *num = r->transfer_receivers ? r->transfer_create_s : NAN; break;
     default: break;
     }
 }

@@ -58,6 +58,13 @@ const char *const bench_help =
     "                     scenes/lights/NAME.txt (Sibenik: its two nave lamps); SKIPPED when absent\n"
     "  --frame-only       only the frame rows (no relight cases)\n"
     "  --frame-json=FILE, --frame-csv=FILE  the frame rows (also frame.json, frame.csv in --out)\n"
+    "  --frame-transfer RAYS|interp  add the output transfer stage (rad_output_transfer, built once\n"
+    "                     per case with RAYS final-gather rays per receiver, or interp: the\n"
+    "                     interpolating gather's weights; creation not timed in the frame):\n"
+    "                     transfer_ms is its per-frame product at the receivers (default off)\n"
+    "  --frame-transfer-points N  its receivers, spread over the surfaces by area (default 100000)\n"
+    "  --frame-transfer-prune E   its relative pruning epsilon (default 0)\n"
+    "  --frame-transfer-i16   its weights as int16 (default float)\n"
     "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
     "  --quiet            no progress on stderr\n"
     "JSON rows: variant (naive|float|bc1|naive-blas|float-blas), backend, n, bounces (k or \"inf\"), ms (median),\n"
@@ -65,7 +72,7 @@ const char *const bench_help =
     "infinite bounces), rel_error_same_bounces, rel_error_vs_float, fraction_of_bound, ...;\n"
     "status \"skipped\" rows carry a reason and null measurements. Frame rows go to their own files:\n"
     "scene, n, backend, matrix (bc1|float|float-blas), <stage>_ms, <stage>_ms_min, <stage>_ms_max for\n"
-    "direct, upload, multiply, read_back, output, lightmap, total; rel_error_output, ...\n";
+    "direct, upload, multiply, read_back, output, lightmap, direct_cached, transfer, total; rel_error_output, ...\n";
 
 int bench_parse_opts(int argc, char **argv, bench_opts *o)
 {
@@ -75,6 +82,7 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
     o->scene_patches = 2048;
     o->nbackends = -1;
     o->nframe_sizes = o->nframe_scenes = -1;
+    o->frame_transfer_points = 100000;
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         if (strcmp(a, "--quick") == 0) o->quick = 1;
@@ -89,6 +97,21 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         else if (strncmp(a, "--frame-json=", 13) == 0) o->frame_json_path = a + 13;
         else if (strncmp(a, "--frame-csv=", 12) == 0) o->frame_csv_path = a + 12;
         else if (strcmp(a, "--frame-only") == 0) o->frame_only = 1;
+        else if (strcmp(a, "--frame-transfer-i16") == 0) o->frame_transfer_format = RAD_OUTPUT_TRANSFER_I16;
+        else if (strcmp(a, "--frame-transfer") == 0) {
+            if (v && strcmp(v, "interp") == 0) o->frame_transfer_rays = UINT32_MAX; /* the gather's own weights */
+            else if (!v || !rad_cli_parse_u32(v, 1, 65536, &o->frame_transfer_rays))
+                return bench_usage("--frame-transfer needs RAYS in 1..65536 or interp");
+            i++;
+        } else if (strcmp(a, "--frame-transfer-points") == 0) {
+            if (!v || !rad_cli_parse_u32(v, 1, 10000000, &o->frame_transfer_points))
+                return bench_usage("--frame-transfer-points needs 1..10000000");
+            i++;
+        } else if (strcmp(a, "--frame-transfer-prune") == 0) {
+            if (!v || !rad_cli_parse_float(v, &o->frame_transfer_prune) || !(o->frame_transfer_prune >= 0.0f && o->frame_transfer_prune < 1.0f))
+                return bench_usage("--frame-transfer-prune needs E in [0, 1)");
+            i++;
+        }
         else if (strcmp(a, "--frame-sizes") == 0) {
             if (v && strcmp(v, "none") == 0) o->nframe_sizes = 0;
             else if ((o->nframe_sizes = parse_u32_list(v, 16, 100000, o->frame_sizes, BENCH_MAX_LIST)) < 0)

@@ -1,6 +1,7 @@
 /* cmd_relight.c - `rad relight`: .radb + lights -> per-patch light, images. */
 #include "cli.h"
 #include "relight_lightmap.h"
+#include "relight_vertex.h"
 #include "cliargs.h"
 #include "threads.h"
 #ifdef RAD_WITH_GL
@@ -57,6 +58,7 @@ static const char *relight_help =
     "  --image OUT.png|OUT.hdr render the mesh (repeatable: both formats)\n"
     RAD_CLI_LIGHTMAP_HELP
     "  --patch-csv OUT.csv     per-patch direct and indirect irradiance\n"
+    RAD_CLI_VERTEX_HELP
     "  --backend B             " RAD_BACKEND_NAMES " (default cpu)\n"
     "  --matrix M              float|bc1|naive[:K] (default: the stored form)\n"
     "  --camera EX,EY,EZ:TX,TY,TZ:FOV  camera (default: the bake's)\n"
@@ -105,8 +107,10 @@ int rad_cli_relight(int argc, char **argv)
     float *rgb = NULL;
     double t_render = 0.0;
     rad_cli_lightmap lmo;
+    rad_cli_vertex vxo;
     int lk;
     memset(&lmo, 0, sizeof lmo);
+    memset(&vxo, 0, sizeof vxo);
     if (rad_cli_wants_help(argc, argv)) {
         fputs(relight_help, stdout);
         return 0;
@@ -202,6 +206,8 @@ int rad_cli_relight(int argc, char **argv)
             json = 1;
         } else if ((lk = rad_cli_lightmap_arg(&lmo, argc, argv, &i)) != 0) {
             if (lk < 0) return RAD_CLI_EXIT_USAGE;
+        } else if ((lk = rad_cli_vertex_arg(&vxo, argc, argv, &i)) != 0) {
+            if (lk < 0) return RAD_CLI_EXIT_USAGE;
         } else if (a[0] == '-' && a[1]) {
             return rad_cli_usage("relight", "unknown option '%s'", a);
         } else if (!bake_path) {
@@ -218,6 +224,7 @@ int rad_cli_relight(int argc, char **argv)
     if (repaint.count && render_gl > 0 && nimages)
         return rad_cli_fail("--albedo with --render gl: the GL renderer takes the baked albedo (use --render cpu)");
     if ((lk = rad_cli_lightmap_check(&lmo, nimages, indirect_only, direct_only)) != 0) return lk;
+    if ((lk = rad_cli_vertex_check(&vxo)) != 0) return lk;
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
     if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
         return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
@@ -338,6 +345,7 @@ int rad_cli_relight(int argc, char **argv)
         }
     }
     if (!rc && (lmo.out || lmo.render)) rc = rad_cli_lightmap_make(&lmo, bake, &dd, rr.direct, rr.indirect, albedo_mat, exposure);
+    if (!rc && vxo.out) rc = rad_cli_vertex_make(&vxo, bake, rr.direct, rr.indirect, albedo_mat);
     {
         int csv_written = 0, images_written = 0;
         if (!rc && csv) csv_written = !(rc = rad_cli_write_patch_csv(csv, bake, rr.direct, rr.indirect));
@@ -402,6 +410,7 @@ int rad_cli_relight(int argc, char **argv)
             /* All or nothing: a failed command removes the outputs it wrote itself. */
             if (csv_written) remove(csv);
             if (lmo.written) remove(lmo.out);
+            if (vxo.written) remove(vxo.out);
             rad_cli_probes_fail(&pset);
             for (i = 0; i < images_written; ++i) remove(images[i]);
         }
@@ -449,6 +458,7 @@ int rad_cli_relight(int argc, char **argv)
                 printf(",\"albedo_update\":{\"patches\":%zu,\"bytes\":%zu,\"create_s\":%.6f,\"apply_s\":%.6f}",
                        rad_albedo_patch_count(alb), rad_albedo_bytes(alb), t_alb_create, t_alb_apply);
             rad_cli_lightmap_json(&lmo);
+            rad_cli_vertex_json(&vxo);
             printf(",\"images\":[");
             for (i = 0; i < nimages; ++i) printf("%s\"%s\"", i ? "," : "", images[i]);
             printf("]}\n");
@@ -457,6 +467,7 @@ int rad_cli_relight(int argc, char **argv)
                    bake_path, rr.n, matrix_name(rr.matrix_kind), rad_backend_name(rr.backend), rr.t_direct,
                    rr.t_multiply_median * 1e3, repeat, t_render);
             rad_cli_lightmap_print(&lmo);
+            rad_cli_vertex_print(&vxo);
         }
     }
     free(rgb);
