@@ -225,7 +225,7 @@ rad_result rad_output_transfer_create(const rad_output_transfer_desc *d, rad_out
         d->format > RAD_OUTPUT_TRANSFER_I16 || d->gather > RAD_OUTPUT_GATHER_INTERP || !(d->prune >= 0.0f && d->prune < 1.0f))
         return RAD_ERROR_INVALID_ARGUMENT;
     b = d->bake;
-    if (d->count > ((size_t)1 << 40)) return RAD_ERROR_LIMIT;
+    if (d->count > SIZE_MAX / 64) return RAD_ERROR_LIMIT;
     for (i = 0; i < 3 * d->count; ++i)
         if (!rad__isfinite(d->positions[i]) || !rad__isfinite(d->normals[i])) return RAD_ERROR_NONFINITE;
     for (i = 0; i < d->count; ++i) {

@@ -852,7 +852,7 @@ typedef struct rad_output_transfer_info {
 typedef struct rad_output_transfer rad_output_transfer;
 /* RAD_ERROR_INVALID_ARGUMENT (NULL, count 0, rays > 1048576, prune outside [0, 1) or NaN, bad
  * format or gather, a normal of zero length), RAD_ERROR_NONFINITE (positions, normals, albedo, reference),
- * RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */
+ * RAD_ERROR_LIMIT (count beyond SIZE_MAX / 64), RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */
 rad_result rad_output_transfer_create(const rad_output_transfer_desc *desc, rad_output_transfer **out_transfer);
 void rad_output_transfer_destroy(rad_output_transfer *transfer);
 rad_result rad_output_transfer_get_info(const rad_output_transfer *transfer, rad_output_transfer_info *info);
