@@ -303,8 +303,11 @@ rad_result rad_output_transfer_create(const rad_output_transfer_desc *d, rad_out
         t->pruned += c.pruned[blk];
         for (i = i0; i < i1; ++i) {
             size_t m = c.row_nnz[i], z;
-            uint32_t *ri = c.blocks[blk].idx + off;
-            float *rw = c.blocks[blk].w + 3 * off;
+            uint32_t *ri;
+            float *rw;
+            if (!m) continue; /* every ray missed: an empty row (the block may hold no buffer) */
+            ri = c.blocks[blk].idx + off;
+            rw = c.blocks[blk].w + 3 * off;
             rad__ot_sort_row(ri, rw, m);
             memcpy(t->idx + t->row[i], ri, m * sizeof *ri);
             if (t->w) {

@@ -225,6 +225,66 @@ int main(void)
     }
     TEST_END();
 
+    TEST_BEGIN("output transfer: an open floor: receivers facing the sky get empty rows and 0, the rest their floor");
+    {
+        const double o[3] = {0, 0, 0}, u[3] = {0, 0, 1}, w[3] = {1, 0, 0};
+        rad_test_geo g;
+        rad_material mat;
+        rad_scene *fs = NULL;
+        rad_bake *fb = NULL;
+        memset(&g, 0, sizeof g);
+        memset(&mat, 0, sizeof mat);
+        mat.albedo[0] = mat.albedo[1] = mat.albedo[2] = 0.5f;
+        rad_test_geo_grid(&g, o, u, w, 4, 4, 0); /* y = 0, facing +y */
+        fs = rad_test_geo_scene(&g, &mat, 1, &hooks, &r);
+        rad_test_geo_free(&g);
+        if (fs) fb = ot_bake(fs, &hooks, 64);
+        CHECK(fb != NULL, "floor bake");
+        if (fb) {
+            /* 64 receivers over the floor, every 64th batch of 64 in one build block: facing up
+             * (all rays leave), and one facing down from above (rays hit the floor) */
+            enum { NR = 130 };
+            float pos[3 * NR], nrm[3 * NR], y[3 * NR], *v;
+            size_t n, i, m, empty = 0;
+            rad_bake_get_info(fb, &info);
+            n = info.patch_count;
+            v = (float *)malloc(3 * n * sizeof *v);
+            for (i = 0; v && i < 3 * n; ++i) v[i] = 4.0f;
+            for (i = 0; i < NR; ++i) {
+                int down = i == NR - 1;
+                pos[3 * i] = 0.1f + 0.8f * (float)(i % 11) / 10.0f;
+                pos[3 * i + 1] = down ? 0.3f : 0.0f;
+                pos[3 * i + 2] = 0.1f + 0.8f * (float)(i % 7) / 6.0f;
+                nrm[3 * i] = nrm[3 * i + 2] = 0.0f;
+                nrm[3 * i + 1] = down ? -1.0f : 1.0f;
+            }
+            memset(&od, 0, sizeof od);
+            od.bake = fb;
+            od.positions = pos;
+            od.normals = nrm;
+            od.count = NR;
+            od.rays = 32;
+            CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+            if (t && v) {
+                CHECK_RESULT(rad_output_transfer_evaluate(t, v, 3 * n, y, 3 * NR), RAD_OK);
+                for (i = 0; i + 1 < NR; ++i) {
+                    rad_output_transfer_get_row(t, i, NULL, NULL, 0, &m);
+                    empty += m == 0;
+                    CHECK(y[3 * i] == 0.0f && y[3 * i + 2] == 0.0f, "receiver %zu facing the sky: %g", i, y[3 * i]);
+                }
+                CHECK(empty == NR - 1, "%zu empty rows", empty);
+                /* from 0.3 above a unit floor, facing it: most rays hit it, each gives 0.5 * 4 */
+                CHECK(y[3 * (NR - 1)] > 0.5f && y[3 * (NR - 1)] <= 2.0f + 1e-5f, "facing the floor: %g", y[3 * (NR - 1)]);
+            }
+            rad_output_transfer_destroy(t);
+            t = NULL;
+            free(v);
+        }
+        rad_bake_destroy(fb);
+        rad_scene_destroy(fs);
+    }
+    TEST_END();
+
     TEST_BEGIN("output transfer: bad input is refused");
     if (b) {
         float pos[6] = {0.5f, 0.0f, 0.5f, 0.5f, 1.0f, 0.5f}, nrm[6] = {0, 1, 0, 0, -1, 0}, y[6], *v;
