@@ -9,7 +9,9 @@
  *   output     rad_bake_gather of direct + indirect at the mesh's vertices (area-weighted
  *              vertex normals): the per-vertex light a renderer draws with;
  * and, timed in the same frame but outside its total, the same gather at the points of one
- * 256 x 256 lightmap (65536 points spread over the surfaces by area). The float-blas frame
+ * 256 x 256 lightmap (65536 points spread over the surfaces by area), and with --frame-transfer
+ * the output transfer's product (rad_output_transfer, built once per case at its own points:
+ * issue 12 section 2, docs/output-transfer.md). The float-blas frame
  * does the multiply with OpenBLAS sgemv on the host arrays (no upload, no read back).
  *
  * The frames of one case and the CPU backend are timed round-robin (BC1, float, float-blas
