@@ -374,7 +374,12 @@ rad_result rad_lightmap_evaluate(const rad_lightmap *lm, const rad_bake *bake, c
         nc++;
     }
     if (nc) {
-        if (d->gather == RAD_LIGHTMAP_GATHER_FINAL)
+        rad_output_transfer_info ti;
+        if (d->transfer && (rad_output_transfer_get_info(d->transfer, &ti) != RAD_OK || ti.receivers != nc))
+            r = RAD_ERROR_SIZE_MISMATCH;
+        else if (d->transfer) /* the precomputed output transfer (rad/output_transfer.c) */
+            r = rad_output_transfer_evaluate(d->transfer, d->patch_values, d->patch_values_count, e, 3 * nc);
+        else if (d->gather == RAD_LIGHTMAP_GATHER_FINAL)
             r = rad_bake_final_gather(bake, &d->final_gather, nc, pos, nrm, d->patch_values, d->patch_values_count, e);
         else
             r = rad_bake_gather(bake, nc, pos, nrm, d->patch_values, e);

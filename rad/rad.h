@@ -608,6 +608,7 @@ rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_de
  * (O(C log C + C S), C charts, S skyline steps) for a requested size, and one conservative
  * rasterisation (O(texels touched)). Immutable after creation; thread safe to read. */
 typedef struct rad_lightmap rad_lightmap;
+typedef struct rad_output_transfer rad_output_transfer; /* (the output transfer, below) */
 typedef struct rad_lightmap_desc {
     const rad_scene *scene;      /* its kept triangles get texels (copied: it need not outlive) */
     float texel_size;            /* > 0: texel side in scene units (automatic atlas; its width is
@@ -684,6 +685,12 @@ typedef struct rad_lightmap_eval_desc {
     uint32_t seed;               /* direct light's stratification */
     uint32_t dilate;             /* dilation passes (each fills the empty texels next to filled
                                     ones with the mean of their filled 8-neighbours); 0 = gutter */
+    /* optional: the covered texels' irradiance is transfer * patch_values instead of `gather`
+     * (rad_output_transfer; patch_values as its gather says). Its receivers must be the covered
+     * texels in row order, with the positions and normals rad_lightmap_get_texels gives (texels
+     * whose triangle is not UINT32_MAX), else RAD_ERROR_SIZE_MISMATCH. Built with the final
+     * gather's rays and seed it gives GATHER_FINAL's values within float rounding. */
+    const rad_output_transfer *transfer;
 } rad_lightmap_eval_desc;
 /* Irradiance (W/m^2, RGB) at every covered texel into atlas (3 * width * height floats, row by
  * row), then dilated; texels neither covered nor reached by the dilation are 0. The bake's
@@ -849,7 +856,6 @@ typedef struct rad_output_transfer_info {
     uint64_t pruned;             /* weights dropped by prune */
     double pruned_weight;        /* their share of the sum of |weights| before pruning */
 } rad_output_transfer_info;
-typedef struct rad_output_transfer rad_output_transfer;
 /* RAD_ERROR_INVALID_ARGUMENT (NULL, count 0, rays > 1048576, prune outside [0, 1) or NaN, bad
  * format or gather, a normal of zero length), RAD_ERROR_NONFINITE (positions, normals, albedo, reference),
  * RAD_ERROR_LIMIT (count beyond SIZE_MAX / 64), RAD_ERROR_OUT_OF_MEMORY. Immutable; thread safe to read. */

@@ -205,6 +205,80 @@ int main(void)
             CHECK_RESULT(rad_bake_final_gather(cb, &fg, NR, pos, nrm, v, 3 * n, fgo), RAD_OK);
         }
         od.gather = RAD_OUTPUT_GATHER_FINAL;
+        /* lightmap texels as receivers (rad_lightmap_eval_desc.transfer): the same as the
+         * lightmap's own final gather with the same rays and seed */
+        if (v) {
+            rad_lightmap_desc ld;
+            rad_lightmap *lm = NULL;
+            rad_lightmap_info li;
+            memset(&ld, 0, sizeof ld);
+            ld.scene = rad_bake_scene(cb);
+            ld.size = 48;
+            ld.hooks = hooks;
+            CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_OK);
+            if (lm && rad_lightmap_get_info(lm, &li) == RAD_OK) {
+                size_t nt = (size_t)li.width * li.height, nc = 0, q;
+                float *tp = (float *)malloc(3 * nt * sizeof *tp), *tn = (float *)malloc(3 * nt * sizeof *tn);
+                float *a0 = (float *)malloc(3 * nt * sizeof *a0), *a1 = (float *)malloc(3 * nt * sizeof *a1);
+                uint32_t *tt = (uint32_t *)malloc(nt * sizeof *tt);
+                rad_lightmap_eval_desc ed;
+                double lw = 0.0;
+                if (tp && tn && a0 && a1 && tt && rad_lightmap_get_texels(lm, tp, tn, tt, nt) == RAD_OK) {
+                    for (q = 0; q < nt; ++q)
+                        if (tt[q] != UINT32_MAX) {
+                            memmove(tp + 3 * nc, tp + 3 * q, 3 * sizeof *tp);
+                            memmove(tn + 3 * nc, tn + 3 * q, 3 * sizeof *tn);
+                            nc++;
+                        }
+                    od.positions = tp;
+                    od.normals = tn;
+                    od.count = nc;
+                    od.rays = 64;
+                    od.seed = 3;
+                    CHECK_RESULT(rad_output_transfer_create(&od, &t), RAD_OK);
+                    memset(&ed, 0, sizeof ed);
+                    ed.patch_values = v;
+                    ed.patch_values_count = 3 * n;
+                    ed.gather = RAD_LIGHTMAP_GATHER_FINAL;
+                    ed.final_gather.rays = 64;
+                    ed.final_gather.seed = 3;
+                    CHECK_RESULT(rad_lightmap_evaluate(lm, cb, &ed, a0, 3 * nt), RAD_OK);
+                    ed.transfer = t;
+                    CHECK_RESULT(rad_lightmap_evaluate(lm, cb, &ed, a1, 3 * nt), RAD_OK);
+                    for (q = 0; q < 3 * nt; ++q) {
+                        double dd = fabs(a1[q] - a0[q]) / (fabs(a0[q]) + 1e-3);
+                        if (dd > lw) lw = dd;
+                    }
+                    printf("  %zu lightmap texels as receivers, 64 rays: worst relative difference to the lightmap's "
+                           "final gather %.2e\n", nc, lw);
+                    CHECK(nc > 100 && lw < 2e-5, "%zu texels, %.3g", nc, lw);
+                    if (t) {
+                        rad_lightmap *lm2 = NULL;
+                        ld.size = 32; /* other texels: the transfer does not fit them */
+                        if (rad_lightmap_create(&ld, &lm2) == RAD_OK) {
+                            rad_lightmap_info l2;
+                            rad_lightmap_get_info(lm2, &l2);
+                            CHECK_RESULT(rad_lightmap_evaluate(lm2, cb, &ed, a1, 3 * (size_t)l2.width * l2.height),
+                                         RAD_ERROR_SIZE_MISMATCH);
+                        }
+                        rad_lightmap_destroy(lm2);
+                    }
+                    rad_output_transfer_destroy(t);
+                    t = NULL;
+                    od.positions = pos;
+                    od.normals = nrm;
+                    od.count = NR;
+                    od.rays = 400;
+                    od.seed = 9;
+                }
+                free(tp);
+                free(tn);
+                free(a0);
+                free(a1);
+                free(tt);
+            }
+            rad_lightmap_destroy(lm);
+        }
         for (cfg = 0; v && cfg < 2; ++cfg) {
             double e;
             od.prune = cfg == 0 ? 0.01f : 0.0f;
