@@ -797,6 +797,42 @@ rad_result rad_probes_interpolate(const rad_probes *probes, const float *coeffs,
 rad_result rad_bake_probe_test(const rad_bake *bake, size_t count, const float *positions, float spacing,
                                int far_test, uint8_t *status);
 
+/* ------------------------------------------------------------ first bounce (rad/bounce.c) */
+/* The first bounce from where the light lands. S * direct reflects each patch's AVERAGE direct
+ * light: a receiver that sees only the shaded part of a half-sunlit patch gets the sunlit part's
+ * light too (Sponza's floor under a sun). A bounce set traces `rays` cosine rays from each
+ * patch's sample points once (the bake's F must be kept) and keeps, per receiver i and source
+ * patch j the rays reach, where on j (at which of j's sample points) they land. A frame's
+ * correction of the first bounce is one sparse product over the direct light at the samples:
+ *   delta_i = sum_j F_ij rho_j (mean over the H_ij hits of E at the nearest sample - direct_j),
+ * and then   indirect = S (direct + delta) + delta   (S = sum_k (F rho)^k: its first term
+ * F rho direct becomes F rho direct + delta; with a finite-bounce S one bounce more). F keeps
+ * the totals; sum_i A_i delta_i is not forced to 0 but is small. */
+typedef struct rad_bounce rad_bounce;
+typedef struct rad_bounce_desc {
+    uint32_t rays;               /* per patch; 0 = 1024; at most 65536 */
+    uint32_t seed;               /* 0 = 1 */
+} rad_bounce_desc;
+typedef struct rad_bounce_info {
+    uint32_t patch_count, sample_count;
+    uint64_t nonzeros;           /* sparse entries (4-byte index + 4-byte weight each) */
+    uint64_t bytes;              /* what the set holds */
+    uint64_t rays;               /* traced at creation */
+} rad_bounce_info;
+/* RAD_ERROR_NO_MATRIX when the bake kept no F, RAD_ERROR_INVALID_ARGUMENT, RAD_ERROR_OUT_OF_MEMORY.
+ * The bake must outlive the set; immutable, thread safe to read. */
+rad_result rad_bounce_create(const rad_bake *bake, const rad_bounce_desc *desc, rad_bounce **out);
+void rad_bounce_destroy(rad_bounce *bounce);
+rad_result rad_bounce_get_info(const rad_bounce *bounce, rad_bounce_info *info);
+/* delta (3n) from the direct light at the bake's sample points (3 per sample, in the bake's
+ * sample order) and its patch means direct (3n). */
+rad_result rad_bounce_apply(const rad_bounce *bounce, const float *sample_direct, size_t sample_len, const float *direct,
+                            size_t direct_len, float *delta, size_t delta_len);
+/* rad_bake_direct (same samples and seed: the same direct, 3n) and delta (3n) in one call;
+ * desc->patch_samples must be 0 (the correction needs every sample). */
+rad_result rad_bounce_direct(const rad_bounce *bounce, const rad_direct_desc *desc, float *direct, size_t direct_len,
+                             float *delta, size_t delta_len);
+
 /* ------------------------------------------------------------ files (.radb) */
 /* The .radb format version rad_bake_save writes; rad_bake_load reads every version from 1 up to
  * it and refuses newer files with RAD_ERROR_VERSION (docs/design.md, "The .radb file"). */

@@ -70,6 +70,9 @@ static const char *relight_help =
     "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
     "  --render rays|gl|lightmap  image: ray-traced on the CPU, or rasterised with GL (default gl\n"
     "                          with --backend gl, else rays), or ray-traced through the lightmap\n"
+    "  --first-bounce RAYS     the first bounce from the direct light at the sample points, not the\n"
+    "                          patch means (rad_bounce: RAYS cosine rays per patch traced once, 1024\n"
+    "                          measured best; the bake must hold F); 0 = off (default)\n"
     "  --indirect-only         image of the indirect light only (L = albedo/pi E_indirect)\n"
     "  --direct-only           image without the indirect light\n"
     "  --json                  machine-readable summary on stdout\n";
@@ -80,7 +83,10 @@ int rad_cli_relight(int argc, char **argv)
     int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
     int width = 256, height = 256, has_cam = 0, matrix_kind = 0;
     int direct_gl = 0, render_gl = -1, indirect_only = 0, direct_only = 0;
-    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0, fb_rays = 0;
+    rad_bounce *fb = NULL;
+    rad_bounce_info fbi;
+    double t_fb_create = 0.0, t_fb_frame = 0.0;
     float exposure = 0.0f;
     rad_light lights[RAD_CLI_MAX_LIGHTS];
     static rad_cli_emitters emitters; /* large: not on the stack */
@@ -183,6 +189,9 @@ int rad_cli_relight(int argc, char **argv)
             render_gl = strcmp(v, "gl") == 0;
             lmo.render = strcmp(v, "lightmap") == 0;
             i++;
+        } else if (strcmp(a, "--first-bounce") == 0) {
+            if (!rad_cli_parse_u32(v, 0, 65536, &fb_rays)) return rad_cli_usage("relight", "--first-bounce needs RAYS in 0..65536");
+            i++;
         } else if (strcmp(a, "--indirect-only") == 0) {
             indirect_only = 1;
         } else if (strcmp(a, "--direct-only") == 0) {
@@ -218,6 +227,8 @@ int rad_cli_relight(int argc, char **argv)
     if (repaint.count && render_gl > 0 && nimages)
         return rad_cli_fail("--albedo with --render gl: the GL renderer takes the baked albedo (use --render cpu)");
     if ((lk = rad_cli_lightmap_check(&lmo, nimages, indirect_only, direct_only)) != 0) return lk;
+    if (fb_rays && (emitters.count || repaint.count || direct_gl))
+        return rad_cli_usage("relight", "--first-bounce takes the traced direct light only (not --emitter, --albedo or --direct shadowmap)");
     if (render_gl < 0) render_gl = backend == RAD_BACKEND_GL;
     if ((direct_gl || (render_gl && nimages)) && backend != RAD_BACKEND_GL)
         return rad_cli_usage("relight", "--direct shadowmap and --render gl need --backend gl");
@@ -301,6 +312,32 @@ int rad_cli_relight(int argc, char **argv)
         }
     }
     rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, edirect, &hooks, &rr);
+    memset(&fbi, 0, sizeof fbi);
+    if (!rc && fb_rays) {
+        /* indirect = S (direct + delta) + delta: the first bounce from the direct light at the
+         * samples; the direct light is traced again here with the samples kept */
+        rad_bounce_desc fbd;
+        float *x = calloc((size_t)rr.n * 3, sizeof(float)), *delta = calloc((size_t)rr.n * 3, sizeof(float));
+        size_t k;
+        memset(&fbd, 0, sizeof fbd);
+        fbd.rays = fb_rays;
+        t = rad_cli_now();
+        r = x && delta ? rad_bounce_create(bake, &fbd, &fb) : RAD_ERROR_OUT_OF_MEMORY;
+        t_fb_create = rad_cli_now() - t;
+        if (r) rc = rad_cli_fail("--first-bounce: %s%s", rad_result_string(r), r == RAD_ERROR_NO_MATRIX ? " (bake without --no-form-factors)" : "");
+        if (!rc) {
+            rad_bounce_get_info(fb, &fbi);
+            t = rad_cli_now();
+            r = rad_bounce_direct(fb, &dd, x, (size_t)rr.n * 3, delta, (size_t)rr.n * 3);
+            t_fb_frame = rad_cli_now() - t;
+            for (k = 0; !r && k < (size_t)rr.n * 3; ++k) x[k] += delta[k];
+            if (!r) r = rad_device_relight(rr.dev, x, (size_t)rr.n * 3, rr.indirect, (size_t)rr.n * 3);
+            for (k = 0; !r && k < (size_t)rr.n * 3; ++k) rr.indirect[k] += delta[k];
+            if (r) rc = rad_cli_fail("--first-bounce: %s", rad_result_string(r));
+        }
+        free(x);
+        free(delta);
+    }
     if (!rc && alb) {
         /* the repaint: S' direct from the multiply's S direct */
         t = rad_cli_now();
@@ -424,6 +461,9 @@ int rad_cli_relight(int argc, char **argv)
                    no_emit ? "false" : "true", (unsigned long long)info.bytes_matrix, (unsigned long long)info.bytes_s, sd[0] / rr.n, sd[1] / rr.n, sd[2] / rr.n, si_[0] / rr.n,
                    si_[1] / rr.n, si_[2] / rr.n, t_load, rr.t_direct, rr.t_upload, rr.t_multiply_median,
                    rr.t_multiply_min, rr.t_multiply_max, t_render, repeat);
+            if (fb)
+                printf(",\"first_bounce\":{\"rays\":%u,\"nonzeros\":%llu,\"bytes\":%llu,\"create_s\":%.6f,\"frame_s\":%.6f}", fb_rays,
+                       (unsigned long long)fbi.nonzeros, (unsigned long long)fbi.bytes, t_fb_create, t_fb_frame);
             if (emitters.count)
                 printf(",\"emitter_bases\":{\"count\":%d,\"bytes\":%zu,\"basis_s\":%.6f,\"apply_s\":%.6f}", est.count, est.bytes,
                        est.t_basis, est.t_apply);
@@ -457,6 +497,9 @@ int rad_cli_relight(int argc, char **argv)
                    bake_path, rr.n, matrix_name(rr.matrix_kind), rad_backend_name(rr.backend), rr.t_direct,
                    rr.t_multiply_median * 1e3, repeat, t_render);
             rad_cli_lightmap_print(&lmo);
+            if (fb)
+                printf("first bounce from the samples: %u rays per patch, %llu non-zeros (%.1f MB), create %.2fs, frame %.3fs\n",
+                       fb_rays, (unsigned long long)fbi.nonzeros, fbi.bytes / 1e6, t_fb_create, t_fb_frame);
         }
     }
     free(rgb);
@@ -465,6 +508,7 @@ int rad_cli_relight(int argc, char **argv)
     free(albedo_mat);
     rad_cli_lightmap_free(&lmo);
     rad_albedo_destroy(alb);
+    rad_bounce_destroy(fb);
     rad_cli_probes_free(&pset);
     rad_cli_relight_free(&rr);
     rad_cli_rays_close(&cr);
