@@ -187,6 +187,7 @@ rad_result rad_bounce_create(const rad_bake *b, const rad_bounce_desc *d, rad_bo
     ctx.col = (uint32_t *)rad__calloc(&b->hooks, nc ? nc : 1, sizeof(uint32_t));
     ctx.w = (float *)rad__calloc(&b->hooks, nc ? nc : 1, sizeof(float));
     fb = (rad_bounce *)rad__calloc(&b->hooks, 1, sizeof *fb);
+    if (fb) fb->bake = b; /* first: rad_bounce_destroy frees through its hooks */
     if (!ctx.count || !ctx.col || !ctx.w || !fb) {
         r = RAD_ERROR_OUT_OF_MEMORY;
         goto done;
@@ -197,7 +198,6 @@ rad_result rad_bounce_create(const rad_bake *b, const rad_bounce_desc *d, rad_bo
         goto done;
     }
     for (i = 0; i < p->n; ++i) total += ctx.count[i];
-    fb->bake = b;
     fb->n = p->n;
     fb->sample_count = p->sample_count;
     fb->rays = (uint64_t)p->n * dd.rays;
@@ -252,32 +252,50 @@ rad_result rad_bounce_get_info(const rad_bounce *fb, rad_bounce_info *info)
     return RAD_OK;
 }
 
-rad_result rad_bounce_apply(const rad_bounce *fb, const float *sample_direct, size_t sample_len, const float *direct,
-                            size_t direct_len, float *delta, size_t delta_len)
+typedef struct rad__bounce_apply_ctx {
+    const rad_bounce *fb;
+    const float *e, *direct;
+    float *delta;
+} rad__bounce_apply_ctx;
+
+static void rad__bounce_apply_task(void *vctx, size_t begin, size_t end)
 {
-    const float *rho;
-    uint32_t i, k;
-    if (!fb || !sample_direct || !direct || !delta) return RAD_ERROR_INVALID_ARGUMENT;
-    if (sample_len != (size_t)fb->sample_count * 3 || direct_len != (size_t)fb->n * 3 || delta_len != (size_t)fb->n * 3)
-        return RAD_ERROR_SIZE_MISMATCH;
-    rho = fb->bake->rho;
-    for (i = 0; i < fb->n; ++i) {
+    const rad__bounce_apply_ctx *ctx = (const rad__bounce_apply_ctx *)vctx;
+    const rad_bounce *fb = ctx->fb;
+    const float *rho = fb->bake->rho;
+    size_t i;
+    for (i = begin; i < end; ++i) {
         double acc[3] = {0.0, 0.0, 0.0};
+        uint32_t k;
         int c;
         for (k = fb->row_start[i]; k < fb->row_start[i + 1]; ++k) {
             uint32_t col = fb->col[k], j;
             const float *v;
             if (col < fb->sample_count) {
                 j = fb->sample_patch[col];
-                v = sample_direct + 3 * (size_t)col;
+                v = ctx->e + 3 * (size_t)col;
             } else {
                 j = col - fb->sample_count;
-                v = direct + 3 * (size_t)j;
+                v = ctx->direct + 3 * (size_t)j;
             }
             for (c = 0; c < 3; ++c) acc[c] += (double)fb->w[k] * rho[3 * (size_t)j + c] * v[c];
         }
-        for (c = 0; c < 3; ++c) delta[3 * (size_t)i + c] = (float)acc[c];
+        for (c = 0; c < 3; ++c) ctx->delta[3 * i + c] = (float)acc[c];
     }
+}
+
+rad_result rad_bounce_apply(const rad_bounce *fb, const float *sample_direct, size_t sample_len, const float *direct,
+                            size_t direct_len, float *delta, size_t delta_len)
+{
+    rad__bounce_apply_ctx ctx;
+    if (!fb || !sample_direct || !direct || !delta) return RAD_ERROR_INVALID_ARGUMENT;
+    if (sample_len != (size_t)fb->sample_count * 3 || direct_len != (size_t)fb->n * 3 || delta_len != (size_t)fb->n * 3)
+        return RAD_ERROR_SIZE_MISMATCH;
+    ctx.fb = fb;
+    ctx.e = sample_direct;
+    ctx.direct = direct;
+    ctx.delta = delta;
+    rad__parallel_for(&fb->bake->hooks, rad__bounce_apply_task, &ctx, fb->n);
     return RAD_OK;
 }
 

@@ -4,7 +4,7 @@
  * beside the shaded half (brute force: cosine rays from the walls against the exact geometry).
  * The patch mean cannot tell them apart (both walls see the same floor patch with the same
  * form factor); the bounce set must. Also: a uniformly lit patch gives no correction, the
- * direct light is rad_bake_direct's, and bad input is refused. */
+ * direct light is rad_bake_direct's, bad input is refused and every allocation failure is clean. */
 #include "helpers.h"
 #include "internal.h"
 #include "rad.h"
@@ -48,6 +48,27 @@ static double brute_wall(double wx, int dir, int grid, int rays)
             }
         }
     return sum / ((double)grid * grid * rays);
+}
+
+/* An allocator that fails its call number fail_at (counting from 1; 0: never) and counts
+ * live blocks. */
+typedef struct fail_alloc {
+    long calls, fail_at, live;
+} fail_alloc;
+static void *fa_alloc(size_t size, void *user)
+{
+    fail_alloc *f = (fail_alloc *)user;
+    void *q;
+    if (f->fail_at && ++f->calls == f->fail_at) return NULL;
+    q = malloc(size);
+    if (q) f->live++;
+    return q;
+}
+static void fa_free(void *ptr, void *user)
+{
+    fail_alloc *f = (fail_alloc *)user;
+    if (ptr) f->live--;
+    free(ptr);
 }
 
 int main(void)
@@ -161,7 +182,7 @@ int main(void)
     }
     TEST_END();
 
-    TEST_BEGIN("bounce: uniform light on each patch gives no correction; sizes and a bake without F are refused");
+    TEST_BEGIN("bounce: uniform light on each patch gives no correction; bad input, a bake without F and allocation failures");
     if (fb && delta && direct) {
         const rad__patches *p = &b->patches;
         float *e = (float *)calloc(3 * (size_t)p->sample_count, sizeof(float));
@@ -192,6 +213,39 @@ int main(void)
             fd.rays = 70000;
             CHECK_RESULT(rad_bounce_create(b, &fd, &x), RAD_ERROR_INVALID_ARGUMENT);
             CHECK_RESULT(rad_bounce_create(NULL, NULL, &x), RAD_ERROR_INVALID_ARGUMENT);
+        }
+        {
+            /* every allocation failure of the creation: OUT_OF_MEMORY, nothing left alive */
+            fail_alloc fa;
+            rad_bake_desc fbd = bd;
+            rad_bake *fbk = NULL;
+            long k, failures = 0;
+            memset(&fa, 0, sizeof fa);
+            memset(&fbd.hooks, 0, sizeof fbd.hooks);
+            fbd.hooks.allocator.alloc = fa_alloc;
+            fbd.hooks.allocator.free = fa_free;
+            fbd.hooks.allocator.user = &fa;
+            fd.rays = 64;
+            CHECK_RESULT(rad_bake_create(&fbd, &fbk), RAD_OK);
+            for (k = 1; fbk && k < 100; ++k) {
+                rad_bounce *x = NULL;
+                long live = fa.live;
+                fa.calls = 0;
+                fa.fail_at = k;
+                r = rad_bounce_create(fbk, &fd, &x);
+                fa.fail_at = 0;
+                if (r == RAD_OK) {
+                    rad_bounce_destroy(x);
+                    break;
+                }
+                failures++;
+                CHECK(r == RAD_ERROR_OUT_OF_MEMORY && x == NULL && fa.live == live, "failure %ld: %d, %ld blocks left", k,
+                      (int)r, fa.live - live);
+            }
+            printf("  %ld allocation failures, each OUT_OF_MEMORY with nothing left\n", failures);
+            CHECK(failures >= 5 && k < 100, "%ld", failures);
+            rad_bake_destroy(fbk);
+            CHECK(fa.live == 0, "%ld blocks alive", fa.live);
         }
         bd.keep_form_factors = 0;
         CHECK_RESULT(rad_bake_create(&bd, &nof), RAD_OK);
