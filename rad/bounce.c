@@ -254,7 +254,7 @@ rad_result rad_bounce_get_info(const rad_bounce *fb, rad_bounce_info *info)
 
 typedef struct rad__bounce_apply_ctx {
     const rad_bounce *fb;
-    const float *e, *direct;
+    const float *v; /* rho E per sample, then rho direct per patch: the columns' values */
     float *delta;
 } rad__bounce_apply_ctx;
 
@@ -262,25 +262,20 @@ static void rad__bounce_apply_task(void *vctx, size_t begin, size_t end)
 {
     const rad__bounce_apply_ctx *ctx = (const rad__bounce_apply_ctx *)vctx;
     const rad_bounce *fb = ctx->fb;
-    const float *rho = fb->bake->rho;
     size_t i;
     for (i = begin; i < end; ++i) {
-        double acc[3] = {0.0, 0.0, 0.0};
+        double a0 = 0.0, a1 = 0.0, a2 = 0.0;
         uint32_t k;
-        int c;
         for (k = fb->row_start[i]; k < fb->row_start[i + 1]; ++k) {
-            uint32_t col = fb->col[k], j;
-            const float *v;
-            if (col < fb->sample_count) {
-                j = fb->sample_patch[col];
-                v = ctx->e + 3 * (size_t)col;
-            } else {
-                j = col - fb->sample_count;
-                v = ctx->direct + 3 * (size_t)j;
-            }
-            for (c = 0; c < 3; ++c) acc[c] += (double)fb->w[k] * rho[3 * (size_t)j + c] * v[c];
+            const float *v = ctx->v + 3 * (size_t)fb->col[k];
+            double w = fb->w[k];
+            a0 += w * v[0];
+            a1 += w * v[1];
+            a2 += w * v[2];
         }
-        for (c = 0; c < 3; ++c) ctx->delta[3 * i + c] = (float)acc[c];
+        ctx->delta[3 * i] = (float)a0;
+        ctx->delta[3 * i + 1] = (float)a1;
+        ctx->delta[3 * i + 2] = (float)a2;
     }
 }
 
@@ -288,14 +283,30 @@ rad_result rad_bounce_apply(const rad_bounce *fb, const float *sample_direct, si
                             size_t direct_len, float *delta, size_t delta_len)
 {
     rad__bounce_apply_ctx ctx;
+    const float *rho;
+    float *v;
+    size_t k, ns, n;
     if (!fb || !sample_direct || !direct || !delta) return RAD_ERROR_INVALID_ARGUMENT;
     if (sample_len != (size_t)fb->sample_count * 3 || direct_len != (size_t)fb->n * 3 || delta_len != (size_t)fb->n * 3)
         return RAD_ERROR_SIZE_MISMATCH;
+    ns = fb->sample_count;
+    n = fb->n;
+    rho = fb->bake->rho;
+    /* the albedo folded in once per column, so the product reads one array in column order */
+    v = (float *)rad__calloc(&fb->bake->hooks, ns + n ? ns + n : 1, 3 * sizeof(float));
+    if (!v) return RAD_ERROR_OUT_OF_MEMORY;
+    for (k = 0; k < ns; ++k) {
+        const float *r = rho + 3 * (size_t)fb->sample_patch[k];
+        v[3 * k] = r[0] * sample_direct[3 * k];
+        v[3 * k + 1] = r[1] * sample_direct[3 * k + 1];
+        v[3 * k + 2] = r[2] * sample_direct[3 * k + 2];
+    }
+    for (k = 0; k < 3 * n; ++k) v[3 * ns + k] = rho[k] * direct[k];
     ctx.fb = fb;
-    ctx.e = sample_direct;
-    ctx.direct = direct;
+    ctx.v = v;
     ctx.delta = delta;
-    rad__parallel_for(&fb->bake->hooks, rad__bounce_apply_task, &ctx, fb->n);
+    rad__parallel_for(&fb->bake->hooks, rad__bounce_apply_task, &ctx, n);
+    rad__free(&fb->bake->hooks, v);
     return RAD_OK;
 }
 
