@@ -98,6 +98,17 @@ import json; a=json.load(open('$tmp/em.json')); b=json.load(open('$tmp/out'))
 assert a['emitter_bases']['count']==1 and a['emitter_bases']['bytes']==4*a['patches']
 for k in ('direct_mean','indirect_mean'):
     assert all(abs(x-y)<=1e-5*abs(y) for x,y in zip(a[k],b[k])), (k,a[k],b[k])"
+cp "$tmp/out" "$tmp/plain.json"
+expect_exit "cli: relight --first-bounce 64 (rad_bounce)" 0 "$RAD" relight "$tmp/c.radb" --json --first-bounce 64:3
+check "cli: --first-bounce reports its set and keeps the direct light, moves the indirect a little" python3 -c "
+import json; a=json.load(open('$tmp/out')); b=json.load(open('$tmp/plain.json')); f=a['first_bounce']
+assert f['rays']==64 and f['nonzeros']>0 and f['bytes']>=8*f['nonzeros'] and f['create_s']>=0
+assert a['direct_mean']==b['direct_mean']
+d=[abs(x-y)/y for x,y in zip(a['indirect_mean'],b['indirect_mean'])]
+assert 0<max(d)<0.2, d"
+expect_exit "cli: --first-bounce x is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --first-bounce x
+expect_exit "cli: --first-bounce with --emitter is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --first-bounce 64 \
+    --emitter light:1,1,1
 expect_exit "cli: --emitter switches the lamp off and a block on" 0 "$RAD" relight "$tmp/c.radb" --json \
     --emitter light:0,0,0 --emitter shortBlock:2,2,2
 check "cli: the block lights the room instead (grey direct light, two bases)" python3 -c "

@@ -70,7 +70,8 @@ static const char *relight_help =
     "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
     "  --render rays|gl|lightmap  image: ray-traced on the CPU, or rasterised with GL (default gl\n"
     "                          with --backend gl, else rays), or ray-traced through the lightmap\n"
-    "  --first-bounce RAYS     the first bounce from the direct light at the sample points, not the\n"
+    "  --first-bounce RAYS[:SEED]\n"
+    "                          the first bounce from the direct light at the sample points, not the\n"
     "                          patch means (rad_bounce: RAYS cosine rays per patch traced once, 1024\n"
     "                          measured best; the bake must hold F); 0 = off (default)\n"
     "  --indirect-only         image of the indirect light only (L = albedo/pi E_indirect)\n"
@@ -83,7 +84,7 @@ int rad_cli_relight(int argc, char **argv)
     int nimages = 0, nlights = 0, no_emit = 0, json = 0, backend = RAD_BACKEND_CPU, i, rc = 0, threads;
     int width = 256, height = 256, has_cam = 0, matrix_kind = 0;
     int direct_gl = 0, render_gl = -1, indirect_only = 0, direct_only = 0;
-    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0, fb_rays = 0;
+    uint32_t spp = 4, repeat = 1, esamples = 16, u, naive_k = 8, nthreads = 0, fb_rays = 0, fb_seed = 0;
     rad_bounce *fb = NULL;
     rad_bounce_info fbi;
     double t_fb_create = 0.0, t_fb_frame = 0.0;
@@ -190,7 +191,17 @@ int rad_cli_relight(int argc, char **argv)
             lmo.render = strcmp(v, "lightmap") == 0;
             i++;
         } else if (strcmp(a, "--first-bounce") == 0) {
-            if (!rad_cli_parse_u32(v, 0, 65536, &fb_rays)) return rad_cli_usage("relight", "--first-bounce needs RAYS in 0..65536");
+            {
+                /* RAYS[:SEED] */
+                char buf[32];
+                const char *colon = v ? strchr(v, ':') : NULL;
+                size_t len = colon ? (size_t)(colon - v) : (v ? strlen(v) : 0);
+                if (!v || len == 0 || len >= sizeof buf) return rad_cli_usage("relight", "--first-bounce needs RAYS[:SEED], RAYS in 0..65536");
+                memcpy(buf, v, len);
+                buf[len] = 0;
+                if (!rad_cli_parse_u32(buf, 0, 65536, &fb_rays) || (colon && !rad_cli_parse_u32(colon + 1, 1, 0xffffffffu, &fb_seed)))
+                    return rad_cli_usage("relight", "--first-bounce needs RAYS[:SEED], RAYS in 0..65536");
+            }
             i++;
         } else if (strcmp(a, "--indirect-only") == 0) {
             indirect_only = 1;
@@ -321,6 +332,7 @@ int rad_cli_relight(int argc, char **argv)
         size_t k;
         memset(&fbd, 0, sizeof fbd);
         fbd.rays = fb_rays;
+        fbd.seed = fb_seed;
         t = rad_cli_now();
         r = x && delta ? rad_bounce_create(bake, &fbd, &fb) : RAD_ERROR_OUT_OF_MEMORY;
         t_fb_create = rad_cli_now() - t;
