@@ -21,6 +21,7 @@ typedef struct rad__direct_ctx {
     uint32_t emissive_count;
     int unit_radiance;           /* 1: every emitter has radiance (1, 1, 1) (emitter bases) */
     double sun_far;              /* a sun's shadow rays end this far away: outside the scene */
+    int map_lights;              /* 1: point, spot and sun lights are left to their shadow maps */
 } rad__direct_ctx;
 
 typedef struct rad__seg_batch {
@@ -128,23 +129,6 @@ static double rad__emitter_kernel(const double x[3], const double nx[3], const f
     return cx * cy / (r2 * r2);
 }
 
-/* Spot falloff: 1 inside the inner cone, 0 outside the outer, smoothstep between. */
-static double rad__spot(const rad_light *l, const double dir_from_light[3])
-{
-    double ax[3], len, cosa, ci, co, t;
-    ax[0] = l->direction[0];
-    ax[1] = l->direction[1];
-    ax[2] = l->direction[2];
-    len = sqrt(RAD__DOT(ax, ax));
-    cosa = RAD__DOT(ax, dir_from_light) / len;
-    ci = cos(l->inner_angle_deg * RAD__PI / 180.0);
-    co = cos(l->outer_angle_deg * RAD__PI / 180.0);
-    if (cosa >= ci) return 1.0;
-    if (cosa <= co) return 0.0;
-    t = (cosa - co) / (ci - co);
-    return t * t * (3.0 - 2.0 * t);
-}
-
 static void rad__direct_task(void *vctx, size_t begin, size_t end)
 {
     const rad__direct_ctx *ctx = (const rad__direct_ctx *)vctx;
@@ -166,12 +150,13 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
         }
         for (l = 0; l < d->light_count; ++l) {
             const rad_light *L = &d->lights[l];
-            double v[3], r2, r, cosx, w, c[3];
+            double v[3], cosx, w, c[3];
+            if (ctx->map_lights && rad__light_has_map(L)) continue; /* shadowed from its map */
             if (L->type == RAD_LIGHT_SUN) {
                 double len = sqrt((double)L->direction[0] * L->direction[0] + (double)L->direction[1] * L->direction[1] +
                                   (double)L->direction[2] * L->direction[2]);
                 float y[3];
-                cosx = -RAD__DOT(nx, L->direction) / len;
+                cosx = rad__light_point_weight(L, x, nx);
                 if (!(cosx > 0.0)) continue;
                 for (k = 0; k < 3; ++k) {
                     y[k] = (float)(x[k] - ctx->sun_far * L->direction[k] / len);
@@ -239,19 +224,8 @@ static void rad__direct_task(void *vctx, size_t begin, size_t end)
                 }
                 continue;
             }
-            for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - x[k];
-            r2 = RAD__DOT(v, v);
-            if (!(r2 > 0.0)) continue;
-            r = sqrt(r2);
-            cosx = RAD__DOT(nx, v) / r;
-            if (cosx <= 0.0) continue;
-            w = cosx / r2 * rad__light_window(L, r);
-            if (L->type == RAD_LIGHT_SPOT) {
-                double back[3];
-                for (k = 0; k < 3; ++k) back[k] = -v[k] / r;
-                w *= rad__spot(L, back);
-            }
-            if (w <= 0.0) continue;
+            w = rad__light_point_weight(L, x, nx);
+            if (!(w > 0.0)) continue;
             for (k = 0; k < 3; ++k) c[k] = w * L->intensity[k];
             if (!ctx->vis.occluded) {
                 for (k = 0; k < 3; ++k) acc[k] += c[k];
@@ -369,6 +343,9 @@ static rad_result rad__direct_points_emit(const rad_scene *s, const rad_direct_d
     if (d->visibility < RAD_VISIBILITY_DEFAULT || d->visibility > RAD_VISIBILITY_CUSTOM)
         return RAD_ERROR_INVALID_ARGUMENT;
     if (d->emitter_samples > 65536) return RAD_ERROR_INVALID_ARGUMENT;
+    if ((d->shadows != RAD_SHADOWS_RAYS && d->shadows != RAD_SHADOWS_MAP) || d->shadow_map_size > RAD_SHADOW_MAP_SIZE_MAX ||
+        d->shadow_map_filter > 3)
+        return RAD_ERROR_INVALID_ARGUMENT;
     memset(&ctx, 0, sizeof ctx);
     ctx.scene = s;
     ctx.desc = d;
@@ -406,8 +383,25 @@ static rad_result rad__direct_points_emit(const rad_scene *s, const rad_direct_d
             if (d->lights[l].type == RAD_LIGHT_RECT || d->lights[l].type == RAD_LIGHT_DISK)
                 rad__light_area_setup(&d->lights[l], &area[l]);
         ctx.area = area;
+        if (d->shadows == RAD_SHADOWS_MAP && ctx.vis.occluded && count)
+            for (l = 0; l < d->light_count && !ctx.map_lights; ++l) ctx.map_lights = rad__light_has_map(&d->lights[l]);
         rad__parallel_for(&s->hooks, rad__direct_task, &ctx, count);
         rad__free(&s->hooks, area);
+    }
+    if (ctx.map_lights) {
+        /* the point, spot and sun lights the task left out: one map at a time, then its light */
+        rad__shadow_map *map = NULL;
+        size_t l;
+        r = rad__shadow_map_create(s, d->shadow_map_size ? d->shadow_map_size : 256u, d->shadow_map_filter, &map);
+        for (l = 0; !r && l < d->light_count; ++l) {
+            const rad_light *L = &d->lights[l];
+            if (!rad__light_has_map(L) || (L->intensity[0] == 0.0f && L->intensity[1] == 0.0f && L->intensity[2] == 0.0f))
+                continue;
+            r = rad__shadow_map_render(map, L);
+            if (!r) rad__shadow_map_shade(map, count, positions, normals, irradiance);
+        }
+        rad__shadow_map_destroy(map);
+        return r;
     }
     return RAD_OK;
 }

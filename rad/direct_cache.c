@@ -22,6 +22,8 @@ struct rad_direct_cache {
     float *emit;       /* 3n: the emitters' traced light, or NULL */
     int emit_valid, vis_key, emit_samples_key;
     uint32_t patch_samples_key;
+    int shadows_key;
+    uint32_t map_size_key, map_filter_key;
     rad_visibility_callback custom_key;
     float *tmp;        /* 3n scratch */
 };
@@ -90,13 +92,17 @@ rad_result rad_bake_direct_cached(const rad_bake *b, const rad_direct_desc *d, r
     }
     /* another visibility or emitter setting: nothing kept is valid */
     if (c->vis_key != d->visibility || c->emit_samples_key != (int)d->emitter_samples ||
-        c->patch_samples_key != d->patch_samples ||
+        c->patch_samples_key != d->patch_samples || c->shadows_key != d->shadows ||
+        c->map_size_key != d->shadow_map_size || c->map_filter_key != d->shadow_map_filter ||
         memcmp(&c->custom_key, &d->custom_visibility, sizeof c->custom_key) != 0) {
         for (l = 0; l < c->capacity; ++l) c->lights[l].valid = 0;
         c->emit_valid = 0;
         c->vis_key = d->visibility;
         c->emit_samples_key = (int)d->emitter_samples;
         c->patch_samples_key = d->patch_samples;
+        c->shadows_key = d->shadows;
+        c->map_size_key = d->shadow_map_size;
+        c->map_filter_key = d->shadow_map_filter;
         c->custom_key = d->custom_visibility;
     }
     one = *d;

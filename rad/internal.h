@@ -224,6 +224,22 @@ void rad__light_area_setup(const rad_light *L, rad__area_light *a);
 double rad__light_area_ff(const rad__area_light *a, const double x[3], const double nx[3]);
 /* The light's point at (u, v) in [0,1)^2: uniform by area (concentric map for a disk). */
 void rad__light_area_point(const rad__area_light *a, double u, double v, float y[3]);
+/* Point, spot and sun lights: the unshadowed light at x (unit normal nx) per unit intensity,
+ * >= 0 (cos/r^2, range window, cone; a sun: the cosine). */
+double rad__light_point_weight(const rad_light *L, const double x[3], const double nx[3]);
+/* 1 for the types RAD_SHADOWS_MAP shadows with a map (point, spot, sun). */
+#define rad__light_has_map(L) ((L)->type == RAD_LIGHT_POINT || (L)->type == RAD_LIGHT_SPOT || (L)->type == RAD_LIGHT_SUN)
+
+/* ------------------------------------------------------------ shadow maps (rad/shadowmap.c) */
+/* Depth maps of one light at a time (RAD_SHADOWS_MAP in rad.h); size = texels per face side. */
+typedef struct rad__shadow_map rad__shadow_map;
+rad_result rad__shadow_map_create(const rad_scene *s, uint32_t size, uint32_t filter, rad__shadow_map **out);
+void rad__shadow_map_destroy(rad__shadow_map *m);
+/* Rasterises the scene for light L (point, spot or sun). */
+rad_result rad__shadow_map_render(rad__shadow_map *m, const rad_light *L);
+/* irradiance[3i..] += L's shadowed light at the points (in parallel). */
+void rad__shadow_map_shade(const rad__shadow_map *m, size_t count, const float *positions, const float *normals,
+                           float *irradiance);
 
 /* ------------------------------------------------------------ dense linear algebra (rad/linalg.c) */
 /* C = A * B, all n x n row-major double. Uses BLAS when built with RAD_HAVE_BLAS. */

@@ -147,3 +147,48 @@ void rad__light_area_point(const rad__area_light *a, double u, double v, float y
     }
     for (k = 0; k < 3; ++k) y[k] = (float)(a->c[k] + pu * a->t[k] + pv * a->b[k]);
 }
+
+/* Spot falloff: 1 inside the inner cone, 0 outside the outer, smoothstep between. */
+static double rad__spot(const rad_light *l, const double dir_from_light[3])
+{
+    double ax[3], len, cosa, ci, co, t;
+    ax[0] = l->direction[0];
+    ax[1] = l->direction[1];
+    ax[2] = l->direction[2];
+    len = sqrt(RAD__DOT(ax, ax));
+    cosa = RAD__DOT(ax, dir_from_light) / len;
+    ci = cos(l->inner_angle_deg * RAD__PI / 180.0);
+    co = cos(l->outer_angle_deg * RAD__PI / 180.0);
+    if (cosa >= ci) return 1.0;
+    if (cosa <= co) return 0.0;
+    t = (cosa - co) / (ci - co);
+    return t * t * (3.0 - 2.0 * t);
+}
+
+/* The unshadowed light of a point, spot or sun light at x (unit normal nx) per unit intensity:
+ * cos/r^2 times the range window and the cone (a sun: the cosine). rad/direct.c's shadow rays
+ * and rad/shadowmap.c's maps both weigh their samples with it. */
+double rad__light_point_weight(const rad_light *L, const double x[3], const double nx[3])
+{
+    double v[3], r2, r, cosx, w;
+    int k;
+    if (L->type == RAD_LIGHT_SUN) {
+        double len = sqrt((double)L->direction[0] * L->direction[0] + (double)L->direction[1] * L->direction[1] +
+                          (double)L->direction[2] * L->direction[2]);
+        cosx = -RAD__DOT(nx, L->direction) / len;
+        return cosx > 0.0 ? cosx : 0.0;
+    }
+    for (k = 0; k < 3; ++k) v[k] = (double)L->position[k] - x[k];
+    r2 = RAD__DOT(v, v);
+    if (!(r2 > 0.0)) return 0.0;
+    r = sqrt(r2);
+    cosx = RAD__DOT(nx, v) / r;
+    if (cosx <= 0.0) return 0.0;
+    w = cosx / r2 * rad__light_window(L, r);
+    if (L->type == RAD_LIGHT_SPOT) {
+        double back[3];
+        for (k = 0; k < 3; ++k) back[k] = -v[k] / r;
+        w *= rad__spot(L, back);
+    }
+    return w > 0.0 ? w : 0.0;
+}

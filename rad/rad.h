@@ -477,14 +477,37 @@ typedef struct rad_direct_desc {
     uint32_t patch_samples;    /* rad_bake_direct: sample points per patch it lights (a spread
                                   subset of the bake's, area-weighted); 0 = all. Fewer rays per
                                   frame for some error in penumbrae (docs/dynamic.md). */
+    int shadows;               /* RAD_SHADOWS_RAYS (0) or RAD_SHADOWS_MAP, below */
+    uint32_t shadow_map_size;  /* RAD_SHADOWS_MAP: texels per side of a map face; 0 = 256;
+                                  above RAD_SHADOW_MAP_SIZE_MAX: RAD_ERROR_INVALID_ARGUMENT */
+    uint32_t shadow_map_filter;/* RAD_SHADOWS_MAP: taps per side of the percentage-closer
+                                  filter: 0 or 1 one texel, 2 bilinear 2x2, 3 tent 3x3; > 3:
+                                  RAD_ERROR_INVALID_ARGUMENT */
 } rad_direct_desc;
+
+/* How point, spot and sun lights are shadowed (rad_direct_desc.shadows). RAYS: one shadow ray
+ * per sample point and light through the visibility setting. MAP: per light and call, the
+ * scene's kept triangles are rasterised (through hooks.parallel_for) into a depth cube map
+ * around a point or spot light (6 faces of shadow_map_size^2 floats; a spot only the faces its
+ * cone reaches) or one orthographic map over the scene's box along a sun, and each sample point
+ * compares the depth of its own plane with the map at its texels (receiver-plane depth, a small
+ * slope-scaled tolerance). The unshadowed light is the same as RAYS (same points, weights,
+ * range, cone); shadows differ within a texel of shadow edges and of contacts (docs/dynamic.md
+ * gives the error against rays per size and filter). Rect and disk lights and emissive
+ * triangles keep their shadow rays under MAP (their shadows are soft: a map from one point
+ * would drop the penumbra); the map shadows from the scene's own triangles, so with
+ * RAD_VISIBILITY_CUSTOM it replaces the callback for point, spot and sun lights only.
+ * RAD_VISIBILITY_NONE: no shadows, no map. Scratch per call: 4 size^2 bytes per face (one
+ * light at a time) + 48 bytes per triangle. */
+enum { RAD_SHADOWS_RAYS = 0, RAD_SHADOWS_MAP = 1 };
+#define RAD_SHADOW_MAP_SIZE_MAX 4096u
 
 /* Direct irradiance on every patch (3*n floats), averaged over the patch's sample points. */
 rad_result rad_bake_direct(const rad_bake *bake, const rad_direct_desc *desc, float *direct);
 
 /* Shadows kept between frames: rad_bake_direct_cached reuses, for every light that did not
  * move since the previous call with the same cache (the same rad_light at the same index but
- * for its intensity, which may change freely; the same visibility and emitter settings), its
+ * for its intensity, which may change freely; the same visibility, shadow and emitter settings), its
  * shadows on the patches' sample points, and traces only the lights that moved (and the
  * emitters once). A light that did not move costs 3 n multiply-adds (n patches), no rays.
  * Memory: 4 n bytes per light, 12 n for the emitters. A cache is used by one call at a time. */

@@ -11,6 +11,9 @@
 #include "helpers.h"
 #include "sceneio.h"
 #include "threads.h"
+#ifdef RAD_HAVE_EMBREE
+#include "rad_embree.h"
+#endif
 
 #include <math.h>
 #include <stdio.h>
@@ -160,6 +163,68 @@ int main(int argc, char **argv)
             qsort(ts[s], ROUNDS, sizeof(double), cmp);
             printf("  patch_samples %-4s %8.2f [%.2f, %.2f]  error %.2e\n", ms[s] ? (ms[s] == 1 ? "1" : ms[s] == 2 ? "2" : ms[s] == 4 ? "4" : "8") : "all",
                    1e3 * ts[s][ROUNDS / 2], 1e3 * ts[s][0], 1e3 * ts[s][ROUNDS - 1], e);
+        }
+        /* shadow maps for the same lights (rad_direct_desc.shadows): time against the rays
+         * (Embree when built, as the frame bench) round-robin, error against the rays */
+        if (ref && x) {
+            enum { NM = 1 + 3 * 4 };
+            static const uint32_t msz[4] = {128, 256, 512, 1024};
+            rad_direct_desc md[NM];
+            double tm[NM][ROUNDS], load[3] = {0, 0, 0};
+            const char *vis = "bvh";
+            FILE *lf;
+#ifdef RAD_HAVE_EMBREE
+            rad_embree *emb = NULL;
+#endif
+            md[0] = sd;
+            md[0].patch_samples = 0;
+#ifdef RAD_HAVE_EMBREE
+            if (rad_embree_create(rad_bake_scene(sb), &emb) == RAD_OK) {
+                md[0].visibility = RAD_VISIBILITY_CUSTOM;
+                md[0].custom_visibility = rad_embree_visibility(emb);
+                vis = "embree";
+            }
+#endif
+            for (s = 1; s < NM; ++s) {
+                md[s] = md[0];
+                md[s].shadows = RAD_SHADOWS_MAP;
+                md[s].shadow_map_size = msz[(s - 1) / 3];
+                md[s].shadow_map_filter = (uint32_t)((s - 1) % 3 + 1);
+            }
+            lf = fopen("/proc/loadavg", "r");
+            if (lf) {
+                if (fscanf(lf, "%lf %lf %lf", &load[0], &load[1], &load[2]) != 3) load[0] = -1;
+                fclose(lf);
+            }
+            rad_bake_direct(sb, &md[0], ref);
+            for (r = 0; r < ROUNDS; ++r)
+                for (s = 0; s < NM; ++s) {
+                    /* rotated order: no row always runs right after another */
+                    int q = (s + r) % NM;
+                    double t0 = rad_test_now();
+                    rad_bake_direct(sb, &md[q], x);
+                    tm[q][r] = rad_test_now() - t0;
+                }
+            printf("perf_lights: shadow maps on %s (%u patches, %zu lights, %d threads, load %.1f), ms median [min, max] of %d "
+                   "rounds, relative RMS of the patches' direct light against the rays:\n",
+                   argc > 3 ? argv[2] : "the Cornell bake", si.patch_count, sd.light_count, threads, load[0], ROUNDS);
+            for (s = 0; s < NM; ++s) {
+                double e = 0.0;
+                if (s) {
+                    rad_bake_direct(sb, &md[s], x);
+                    e = rad_test_rel_rms_f(x, ref, 3 * (size_t)si.patch_count);
+                }
+                qsort(tm[s], ROUNDS, sizeof(double), cmp);
+                if (s == 0)
+                    printf("  rays (%s)            %8.2f [%.2f, %.2f]\n", vis, 1e3 * tm[s][ROUNDS / 2], 1e3 * tm[s][0],
+                           1e3 * tm[s][ROUNDS - 1]);
+                else
+                    printf("  map %4u, filter %u   %8.2f [%.2f, %.2f]  error %.2e\n", md[s].shadow_map_size,
+                           md[s].shadow_map_filter, 1e3 * tm[s][ROUNDS / 2], 1e3 * tm[s][0], 1e3 * tm[s][ROUNDS - 1], e);
+            }
+#ifdef RAD_HAVE_EMBREE
+            rad_embree_destroy(emb);
+#endif
         }
         free(ref);
         free(x);

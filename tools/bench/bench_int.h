@@ -57,6 +57,7 @@ typedef struct bench_opts {
     const char *frame_scenes[BENCH_MAX_LIST];
     int nframe_scenes;          /* -1 while unset */
     int frame_only;             /* --frame-only: no relight cases */
+    rad_direct_desc frame_shadows; /* --shadows: its shadows, shadow_map_size, shadow_map_filter */
     const char *frame_json_path, *frame_csv_path;
 } bench_opts;
 
@@ -293,9 +294,10 @@ int bench_check_rows(const bench_ctx *cx); /* the number of failures */
 /* Stages of one frame, in order; FRAME_TOTAL = direct + upload + multiply + read back + output
  * (per frame, then the median). FRAME_LIGHTMAP (the gather at a 256x256 lightmap's points) and
  * FRAME_DIRECT_CACHED (the same direct light with its shadows kept from the previous frame,
- * rad_bake_direct_cached: the lights did not move) are timed in the same frame, kept out of it. */
+ * rad_bake_direct_cached: the lights did not move) and, with --shadows map, FRAME_DIRECT_MAP (the
+ * direct light with CPU shadow maps: the lights moved) are timed in the same frame, kept out of it. */
 enum { FRAME_DIRECT, FRAME_UPLOAD, FRAME_MULTIPLY, FRAME_READ_BACK, FRAME_OUTPUT, FRAME_LIGHTMAP, FRAME_DIRECT_CACHED,
-       FRAME_TOTAL, FRAME_STAGES };
+       FRAME_DIRECT_MAP, FRAME_TOTAL, FRAME_STAGES };
 extern const char *const bench_frame_stage_names[FRAME_STAGES];
 
 typedef struct bench_frame_row {
@@ -315,6 +317,7 @@ typedef struct bench_frame_row {
     double rel_error_output;   /* vertices: against gather(direct + S direct) computed separately in double */
     double rel_error_lightmap; /* the same at the lightmap points */
     double rel_error_vs_float; /* vertices: against the float S frame's reference */
+    double rel_error_direct_map; /* --shadows map: the patches' direct light against the rays' */
     double out_mean;           /* mean of the vertex output (a lit frame is not black) */
     double bake_s;             /* wall clock of the bake (this run or the cache's record) */
     int bake_cached;

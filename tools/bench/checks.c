@@ -161,10 +161,11 @@ int bench_check_frames(const bench_ctx *cx)
         } else {
             if (!strcmp(r->backend, "cpu")) timed_cpu++;
             for (k = 0; k < FRAME_STAGES && !why; ++k) {
-                int absent = blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK);
+                int absent = (blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK)) ||
+                             (k == FRAME_DIRECT_MAP && !isfinite(r->ms[k])); /* only with --shadows map */
                 if (absent ? isfinite(r->ms[k]) : !(r->ms[k] >= 0 && r->ms_min[k] >= 0 && r->ms_max[k] >= r->ms_min[k]))
                     why = "a stage time is missing or not in order";
-                if (!absent && k != FRAME_LIGHTMAP && k != FRAME_DIRECT_CACHED && k != FRAME_TOTAL) sum_min += r->ms_min[k];
+                if (!absent && k != FRAME_LIGHTMAP && k != FRAME_DIRECT_CACHED && k != FRAME_DIRECT_MAP && k != FRAME_TOTAL) sum_min += r->ms_min[k];
             }
             if (why) {
             } else if (!(r->ms[FRAME_DIRECT] > 0 && r->ms[FRAME_MULTIPLY] > 0 && r->ms[FRAME_OUTPUT] > 0 && r->ms[FRAME_TOTAL] > 0))

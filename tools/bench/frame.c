@@ -36,7 +36,7 @@
 #define FRAME_MAX_LIGHTS 16
 
 const char *const bench_frame_stage_names[FRAME_STAGES] = {"direct", "upload", "multiply", "read_back", "output",
-                                                           "lightmap", "direct_cached", "total"};
+                                                           "lightmap", "direct_cached", "direct_map", "total"};
 
 typedef struct frame_case {
     bench_case bc;
@@ -56,6 +56,7 @@ typedef struct frame_scene {
     rad_bake *bake;
     uint32_t n;
     rad_direct_desc dd;
+    rad_direct_desc dd_map;  /* dd with --shadows map (shadows == RAYS: not timed) */
     rad_light lights[FRAME_MAX_LIGHTS];
     char lights_text[96];
     char visibility[16];
@@ -74,7 +75,7 @@ typedef struct frame_slot {
     rad_matrix m;
     rad_device *dev;
     bench_blas *blas;
-    float *direct, *indirect, *sum, *outv, *outl, *dcached;
+    float *direct, *indirect, *sum, *outv, *outl, *dcached, *dmap;
     rad_direct_cache *cache; /* shadows kept between this slot's frames */
     double t[FRAME_STAGES][BENCH_MAX_REPEAT];
     int nt, failed;
@@ -334,7 +335,7 @@ static bench_frame_row *frame_new_row(bench_ctx *cx, const frame_case *fc, int b
     r->matrix = matrix;
     for (k = 0; k < FRAME_STAGES; ++k) r->ms[k] = r->ms_min[k] = r->ms_max[k] = NAN;
     r->matrix_bytes = r->bytes_read = NAN;
-    r->rel_error_output = r->rel_error_lightmap = r->rel_error_vs_float = r->out_mean = NAN;
+    r->rel_error_output = r->rel_error_lightmap = r->rel_error_vs_float = r->out_mean = r->rel_error_direct_map = NAN;
     r->bake_s = fc->bake_s;
     r->bake_cached = fc->bake_cached;
     return r;
@@ -411,7 +412,11 @@ static void frame_emit(bench_ctx *cx, const frame_case *fc, const frame_scene *f
     }
     r->repeat = s->nt;
     for (k = 0; k < FRAME_STAGES; ++k)
-        if (!(s->blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK))) stats_of(s->t[k], s->nt, &r->ms[k], &r->ms_min[k], &r->ms_max[k]);
+        if (!(s->blas && (k == FRAME_UPLOAD || k == FRAME_READ_BACK)) &&
+            !(k == FRAME_DIRECT_MAP && fsc->dd_map.shadows != RAD_SHADOWS_MAP))
+            stats_of(s->t[k], s->nt, &r->ms[k], &r->ms_min[k], &r->ms_max[k]);
+    if (fsc->dd_map.shadows == RAD_SHADOWS_MAP)
+        r->rel_error_direct_map = rad_compare_rel_rms(s->dmap, s->direct, (size_t)fsc->n * 3);
     if (s->m.kind == RAD_MATRIX_BC1) {
         r->matrix_bytes = (double)s->m.block_bytes + (double)s->m.outlier_count * sizeof(rad_outlier) +
                           (double)s->m.n * (4.0 + (s->m.row_scale ? 12.0 : 0.0));
@@ -441,8 +446,9 @@ static int frame_slot_alloc(frame_slot *s, const frame_scene *fsc)
     s->outv = (float *)calloc((size_t)fsc->nv * 3 + 1, sizeof(float));
     s->outl = (float *)calloc((size_t)fsc->nl * 3 + 1, sizeof(float));
     s->dcached = (float *)calloc(n3, sizeof(float));
+    s->dmap = (float *)calloc(n3, sizeof(float));
     if (s->direct && s->dcached && rad_direct_cache_create(fsc->bake, &s->cache) != RAD_OK) s->cache = NULL;
-    if (s->direct && s->indirect && s->sum && s->outv && s->outl && s->dcached && s->cache) return 1;
+    if (s->direct && s->indirect && s->sum && s->outv && s->outl && s->dcached && s->dmap && s->cache) return 1;
     s->failed = 1;
     bench_sfmt(s->reason, sizeof s->reason, "out of memory");
     return 0;
@@ -456,9 +462,10 @@ static void frame_slot_release(frame_slot *s)
     free(s->outv);
     free(s->outl);
     free(s->dcached);
+    free(s->dmap);
     rad_direct_cache_destroy(s->cache);
     s->cache = NULL;
-    s->direct = s->indirect = s->sum = s->outv = s->outl = s->dcached = NULL;
+    s->direct = s->indirect = s->sum = s->outv = s->outl = s->dcached = s->dmap = NULL;
     bench_blas_destroy(s->blas);
     s->blas = NULL;
 }
@@ -545,6 +552,12 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         return 0;
     }
     t[6] = bench_now_s();
+    /* the same direct light with shadow maps (the lights moved: every map rasterised again) */
+    if (fsc->dd_map.shadows == RAD_SHADOWS_MAP && (r = rad_bake_direct(fsc->bake, &fsc->dd_map, s->dmap)) != RAD_OK) {
+        frame_slot_fail(cx, s, "direct light (shadow maps)", r);
+        return 0;
+    }
+    t[7] = bench_now_s();
     if (at >= 0) {
         s->t[FRAME_DIRECT][at] = t[0] - t0;
         s->t[FRAME_UPLOAD][at] = t[1] - t[0];
@@ -553,6 +566,7 @@ static int frame_once(bench_ctx *cx, const frame_scene *fsc, frame_slot *s, int 
         s->t[FRAME_OUTPUT][at] = t[4] - t[3];
         s->t[FRAME_LIGHTMAP][at] = t[5] - t[4];
         s->t[FRAME_DIRECT_CACHED][at] = t[6] - t[5];
+        s->t[FRAME_DIRECT_MAP][at] = t[7] - t[6];
         s->t[FRAME_TOTAL][at] = t[4] - t0;
     }
     return 1;
@@ -674,6 +688,10 @@ static int frame_run_case(bench_ctx *cx, frame_case *fc, const int *backends, in
     }
     bench_note(cx->o.quiet, "frame %s n=%u: loaded the bake in %.1f s", bc->scene, bc->n, bench_now_s() - t0);
     frame_lights(&fsc, bc);
+    fsc.dd_map = fsc.dd;
+    fsc.dd_map.shadows = cx->o.frame_shadows.shadows;
+    fsc.dd_map.shadow_map_size = cx->o.frame_shadows.shadow_map_size;
+    fsc.dd_map.shadow_map_filter = cx->o.frame_shadows.shadow_map_filter;
     if (!fsc.lights_text[0] || frame_vertices(&fsc, bc, err, sizeof err) || frame_lightmap(&fsc) ||
         rad_bake_get_matrix(fsc.bake, RAD_MATRIX_RGB_F32, &sm) != RAD_OK) {
         const char *why = !fsc.lights_text[0] ? "no emitters and no scenes/lights file: nothing lights the frame"

@@ -33,7 +33,7 @@ static void fr_json_str(FILE *f, const char *s)
 static const char *const fr_cols[] = {"status", "scene", "n", "n_target", "backend", "device", "matrix", "lights",
                                       "visibility", "vertices", "lightmap_points", "repeat", "matrix_bytes", "bytes_read",
                                       "rel_error_output", "rel_error_lightmap", "rel_error_vs_float", "out_mean", "bake_s",
-                                      "bake_cached", "reason"};
+                                      "bake_cached", "reason", "rel_error_direct_map"};
 #define FR_NFIXED ((int)(sizeof fr_cols / sizeof fr_cols[0]))
 #define FR_NCOLS (FR_NFIXED + 3 * FRAME_STAGES)
 
@@ -79,6 +79,7 @@ static void fr_col(const bench_frame_row *r, int c, double *num, const char **st
         *num = r->skipped ? NAN : (double)r->bake_cached;
         break;
     case 20: *str = r->reason; break;
+    case 21: *num = r->rel_error_direct_map; break;
     default: break;
     }
 }
@@ -161,8 +162,9 @@ void bench_frame_write_table(const bench_ctx *cx, FILE *f)
 {
     size_t i, nr = bench_frame_count(cx);
     if (!nr) return;
-    fprintf(f, "\nframe: %-9s %5s %-6s %-10s %8s %8s %8s %8s %8s %9s %-9s %9s %9s\n", "scene", "n", "backend", "matrix",
-            "direct", "upload", "multiply", "readback", "output", "total", "dominant", "lightmap", "err_out");
+    fprintf(f, "\nframe: %-9s %5s %-6s %-10s %8s %8s %8s %8s %8s %9s %-9s %9s %9s %9s %9s\n", "scene", "n", "backend", "matrix",
+            "direct", "upload", "multiply", "readback", "output", "total", "dominant", "lightmap", "err_out", "dir_map",
+            "err_map");
     for (i = 0; i < nr; ++i) {
         const bench_frame_row *r = bench_frame_get(cx, i);
         if (r->skipped) {
@@ -170,10 +172,10 @@ void bench_frame_write_table(const bench_ctx *cx, FILE *f)
                     r->reason);
             continue;
         }
-        fprintf(f, "frame: %-9s %5u %-6s %-10s %8.3f %8.3f %8.3f %8.3f %8.3f %9.3f %-9s %9.3f %9.2e\n", r->scene, r->n,
-                r->backend, r->matrix, r->ms[FRAME_DIRECT], r->ms[FRAME_UPLOAD], r->ms[FRAME_MULTIPLY],
+        fprintf(f, "frame: %-9s %5u %-6s %-10s %8.3f %8.3f %8.3f %8.3f %8.3f %9.3f %-9s %9.3f %9.2e %9.3f %9.2e\n", r->scene,
+                r->n, r->backend, r->matrix, r->ms[FRAME_DIRECT], r->ms[FRAME_UPLOAD], r->ms[FRAME_MULTIPLY],
                 r->ms[FRAME_READ_BACK], r->ms[FRAME_OUTPUT], r->ms[FRAME_TOTAL], bench_frame_stage_names[fr_dominant(r)],
-                r->ms[FRAME_LIGHTMAP], r->rel_error_output);
+                r->ms[FRAME_LIGHTMAP], r->rel_error_output, r->ms[FRAME_DIRECT_MAP], r->rel_error_direct_map);
     }
 }
 
@@ -205,14 +207,14 @@ void bench_frame_write_markdown(const bench_ctx *cx, FILE *f)
                "not move since the previous frame: no rays), also timed in the frame and not in the total. CPU frames of one "
                "case ran round-robin.\n\n",
                (unsigned)(256 * 256));
-    fprintf(f, "| scene | n | backend | S | direct | direct, shadows kept | upload | multiply | read back | output (vertices) | total | dominant | "
-               "lightmap | float-blas frame / this frame: total, S part | output error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    fprintf(f, "| scene | n | backend | S | direct | direct, shadows kept | direct, shadow maps (error) | upload | multiply | read back | output (vertices) | total | dominant | "
+               "lightmap | float-blas frame / this frame: total, S part | output error |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for (i = 0; i < nr; ++i) {
         const bench_frame_row *r = bench_frame_get(cx, i), *fb;
         char b[FRAME_STAGES][32], ratio[32];
         int k;
         if (r->skipped) {
-            fprintf(f, "| %s | %u | %s | %s | SKIPPED: %s | | | | | | | | | | |\n", r->scene, r->n, r->backend,
+            fprintf(f, "| %s | %u | %s | %s | SKIPPED: %s | | | | | | | | | | | |\n", r->scene, r->n, r->backend,
                     r->matrix ? r->matrix : "", r->reason);
             continue;
         }
@@ -223,10 +225,15 @@ void bench_frame_write_markdown(const bench_ctx *cx, FILE *f)
             bench_sfmt(ratio, sizeof ratio, "%.2f, %.2f", fb->ms[FRAME_TOTAL] / r->ms[FRAME_TOTAL], fb->ms[FRAME_MULTIPLY] / part);
         }
         else bench_sfmt(ratio, sizeof ratio, "-");
-        fprintf(f, "| %s | %u | %s | %s | %s | %s | %s | %s | %s | %s (%u) | **%s** | %s | %s | %s | %.1e |\n", r->scene, r->n,
-                r->backend, r->matrix, b[FRAME_DIRECT], b[FRAME_DIRECT_CACHED], b[FRAME_UPLOAD], b[FRAME_MULTIPLY], b[FRAME_READ_BACK],
+        {
+            char mp[64];
+            if (isfinite(r->ms[FRAME_DIRECT_MAP])) bench_sfmt(mp, sizeof mp, "%s (%.1e)", b[FRAME_DIRECT_MAP], r->rel_error_direct_map);
+            else bench_sfmt(mp, sizeof mp, "-");
+        fprintf(f, "| %s | %u | %s | %s | %s | %s | %s | %s | %s | %s | %s (%u) | **%s** | %s | %s | %s | %.1e |\n", r->scene, r->n,
+                r->backend, r->matrix, b[FRAME_DIRECT], b[FRAME_DIRECT_CACHED], mp, b[FRAME_UPLOAD], b[FRAME_MULTIPLY], b[FRAME_READ_BACK],
                 b[FRAME_OUTPUT], r->vertices, b[FRAME_TOTAL], bench_frame_stage_names[fr_dominant(r)], b[FRAME_LIGHTMAP],
                 ratio, r->rel_error_output);
+        }
     }
     fprintf(f, "\n\"float-blas frame / this frame\": the OpenBLAS float S frame's total over this row's, and its multiply "
                "over this row's upload + multiply + read back (> 1: this row is faster; the CPU float-blas frame is the "

@@ -57,6 +57,10 @@ const char *const bench_help =
     "                     cornell,sibenik; --quick cornell); lights: the scene's emitters, else\n"
     "                     scenes/lights/NAME.txt (Sibenik: its two nave lamps); SKIPPED when absent\n"
     "  --frame-only       only the frame rows (no relight cases)\n"
+    "  --shadows map[:SIZE[:FILTER]]  also time, in every frame (outside its total), the direct\n"
+    "                     light with CPU shadow maps for the point, spot and sun lights (stage\n"
+    "                     direct_map; rel_error_direct_map: its patches against the rays';\n"
+    "                     SIZE default 256, FILTER 1..3, default 1; docs/dynamic.md)\n"
     "  --frame-json=FILE, --frame-csv=FILE  the frame rows (also frame.json, frame.csv in --out)\n"
     "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
     "  --quiet            no progress on stderr\n"
@@ -89,6 +93,10 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         else if (strncmp(a, "--frame-json=", 13) == 0) o->frame_json_path = a + 13;
         else if (strncmp(a, "--frame-csv=", 12) == 0) o->frame_csv_path = a + 12;
         else if (strcmp(a, "--frame-only") == 0) o->frame_only = 1;
+        else if (strcmp(a, "--shadows") == 0) {
+            if (!rad_cli_parse_shadows(v, &o->frame_shadows)) return bench_usage(RAD_CLI_SHADOWS_ERROR);
+            i++;
+        }
         else if (strcmp(a, "--frame-sizes") == 0) {
             if (v && strcmp(v, "none") == 0) o->nframe_sizes = 0;
             else if ((o->nframe_sizes = parse_u32_list(v, 16, 100000, o->frame_sizes, BENCH_MAX_LIST)) < 0)

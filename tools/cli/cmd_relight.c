@@ -65,6 +65,12 @@ static const char *relight_help =
     "  --exposure E            PNG exposure (default automatic)\n"
     "  --repeat N              time N multiplies (median reported)\n"
     "  --visibility V          bvh|embree for shadows (default: embree when built)\n"
+    "  --shadows S             rays|map[:SIZE[:FILTER]]: how point, spot and sun lights shadow the\n"
+    "                          patches' direct light: shadow rays (default) or CPU depth maps\n"
+    "                          (SIZE texels per cube face side, default 256; FILTER 1 one texel, 2\n"
+    "                          bilinear 2x2 (default 0 = 1), 3 tent 3x3); rect and disk lights and\n"
+    "                          emitters keep their rays, images and lightmaps their per-point rays\n"
+    "                          (docs/dynamic.md)\n"
     "  --threads N             worker threads\n"
     "  --direct rays|shadowmap direct light on the patches: shadow rays (default) or, with\n"
     "                          --backend gl, GL shadow maps (the paper's frame; emitters on the CPU)\n"
@@ -97,7 +103,7 @@ int rad_cli_relight(int argc, char **argv)
     rad_hooks hooks;
     rad_bake *bake = NULL;
     rad_bake_info info;
-    rad_direct_desc dd;
+    rad_direct_desc dd, shadow_opts, pdd_map;
     rad_cli_relight_result rr;
     rad_cli_rays cr;
     rad_result r;
@@ -112,6 +118,7 @@ int rad_cli_relight(int argc, char **argv)
         return 0;
     }
     memset(&cam, 0, sizeof cam);
+    memset(&shadow_opts, 0, sizeof shadow_opts);
     for (i = 0; i < argc; ++i) {
         const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
         int po = rad_cli_probes_option(&pset, a, v);
@@ -169,6 +176,9 @@ int rad_cli_relight(int argc, char **argv)
             if (!v || (strcmp(v, "bvh") != 0 && strcmp(v, "embree") != 0 && strcmp(v, "none") != 0))
                 return rad_cli_usage("relight", "--visibility must be bvh, embree or none");
             vis = v; i++;
+        } else if (strcmp(a, "--shadows") == 0) {
+            if (!rad_cli_parse_shadows(v, &shadow_opts)) return rad_cli_usage("relight", RAD_CLI_SHADOWS_ERROR);
+            i++;
         } else if (strcmp(a, "--threads") == 0) {
             if (!rad_cli_parse_u32(v, 1, 64, &nthreads)) return rad_cli_usage("relight", "--threads needs 1..64");
             i++;
@@ -300,7 +310,13 @@ int rad_cli_relight(int argc, char **argv)
             return rc;
         }
     }
-    rc = rad_cli_relight_compute(bake, &dd, backend, matrix_kind, naive_k, (int)repeat, direct_gl, edirect, &hooks, &rr);
+    /* --shadows: the patches' direct light only (images and lightmaps shade many small batches
+     * of points, each of which would rasterise its own maps) */
+    pdd_map = dd;
+    pdd_map.shadows = shadow_opts.shadows;
+    pdd_map.shadow_map_size = shadow_opts.shadow_map_size;
+    pdd_map.shadow_map_filter = shadow_opts.shadow_map_filter;
+    rc = rad_cli_relight_compute(bake, &pdd_map, backend, matrix_kind, naive_k, (int)repeat, direct_gl, edirect, &hooks, &rr);
     if (!rc && alb) {
         /* the repaint: S' direct from the multiply's S direct */
         t = rad_cli_now();

@@ -171,3 +171,30 @@ int rad_cli_mkdir_p(const char *dir)
         }
     return 0;
 }
+
+int rad_cli_parse_shadows(const char *arg, rad_direct_desc *dd)
+{
+    char buf[64], *colon, *colon2;
+    uint32_t size = 0, filter = 0;
+    if (!arg) return 0;
+    if (strcmp(arg, "rays") == 0) {
+        dd->shadows = RAD_SHADOWS_RAYS;
+        dd->shadow_map_size = dd->shadow_map_filter = 0;
+        return 1;
+    }
+    if (strncmp(arg, "map", 3) != 0 || (arg[3] != 0 && arg[3] != ':') || strlen(arg) >= sizeof buf) return 0;
+    strcpy(buf, arg);
+    colon = strchr(buf, ':');
+    if (colon) {
+        colon2 = strchr(colon + 1, ':');
+        if (colon2) {
+            *colon2 = 0;
+            if (!rad_cli_parse_u32(colon2 + 1, 0, 3, &filter)) return 0;
+        }
+        if (!rad_cli_parse_u32(colon + 1, 0, RAD_SHADOW_MAP_SIZE_MAX, &size)) return 0;
+    }
+    dd->shadows = RAD_SHADOWS_MAP;
+    dd->shadow_map_size = size;
+    dd->shadow_map_filter = filter;
+    return 1;
+}

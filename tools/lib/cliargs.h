@@ -36,6 +36,10 @@ int rad_cli_parse_threshold(const char *v, rad_compress_desc *c);
 #define RAD_CLI_LIGHT_ERROR "--light needs point:, spot:, sun:, rect: or disk: (see --help)"
 /* --light per RAD_CLI_LIGHT_HELP (1 ok, 0 malformed; values are checked by the library). */
 int rad_cli_parse_light(const char *arg, rad_light *light);
+/* --shadows rays|map[:SIZE[:FILTER]]: dd's shadows, shadow_map_size (0..RAD_SHADOW_MAP_SIZE_MAX,
+ * 0 = the default) and shadow_map_filter (0..3) (1 ok, 0 malformed or out of range). */
+#define RAD_CLI_SHADOWS_ERROR "--shadows needs rays or map[:SIZE[:FILTER]] (SIZE 0..4096, 0 = 256; FILTER 0..3)"
+int rad_cli_parse_shadows(const char *arg, rad_direct_desc *dd);
 /* --camera: EX,EY,EZ:TX,TY,TZ:FOV, up = +y, 0 < FOV < 180 (1 ok, 0 malformed). */
 int rad_cli_parse_camera(const char *arg, rad_camera *camera);
 /* mkdir -p: creates dir and its parents (0 ok, -1 with errno set). */
