@@ -87,6 +87,16 @@ for L in "sun:0.1,-0.3,1:2,2,2" "rect:278,540,280:0,-1,0:100,80:5,5,5" "rect:278
          "disk:278,540,280:0,-1,0:60:5,5,5" "point:278,400,280:2e4,2e4,2e4:range=300"; do
     expect_exit "cli: --light ${L%%:*} (${L}) relights (0)" 0 "$RAD" relight "$tmp/c.radb" --no-emitters --light "$L" --json
 done
+# --shadows map: CPU shadow maps for the patches' direct light; near the rays' light (docs/dynamic.md)
+"$RAD" relight "$tmp/c.radb" --no-emitters --light point:278,400,280:2e5,2e5,2e5 --json > "$tmp/sr.json" 2>/dev/null
+expect_exit "cli: relight --shadows map:128:2 (0)" 0 "$RAD" relight "$tmp/c.radb" --no-emitters \
+    --light point:278,400,280:2e5,2e5,2e5 --shadows map:128:2 --json
+cp "$tmp/out" "$tmp/sm.json"
+check "cli: --shadows map's direct light is within 5 % of the rays' (mean)" python3 -c "
+import json; a=json.load(open('$tmp/sr.json'))['direct_mean']; b=json.load(open('$tmp/sm.json'))['direct_mean']
+assert all(abs(x-y) <= 0.05*x for x, y in zip(a, b)) and a[0] > 0, (a, b)"
+expect_exit "cli: --shadows map:5000 is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --shadows map:5000
+expect_exit "cli: --shadows bogus is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --shadows bogus
 expect_exit "cli: a sun with a range is a usage error (2)" 2 "$RAD" relight "$tmp/c.radb" --light "sun:0,-1,0:1,1,1:range=5"
 expect_exit "cli: a disk of radius 0 is an error (1)" 1 "$RAD" relight "$tmp/c.radb" --light "disk:0,0,0:0,1,0:0:1,1,1"
 expect_exit "cli: relight with the lamp's own radiance through --emitter" 0 "$RAD" relight "$tmp/c.radb" --json \
