@@ -481,7 +481,7 @@ typedef struct rad_direct_desc {
     uint32_t shadow_map_size;  /* RAD_SHADOWS_MAP: texels per side of a map face; 0 = 256;
                                   above RAD_SHADOW_MAP_SIZE_MAX: RAD_ERROR_INVALID_ARGUMENT */
     uint32_t shadow_map_filter;/* RAD_SHADOWS_MAP: taps per side of the percentage-closer
-                                  filter: 0 or 1 one texel, 2 bilinear 2x2, 3 tent 3x3; > 3:
+                                  filter: 1 one texel, 0 or 2 bilinear 2x2, 3 tent 3x3; > 3:
                                   RAD_ERROR_INVALID_ARGUMENT */
 } rad_direct_desc;
 
@@ -498,7 +498,7 @@ typedef struct rad_direct_desc {
  * would drop the penumbra); the map shadows from the scene's own triangles, so with
  * RAD_VISIBILITY_CUSTOM it replaces the callback for point, spot and sun lights only.
  * RAD_VISIBILITY_NONE: no shadows, no map. Scratch per call: 4 size^2 bytes per face (one
- * light at a time) + 48 bytes per triangle. */
+ * light at a time) + 84 bytes per triangle. */
 enum { RAD_SHADOWS_RAYS = 0, RAD_SHADOWS_MAP = 1 };
 #define RAD_SHADOW_MAP_SIZE_MAX 4096u
 

@@ -57,7 +57,7 @@ rad_result rad__shadow_map_create(const rad_scene *s, uint32_t size, uint32_t fi
     if (!m) return RAD_ERROR_OUT_OF_MEMORY;
     m->scene = s;
     m->size = size;
-    m->filter = filter ? filter : 1u;
+    m->filter = filter ? filter : 2u; /* bilinear: the lowest error at every size measured */
     texels = (size_t)size * size * 6;
     recs = (size_t)(s->tri_count ? s->tri_count : 1) * 6;
     m->chunk = (s->tri_count + RAD__SM_CHUNKS - 1) / RAD__SM_CHUNKS;

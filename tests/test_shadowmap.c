@@ -196,7 +196,7 @@ static void test_bad(const rad_scene *s)
     L.type = RAD_LIGHT_POINT;
     set3(L.position, 0.2, 2.5, 0.1);
     set3(L.intensity, 1, 1, 1);
-    TEST_BEGIN("shadowmap: bad settings refused with the output untouched; size 0 is the default 256");
+    TEST_BEGIN("shadowmap: bad settings refused with the output untouched; size 0 and filter 0 are 256 and 2");
     CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, RAD_SHADOW_MAP_SIZE_MAX + 1, 0, p, n, 1, e), RAD_ERROR_INVALID_ARGUMENT);
     CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, 0xffffffffu, 0, p, n, 1, e), RAD_ERROR_INVALID_ARGUMENT);
     CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, 256, 4, p, n, 1, e), RAD_ERROR_INVALID_ARGUMENT);
@@ -204,7 +204,7 @@ static void test_bad(const rad_scene *s)
     CHECK_RESULT(direct_at(s, &L, -1, 0, 0, p, n, 1, e), RAD_ERROR_INVALID_ARGUMENT);
     CHECK(e[0] == -7.0f && e[1] == -7.0f && e[2] == -7.0f, "output touched");
     CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, 0, 0, p, n, 1, e0), RAD_OK);
-    CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, 256, 1, p, n, 1, e256), RAD_OK);
+    CHECK_RESULT(direct_at(s, &L, RAD_SHADOWS_MAP, 256, 2, p, n, 1, e256), RAD_OK);
     CHECK(memcmp(e0, e256, sizeof e0) == 0 && e0[0] > 0.0f, "size 0: %.9g, size 256: %.9g", e0[0], e256[0]);
     /* the largest size is accepted (one face of 4096^2 floats is 64 MB: only sun, one face) */
     {

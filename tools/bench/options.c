@@ -60,7 +60,7 @@ const char *const bench_help =
     "  --shadows map[:SIZE[:FILTER]]  also time, in every frame (outside its total), the direct\n"
     "                     light with CPU shadow maps for the point, spot and sun lights (stage\n"
     "                     direct_map; rel_error_direct_map: its patches against the rays';\n"
-    "                     SIZE default 256, FILTER 1..3, default 1; docs/dynamic.md)\n"
+    "                     SIZE default 256, FILTER 1..3, default 2; docs/dynamic.md)\n"
     "  --frame-json=FILE, --frame-csv=FILE  the frame rows (also frame.json, frame.csv in --out)\n"
     "  --check            exit 1 unless every row is sane (finite times, errors in range)\n"
     "  --quiet            no progress on stderr\n"
