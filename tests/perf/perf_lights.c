@@ -2,11 +2,13 @@
  * patches of a Cornell box bake of about 4000 patches with 64 point lights with ranges, against
  * 2 point lights without, and the cost of each light type, timed round-robin (medians and
  * min/max of 9 rounds); then the error and time of lighting fewer sample points per patch
- * (rad_direct_desc.patch_samples). Exits 1 when 64 ranged lights take more than 4x the time of
- * 2 lights (the issue's target).
+ * (rad_direct_desc.patch_samples), and of CPU shadow maps (rad_direct_desc.shadows, sizes 128 to
+ * 1024, filters 1 to 3) against the rays (Embree when built), round-robin in rotated order. Exits
+ * 1 when 64 ranged lights take more than 4x the time of 2 lights (the issue's target).
  *     perf_lights [PATCHES] [BAKE.radb LIGHT...]
  * PATCHES: the Cornell bake's target (default 4000); with BAKE.radb and lights in the CLI's
- * --light syntax, the patch_samples sweep runs on that bake with those lights instead. */
+ * --light syntax, the patch_samples and shadow-map sweeps run on that bake with those lights
+ * instead. */
 #include "cliargs.h"
 #include "helpers.h"
 #include "sceneio.h"
