@@ -57,6 +57,10 @@ const char *const bench_help =
     "                     cornell,sibenik; --quick cornell); lights: the scene's emitters, else\n"
     "                     scenes/lights/NAME.txt (Sibenik: its two nave lamps); SKIPPED when absent\n"
     "  --frame-only       only the frame rows (no relight cases)\n"
+    "  --shadows map[:SIZE[:FILTER]]  also time, in every frame (outside its total), the direct\n"
+    "                     light with CPU shadow maps for the point, spot and sun lights (stage\n"
+    "                     direct_map; rel_error_direct_map: its patches against the rays';\n"
+    "                     SIZE default 256, FILTER 1..3, default 2; docs/dynamic.md)\n"
     "  --frame-json=FILE, --frame-csv=FILE  the frame rows (also frame.json, frame.csv in --out)\n"
     "  --frame-transfer RAYS|interp  add the output transfer stage (rad_output_transfer, built once\n"
     "                     per case with RAYS final-gather rays per receiver, or interp: the\n"
@@ -110,6 +114,9 @@ int bench_parse_opts(int argc, char **argv, bench_opts *o)
         } else if (strcmp(a, "--frame-transfer-prune") == 0) {
             if (!v || !rad_cli_parse_float(v, &o->frame_transfer_prune) || !(o->frame_transfer_prune >= 0.0f && o->frame_transfer_prune < 1.0f))
                 return bench_usage("--frame-transfer-prune needs E in [0, 1)");
+            i++;
+        } else if (strcmp(a, "--shadows") == 0) {
+            if (!rad_cli_parse_shadows(v, &o->frame_shadows)) return bench_usage(RAD_CLI_SHADOWS_ERROR);
             i++;
         }
         else if (strcmp(a, "--frame-sizes") == 0) {
