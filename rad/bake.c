@@ -26,6 +26,12 @@ rad_result rad__scene_clone(const rad_scene *src, const rad_hooks *hooks, rad_sc
     d.material_count = src->material_count;
     d.hooks = *hooks;
     d.duplicate_distance = -1.0f; /* the source's kept triangles stay as they are */
+    if (src->tri_uv) {
+        /* corner i of the copy is corner i of the source: the same identity indexes its UVs */
+        d.uvs = src->tri_uv;
+        d.uv_count = nidx;
+        d.uv_indices = idx;
+    }
     r = rad_scene_create(&d, out);
     rad__free(hooks, idx);
     if (!r) {

@@ -65,6 +65,7 @@ struct rad_scene {
     size_t duplicate_count;   /* coincident coplanar triangles dropped (rad/duplicates.c) */
     double duplicate_area;
     uint32_t *tri_source;     /* 1 per kept triangle: its index in the caller's input */
+    float *tri_uv;            /* 6 per kept triangle: lightmap UVs (rad_scene_desc.uvs), or NULL */
     size_t input_triangle_count;
     float bmin[3], bmax[3];
     double total_area;

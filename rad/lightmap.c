@@ -56,6 +56,29 @@ static rad_result rad__lm_caller_uvs(rad_lightmap *lm, const rad_scene *s, const
         }
         lm->tri_chart[t] = UINT32_MAX;
     }
+    lm->uv_source = RAD_LIGHTMAP_UVS_DESC;
+    return RAD_OK;
+}
+
+/* The scene's own UVs (rad_scene_desc.uvs), checked as caller UVs are, into texel units. */
+static rad_result rad__lm_scene_uvs(rad_lightmap *lm, const rad_scene *s, const rad_lightmap_desc *d)
+{
+    size_t i, n = (size_t)s->tri_count * 6u;
+    if (d->texel_size > 0.0f) return RAD_ERROR_INVALID_ARGUMENT; /* the UVs fix the layout */
+    lm->width = d->width ? d->width : d->size ? d->size : 512u;
+    lm->height = d->height ? d->height : d->size ? d->size : 512u;
+    if (lm->width > RAD__LM_MAX_SIDE || lm->height > RAD__LM_MAX_SIDE) return RAD_ERROR_LIMIT;
+    lm->tri_uv = (float *)rad__calloc(&lm->hooks, s->tri_count, 6 * sizeof(float));
+    lm->tri_chart = (uint32_t *)rad__calloc(&lm->hooks, s->tri_count, sizeof(uint32_t));
+    lm->charts = (rad_lightmap_chart *)rad__calloc(&lm->hooks, 1, sizeof *lm->charts);
+    if (!lm->tri_uv || !lm->tri_chart || !lm->charts) return RAD_ERROR_OUT_OF_MEMORY;
+    for (i = 0; i < n; ++i) {
+        float u = s->tri_uv[i];
+        if (!(u >= -RAD__LM_UV_SLACK && u <= 1.0f + RAD__LM_UV_SLACK)) return RAD_ERROR_INVALID_ARGUMENT;
+        lm->tri_uv[i] = u * (float)(i % 2 ? lm->height : lm->width);
+    }
+    for (i = 0; i < s->tri_count; ++i) lm->tri_chart[i] = UINT32_MAX;
+    lm->uv_source = RAD_LIGHTMAP_UVS_SCENE;
     return RAD_OK;
 }
 
@@ -210,6 +233,7 @@ rad_result rad_lightmap_create(const rad_lightmap_desc *d, rad_lightmap **out)
     if (d->gutter % 2 || d->gutter > 64) return RAD_ERROR_INVALID_ARGUMENT;
     if (d->size > RAD__LM_MAX_SIDE || d->width > RAD__LM_MAX_SIDE || d->height > RAD__LM_MAX_SIDE) return RAD_ERROR_LIMIT;
     if (d->uv_indices == NULL && (d->uvs || d->uv_count || d->uv_triangle_count)) return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->uv_indices && d->force_atlas) return RAD_ERROR_INVALID_ARGUMENT; /* asks for both layouts */
     s = d->scene;
     lm = (rad_lightmap *)rad__calloc(&d->hooks, 1, sizeof *lm);
     if (!lm) return RAD_ERROR_OUT_OF_MEMORY;
@@ -222,7 +246,9 @@ rad_result rad_lightmap_create(const rad_lightmap_desc *d, rad_lightmap **out)
         return RAD_ERROR_OUT_OF_MEMORY;
     }
     memcpy(lm->tri_nrm, s->tri_normals, (size_t)s->tri_count * 3 * sizeof(float));
-    r = d->uv_indices ? rad__lm_caller_uvs(lm, s, d) : rad__atlas_build(lm, s, d);
+    if (d->uv_indices) r = rad__lm_caller_uvs(lm, s, d);
+    else if (s->tri_uv && !d->force_atlas) r = rad__lm_scene_uvs(lm, s, d);
+    else r = rad__atlas_build(lm, s, d);
     if (r) {
         rad_lightmap_destroy(lm);
         return r;
@@ -256,6 +282,7 @@ rad_result rad_lightmap_get_info(const rad_lightmap *lm, rad_lightmap_info *info
     info->gutter = lm->gutter;
     info->triangle_count = lm->tri_count;
     info->texels_covered = lm->covered;
+    info->uv_source = lm->uv_source;
     info->bytes = sizeof *lm + (uint64_t)ntex * 16u + (uint64_t)lm->tri_count * 40u +
                   (uint64_t)lm->chart_count * sizeof(rad_lightmap_chart);
     return RAD_OK;

@@ -10,14 +10,15 @@
 struct rad_lightmap {
     rad_hooks hooks;
     uint32_t width, height, tri_count, chart_count, gutter;
-    float texel;              /* scene units per texel; 0 with caller UVs */
+    float texel;              /* scene units per texel; 0 with caller or scene UVs */
     float *tri_uv;            /* 6 per triangle, in texel units (x in [0, width]) */
     float *tri_nrm;           /* 3 per triangle: the scene's unit normals */
-    uint32_t *tri_chart;      /* per triangle; UINT32_MAX with caller UVs */
+    uint32_t *tri_chart;      /* per triangle; UINT32_MAX with caller or scene UVs */
     rad_lightmap_chart *charts;
     float *tex_pos;           /* 3 per texel: the receiver (0 where not covered) */
     uint32_t *tex_tri;        /* per texel: its triangle, UINT32_MAX = not covered */
     uint64_t covered;
+    uint32_t uv_source;       /* RAD_LIGHTMAP_UVS_* */
 };
 
 /* The automatic atlas of the scene's kept triangles into lm: tri_uv, tri_chart, charts,

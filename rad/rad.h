@@ -130,6 +130,15 @@ typedef struct rad_scene_desc {
      * two sides of a thin sheet) are kept. 0 = 1e-4 of the bounds' diagonal; < 0 = keep all. */
     float duplicate_distance;
     const int32_t *material_priority;    /* optional: material_count values; NULL = all equal */
+    /* optional lightmap UVs, as rad_lightmap_desc takes them (uv_indices == NULL = none):
+     * corner k of triangle t is at uvs[2 uv_indices[3t + k]] (u, v; v = 0 is texel row 0). An
+     * index >= uv_count: RAD_ERROR_BAD_INDEX; a NaN or Inf among the uv_count UVs:
+     * RAD_ERROR_NONFINITE; uvs without uv_indices (or the reverse): RAD_ERROR_INVALID_ARGUMENT.
+     * Values outside [0,1] are kept (the lightmap refuses them). The scene keeps 6 floats per
+     * kept triangle, saves them in the .radb, and rad_lightmap_create uses them by default. */
+    const float *uvs;                    /* 2 floats per UV */
+    size_t uv_count;
+    const uint32_t *uv_indices;          /* 3 per triangle (triangle_count) */
 } rad_scene_desc;
 
 #define RAD_NAME_MAX 255
@@ -145,6 +154,7 @@ typedef struct rad_scene_info {
     size_t material_count;
     float bounds_min[3], bounds_max[3];
     double total_area;
+    int has_uvs;                  /* 1: the scene holds lightmap UVs (rad_scene_desc.uvs) */
 } rad_scene_info;
 
 /* Copies the input. Zero-area and duplicate triangles are skipped and counted. */
@@ -176,6 +186,9 @@ rad_result rad_scene_get_triangle_source(const rad_scene *scene, uint32_t triang
 /* Per kept triangle: vertices (9 floats), geometric unit normal and material. */
 rad_result rad_scene_get_triangle(const rad_scene *scene, uint32_t triangle, float verts[9],
                                   float normal[3], rad_material *material);
+/* A kept triangle's lightmap UVs (u, v of its 3 corners, as given to rad_scene_create):
+ * RAD_ERROR_NOT_FOUND when the scene has none (info.has_uvs 0). */
+rad_result rad_scene_get_triangle_uvs(const rad_scene *scene, uint32_t triangle, float uvs[6]);
 
 /* ------------------------------------------------------------ visibility */
 /* A visibility oracle for segments. For i in [0,count): blocked[i] = 1 when the open
@@ -597,8 +610,8 @@ rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_de
 /* Irradiance at lightmap texels (rad/atlas.c, rad/lightmap.c). A rad_lightmap is the texel
  * layout of a scene's kept triangles: either an automatic atlas (charts of edge-connected,
  * near-coplanar triangles, each projected onto its plane in its smallest bounding rectangle and
- * packed into one W x H texture with a gutter of >= 2 texels between charts) or the caller's
- * UVs. Every texel a triangle touches (its square overlaps the triangle) gets a receiver: the
+ * packed into one W x H texture with a gutter of >= 2 texels between charts), the caller's
+ * UVs, or the scene's own (rad_scene_desc.uvs; used by default when the desc has none). Every texel a triangle touches (its square overlaps the triangle) gets a receiver: the
  * point of the triangle nearest the texel centre (the centre itself when it lies inside), moved
  * 1e-5 of the scene's extent off the surface along the triangle's normal (the front side).
  * rad_lightmap_evaluate fills the texels from the patches and dilates the result into the
@@ -629,18 +642,30 @@ typedef struct rad_lightmap_desc {
     size_t uv_count;             /* uvs (2 floats each) */
     const uint32_t *uv_indices;  /* 3 per caller triangle */
     size_t uv_triangle_count;
-    uint32_t width, height;      /* caller UVs: the atlas size; 0 = size (default 512) */
+    uint32_t width, height;      /* caller or scene UVs: the atlas size; 0 = size (default 512) */
     rad_hooks hooks;
+    /* Without caller UVs, a scene that has UVs (rad_scene_desc.uvs, kept in the .radb) is laid
+     * out by them, checked as caller UVs are; texel_size > 0 then is RAD_ERROR_INVALID_ARGUMENT
+     * (the UVs fix the layout). force_atlas = 1: the automatic atlas all the same (with caller
+     * UVs: RAD_ERROR_INVALID_ARGUMENT). */
+    int force_atlas;
 } rad_lightmap_desc;
+
+enum {
+    RAD_LIGHTMAP_UVS_ATLAS = 0,  /* the automatic atlas */
+    RAD_LIGHTMAP_UVS_DESC = 1,   /* rad_lightmap_desc.uvs */
+    RAD_LIGHTMAP_UVS_SCENE = 2   /* the scene's UVs */
+};
 
 typedef struct rad_lightmap_info {
     uint32_t width, height;      /* texels; row 0 is v = 0 */
-    float texel_size;            /* scene units per texel (0 with caller UVs) */
-    uint32_t charts;             /* 0 with caller UVs */
+    float texel_size;            /* scene units per texel (0 with caller or scene UVs) */
+    uint32_t charts;             /* 0 with caller or scene UVs */
     uint32_t gutter;
     uint32_t triangle_count;     /* kept triangles of the scene */
     uint64_t texels_covered;     /* texels with a receiver */
     uint64_t bytes;              /* what the lightmap holds */
+    uint32_t uv_source;          /* RAD_LIGHTMAP_UVS_*: where the layout came from */
 } rad_lightmap_info;
 
 /* A chart's rectangle in the atlas, in texels, its gutter share (gutter / 2 on every side)
@@ -651,14 +676,16 @@ typedef struct rad_lightmap_chart {
 } rad_lightmap_chart;
 
 /* RAD_ERROR_INVALID_ARGUMENT (NULL, texel_size < 0 or NaN, chart_cos outside [-1, 1), odd or
- * oversized gutter, a caller UV outside [0,1]), RAD_ERROR_NONFINITE (a NaN or Inf UV), RAD_ERROR_BAD_INDEX (caller UVs),
+ * oversized gutter, a caller or scene UV outside [0,1], texel_size > 0 with scene UVs,
+ * force_atlas with caller UVs), RAD_ERROR_NONFINITE (a NaN or Inf UV), RAD_ERROR_BAD_INDEX
+ * (caller UVs),
  * RAD_ERROR_LIMIT (the atlas would exceed 16384 x 16384 texels, or the charts cannot fit in
  * size x size at any texel size), RAD_ERROR_OUT_OF_MEMORY. */
 rad_result rad_lightmap_create(const rad_lightmap_desc *desc, rad_lightmap **out_lightmap);
 void rad_lightmap_destroy(rad_lightmap *lightmap);
 rad_result rad_lightmap_get_info(const rad_lightmap *lightmap, rad_lightmap_info *info);
 /* Per kept triangle (count = info.triangle_count): uvs 6 floats (u, v of its 3 corners, in
- * [0,1]; texel (x, y) covers [x, x+1]/W x [y, y+1]/H) and its chart (UINT32_MAX with caller UVs).
+ * [0,1]; texel (x, y) covers [x, x+1]/W x [y, y+1]/H) and its chart (UINT32_MAX with caller or scene UVs).
  * Either output may be NULL. */
 rad_result rad_lightmap_get_triangles(const rad_lightmap *lightmap, float *uvs, uint32_t *charts, size_t count);
 /* Size query: charts == NULL returns the count in *count. */

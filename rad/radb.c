@@ -44,12 +44,15 @@ enum {
                               material count), then per material u32 length (<= RAD_NAME_MAX)
                               and its bytes (no NUL), zero-padded to 4. Readers before it skip
                               it: the names are lost, nothing else changes. */
-    RAD__SEC_PATCH_MATS = 14 /* each patch's materials (optional; absent: files before it):
+    RAD__SEC_PATCH_MATS = 14,/* each patch's materials (optional; absent: files before it):
                               u32 pair count P, u32 begin[n + 1] (0 ... P, non-decreasing, at
                               least one pair per patch), then P pairs (u32 material, f32 area
                               fraction in [0, 1], a patch's summing to 1 within 1e-4) */
+    RAD__SEC_UVS = 15      /* the scene's lightmap UVs (optional; absent: none, and files before
+                              it): 6 f32 per SCENE triangle (u, v of its corners), finite. Readers
+                              before it skip it: the UVs are lost, nothing else changes. */
 };
-#define RAD__SEC_MAX 14
+#define RAD__SEC_MAX 15
 #define RAD__TILES_HEAD 16u
 #define RAD__COMP_WORDS 24u
 /* COMP stores the reordering as 0 none, 1 curve, 2 chain, 3 sketch and the BC1 encoder level
@@ -362,6 +365,8 @@ static int rad__write_section(rad__sink *s, const rad_bake *b, int type)
         for (q = 0; q < np && !e; ++q) e |= rad__put_u32(s, p->mat_id[q]) || rad__put_f32(s, p->mat_frac[q]);
         return e;
     }
+    case RAD__SEC_UVS:
+        return rad__put_words(s, b->scene->tri_uv, (size_t)b->scene->tri_count * 6);
     case RAD__SEC_PATCHES: {
         int e = 0;
         e |= rad__put_u32(s, p->n);
@@ -402,6 +407,7 @@ static uint64_t rad__section_size(const rad_bake *b, int type)
     case RAD__SEC_INFO: return 4u * RAD__INFO_WORDS;
     case RAD__SEC_SCENE: return 8u + (uint64_t)b->scene->tri_count * 40u + (uint64_t)b->scene->material_count * 24u;
     case RAD__SEC_PATCH_MATS: return 4u + 4u * (n + 1) + 8u * (uint64_t)p->mat_begin[n];
+    case RAD__SEC_UVS: return 24u * (uint64_t)b->scene->tri_count;
     case RAD__SEC_NAMES: {
         uint64_t sz = 4u;
         uint32_t m;
@@ -435,7 +441,7 @@ typedef struct rad__layout {
 static rad_result rad__plan(const rad_bake *b, rad__layout *L)
 {
     /* the small optional sections early: files keep ending with the matrix sections */
-    static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_NAMES, RAD__SEC_PATCHES,
+    static const int order[] = {RAD__SEC_INFO, RAD__SEC_SCENE, RAD__SEC_NAMES, RAD__SEC_UVS, RAD__SEC_PATCHES,
                                 RAD__SEC_PATCH_MATS, RAD__SEC_SAMPLES, RAD__SEC_S_F32, RAD__SEC_F_F32,
                                 RAD__SEC_COMP, RAD__SEC_PERM, RAD__SEC_ROW_SCALE, RAD__SEC_BC1,
                                 RAD__SEC_OUTLIERS, RAD__SEC_TILES};
@@ -448,6 +454,7 @@ static rad_result rad__plan(const rad_bake *b, rad__layout *L)
         if (order[i] >= RAD__SEC_COMP && order[i] <= RAD__SEC_TILES && b->comp.format == RAD_FORMAT_FLOAT) continue;
         if (order[i] == RAD__SEC_TILES && !b->comp.tile_row_start) continue; /* dense blocks */
         if (order[i] == RAD__SEC_NAMES && !b->scene->names) continue;       /* all unnamed */
+        if (order[i] == RAD__SEC_UVS && !b->scene->tri_uv) continue;        /* no lightmap UVs */
         if (order[i] == RAD__SEC_PATCH_MATS && !b->patches.mat_begin) continue; /* an old file's */
         L->type[L->count++] = order[i];
     }
@@ -902,6 +909,23 @@ static rad_result rad__read_names(const rad__radb_file *f, rad_bake *b)
     return r;
 }
 
+/* UVS (optional): 6 finite floats per SCENE triangle, nothing left over. Any finite value is
+ * taken, as rad_scene_create takes it: [0,1] is the lightmap's check. */
+static rad_result rad__read_uvs(const rad__radb_file *f, rad_bake *b)
+{
+    rad_scene *sc = b->scene;
+    uint64_t words;
+    rad__cursor c;
+    rad_result r;
+    if (!f->sec[RAD__SEC_UVS]) return RAD_OK;
+    rad__open_section(f, RAD__SEC_UVS, &c);
+    words = (uint64_t)sc->tri_count * 6u; /* tri_count < 2^31: no overflow */
+    if (c.left / 4u != words || c.left % 4u) return RAD_ERROR_FORMAT;
+    if ((r = rad__get_words(&b->hooks, &c, words, (void **)&sc->tri_uv))) return r;
+    if (!rad__all_finite(sc->tri_uv, words)) return RAD_ERROR_FORMAT;
+    return RAD_OK;
+}
+
 /* PATCH_MATS (optional): the ranges, the material indices and fractions that sum to 1. */
 static rad_result rad__read_patch_mats(const rad__radb_file *f, rad_bake *b)
 {
@@ -1204,6 +1228,7 @@ rad_result rad_bake_load_memory(const void *data, size_t size, const rad_hooks *
         b->scene->duplicate_area = f.dup_area;
     }
     if (!r) r = rad__read_names(&f, b);
+    if (!r) r = rad__read_uvs(&f, b);
     if (!r) r = rad__read_patches(&f, b);
     if (!r) r = rad__read_samples(&f, b);
     if (!r) r = rad__read_patch_mats(&f, b);

@@ -23,6 +23,21 @@ static rad_result rad__validate_materials(const rad_scene_desc *d)
 
 static rad_result rad__scene_drop_duplicates(rad_scene *s, const rad_scene_desc *d);
 
+/* The optional lightmap UVs: present together, indices in range, values finite (values outside
+ * [0,1] are the lightmap's to refuse: the scene does not know what they will be used for). */
+static rad_result rad__validate_uvs(const rad_scene_desc *d)
+{
+    size_t i;
+    if (!d->uv_indices) return d->uvs || d->uv_count ? RAD_ERROR_INVALID_ARGUMENT : RAD_OK;
+    if (!d->uvs || !d->uv_count) return RAD_ERROR_INVALID_ARGUMENT;
+    if (d->uv_count > ((size_t)-1) / 2u) return RAD_ERROR_LIMIT;
+    for (i = 0; i < 2 * d->uv_count; ++i)
+        if (!rad__isfinite(d->uvs[i])) return RAD_ERROR_NONFINITE;
+    for (i = 0; i < 3 * d->triangle_count; ++i)
+        if (d->uv_indices[i] >= d->uv_count) return RAD_ERROR_BAD_INDEX;
+    return RAD_OK;
+}
+
 void rad_scene_destroy(rad_scene *s)
 {
     rad_hooks hooks;
@@ -38,6 +53,7 @@ void rad_scene_destroy(rad_scene *s)
     rad__free(&hooks, s->name_offset);
     rad__free(&hooks, s->emissive);
     rad__free(&hooks, s->tri_source);
+    rad__free(&hooks, s->tri_uv);
     rad__free(&hooks, s);
 }
 
@@ -68,6 +84,8 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
         if (d->triangle_materials && d->triangle_materials[t] >= d->material_count)
             return RAD_ERROR_BAD_INDEX;
     }
+    r = rad__validate_uvs(d);
+    if (r) return r;
 
     s = (rad_scene *)rad__calloc(&d->hooks, 1, sizeof *s);
     if (!s) return RAD_ERROR_OUT_OF_MEMORY;
@@ -78,8 +96,9 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
     s->tri_material = (uint32_t *)rad__calloc(&s->hooks, d->triangle_count, sizeof(uint32_t));
     s->materials = (rad_material *)rad__calloc(&s->hooks, d->material_count, sizeof(rad_material));
     s->tri_source = (uint32_t *)rad__calloc(&s->hooks, d->triangle_count, sizeof(uint32_t));
+    if (d->uv_indices) s->tri_uv = (float *)rad__calloc(&s->hooks, d->triangle_count, 6 * sizeof(float));
     if (!s->tri_verts || !s->tri_normals || !s->tri_areas || !s->tri_material || !s->materials ||
-        !s->tri_source) {
+        !s->tri_source || (d->uv_indices && !s->tri_uv)) {
         rad_scene_destroy(s);
         return RAD_ERROR_OUT_OF_MEMORY;
     }
@@ -126,6 +145,8 @@ rad_result rad_scene_create(const rad_scene_desc *d, rad_scene **out)
         }
         s->tri_areas[kept] = (float)(0.5 * len);
         s->tri_source[kept] = (uint32_t)t;
+        for (k = 0; s->tri_uv && k < 3; ++k)
+            memcpy(s->tri_uv + 6 * kept + 2 * k, d->uvs + 2 * (size_t)d->uv_indices[3 * t + k], 2 * sizeof(float));
         s->total_area += 0.5 * len;
         s->tri_material[kept] = d->triangle_materials ? d->triangle_materials[t] : 0;
         {
@@ -193,6 +214,7 @@ static rad_result rad__scene_drop_duplicates(rad_scene *s, const rad_scene_desc 
             s->tri_areas[k] = s->tri_areas[t];
             s->tri_material[k] = s->tri_material[t];
             s->tri_source[k] = s->tri_source[t];
+            if (s->tri_uv) memmove(s->tri_uv + 6 * k, s->tri_uv + 6 * t, 6 * sizeof(float));
         }
         k++;
     }
@@ -221,6 +243,7 @@ rad_result rad_scene_get_info(const rad_scene *s, rad_scene_info *info)
         info->bounds_max[k] = s->bmax[k];
     }
     info->total_area = s->total_area;
+    info->has_uvs = s->tri_uv != NULL;
     return RAD_OK;
 }
 
@@ -294,6 +317,14 @@ rad_result rad_scene_get_triangle(const rad_scene *s, uint32_t t, float verts[9]
     if (verts) memcpy(verts, s->tri_verts + 9 * (size_t)t, 9 * sizeof(float));
     if (normal) memcpy(normal, s->tri_normals + 3 * (size_t)t, 3 * sizeof(float));
     if (material) *material = s->materials[s->tri_material[t]];
+    return RAD_OK;
+}
+
+rad_result rad_scene_get_triangle_uvs(const rad_scene *s, uint32_t t, float uvs[6])
+{
+    if (!s || !uvs || t >= s->tri_count) return RAD_ERROR_INVALID_ARGUMENT;
+    if (!s->tri_uv) return RAD_ERROR_NOT_FOUND;
+    memcpy(uvs, s->tri_uv + 6 * (size_t)t, 6 * sizeof(float));
     return RAD_OK;
 }
 

@@ -4,7 +4,8 @@
  * dilation (no black seams: bilinear fetches at chart borders equal the gather at those points),
  * a closed room with uniform patch values gives a uniform lightmap (interpolating and final
  * gather), texel values equal rad_bake_gather and rad_scene_direct_at at the receivers, caller
- * UVs (mapping through rad_scene_get_triangle_source, bad indices), and bad input. */
+ * UVs (mapping through rad_scene_get_triangle_source, bad indices), the scene's own UVs
+ * (rad_scene_desc.uvs: the default layout), and bad input. */
 #include "helpers.h"
 #include "rad.h"
 #include "sceneio.h"
@@ -155,6 +156,171 @@ static int lm_check_layout(const rad_lightmap *lm, const rad_scene *sc, double i
     free(tn);
     free(tt);
     return bad;
+}
+
+/* Scene UVs (rad_scene_desc.uvs): kept per kept triangle through the degenerate and duplicate
+ * compaction, copied by the bake, used by rad_lightmap_create by default (the same texels as
+ * the same UVs given in the desc), force_atlas, and bad input. */
+static void test_scene_uvs(void)
+{
+    /* caller 0 is a line (degenerate), caller 2 repeats caller 1 (a later twin: dropped), so
+     * kept 0 = caller 1 and kept 1 = caller 3 */
+    static const float P[] = {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1, 2, 0, 0};
+    static const uint32_t I[] = {0, 4, 1, 0, 3, 2, 0, 3, 2, 0, 2, 1};
+    static const float UV[] = {0, 0, 1, 0, 1, 1, 0, 1, 0.5f, 0.5f};
+    static const uint32_t UI[] = {4, 4, 4, 0, 3, 2, 4, 4, 4, 0, 2, 1};
+    rad_material m = {{0.5f, 0.5f, 0.5f}, {0, 0, 0}};
+    rad_scene_desc sd;
+    rad_scene *sc = NULL, *plain = NULL, *bad = NULL;
+    rad_scene_info si;
+    rad_lightmap_desc ld;
+    rad_lightmap *lm = NULL, *lc = NULL;
+    rad_lightmap_info li, lci;
+    float uv[6];
+    uint32_t badui[12];
+    TEST_BEGIN("lightmap: scene UVs (rad_scene_desc) follow the kept triangles, are the default layout, equal the same caller UVs; bad ones refused");
+    memset(&sd, 0, sizeof sd);
+    sd.positions = P;
+    sd.vertex_count = 5;
+    sd.indices = I;
+    sd.triangle_count = 4;
+    sd.materials = &m;
+    sd.material_count = 1;
+    CHECK_RESULT(rad_scene_create(&sd, &plain), RAD_OK);
+    sd.uvs = UV;
+    sd.uv_count = 5;
+    sd.uv_indices = UI;
+    CHECK_RESULT(rad_scene_create(&sd, &sc), RAD_OK);
+    if (sc && plain) {
+        rad_scene_get_info(plain, &si);
+        CHECK(si.has_uvs == 0, "a scene without UVs reports has_uvs %d", si.has_uvs);
+        CHECK_RESULT(rad_scene_get_triangle_uvs(plain, 0, uv), RAD_ERROR_NOT_FOUND);
+        rad_scene_get_info(sc, &si);
+        CHECK(si.has_uvs == 1 && si.triangle_count == 2 && si.degenerate_triangles == 1 && si.duplicate_triangles == 1,
+              "has_uvs %d, %zu kept, %zu degenerate, %zu duplicate", si.has_uvs, si.triangle_count, si.degenerate_triangles,
+              si.duplicate_triangles);
+        CHECK_RESULT(rad_scene_get_triangle_uvs(sc, 0, uv), RAD_OK);
+        CHECK(uv[0] == 0 && uv[1] == 0 && uv[2] == 0 && uv[3] == 1 && uv[4] == 1 && uv[5] == 1, "kept 0: caller 1's UVs");
+        CHECK_RESULT(rad_scene_get_triangle_uvs(sc, 1, uv), RAD_OK);
+        CHECK(uv[0] == 0 && uv[1] == 0 && uv[2] == 1 && uv[3] == 1 && uv[4] == 1 && uv[5] == 0, "kept 1: caller 3's UVs");
+        CHECK_RESULT(rad_scene_get_triangle_uvs(sc, 2, uv), RAD_ERROR_INVALID_ARGUMENT);
+
+        /* the default layout: the scene's UVs; the same UVs as caller UVs give the same texels */
+        memset(&ld, 0, sizeof ld);
+        ld.scene = sc;
+        ld.width = 16;
+        ld.height = 8;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_OK);
+        ld.scene = plain;
+        ld.uvs = UV;
+        ld.uv_count = 5;
+        ld.uv_indices = UI;
+        ld.uv_triangle_count = 4;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lc), RAD_OK);
+        if (lm && lc) {
+            float tp[128 * 3], tq[128 * 3];
+            uint32_t tt[128], tu[128];
+            rad_lightmap_get_info(lm, &li);
+            rad_lightmap_get_info(lc, &lci);
+            CHECK(li.uv_source == RAD_LIGHTMAP_UVS_SCENE && lci.uv_source == RAD_LIGHTMAP_UVS_DESC, "sources %u %u",
+                  li.uv_source, lci.uv_source);
+            CHECK(li.width == 16 && li.height == 8 && li.charts == 0 && li.texel_size == 0.0f && li.texels_covered == 128,
+                  "%ux%u, %u charts, %llu covered", li.width, li.height, li.charts, (unsigned long long)li.texels_covered);
+            rad_lightmap_get_texels(lm, tp, NULL, tt, 128);
+            rad_lightmap_get_texels(lc, tq, NULL, tu, 128);
+            CHECK(memcmp(tp, tq, sizeof tp) == 0 && memcmp(tt, tu, sizeof tt) == 0, "scene UVs and caller UVs differ");
+        }
+        rad_lightmap_destroy(lm);
+        rad_lightmap_destroy(lc);
+        lm = lc = NULL;
+        /* caller UVs win over the scene's; force_atlas gives the atlas; both at once, or a
+         * texel size with scene UVs, are contradictions */
+        ld.scene = sc;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lc), RAD_OK);
+        if (lc) rad_lightmap_get_info(lc, &lci);
+        CHECK(lc && lci.uv_source == RAD_LIGHTMAP_UVS_DESC, "caller UVs on a scene with UVs");
+        ld.force_atlas = 1;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_INVALID_ARGUMENT);
+        ld.uvs = NULL;
+        ld.uv_count = 0;
+        ld.uv_indices = NULL;
+        ld.uv_triangle_count = 0;
+        ld.width = ld.height = 0;
+        ld.size = 64;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_OK);
+        if (lm) rad_lightmap_get_info(lm, &li);
+        CHECK(lm && li.uv_source == RAD_LIGHTMAP_UVS_ATLAS && li.charts == 1 && li.texel_size > 0.0f,
+              "force_atlas: source %u, %u charts", li.uv_source, li.charts);
+        rad_lightmap_destroy(lm);
+        rad_lightmap_destroy(lc);
+        lm = lc = NULL;
+        ld.force_atlas = 0;
+        ld.size = 0;
+        ld.texel_size = 0.1f;
+        CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_INVALID_ARGUMENT);
+        ld.texel_size = 0.0f;
+
+        /* the bake's copy of the scene keeps them */
+        {
+            rad_bake_desc bd;
+            rad_bake *b = NULL;
+            memset(&bd, 0, sizeof bd);
+            bd.scene = sc;
+            bd.voxel_size = 0.5f;
+            CHECK_RESULT(rad_bake_create(&bd, &b), RAD_OK);
+            if (b) {
+                CHECK_RESULT(rad_scene_get_triangle_uvs(rad_bake_scene(b), 1, uv), RAD_OK);
+                CHECK(uv[2] == 1 && uv[3] == 1 && uv[4] == 1 && uv[5] == 0, "the bake's scene: caller 3's UVs");
+            }
+            rad_bake_destroy(b);
+        }
+    }
+    /* bad input: an index out of range, NaN and Inf, one array without the other; values outside
+     * [0,1] are the scene's to keep and the lightmap's to refuse */
+    memcpy(badui, UI, sizeof badui);
+    badui[10] = 5;
+    sd.uv_indices = badui;
+    CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_BAD_INDEX);
+    badui[10] = 2;
+    badui[1] = 7; /* on the degenerate triangle: still an index into nothing */
+    CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_BAD_INDEX);
+    sd.uv_indices = UI;
+    {
+        float nanuv[10];
+        memcpy(nanuv, UV, sizeof nanuv);
+        sd.uvs = nanuv;
+        nanuv[9] = NAN;
+        CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_NONFINITE);
+        nanuv[9] = INFINITY;
+        CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_NONFINITE);
+        nanuv[9] = 0.5f;
+        nanuv[2] = 3.0f; /* UV 1: used by kept triangle 1 */
+        CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_OK);
+        if (bad) {
+            memset(&ld, 0, sizeof ld);
+            ld.scene = bad;
+            CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_ERROR_INVALID_ARGUMENT);
+            ld.force_atlas = 1;
+            CHECK_RESULT(rad_lightmap_create(&ld, &lm), RAD_OK);
+            rad_lightmap_destroy(lm);
+            lm = NULL;
+            rad_scene_destroy(bad);
+            bad = NULL;
+        }
+        sd.uvs = UV;
+    }
+    sd.uv_indices = NULL;
+    CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_INVALID_ARGUMENT);
+    sd.uv_indices = UI;
+    sd.uvs = NULL;
+    CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_INVALID_ARGUMENT);
+    sd.uvs = UV;
+    sd.uv_count = 0;
+    CHECK_RESULT(rad_scene_create(&sd, &bad), RAD_ERROR_INVALID_ARGUMENT);
+    CHECK(bad == NULL, "nothing on failure");
+    rad_scene_destroy(sc);
+    rad_scene_destroy(plain);
+    TEST_END();
 }
 
 int main(void)
@@ -629,5 +795,6 @@ int main(void)
     rad_bake_destroy(rb);
     rad_scene_destroy(room);
     rad_cli_scene_free(&cs);
+    test_scene_uvs();
     return TEST_EXIT();
 }

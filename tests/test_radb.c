@@ -9,7 +9,9 @@
  *  - finding 1: a zero-size section that is not at the end of the file made the loader's
  *    padding scan loop forever;
  *  - finding 2: a BC1 bake with a row whose true dense sum is 0 in a channel (but not its BC1
- *    decode) saved a row scale of 0 that its own reader refused. */
+ *    decode) saved a row scale of 0 that its own reader refused;
+ *  - the optional sections (NAMES, PATCH_MATS, UVS): written when there is something to keep,
+ *    read back exactly, corrupted ones refused. */
 #include "rad.h"
 #include "helpers.h"
 #include "test.h"
@@ -616,6 +618,150 @@ static void test_compress_target(void)
     TEST_END();
 }
 
+/* ------------------------------------------------------------ lightmap UVs */
+/* The UVS section (15): written only for a scene with UVs, loaded back exactly, re-saved byte for
+ * byte; a wrong size, NaN or Inf, and a second UVS section refused with RAD_ERROR_FORMAT. */
+static void test_uvs(void)
+{
+    static const float P[] = {0, 0, 0, 1, 0, 0, 1, 0, 1, 0, 0, 1, 0, 1, 0, 1, 1, 0, 1, 1, 1, 0, 1, 1};
+    static const uint32_t I[] = {0, 2, 1, 0, 3, 2, 4, 5, 6, 4, 6, 7};
+    static const uint32_t M[] = {0, 0, 1, 1};
+    /* outside [0,1] on purpose: the file keeps what the scene kept */
+    static const float UV[] = {0, 0, 1, 0, 1, 1, 0, 1, 0.25f, 0.5f, 2.0f, -1.0f};
+    static const uint32_t UI[] = {0, 2, 1, 0, 3, 2, 4, 5, 3, 4, 3, 0};
+    static const char *names[2] = {"floor", "lamp"};
+    rad_material mats[2];
+    rad_scene_desc sd;
+    rad_scene *s = NULL, *plain = NULL;
+    rad_bake_desc bd;
+    rad_bake *b = NULL, *pb = NULL, *l = NULL;
+    unsigned char *d = NULL, *pd = NULL, *d2 = NULL;
+    size_t size = 0, psize = 0, size2 = 0, e = 0;
+    int k;
+    memset(mats, 0, sizeof mats);
+    for (k = 0; k < 3; ++k) {
+        mats[0].albedo[k] = mats[1].albedo[k] = 0.5f;
+        mats[1].emission[k] = 1.0f;
+    }
+    memset(&sd, 0, sizeof sd);
+    sd.positions = P;
+    sd.vertex_count = 8;
+    sd.indices = I;
+    sd.triangle_count = 4;
+    sd.triangle_materials = M;
+    sd.materials = mats;
+    sd.material_count = 2;
+    sd.material_names = names;
+    TEST_BEGIN("radb: lightmap UVs (UVS) round-trip and re-save byte for byte; scenes without them write no UVS");
+    CHECK_RESULT(rad_scene_create(&sd, &plain), RAD_OK);
+    sd.uvs = UV;
+    sd.uv_count = 6;
+    sd.uv_indices = UI;
+    CHECK_RESULT(rad_scene_create(&sd, &s), RAD_OK);
+    memset(&bd, 0, sizeof bd);
+    bd.voxel_size = 0.5f;
+    bd.scene = s;
+    if (s) CHECK_RESULT(rad_bake_create(&bd, &b), RAD_OK);
+    bd.scene = plain;
+    if (plain) CHECK_RESULT(rad_bake_create(&bd, &pb), RAD_OK);
+    if (pb) {
+        pd = save_bytes(pb, 0, &psize);
+        CHECK(pd && find_entry(pd, 15) == 0, "a bake without UVs writes no UVS");
+    }
+    if (b) {
+        d = save_bytes(b, 0, &size);
+        e = d ? find_entry(d, 15) : 0;
+        CHECK(e != 0, "a bake with UVs writes UVS");
+        CHECK(!e || rad_test_rd64(d + e + 16) == 4u * 24u, "UVS of %llu bytes", e ? (unsigned long long)rad_test_rd64(d + e + 16) : 0ull);
+        CHECK(pd && size == psize + 4u * 24u + 32u, "%zu bytes with UVs, %zu without: not one table entry and 96 bytes more", size,
+              psize);
+        if (d) CHECK_RESULT(rad_bake_load_memory(d, size, NULL, &l), RAD_OK);
+    }
+    if (l) {
+        rad_scene_info si;
+        uint32_t t;
+        int same = 1;
+        rad_scene_get_info(rad_bake_scene(l), &si);
+        CHECK(si.has_uvs == 1, "loaded scene has_uvs %d", si.has_uvs);
+        for (t = 0; t < 4; ++t) {
+            float a[6], c[6];
+            if (rad_scene_get_triangle_uvs(rad_bake_scene(b), t, a) || rad_scene_get_triangle_uvs(rad_bake_scene(l), t, c) ||
+                memcmp(a, c, sizeof a) != 0)
+                same = 0;
+            for (k = 0; k < 3; ++k)
+                if (a[2 * k] != UV[2 * UI[3 * t + (uint32_t)k]] || a[2 * k + 1] != UV[2 * UI[3 * t + (uint32_t)k] + 1]) same = 0;
+        }
+        CHECK(same, "loaded UVs differ from the scene's");
+        d2 = save_bytes(l, 0, &size2);
+        CHECK(d2 && size2 == size && memcmp(d2, d, size) == 0, "re-saved file differs");
+    }
+    TEST_END();
+
+    TEST_BEGIN("radb: corrupted UVS sections are refused with RAD_ERROR_FORMAT (CRCs fixed up)");
+    CHECK(e != 0, "no UVS section");
+    if (e) {
+        size_t off = (size_t)rad_test_rd64(d + e + 8);
+        int t, wrong = 0;
+        for (t = 0; t < 5; ++t) {
+            unsigned char *c = (unsigned char *)malloc(size);
+            rad_bake *x = NULL;
+            rad_result r;
+            if (!c) continue;
+            memcpy(c, d, size);
+            switch (t) {
+            case 0: rad_test_wr32(c + off + 20, 0x7fc00000u); break; /* NaN */
+            case 1: rad_test_wr32(c + off + 4, 0xff800000u); break;  /* -Inf */
+            case 2:                                                  /* a float short: size != 24 per triangle */
+                rad_test_wr64(c + e + 16, 4u * 24u - 4u);
+                memset(c + off + 4u * 24u - 4u, 0, 4); /* the dropped float reads as zero padding */
+                break;
+            case 3: rad_test_wr64(c + e + 16, 3u * 24u); memset(c + off + 3u * 24u, 0, 24); break; /* a triangle short */
+            case 4: { /* a second UVS: NAMES's entry retyped */
+                size_t en = find_entry(c, 13);
+                if (en) rad_test_wr32(c + en, 15);
+                break;
+            }
+            }
+            fix_all_crcs(c, e);
+            r = rad_bake_load_memory(c, size, NULL, &x);
+            if (r != RAD_ERROR_FORMAT || x) {
+                wrong++;
+                printf("  case %d: %d\n", t, (int)r);
+            }
+            rad_bake_destroy(x);
+            free(c);
+        }
+        CHECK(wrong == 0, "%d corruptions not refused", wrong);
+        /* and the same file with UVS retyped as a section no reader knows: loads, without UVs */
+        {
+            unsigned char *c = (unsigned char *)malloc(size);
+            rad_bake *x = NULL;
+            if (c) {
+                rad_scene_info si;
+                memcpy(c, d, size);
+                rad_test_wr32(c + e, 60);
+                fix_all_crcs(c, e);
+                CHECK_RESULT(rad_bake_load_memory(c, size, NULL, &x), RAD_OK);
+                if (x) {
+                    rad_scene_get_info(rad_bake_scene(x), &si);
+                    CHECK(si.has_uvs == 0, "an unknown section gave UVs");
+                }
+                rad_bake_destroy(x);
+                free(c);
+            }
+        }
+    }
+    TEST_END();
+    free(d);
+    free(d2);
+    free(pd);
+    rad_bake_destroy(l);
+    rad_bake_destroy(b);
+    rad_bake_destroy(pb);
+    rad_scene_destroy(s);
+    rad_scene_destroy(plain);
+}
+
 int main(void)
 {
     test_file_version();
@@ -625,5 +771,6 @@ int main(void)
     test_finding_zero_row_scale();
     test_names();
     test_compress_target();
+    test_uvs();
     return TEST_EXIT();
 }
