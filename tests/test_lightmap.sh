@@ -144,3 +144,38 @@ expect_exit "lightmap: --lightmap-uvs, not the bake's OBJ (1)" 1 "$RAD" relight 
 one_line_has "lightmap: another OBJ is refused" "not the OBJ it was made from"
 if [ ! -e "$tmp/x.hdr" ]; then pass "lightmap: no atlas after a --lightmap-uvs error"; else failt "lightmap: --lightmap-uvs error" "x.hdr was written"; fi
 expect_exit "lightmap: --lightmap-uvs with --lightmap-texel (2)" 2 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-uvs "$tmp/uv.obj" --lightmap-texel 5
+
+# The bake keeps the OBJ's vt (rad_scene_desc.uvs, the .radb's UVS section): relight --lightmap
+# uses them without --lightmap-uvs, texel for texel the same atlas; --lightmap-atlas overrides.
+"$RAD" info "$U" --json >"$tmp/info_u.json" 2>&1
+check_py "lightmap: rad info reports the bake's lightmap UVs" "$tmp/info_u.json" "d['lightmap_uvs'] is True"
+"$RAD" info "$B" --json >"$tmp/info_b.json" 2>&1
+check_py "lightmap: a bake without vt has no lightmap UVs" "$tmp/info_b.json" "d['lightmap_uvs'] is False"
+if "$RAD" info "$U" | grep -q "lightmap UVs: kept"; then pass "lightmap: rad info text names the UVs"; else failt "lightmap: rad info text" "no 'lightmap UVs: kept' line"; fi
+expect_exit "lightmap: --lightmap on a bake with UVs (no --lightmap-uvs)" 0 "$RAD" relight "$U" --lightmap "$tmp/scene.hdr" --lightmap-size 256 --json
+cp "$tmp/out" "$tmp/scene.json"
+check_py "lightmap: the bake's UVs are the default layout, the same texels as --lightmap-uvs ($(json "$tmp/uv.json" "d['lightmap']['texels_covered']"))" "$tmp/scene.json" \
+    "d['lightmap']['uv_source'] == 'bake' and d['lightmap']['uvs'] is None and d['lightmap']['charts'] == 0 and d['lightmap']['texels_covered'] == $(json "$tmp/uv.json" "d['lightmap']['texels_covered']")"
+check_py "lightmap: --lightmap-uvs reports its source" "$tmp/uv.json" "d['lightmap']['uv_source'] == 'obj'"
+if cmp -s "$tmp/scene.hdr" "$tmp/uv.hdr"; then pass "lightmap: the bake's UVs and --lightmap-uvs write the same atlas file"
+else failt "lightmap: bake UVs vs --lightmap-uvs" "the .hdr files differ"; fi
+expect_exit "lightmap: --lightmap-atlas on a bake with UVs" 0 "$RAD" relight "$U" --lightmap "$tmp/forced.hdr" --lightmap-size 256 --lightmap-atlas --json
+cp "$tmp/out" "$tmp/forced.json"
+check_py "lightmap: --lightmap-atlas makes the automatic atlas" "$tmp/forced.json" "d['lightmap']['uv_source'] == 'atlas' and d['lightmap']['charts'] >= 15"
+expect_exit "lightmap: --lightmap-texel on a bake with UVs, no --lightmap-atlas (1)" 1 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-texel 20
+one_line_has "lightmap: the texel size against the bake's UVs is explained" "add --lightmap-atlas"
+expect_exit "lightmap: --lightmap-texel with --lightmap-atlas on a bake with UVs" 0 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-texel 20 --lightmap-atlas
+expect_exit "lightmap: --lightmap-atlas with --lightmap-uvs (2)" 2 "$RAD" relight "$U" --lightmap "$tmp/x.hdr" --lightmap-atlas --lightmap-uvs "$tmp/uv.obj"
+# partial vt are not lightmap UVs: the bake says so in one line and keeps none
+if "$RAD" bake "$tmp/missing.obj" --patches 100 -o "$tmp/missing.radb" --json >"$tmp/mbake.json" 2>"$tmp/err"; then
+    check_py "lightmap: a bake of an OBJ with a face without vt keeps no UVs and notes why" "$tmp/mbake.json" \
+        "d['lightmap_uvs'] is False and 'triangle 37' in d['lightmap_uvs_note']"
+    "$RAD" bake "$tmp/missing.obj" --patches 100 -o "$tmp/missing.radb" >"$tmp/mbake.txt" 2>&1
+    if [ "$(grep -c '^note: .*not used as lightmap UVs' "$tmp/mbake.txt")" -eq 1 ]; then pass "lightmap: the bake's one-line note on partial vt"
+    else failt "lightmap: partial vt note" "$(head -c 400 "$tmp/mbake.txt")"; fi
+    expect_exit "lightmap: --lightmap on that bake (automatic atlas)" 0 "$RAD" relight "$tmp/missing.radb" --lightmap "$tmp/m.hdr" --lightmap-size 128 --json
+    cp "$tmp/out" "$tmp/m.json"
+    check_py "lightmap: a bake without UVs gets the automatic atlas" "$tmp/m.json" "d['lightmap']['uv_source'] == 'atlas'"
+else
+    failt "lightmap: bake of the OBJ with a face without vt" "$(head -c 300 "$tmp/err")"
+fi

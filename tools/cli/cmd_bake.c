@@ -153,6 +153,13 @@ int rad_cli_bake(int argc, char **argv)
                    info.culled_partial, info.culled_area, area_frac,
                    info.closure_mean > 0.0 ? "true" : "false", info.closure_mean, info.row_sum_traced,
                    info.row_sum_mean, info.rows_raised, info.balance_sweeps);
+            /* the OBJ's vt kept as the bake's lightmap UVs (and why not, when it has some) */
+            printf("\"lightmap_uvs\":%s,", si.has_uvs ? "true" : "false");
+            if (cs.uv_note[0]) {
+                printf("\"lightmap_uvs_note\":");
+                rad_cli_json_string(cs.uv_note);
+                printf(",");
+            }
             if (target > 0.0)
                 printf("\"target_error\":{\"target\":%.6g,\"estimated_error\":%.6g,\"voxel_size\":%.9g,"
                        "\"patches_estimated\":%u,\"order\":%.4g,\"coeff\":%.6g,\"correlation\":%.3g,"
@@ -183,6 +190,11 @@ int rad_cli_bake(int argc, char **argv)
                    (double)info.bytes_matrix / 1e6, (double)info.bytes_matrix / ((double)info.patch_count * info.patch_count),
                    rad_cli_stages_seconds(&sc, "voxelize"), rad_cli_stages_seconds(&sc, "form_factors"), rad_cli_stages_seconds(&sc, "transfer"),
                    rad_cli_stages_seconds(&sc, "compress"));
+            if (si.has_uvs)
+                printf("lightmap UVs: the OBJ's vt, kept in the bake (relight --lightmap uses them; --lightmap-atlas "
+                       "for an automatic atlas)\n");
+            else if (cs.uv_note[0])
+                printf("note: %s (relight --lightmap makes an automatic atlas)\n", cs.uv_note);
             if (no_cull)
                 printf("culling off (--no-cull): hidden surface kept\n");
             else

@@ -31,11 +31,11 @@ static int info_scene(const char *path, const rad_cli_scene_opts *so, int json)
         rad_cli_json_string(path);
         printf(",\"input_triangles\":%lu,\"triangles\":%lu,\"degenerate_triangles\":%lu,\"duplicate_triangles\":%lu,"
                "\"duplicate_area\":%.9g,\"duplicate_area_fraction\":%.6g,\"emissive_triangles\":%lu,\"area\":%.9g,"
-               "\"bounds\":[[%.9g,%.9g,%.9g],[%.9g,%.9g,%.9g]],\"materials\":[",
+               "\"bounds\":[[%.9g,%.9g,%.9g],[%.9g,%.9g,%.9g]],\"lightmap_uvs\":%s,\"materials\":[",
                (unsigned long)cs.obj.triangle_count, (unsigned long)si.triangle_count, (unsigned long)si.degenerate_triangles,
                (unsigned long)si.duplicate_triangles, si.duplicate_area, all > 0.0 ? si.duplicate_area / all : 0.0,
                (unsigned long)si.emissive_triangles, si.total_area, si.bounds_min[0], si.bounds_min[1], si.bounds_min[2],
-               si.bounds_max[0], si.bounds_max[1], si.bounds_max[2]);
+               si.bounds_max[0], si.bounds_max[1], si.bounds_max[2], si.has_uvs ? "true" : "false");
         for (m = 0; m < (uint32_t)si.material_count; ++m) {
             rad_material mv;
             const char *nm = "";
@@ -55,6 +55,8 @@ static int info_scene(const char *path, const rad_cli_scene_opts *so, int json)
                (unsigned long)si.material_count, si.total_area);
         printf("  bounds %.6g,%.6g,%.6g .. %.6g,%.6g,%.6g\n", si.bounds_min[0], si.bounds_min[1], si.bounds_min[2],
                si.bounds_max[0], si.bounds_max[1], si.bounds_max[2]);
+        if (si.has_uvs) printf("  lightmap UVs: the OBJ's vt (a bake keeps them)\n");
+        else if (cs.uv_note[0]) printf("  note: %s\n", cs.uv_note);
     }
     rad_cli_scene_free(&cs);
     return 0;
@@ -103,7 +105,7 @@ int rad_cli_info(int argc, char **argv)
                "\"reorder\":\"%s\",\"quality\":%u,\"log_rmse\":%.6g,\"s_rel_rmse\":%.6g,"
                "\"tile_size\":%u,\"tiles_stored\":%u,\"tiles_total\":%u,\"file_version\":%u,\"library_version\":\"%s\","
                "\"duplicate_triangles\":%lu,\"duplicate_area\":%.9g,\"outlier_fraction\":%.6g,"
-               "\"compress_target\":%.6g,\"compress_probe_error\":%.6g,\"compress_candidates\":%u",
+               "\"compress_target\":%.6g,\"compress_probe_error\":%.6g,\"compress_candidates\":%u,\"lightmap_uvs\":%s",
                path, in.patch_count, in.voxel_size, in.grid[0], in.grid[1], in.grid[2],
                bounces, (unsigned long)si.triangle_count,
                in.samples_total, (unsigned long long)in.bytes_s, (unsigned long long)in.bytes_f, in.max_row_sum,
@@ -113,7 +115,7 @@ int rad_cli_info(int argc, char **argv)
                in.tile_size, in.tiles_stored, in.tiles_total, in.file_version, rad_version(),
                (unsigned long)si.duplicate_triangles, si.duplicate_area,
                (double)in.outlier_count / ((double)in.patch_count * in.patch_count), in.target_error,
-               in.target_probe_error, in.target_candidates);
+               in.target_probe_error, in.target_candidates, si.has_uvs ? "true" : "false");
     if (json) {
         /* the materials, by the names --albedo and --emitter take */
         uint32_t m;
@@ -154,6 +156,8 @@ int rad_cli_info(int argc, char **argv)
                    in.tiles_total, in.tile_size, 100.0 * in.tiles_stored / in.tiles_total);
         if (in.bytes_f) printf("  F kept: %.3f MB (naive radiosity and exact solves available)\n", in.bytes_f / 1e6);
         if (in.bytes_s && in.format == RAD_FORMAT_BC1) printf("  float S kept too: %.3f MB\n", in.bytes_s / 1e6);
+        printf("  lightmap UVs: %s\n", si.has_uvs ? "kept (relight --lightmap uses them; --lightmap-atlas for an automatic atlas)"
+                                                    : "none (relight --lightmap makes an automatic atlas)");
         {
             uint32_t m;
             printf("  materials:");

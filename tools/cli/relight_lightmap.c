@@ -1,5 +1,6 @@
 /* relight_lightmap.c - `rad relight --lightmap OUT`: the lightmap receiver of rad.h
- * (rad_lightmap_*) on a loaded bake: an automatic atlas of its scene, the irradiance at the
+ * (rad_lightmap_*) on a loaded bake: the bake's UVs (kept from the OBJ's vt), an OBJ's vt
+ * (--lightmap-uvs) or an automatic atlas of its scene, the irradiance at the
  * texels from the relit patches, the .hdr/.png, and `--render lightmap`, the ray-traced image
  * that reads the light from the atlas at each hit instead of gathering it per pixel. */
 #include "relight_lightmap.h"
@@ -38,6 +39,9 @@ int rad_cli_lightmap_arg(rad_cli_lightmap *l, int argc, char **argv, int *i)
             return -1;
         }
         l->uvs = v;
+    } else if (strcmp(a, "--lightmap-atlas") == 0) {
+        l->force_atlas = 1;
+        return 1;
     } else if (strcmp(a, "--lightmap-gather") == 0) {
         if (!v || (strcmp(v, "interp") != 0 && strcmp(v, "final") != 0)) {
             rad_cli_usage("relight", "--lightmap-gather must be interp or final");
@@ -58,12 +62,13 @@ int rad_cli_lightmap_arg(rad_cli_lightmap *l, int argc, char **argv, int *i)
 
 int rad_cli_lightmap_check(const rad_cli_lightmap *l, int nimages, int indirect_only, int direct_only)
 {
-    int opts = l->direct || l->size || l->texel > 0.0f || l->final_gather || l->rays || l->uvs;
+    int opts = l->direct || l->size || l->texel > 0.0f || l->final_gather || l->rays || l->uvs || l->force_atlas;
     if (opts && !l->out && !l->render)
         return rad_cli_usage("relight", "--lightmap-* options need --lightmap OUT or --render lightmap");
     if (l->size && l->texel > 0.0f) return rad_cli_usage("relight", "--lightmap-size and --lightmap-texel exclude each other");
     if (l->uvs && l->texel > 0.0f)
         return rad_cli_usage("relight", "--lightmap-uvs and --lightmap-texel exclude each other (the UVs fix the layout)");
+    if (l->uvs && l->force_atlas) return rad_cli_usage("relight", "--lightmap-uvs and --lightmap-atlas exclude each other");
     if (l->render && !nimages) return rad_cli_usage("relight", "--render lightmap needs --image");
     if (l->render && direct_only) return rad_cli_usage("relight", "--render lightmap with --direct-only: no light comes from the atlas");
     if (l->render && l->direct && indirect_only)
@@ -168,6 +173,14 @@ int rad_cli_lightmap_make(rad_cli_lightmap *l, const rad_bake *bake, const rad_d
     ld.scene = rad_bake_scene(bake);
     ld.texel_size = l->texel;
     ld.size = l->size;
+    ld.force_atlas = l->force_atlas;
+    if (!l->uvs && !l->force_atlas && l->texel > 0.0f) {
+        rad_scene_info si;
+        rad_scene_get_info(ld.scene, &si);
+        if (si.has_uvs)
+            return rad_cli_fail("--lightmap-texel: the bake's lightmap UVs fix the layout (add --lightmap-atlas for an "
+                                "automatic atlas at that texel size)");
+    }
     if (l->uvs) {
         if (rad_cli_lightmap_uvs(l->uvs, ld.scene, &uvi)) return 1;
         ld.uvs = uvi.uvs;
@@ -327,6 +340,9 @@ void rad_cli_lightmap_json(const rad_cli_lightmap *l)
     printf(",\"uvs\":");
     if (l->uvs) rad_cli_json_string(l->uvs);
     else printf("null");
+    printf(",\"uv_source\":\"%s\"", l->info.uv_source == RAD_LIGHTMAP_UVS_DESC    ? "obj"
+                                   : l->info.uv_source == RAD_LIGHTMAP_UVS_SCENE ? "bake"
+                                                                                 : "atlas");
     printf(",\"width\":%u,\"height\":%u,\"texel\":%.9g,\"charts\":%u,\"texels_covered\":%llu,\"bytes\":%llu,"
            "\"gather\":\"%s\",\"direct\":%s,\"seconds\":%.6f,\"create_s\":%.6f,\"evaluate_s\":%.6f,\"render\":%s,"
            "\"render_fallback_points\":%llu}",
@@ -339,9 +355,9 @@ void rad_cli_lightmap_json(const rad_cli_lightmap *l)
 void rad_cli_lightmap_print(const rad_cli_lightmap *l)
 {
     if (!l->lm) return;
-    if (l->uvs)
+    if (l->info.uv_source != RAD_LIGHTMAP_UVS_ATLAS)
         printf("lightmap %s: %ux%u texels from the vt of %s, %.1f %% covered, %s%s, %.3fs\n", l->out ? l->out : "(render only)",
-               l->info.width, l->info.height, l->uvs, 100.0 * (double)l->info.texels_covered / ((double)l->info.width * l->info.height),
+               l->info.width, l->info.height, l->uvs ? l->uvs : "the bake's scene", 100.0 * (double)l->info.texels_covered / ((double)l->info.width * l->info.height),
                l->direct ? "direct + indirect" : "indirect", l->final_gather ? " (final gather)" : "",
                l->t_create + l->t_evaluate + l->t_write);
     else

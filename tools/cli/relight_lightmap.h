@@ -6,13 +6,16 @@
 #include "cli.h"
 
 #define RAD_CLI_LIGHTMAP_HELP \
-    "  --lightmap OUT.hdr|OUT.png  write the indirect irradiance (W/m^2) at the texels of an automatic\n" \
-    "                          lightmap atlas of the mesh (charts of connected near-coplanar\n" \
-    "                          triangles, dilated into the gutter)\n" \
+    "  --lightmap OUT.hdr|OUT.png  write the indirect irradiance (W/m^2) at the lightmap texels: laid\n" \
+    "                          out by the bake's UVs when it has them (the OBJ's vt, every face\n" \
+    "                          with vt in [0,1]), else an automatic atlas of the mesh (charts of\n" \
+    "                          connected near-coplanar triangles), dilated into the gutter\n" \
+    "  --lightmap-atlas        the automatic atlas even when the bake has UVs\n" \
     "  --lightmap-direct       the atlas holds the direct light too\n" \
     "  --lightmap-size N       atlas of N x N texels, texel size chosen to fit (default 512)\n" \
-    "  --lightmap-texel T      texel side in scene units instead (atlas size follows)\n" \
-    "  --lightmap-uvs SCENE.obj  the OBJ's vt as the lightmap UVs instead of an automatic atlas\n" \
+    "  --lightmap-texel T      texel side in scene units instead (atlas size follows; a bake with\n" \
+    "                          UVs needs --lightmap-atlas with it)\n" \
+    "  --lightmap-uvs SCENE.obj  the OBJ's vt as the lightmap UVs (over the bake's own, if any)\n" \
     "                          (the OBJ the bake was made from; every face needs vt in [0,1];\n" \
     "                          atlas of --lightmap-size texels)\n" \
     "  --lightmap-gather interp|final  texel irradiance from the patches: interpolated (default) or\n" \
@@ -25,7 +28,8 @@ typedef struct rad_cli_lightmap {
     int direct;           /* --lightmap-direct */
     float texel;          /* --lightmap-texel; 0: --lightmap-size */
     uint32_t size;        /* --lightmap-size; 0 = 512 */
-    const char *uvs;      /* --lightmap-uvs: the OBJ whose vt are the UVs; NULL = automatic atlas */
+    const char *uvs;      /* --lightmap-uvs: the OBJ whose vt are the UVs; NULL = the bake's, or an atlas */
+    int force_atlas;      /* --lightmap-atlas: the automatic atlas even when the bake has UVs */
     int final_gather;     /* --lightmap-gather final */
     uint32_t rays;        /* --lightmap-rays; 0 = 256 */
     int render;           /* --render lightmap */

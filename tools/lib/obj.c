@@ -759,7 +759,7 @@ static rad_result do_vertex(loader *L, char *p, char *e, const char *src, size_t
 }
 
 /* vt u [v [w]]: u and v kept (v = 0 when absent), w ignored. A non-finite value is kept as it
- * is (a bake never reads vt; rad_lightmap_create rejects it when the lightmap uses it). */
+ * is (the CLI's scene loader then passes no UVs to the scene; rad_lightmap_create rejects it). */
 static rad_result do_texcoord(loader *L, char *p, char *e, const char *src, size_t line)
 {
     double v[2] = {0.0, 0.0}, dummy;

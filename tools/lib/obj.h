@@ -1,6 +1,6 @@
 /* obj.h - Wavefront OBJ + MTL loader for the rad tools (not part of the core library).
  *
- * Reads positions, texture coordinates (vt: lightmap UVs for rad relight --lightmap-uvs) and
+ * Reads positions, texture coordinates (vt: lightmap UVs, see tools/lib/sceneio.c) and
  * faces; everything else a radiosity bake does not need (vn, s, l, p, usemap, curves, ...) is
  * skipped. The result maps directly onto rad_scene_desc:
  *   desc.positions = o.positions, desc.indices = o.indices, desc.triangle_materials = o.tri_material,
@@ -14,7 +14,8 @@
  *    is RAD_ERROR_BAD_INDEX. vn indices are range-checked but otherwise ignored; vt indices
  *    are kept per triangle corner (uv_indices; UINT32_MAX on a corner without one).
  *  - vt u [v [w]]: u and v are kept (v = 0 when absent); a malformed number is RAD_ERROR_FORMAT,
- *    a NaN/Inf one is kept (bakes never read vt; rad_lightmap_create rejects it).
+ *    a NaN/Inf one is kept (the CLI's scene loader then leaves the vt out of the scene, and
+ *    rad_lightmap_create rejects it as caller UVs).
  *  - Extra numbers on a v line (w, or vertex colour r g b) are ignored, but must be numbers.
  *  - Groups: the group of a face is the most recent o or g statement. A g line with several
  *    names gives ONE group named by the joined names, separated by single spaces

@@ -1,6 +1,7 @@
 /* sceneio.c - see sceneio.h. */
 #include "sceneio.h"
 
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -77,6 +78,38 @@ static int32_t *sceneio_priorities(const rad_obj *obj, const char *list, const c
     return prio;
 }
 
+/* Whether the OBJ's vt can be the scene's lightmap UVs: all or nothing, as rad_lightmap takes
+ * them (every face's corners, each in [0,1] within the lightmap's 1e-4 of slack). Partial vt
+ * are ignored rather than mixed with an atlas: a lightmap holds one layout. */
+static int sceneio_uvs(const rad_obj *obj, const char *arg, char *note, size_t note_size)
+{
+    size_t i;
+    note[0] = 0;
+    if (!obj->uv_count || !obj->uv_indices) return 0;
+    for (i = 0; i < 2 * obj->uv_count; ++i)
+        if (!isfinite(obj->uvs[i])) { /* rad_scene_create refuses any, used or not */
+            snprintf(note, note_size, "%s: vt %lu is not finite: its vt are not used as lightmap UVs", arg,
+                     (unsigned long)(i / 2 + 1));
+            return -1;
+        }
+    for (i = 0; i < 3 * obj->triangle_count; ++i) {
+        uint32_t ui = obj->uv_indices[i];
+        const float *uv;
+        if (ui == UINT32_MAX || ui >= obj->uv_count) {
+            snprintf(note, note_size, "%s: triangle %lu has a corner without vt: its vt are not used as lightmap UVs", arg,
+                     (unsigned long)(i / 3 + 1));
+            return -1;
+        }
+        uv = obj->uvs + 2 * (size_t)ui;
+        if (!(uv[0] >= -1e-4f && uv[0] <= 1.0001f && uv[1] >= -1e-4f && uv[1] <= 1.0001f)) {
+            snprintf(note, note_size, "%s: vt %lu (%g %g) is outside [0,1]: its vt are not used as lightmap UVs", arg,
+                     (unsigned long)ui + 1ul, uv[0], uv[1]);
+            return -1;
+        }
+    }
+    return 1;
+}
+
 rad_result rad_cli_scene_load(const char *arg, const rad_hooks *hooks, rad_cli_scene *out,
                               char *err, size_t err_size)
 {
@@ -108,6 +141,12 @@ rad_result rad_cli_scene_load_opts(const char *arg, const rad_hooks *hooks, cons
     d.material_count = out->obj.material_count;
     d.material_names = (const char *const *)out->obj.material_names;
     if (hooks) d.hooks = *hooks;
+    out->uvs = sceneio_uvs(&out->obj, arg, out->uv_note, sizeof out->uv_note);
+    if (out->uvs > 0) {
+        d.uvs = out->obj.uvs;
+        d.uv_count = out->obj.uv_count;
+        d.uv_indices = out->obj.uv_indices;
+    }
     if (opts) {
         d.duplicate_distance = opts->duplicate_distance;
         if (opts->duplicate_win) {

@@ -10,6 +10,12 @@ typedef struct rad_cli_scene {
     rad_scene *scene;
     rad_camera camera;
     int builtin;          /* 1 for the built-in Cornell box */
+    /* The OBJ's vt as the scene's lightmap UVs (rad_scene_desc.uvs): 1 = passed (every corner of
+     * every face has a vt, all in [0,1]); 0 = the OBJ has no vt; -1 = some corner lacks one, or a
+     * vt the faces use lies outside [0,1] (tiling texture coordinates): not passed, the lightmap
+     * makes its own atlas (uv_note says why, for a one-line note). */
+    int uvs;
+    char uv_note[160];
 } rad_cli_scene;
 
 /* How duplicate geometry is treated (rad_scene_desc.duplicate_distance, material_priority). */
