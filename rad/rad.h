@@ -133,7 +133,8 @@ typedef struct rad_scene_desc {
     /* optional lightmap UVs, as rad_lightmap_desc takes them (uv_indices == NULL = none):
      * corner k of triangle t is at uvs[2 uv_indices[3t + k]] (u, v; v = 0 is texel row 0). An
      * index >= uv_count: RAD_ERROR_BAD_INDEX; a NaN or Inf among the uv_count UVs:
-     * RAD_ERROR_NONFINITE; uvs without uv_indices (or the reverse): RAD_ERROR_INVALID_ARGUMENT.
+     * RAD_ERROR_NONFINITE; uvs without uv_indices (or the reverse, or uv_count 0):
+     * RAD_ERROR_INVALID_ARGUMENT.
      * Values outside [0,1] are kept (the lightmap refuses them). The scene keeps 6 floats per
      * kept triangle, saves them in the .radb, and rad_lightmap_create uses them by default. */
     const float *uvs;                    /* 2 floats per UV */
@@ -611,8 +612,9 @@ rad_result rad_bake_final_gather(const rad_bake *bake, const rad_final_gather_de
  * layout of a scene's kept triangles: either an automatic atlas (charts of edge-connected,
  * near-coplanar triangles, each projected onto its plane in its smallest bounding rectangle and
  * packed into one W x H texture with a gutter of >= 2 texels between charts), the caller's
- * UVs, or the scene's own (rad_scene_desc.uvs; used by default when the desc has none). Every texel a triangle touches (its square overlaps the triangle) gets a receiver: the
- * point of the triangle nearest the texel centre (the centre itself when it lies inside), moved
+ * UVs, or the scene's own (rad_scene_desc.uvs; used by default when the desc has none). Every
+ * texel a triangle touches (its square overlaps the triangle) gets a receiver: the point of
+ * the triangle nearest the texel centre (the centre itself when it lies inside), moved
  * 1e-5 of the scene's extent off the surface along the triangle's normal (the front side).
  * rad_lightmap_evaluate fills the texels from the patches and dilates the result into the
  * gutter, so bilinear fetches (rad_lightmap_sample) show no seams at chart borders.
@@ -685,8 +687,8 @@ rad_result rad_lightmap_create(const rad_lightmap_desc *desc, rad_lightmap **out
 void rad_lightmap_destroy(rad_lightmap *lightmap);
 rad_result rad_lightmap_get_info(const rad_lightmap *lightmap, rad_lightmap_info *info);
 /* Per kept triangle (count = info.triangle_count): uvs 6 floats (u, v of its 3 corners, in
- * [0,1]; texel (x, y) covers [x, x+1]/W x [y, y+1]/H) and its chart (UINT32_MAX with caller or scene UVs).
- * Either output may be NULL. */
+ * [0,1]; texel (x, y) covers [x, x+1]/W x [y, y+1]/H) and its chart (UINT32_MAX with caller or
+ * scene UVs). Either output may be NULL. */
 rad_result rad_lightmap_get_triangles(const rad_lightmap *lightmap, float *uvs, uint32_t *charts, size_t count);
 /* Size query: charts == NULL returns the count in *count. */
 rad_result rad_lightmap_get_charts(const rad_lightmap *lightmap, rad_lightmap_chart *charts, size_t capacity,

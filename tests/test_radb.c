@@ -695,6 +695,24 @@ static void test_uvs(void)
         d2 = save_bytes(l, 0, &size2);
         CHECK(d2 && size2 == size && memcmp(d2, d, size) == 0, "re-saved file differs");
     }
+    {
+        /* the fuzz seed with UVS (tests/fuzz/make_seeds.c) loads with them and re-saves the same */
+        size_t ssize = 0, rsize = 0;
+        unsigned char *sd8 = read_file("tests/fuzz/corpus/radb/float-k2-uvs.radb", &ssize), *rs = NULL;
+        rad_bake *sb = NULL;
+        CHECK(sd8 && find_entry(sd8, 15) != 0, "the UVS seed (run from the repository root)");
+        if (sd8) CHECK_RESULT(rad_bake_load_memory(sd8, ssize, NULL, &sb), RAD_OK);
+        if (sb) {
+            rad_scene_info si;
+            rad_scene_get_info(rad_bake_scene(sb), &si);
+            rs = save_bytes(sb, 0, &rsize);
+            CHECK(si.has_uvs == 1 && rs && rsize == ssize && memcmp(rs, sd8, ssize) == 0, "seed: has_uvs %d, re-save %s",
+                  si.has_uvs, rs && rsize == ssize && memcmp(rs, sd8, ssize) == 0 ? "same" : "differs");
+        }
+        free(rs);
+        free(sd8);
+        rad_bake_destroy(sb);
+    }
     TEST_END();
 
     TEST_BEGIN("radb: corrupted UVS sections are refused with RAD_ERROR_FORMAT (CRCs fixed up)");

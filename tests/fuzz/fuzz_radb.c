@@ -158,6 +158,16 @@ static void exercise(const rad_bake *b, int depth)
     FUZZ_CHECK(scene != NULL, "bake without scene");
     FUZZ_CHECK(rad_scene_get_info(scene, &si) == RAD_OK && si.triangle_count > 0, "scene info");
     {
+        /* lightmap UVs (UVS): present as info says, finite as the reader promised */
+        float uv[6];
+        uint32_t t;
+        FUZZ_CHECK((rad_scene_get_triangle_uvs(scene, 0, uv) == RAD_OK) == (si.has_uvs != 0), "has_uvs");
+        for (t = 0; si.has_uvs && t < si.triangle_count; ++t) {
+            FUZZ_CHECK(rad_scene_get_triangle_uvs(scene, t, uv) == RAD_OK, "triangle uvs");
+            for (k = 0; k < 6; ++k) FUZZ_CHECK(rad__isfinite(uv[k]), "triangle %u uv %g", t, (double)uv[k]);
+        }
+    }
+    {
         size_t rays = n < 16 ? n : 16;
         rad_hit hits[16];
         float dirs[48];

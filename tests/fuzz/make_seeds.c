@@ -1,6 +1,7 @@
 /* make_seeds.c - writes the seed corpora of the fuzz harnesses (tests/fuzz/corpus/):
  *   radb/  small valid bakes: 2-3 quads, a few patches, float S (with and without F, finite
- *          and infinite bounces) and BC1 S (several reorders, levels, outlier modes);
+ *          and infinite bounces, one with lightmap UVs) and BC1 S (several reorders, levels,
+ *          outlier modes);
  *   obj/   2-byte MTL length + MTL text + OBJ text (the layout fuzz_obj.c reads), covering
  *          the dialect of tools/lib/obj.h, some errors, and the Cornell box when it is found;
  *   bc1/   blocks (8 bytes), flags and 16 texels (57 bytes) from the encoder and by hand.
@@ -54,9 +55,12 @@ static void add_quad(quad_scene *s, const float v[12], uint32_t material)
     s->mat[s->nt++] = material;
 }
 
-/* 0: floor (white) + emissive ceiling facing it; 1: floor + back wall + left wall (red). */
+/* 0: floor (white) + emissive ceiling facing it; 1: floor + back wall + left wall (red);
+ * 2: scene 0 with lightmap UVs (the UVS section). */
 static rad_scene *make_scene(int which)
 {
+    static const float uvs[16] = {0, 0, 0, 0.5f, 0.5f, 0.5f, 0.5f, 0, 0.5f, 0.5f, 1, 0.5f, 1, 1, 0.5f, 1};
+    static const uint32_t uv_idx[12] = {0, 1, 2, 0, 2, 3, 4, 5, 6, 4, 6, 7};
     static const float floor_q[12] = {0, 0, 0, 0, 0, 1, 1, 0, 1, 1, 0, 0};    /* normal +y */
     static const float ceil_q[12] = {0, 1, 0, 1, 1, 0, 1, 1, 1, 0, 1, 1};     /* normal -y */
     static const float back_q[12] = {0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0};     /* normal +z */
@@ -74,7 +78,7 @@ static rad_scene *make_scene(int which)
     q.mats[2].albedo[2] = 0.05f;
     q.nm = 3;
     add_quad(&q, floor_q, 0);
-    if (which == 0) {
+    if (which != 1) {
         add_quad(&q, ceil_q, 1);
     } else {
         add_quad(&q, back_q, 0);
@@ -88,6 +92,11 @@ static rad_scene *make_scene(int which)
     d.triangle_materials = q.mat;
     d.materials = q.mats;
     d.material_count = q.nm;
+    if (which == 2) {
+        d.uvs = uvs;
+        d.uv_count = 8;
+        d.uv_indices = uv_idx;
+    }
     {
         /* named materials: the seeds carry the NAMES section (and PATCH_MATS, from every bake) */
         static const char *const names[3] = {"white", "lamp", "red wall"};
@@ -130,12 +139,14 @@ static void radb_seeds(void)
          RAD_OUTLIERS_ABSOLUTE, 0.01f, 0},
         {"bc1-energy-n6.radb", 0, 0.75f, 0, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_BC1, RAD_REORDER_CHAIN, 0,
          RAD_OUTLIERS_ENERGY, 0.2f, 0},
+        {"float-k2-uvs.radb", 2, 1.0f, 2, 1, RAD_VISIBILITY_BVH, 0, 0, RAD_FORMAT_FLOAT, 0, 0, 0, 0, 0},
     };
-    rad_scene *scenes[2];
+    rad_scene *scenes[3];
     size_t c;
     scenes[0] = make_scene(0);
     scenes[1] = make_scene(1);
-    if (!scenes[0] || !scenes[1]) return;
+    scenes[2] = make_scene(2);
+    if (!scenes[0] || !scenes[1] || !scenes[2]) return;
     for (c = 0; c < sizeof cases / sizeof cases[0]; ++c) {
         const bake_case *k = &cases[c];
         rad_bake_desc d;
@@ -186,6 +197,7 @@ static void radb_seeds(void)
     }
     rad_scene_destroy(scenes[0]);
     rad_scene_destroy(scenes[1]);
+    rad_scene_destroy(scenes[2]);
 }
 
 /* ------------------------------------------------------------ obj */
