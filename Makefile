@@ -24,6 +24,8 @@ OPT ?= -O2
 ifeq ($(SAN),1)
 BUILD ?= build/san
 SANFLAGS := -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+# linked into every program: libraries stay loaded, so LSan sees what their globals hold
+SAN_KEEP := $(BUILD)/obj/tests/san_keep_loaded.o
 else
 BUILD ?= build
 SANFLAGS :=
@@ -231,7 +233,7 @@ $(TOOLLIB): $(TOOL_OBJ)
 	rm -f $@
 	ar rcs $@ $^
 
-$(CLI): $(BUILD)/obj/tools/cli/main.o $(TOOLLIB) $(LIB)
+$(CLI): $(BUILD)/obj/tools/cli/main.o $(TOOLLIB) $(LIB) $(SAN_KEEP)
 	$(CC) $(LDFLAGS) $^ $(LDLIBS) -o $@
 
 # Test programs live in tests/ or one folder below (tests/numerics/, tests/bad/, ...);
@@ -244,6 +246,12 @@ TEST_HELPERS := $(BUILD)/obj/tests/helpers.o
 $(TEST_HELPERS): tests/helpers.c $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
 	$(CC) $(TOOL_CFLAGS) $(DEFS) -Itests -c $< -o $@
+ifeq ($(SAN),1)
+$(SAN_KEEP): tests/san_keep_loaded.c $(CONFIG_STAMP)
+	@mkdir -p $(dir $@)
+	$(CC) $(TOOL_CFLAGS) -c $< -o $@
+TEST_HELPERS += $(SAN_KEEP)
+endif
 
 $(BUILD)/tests/test_%: test_%.c $(TEST_HELPERS) $(TOOLLIB) $(LIB) $(CONFIG_STAMP)
 	@mkdir -p $(dir $@)
