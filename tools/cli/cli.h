@@ -164,6 +164,9 @@ int rad_cli_probes_run(rad_cli_probes *st, const rad_bake *bake, const float *di
 int rad_cli_probes_draw(const rad_cli_probes *st, const rad_bake *bake, const rad_direct_desc *dd, const rad_camera *cam,
                         int w, int h, int include_direct, float *rgb);
 void rad_cli_probes_json(const rad_cli_probes *st); /* ,"probe_set":{...} for the automatic set */
+/* ,"probes":[{"position":[..],"indirect":{"+x":[r,g,b],..},"direct":{..}},..]: out[probe][direct,
+ * indirect][+x..-z][rgb] (the shape rad relight --probe and rad reference --probe share) */
+void rad_cli_probe_values_json(int count, const float (*pos)[3], const float (*out)[2][6][3]);
 void rad_cli_probes_fail(rad_cli_probes *st); /* removes the CSV written */
 void rad_cli_probes_free(rad_cli_probes *st);
 

@@ -505,21 +505,7 @@ int rad_cli_relight(int argc, char **argv)
                 printf(",\"emitter_bases\":{\"count\":%d,\"bytes\":%zu,\"basis_s\":%.6f,\"apply_s\":%.6f}", est.count, est.bytes,
                        est.t_basis, est.t_apply);
             if (nprobes) {
-                static const char *keys[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
-                int pi2, k2, part;
-                printf(",\"probes\":[");
-                for (pi2 = 0; pi2 < nprobes; ++pi2) {
-                    printf("%s{\"position\":[%.9g,%.9g,%.9g]", pi2 ? "," : "", probes[pi2][0], probes[pi2][1], probes[pi2][2]);
-                    for (part = 1; part >= 0; --part) {
-                        printf(",\"%s\":{", part ? "indirect" : "direct");
-                        for (k2 = 0; k2 < 6; ++k2)
-                            printf("%s\"%s\":[%.9g,%.9g,%.9g]", k2 ? "," : "", keys[k2], probe_out[pi2][part][k2][0],
-                                   probe_out[pi2][part][k2][1], probe_out[pi2][part][k2][2]);
-                        printf("}");
-                    }
-                    printf("}");
-                }
-                printf("]");
+                rad_cli_probe_values_json(nprobes, (const float (*)[3])probes, (const float (*)[2][6][3])probe_out);
             }
             rad_cli_probes_json(&pset);
             if (alb)

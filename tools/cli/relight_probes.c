@@ -287,6 +287,25 @@ done:
     return rc;
 }
 
+void rad_cli_probe_values_json(int count, const float (*pos)[3], const float (*out)[2][6][3])
+{
+    static const char *keys[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
+    int i, k, part;
+    printf(",\"probes\":[");
+    for (i = 0; i < count; ++i) {
+        printf("%s{\"position\":[%.9g,%.9g,%.9g]", i ? "," : "", pos[i][0], pos[i][1], pos[i][2]);
+        for (part = 1; part >= 0; --part) {
+            printf(",\"%s\":{", part ? "indirect" : "direct");
+            for (k = 0; k < 6; ++k)
+                printf("%s\"%s\":[%.9g,%.9g,%.9g]", k ? "," : "", keys[k], out[i][part][k][0], out[i][part][k][1],
+                       out[i][part][k][2]);
+            printf("}");
+        }
+        printf("}");
+    }
+    printf("]");
+}
+
 void rad_cli_probes_json(const rad_cli_probes *st)
 {
     if (!st->set) return;
