@@ -488,6 +488,8 @@ static void test_target(const rad_scene *scene)
             CHECK(e_lamp <= 0.01, "lamp: %g", e_lamp);
             CHECK(e_point <= 0.015, "point light: %g", e_point);
         }
+        rad_bake_destroy(cb);
+        cb = NULL;
     }
     TEST_END();
 
