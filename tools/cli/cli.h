@@ -127,6 +127,10 @@ void rad_cli_relight_free(rad_cli_relight_result *rr);
 int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float exposure);
 /* A ray-traced render (rad_render) into a new *out (free it); *secs its time. */
 /* emission, albedo: 3 per material (rad_render_desc.emission / .albedo), or NULL. */
+/* rad_render of rd (its scene fields filled) at the camera, size and samples, with Embree when
+ * cr has it: a new w*h*3 image in *out and the seconds in *secs. 0, or the failure's exit code. */
+int rad_cli_render_run(rad_render_desc *rd, const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr,
+                       float **out, double *secs);
 int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
                          const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
                          const float *emission, const float *albedo, float **out, double *secs);

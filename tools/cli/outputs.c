@@ -22,35 +22,26 @@ int rad_cli_write_image(const char *path, int w, int h, const float *rgb, float 
     return 0;
 }
 
-int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
-                         const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
-                         const float *emission, const float *albedo, float **out, double *secs)
+int rad_cli_render_run(rad_render_desc *rd, const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr,
+                       float **out, double *secs)
 {
-    rad_render_desc rd;
     rad_result r;
     double t = rad_cli_now();
     float *rgb = calloc((size_t)w * h * 3, sizeof(float));
     if (!rgb) return rad_cli_fail("out of memory for a %dx%d image", w, h);
-    memset(&rd, 0, sizeof rd);
-    rd.bake = bake;
-    rd.direct = dd;
-    rd.patch_indirect = indirect;
-    rd.include_direct = include_direct;
-    rd.emission = emission;
-    rd.albedo = albedo;
-    rd.camera = *cam;
-    rd.width = w;
-    rd.height = h;
-    rd.spp = spp;
+    rd->camera = *cam;
+    rd->width = w;
+    rd->height = h;
+    rd->spp = spp;
 #ifdef RAD_HAVE_EMBREE
     if (cr && cr->use_embree) {
-        rd.intersect = rad_cli_embree_intersect;
-        rd.intersect_user = cr->embree;
+        rd->intersect = rad_cli_embree_intersect;
+        rd->intersect_user = cr->embree;
     }
 #else
     (void)cr;
 #endif
-    r = rad_render(&rd, rgb);
+    r = rad_render(rd, rgb);
     if (r) {
         free(rgb);
         return rad_cli_fail("render: %s", rad_result_string(r));
@@ -58,6 +49,21 @@ int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const 
     *secs = rad_cli_now() - t;
     *out = rgb;
     return 0;
+}
+
+int rad_cli_render_image(const rad_bake *bake, const rad_direct_desc *dd, const float *indirect,
+                         const rad_camera *cam, int w, int h, int spp, rad_cli_rays *cr, int include_direct,
+                         const float *emission, const float *albedo, float **out, double *secs)
+{
+    rad_render_desc rd;
+    memset(&rd, 0, sizeof rd);
+    rd.bake = bake;
+    rd.direct = dd;
+    rd.patch_indirect = indirect;
+    rd.include_direct = include_direct;
+    rd.emission = emission;
+    rd.albedo = albedo;
+    return rad_cli_render_run(&rd, cam, w, h, spp, cr, out, secs);
 }
 
 int rad_cli_write_patch_csv(const char *path, const rad_bake *bake, const float *direct, const float *indirect)

@@ -290,10 +290,6 @@ int rad_cli_lightmap_render(rad_cli_lightmap *l, const rad_bake *bake, const rad
 {
     rad_render_desc rd;
     rad_cli_lightmap_ctx ctx;
-    rad_result r;
-    double t = rad_cli_now();
-    float *rgb = calloc((size_t)w * h * 3, sizeof(float));
-    if (!rgb) return rad_cli_fail("out of memory for a %dx%d image", w, h);
     memset(&ctx, 0, sizeof ctx);
     ctx.l = l;
     ctx.bake = bake;
@@ -309,26 +305,7 @@ int rad_cli_lightmap_render(rad_cli_lightmap *l, const rad_bake *bake, const rad
     rd.indirect_user = &ctx;
     rd.emission = emission;
     rd.albedo = albedo;
-    rd.camera = *cam;
-    rd.width = w;
-    rd.height = h;
-    rd.spp = spp;
-#ifdef RAD_HAVE_EMBREE
-    if (cr && cr->use_embree) {
-        rd.intersect = rad_cli_embree_intersect;
-        rd.intersect_user = cr->embree;
-    }
-#else
-    (void)cr;
-#endif
-    r = rad_render(&rd, rgb);
-    if (r) {
-        free(rgb);
-        return rad_cli_fail("render: %s", rad_result_string(r));
-    }
-    *secs = rad_cli_now() - t;
-    *out = rgb;
-    return 0;
+    return rad_cli_render_run(&rd, cam, w, h, spp, cr, out, secs);
 }
 
 void rad_cli_lightmap_json(const rad_cli_lightmap *l)
